@@ -1,0 +1,258 @@
+"""Command line: ``cpgwalk evolve | simulate | config show``."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .config import PRESETS, Config, config_to_toml, load_config
+from .errors import ConfigError, CpgwalkError
+
+DESCRIPTION = ("Evolve Matsuoka CPG controllers for a five-link planar biped "
+               "(Baydin, 'Evolution of central pattern generators ...').")
+
+
+def _add_config_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--preset", choices=PRESETS, default=None,
+                   help="model preset: paper (multibody, default) or original (the original implementation)")
+    p.add_argument("--config", metavar="FILE.toml", help="TOML file overriding any value (sections as MODEL.md)")
+    p.add_argument("--set", metavar="SECTION.KEY=VALUE", action="append", default=[],
+                   help="override one value, e.g. --set ground.mu=0.8 (repeatable)")
+    p.add_argument("--duration", type=float, help="evaluation length in seconds (evaluation.duration)")
+    p.add_argument("--dt", type=float, help="time step in seconds (evaluation.dt)")
+    p.add_argument("--terrain", metavar="flat|slope:DEG|FILE.toml",
+                   help="ground profile: flat, slope:DEG, or a TOML file with a [terrain] table")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cpgwalk", description=DESCRIPTION)
+    parser.add_argument("--version", action="version", version=f"cpgwalk {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    ev = sub.add_parser("evolve", help="run the GA (the paper's experiment by default)",
+                        description="Evolve CPG networks with the GA of MODEL.md §7 on all local cores.")
+    _add_config_options(ev)
+    ev.add_argument("--seed", type=int, default=0, help="random seed (default 0); a seed reproduces a run exactly")
+    ev.add_argument("--population", type=int, help="individuals per generation (ga.population, default 200)")
+    ev.add_argument("--generations", type=int, help="generations (ga.generations, default 30)")
+    ev.add_argument("--threads", type=int, help="evaluation threads (default: all cores)")
+    ev.add_argument("--out", metavar="DIR", help="run directory (default runs/PRESET-seedSEED)")
+    ev.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
+    ev.add_argument("--force", action="store_true", help="overwrite an existing run directory")
+    ev.add_argument("--quiet", action="store_true", help="no live display; print only the run directory")
+
+    sim = sub.add_parser("simulate", help="simulate one network and print its gait statistics",
+                         description="Simulate one network (a named one or a genome file).")
+    src = sim.add_mutually_exclusive_group()
+    src.add_argument("--network", choices=("original-best", "paper-table"), help="a built-in network")
+    src.add_argument("--genome", metavar="FILE.json", help="a genome file, e.g. RUN_DIR/best.json")
+    _add_config_options(sim)
+    sim.add_argument("--save", metavar="FILE.csv|FILE.npz", help="save the trajectory")
+    sim.add_argument("--record-every", type=int, default=10, metavar="STEPS",
+                     help="record every this many steps (default 10)")
+
+    cfg = sub.add_parser("config", help="show the resolved configuration")
+    cfg_sub = cfg.add_subparsers(dest="config_command", required=True, metavar="ACTION")
+    show = cfg_sub.add_parser("show", help="print the fully resolved configuration as TOML")
+    _add_config_options(show)
+    return parser
+
+
+def _terrain_overrides(spec: str) -> dict[str, Any]:
+    if spec == "flat":
+        return {"terrain.slope": 0.0}
+    if spec.startswith("slope:"):
+        try:
+            return {"terrain.slope": float(spec.split(":", 1)[1])}
+        except ValueError:
+            raise ConfigError(f"--terrain {spec!r} is invalid: expected slope:DEGREES, e.g. slope:-3") from None
+    path = Path(spec)
+    if not path.exists():
+        raise ConfigError(f"--terrain {spec!r} is invalid: allowed: flat, slope:DEG or an existing TOML file")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"--terrain file {spec!r} is not valid TOML: {exc}") from None
+    table = data.get("terrain", data)
+    if not isinstance(table, dict):
+        raise ConfigError(f"--terrain file {spec!r} must hold a [terrain] table")
+    return {f"terrain.{k}": v for k, v in table.items()}
+
+
+def resolve_config(args: argparse.Namespace, extra: dict[str, Any] | None = None) -> Config:
+    """Preset -> --config file -> --terrain -> dedicated flags -> --set (last wins)."""
+    overrides: dict[str, Any] = {}
+    if getattr(args, "terrain", None):
+        overrides.update(_terrain_overrides(args.terrain))
+    if getattr(args, "duration", None) is not None:
+        overrides["evaluation.duration"] = args.duration
+    if getattr(args, "dt", None) is not None:
+        overrides["evaluation.dt"] = args.dt
+    overrides.update(extra or {})
+    cfg = load_config(args.config, args.preset or "paper", overrides or None)
+    if args.set:
+        cfg = load_config(args.config, args.preset or "paper", {**overrides, **_set_dict(args.set)})
+    return cfg
+
+
+def _set_dict(items: list[str]) -> dict[str, Any]:
+    from .config import parse_override
+    return {f"{s}.{k}": v for s, k, v in map(parse_override, items)}
+
+
+def _fmt(x: float, digits: int = 3) -> str:
+    return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
+
+
+def cmd_evolve(args: argparse.Namespace) -> int:
+    from .evolve.run import check_run_dir, evolve, load_run_config
+    extra: dict[str, Any] = {}
+    if args.population is not None:
+        extra["ga.population"] = args.population
+    if args.generations is not None:
+        extra["ga.generations"] = args.generations
+    from .simulate import max_threads
+    if args.threads is not None and not 1 <= args.threads <= max_threads():
+        raise ConfigError(f"--threads {args.threads} is invalid: must be in 1..{max_threads()}")
+    out = Path(args.out) if args.out else Path("runs") / f"{args.preset or 'paper'}-seed{args.seed}"
+    check_run_dir(out, args.resume, args.force)
+    given = bool(args.config or args.set or extra or args.duration or args.dt or args.terrain or args.preset)
+    if args.resume:
+        cfg = resolve_config(args, extra) if given else None
+        stored = load_run_config(out) if (out / "config.toml").exists() else None
+        total_gens = (cfg or stored).ga.generations if (cfg or stored) else 0
+    else:
+        cfg = resolve_config(args, extra)
+        total_gens = cfg.ga.generations
+    if args.quiet:
+        result = evolve(cfg, args.seed, out, resume=args.resume, force=args.force, threads=args.threads)
+        print(result.out_dir)
+        return 0
+    return _evolve_live(cfg, args, out, total_gens)
+
+
+def _evolve_live(cfg: Config | None, args: argparse.Namespace, out: Path, total_gens: int) -> int:
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+    from rich.table import Table
+
+    from .evolve.run import evolve
+    console = Console(stderr=True)
+    state = {"gen": 0, "done_before": 0, "pop": 0, "last": None}
+    columns = (TextColumn("[bold]gen {task.fields[gen]}/{task.fields[gens]}"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("evals  best {task.fields[best]}  mean {task.fields[mean]}  fallen {task.fields[fallen]}"),
+               TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
+    rows: list[dict[str, float]] = []
+    with Progress(*columns, console=console, transient=False) as bar:
+        task = bar.add_task("evolve", total=None, gen=0, gens=total_gens, best="—", mean="—", fallen="—")
+
+        def progress(done: int, total: int) -> None:
+            if bar.tasks[task].total is None:
+                state["pop"] = total
+                remaining = total_gens - state["gen"]
+                bar.update(task, total=state["done_before"] + remaining * total)
+            bar.update(task, completed=state["done_before"] + done, gen=state["gen"] + 1)
+
+        def on_generation(row: dict[str, float]) -> None:
+            rows.append(row)
+            state["gen"] = int(row["generation"]) + 1
+            state["done_before"] += state["pop"]
+            bar.update(task, completed=state["done_before"], best=_fmt(row["best_so_far"]), mean=_fmt(row["mean"]),
+                       fallen=f"{row['fraction_fallen']:.0%}")
+
+        result = evolve(cfg, args.seed, out, resume=args.resume, force=args.force, threads=args.threads,
+                        progress=progress, on_generation=on_generation)
+    table = Table(title=f"cpgwalk evolve — {result.out_dir}")
+    for name in ("gen", "best", "best so far", "mean", "median", "fallen", "walkers w/o feedback", "s"):
+        table.add_column(name, justify="right")
+    for row in result.history:
+        table.add_row(str(int(row["generation"])), _fmt(row["best"]), _fmt(row["best_so_far"]), _fmt(row["mean"]),
+                      _fmt(row["median"]), f"{row['fraction_fallen']:.0%}", str(int(row["feedback_off_walkers"])),
+                      _fmt(row["wall_seconds"], 1))
+    console.print(table)
+    console.print(f"best fitness {result.best_fitness:.4f} m — best genome: {result.out_dir / 'best.json'}")
+    print(result.out_dir)
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from . import networks
+    from .genome import load_genome
+    from .simulate import simulate
+    cfg = resolve_config(args)
+    if args.record_every < 1:
+        raise ConfigError(f"--record-every {args.record_every} is invalid: must be >= 1")
+    if args.genome:
+        subject: Any = load_genome(args.genome, cfg)
+        label = args.genome
+    else:
+        name = args.network or "original-best"
+        subject = networks.by_name(name)
+        label = name
+    if args.save and not args.save.endswith((".csv", ".npz")):
+        raise ConfigError(f"--save {args.save!r} is invalid: the file must end in .csv or .npz")
+    started = time.perf_counter()
+    r = simulate(subject, cfg, record_every=args.record_every)
+    wall = time.perf_counter() - started
+    print(f"network      {label}  (preset {cfg.preset}, {cfg.body.dynamics} dynamics)")
+    print(f"fitness      {r.fitness:.4f} m  ({cfg.evaluation.fitness})")
+    print(f"distance     {r.distance:.4f} m  (hip displacement)")
+    print(f"mean speed   {r.mean_speed:.4f} m/s")
+    print(f"fell         {'yes, at t = %.3f s' % r.t_fall if r.fell else 'no'}  (simulated {r.t_end:.3f} s)")
+    print(f"step period  {_fmt(r.step_period)} s  (mean time between alternating touchdowns)")
+    print(f"hip height   max {r.hip_y_max:.4f} m  (start {r.hip_y_start:.4f} m)")
+    print(f"wall time    {wall:.2f} s")
+    if args.save:
+        from .core.layout import CHANNELS
+        if args.save.endswith(".npz"):
+            np.savez(args.save, **r.data)
+        else:
+            np.savetxt(args.save, np.column_stack([r.data[c] for c in CHANNELS]), delimiter=",",
+                       header=",".join(CHANNELS), comments="", fmt="%.10g")
+        print(f"saved        {args.save}")
+    return 0
+
+
+def cmd_config(args: argparse.Namespace) -> int:
+    sys.stdout.write(config_to_toml(resolve_config(args)))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "evolve":
+            return cmd_evolve(args)
+        if args.command == "simulate":
+            return cmd_simulate(args)
+        return cmd_config(args)
+    except CpgwalkError as exc:
+        print(f"cpgwalk: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("cpgwalk: interrupted — the last finished generation is saved; continue with --resume",
+              file=sys.stderr)
+        return 130
+    except OSError as exc:
+        print(f"cpgwalk: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,431 @@
+"""The configuration: every constant of MODEL.md, its unit, its check, and the two presets.
+
+A `Config` is a frozen dataclass of frozen section dataclasses (picklable, hashable).
+Sections follow MODEL.md: body, ground, terrain, cpg, genome, start, evaluation, ga.
+Units are SI; angles in radians unless a field says degrees.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .errors import ConfigError
+
+PRESETS = ("paper", "original")
+
+NEURONS = ("RH-F", "RH-E", "LH-F", "LH-E", "RK-F", "RK-E", "LK-F", "LK-E")
+WEIGHT_NAMES = ("w",) + tuple(f"w{i}" for i in range(1, 9))
+
+# MODEL.md §4: (to, from, weight) — row ← column; knees never drive hips.
+DEFAULT_TEMPLATE: tuple[tuple[str, str, str], ...] = (
+    ("RH-F", "RH-E", "w"), ("RH-E", "RH-F", "w"),
+    ("LH-F", "LH-E", "w"), ("LH-E", "LH-F", "w"),
+    ("RK-F", "RK-E", "w"), ("RK-E", "RK-F", "w"),
+    ("LK-F", "LK-E", "w"), ("LK-E", "LK-F", "w"),
+    ("RH-F", "LH-F", "w1"), ("RH-F", "LH-E", "w2"), ("LH-F", "RH-F", "w1"), ("LH-F", "RH-E", "w2"),
+    ("RH-E", "LH-F", "w3"), ("RH-E", "LH-E", "w4"), ("LH-E", "RH-F", "w3"), ("LH-E", "RH-E", "w4"),
+    ("RK-F", "RH-F", "w5"), ("RK-F", "RH-E", "w6"), ("LK-F", "LH-F", "w5"), ("LK-F", "LH-E", "w6"),
+    ("RK-E", "RH-F", "w7"), ("RK-E", "RH-E", "w8"), ("LK-E", "LH-F", "w7"), ("LK-E", "LH-E", "w8"),
+)
+
+
+def _spec(default: Any, doc: str, unit: str = "", check: str = "", choices: tuple = ()) -> Any:
+    """A dataclass field carrying its documentation, unit and validation rule."""
+    meta = {"doc": doc, "unit": unit, "check": check, "choices": choices}
+    if isinstance(default, (list, tuple)):
+        return field(default=tuple(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class Body:
+    """MODEL.md §1, §2: the five-link walker and its dynamics."""
+
+    m: float = _spec(0.100, "Link 1 (point mass at the hip)", "kg", "positive")
+    m1: float = _spec(0.010, "each thigh (uniform rod)", "kg", "positive")
+    l1: float = _spec(0.09, "each thigh's length", "m", "positive")
+    m2: float = _spec(0.060, "each shank (uniform rod)", "kg", "positive")
+    l2: float = _spec(0.10, "each shank's length", "m", "positive")
+    g: float = _spec(9.81, "gravity", "m/s^2", "nonnegative")
+    omega_max: float = _spec(5.51, "largest joint speed", "rad/s", "positive")
+    hip_range: tuple = _spec((math.pi / 2, 3 * math.pi / 2), "hip angle range (pi = straight down)", "rad", "range")
+    knee_range: tuple = _spec((0.0, math.pi / 2), "knee angle range (>= 0 folds backward)", "rad", "range")
+    dynamics: str = _spec("multibody", "multibody (MODEL §2a) or simplified (the original's, §2b)", "",
+                          "choice", ("multibody", "simplified"))
+    damping: float = _spec(10.0, "simplified dynamics only: velocity damping rate", "1/s", "nonnegative")
+
+
+@dataclass(frozen=True)
+class Ground:
+    """MODEL.md §3: the spring(-damper) contact."""
+
+    k_x: float = _spec(3000.0, "horizontal ground stiffness", "N/m", "nonnegative")
+    k_y: float = _spec(30000.0, "vertical ground stiffness", "N/m", "positive")
+    b_x: float = _spec(10.0, "horizontal ground damping", "N s/m", "nonnegative")
+    b_y: float = _spec(100.0, "vertical ground damping", "N s/m", "nonnegative")
+    mu: float = _spec(1.0, "Coulomb friction coefficient (inf = no sliding)", "", "nonnegative")
+    clip_normal: bool = _spec(True, "clip the vertical ground force at >= 0", "", "bool")
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """MODEL.md §3: p(x) = x tan(slope) + Fourier series + steps."""
+
+    slope: float = _spec(0.0, "ground slope (positive = uphill ahead)", "deg", "slope")
+    fourier_a: tuple = _spec((), "cosine coefficients a_k, k = 1..K", "m", "floats")
+    fourier_b: tuple = _spec((), "sine coefficients b_k, k = 1..K", "m", "floats")
+    wavelength: float = _spec(1.0, "Fourier base wavelength lambda", "m", "positive")
+    step_x: tuple = _spec((), "positions of steps", "m", "floats")
+    step_height: tuple = _spec((), "heights of steps (rise at step_x)", "m", "floats")
+
+
+@dataclass(frozen=True)
+class Cpg:
+    """MODEL.md §4: the Matsuoka network."""
+
+    knee_tau_ratio: float = _spec(0.5, "knee units' time constants as a fraction of the hips'", "", "positive")
+    knee_feedback: str = _spec("other", "knee feedback from the other leg's shank (original) or its own (printed)",
+                               "", "choice", ("other", "own"))
+    warmup: float = _spec(1.0, "CPG runs alone (no feedback) before the body is placed", "s", "nonnegative")
+    u_initial: tuple = _spec((0.1, 0, 0, 0, 0, 0, 0, 0), "initial inner states u, neuron order "
+                             + ",".join(NEURONS), "", "eight")
+    template: tuple = _spec(DEFAULT_TEMPLATE, "connections [to, from, weight name]", "", "template")
+
+
+@dataclass(frozen=True)
+class Genome:
+    """MODEL.md §5: gene layout and ranges (genes live in [0, 1])."""
+
+    layout: str = _spec("paper", "paper (25 genes) or original (22 genes)", "", "choice", ("paper", "original"))
+    w_range: tuple = _spec((-4.0, 0.0), "flexor-extensor weight w (paper layout)", "", "range")
+    fixed_w: float = _spec(-2.0, "w when the layout does not evolve it (original)", "", "finite")
+    u0_range: tuple = _spec((0.0, 5.0), "tonic input u0", "", "range")
+    tau_range: tuple = _spec((0.005, 0.5), "hip time constant tau", "s", "posrange")
+    tau_prime_range: tuple = _spec((0.005, 0.5), "hip adaptation time constant tau'", "s", "posrange")
+    beta_range: tuple = _spec((0.0, 5.0), "self-inhibition beta", "", "range")
+    weight_range: tuple = _spec((-2.0, 2.0), "inter-unit weights w1..w8", "", "range")
+    feedback_range: tuple = _spec((0.0, 2.0), "feedback gains a1, a2", "", "range")
+    switch_threshold: float = _spec(0.5, "a switch gene turns its parameter on when >= this", "", "unit")
+
+
+@dataclass(frozen=True)
+class Start:
+    """MODEL.md §6: the initial pose and the hold."""
+
+    hip_x: float = _spec(0.01, "hip x at placing", "m", "finite")
+    hip_height: float = _spec(0.21, "hip height above p(hip_x)", "m", "positive")
+    theta1: float = _spec(1.56 - math.pi / 2, "Link 1 tilt from the vertical", "rad", "finite")
+    hip_angle: float = _spec(math.pi, "both hip angles (pi = straight down)", "rad", "finite")
+    knee_angle: float = _spec(0.0, "both knee angles", "rad", "finite")
+    hold: float = _spec(0.2, "the hip (and in multibody, theta1) is held this long", "s", "nonnegative")
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """MODEL.md §6: one evaluation."""
+
+    dt: float = _spec(1e-5, "time step (body and CPG)", "s", "positive")
+    duration: float = _spec(10.0, "longest evaluation, hold included", "s", "positive")
+    fitness: str = _spec("hip", "hip: hip displacement; rearmost: max(x of rearmost point, 0.001)",
+                         "", "choice", ("hip", "rearmost"))
+
+
+@dataclass(frozen=True)
+class Ga:
+    """MODEL.md §7: the genetic algorithm (fitness is maximised)."""
+
+    population: int = _spec(200, "individuals per generation", "", "popsize")
+    generations: int = _spec(30, "generations", "", "posint")
+    crossover: float = _spec(0.8, "crossover probability p_c", "", "unit")
+    mutation: float = _spec(0.3, "mutation probability p_m", "", "unit")
+    mutation_operator: str = _spec("one-point", "scale: every gene with p_m; one-point: one gene with p_m",
+                                   "", "choice", ("scale", "one-point"))
+    tournament_size: int = _spec(8, "tournament size", "", "posint")
+    tournament_probability: float = _spec(0.75, "probability to take a challenger that is >= the current",
+                                          "", "unit")
+    elitism: bool = _spec(True, "slot 0 holds the best individual found so far", "", "bool")
+
+
+SECTIONS: dict[str, type] = {
+    "body": Body, "ground": Ground, "terrain": Terrain, "cpg": Cpg,
+    "genome": Genome, "start": Start, "evaluation": Evaluation, "ga": Ga,
+}
+
+
+@dataclass(frozen=True)
+class Config:
+    """The whole resolved configuration. Build it with `load_config`."""
+
+    preset: str = "paper"
+    body: Body = field(default_factory=Body)
+    ground: Ground = field(default_factory=Ground)
+    terrain: Terrain = field(default_factory=Terrain)
+    cpg: Cpg = field(default_factory=Cpg)
+    genome: Genome = field(default_factory=Genome)
+    start: Start = field(default_factory=Start)
+    evaluation: Evaluation = field(default_factory=Evaluation)
+    ga: Ga = field(default_factory=Ga)
+
+    def replace(self, **sections: Mapping[str, Any]) -> Config:
+        """A copy with some values changed, e.g. ``cfg.replace(evaluation={"duration": 1.0})``."""
+        return _apply(self, {s: dict(v) for s, v in sections.items()}, "replace")
+
+    @property
+    def n_genes(self) -> int:
+        """Genome length of this configuration's layout."""
+        return 25 if self.genome.layout == "paper" else 22
+
+
+_PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
+    "paper": {},
+    "original": {
+        "body": {"dynamics": "simplified"},
+        "ground": {"b_x": 0.0, "b_y": 0.0, "mu": math.inf, "clip_normal": False},
+        "genome": {"layout": "original", "weight_range": (-2.0, 0.0)},
+        "evaluation": {"fitness": "rearmost"},
+        # the original's form starts the hips at 3.14 rad in its own convention (2 pi - hip angle here)
+        "start": {"hip_angle": 2 * math.pi - 3.14},
+        "ga": {"crossover": 0.75, "mutation": 0.32, "mutation_operator": "scale"},
+    },
+}
+
+
+def _fail(key: str, value: Any, allowed: str) -> None:
+    raise ConfigError(f"{key} = {value!r} is invalid: {allowed}")
+
+
+def _coerce(key: str, value: Any, default: Any, f: dataclasses.Field) -> Any:
+    """Convert one value to its field's type and check it; raise ConfigError in one line."""
+    check = f.metadata["check"]
+    if check == "bool":
+        if not isinstance(value, bool):
+            _fail(key, value, "must be true or false")
+        return value
+    if check == "choice":
+        choices = f.metadata["choices"]
+        if value not in choices:
+            _fail(key, value, "allowed: " + ", ".join(choices))
+        return value
+    if check in ("posint", "popsize"):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value:
+            _fail(key, value, "must be a whole number")
+        value = int(value)
+        low = 2 if check == "popsize" else 1
+        if value < low:
+            _fail(key, value, f"must be >= {low}")
+        return value
+    if check == "template":
+        if not isinstance(value, (list, tuple)):
+            _fail(key, value, "must be a list of [to, from, weight] triples")
+        out = []
+        for item in value:
+            ok = isinstance(item, (list, tuple)) and len(item) == 3
+            if not ok or item[0] not in NEURONS or item[1] not in NEURONS or item[2] not in WEIGHT_NAMES:
+                _fail(key, item, f"each entry is [to, from, weight] with neurons in {', '.join(NEURONS)} "
+                                 f"and weight in {', '.join(WEIGHT_NAMES)}")
+            out.append(tuple(item))
+        return tuple(out)
+    if check in ("range", "posrange", "floats", "eight"):
+        if not isinstance(value, (list, tuple)) or any(
+                isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
+            _fail(key, value, "must be a list of numbers")
+        vals = tuple(float(v) for v in value)
+        if any(not math.isfinite(v) for v in vals):
+            _fail(key, value, "every number must be finite")
+        if check in ("range", "posrange"):
+            if len(vals) != 2 or not vals[0] < vals[1]:
+                _fail(key, value, "must be [low, high] with low < high")
+            if check == "posrange" and vals[0] <= 0:
+                _fail(key, value, "must be [low, high] with 0 < low < high")
+        if check == "eight" and len(vals) != 8:
+            _fail(key, value, "must be 8 numbers, one per neuron")
+        return vals
+    # scalar float checks
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(key, value, "must be a number")
+    value = float(value)
+    if math.isnan(value):
+        _fail(key, value, "must be a number, not nan")
+    if check == "positive" and not (value > 0 and math.isfinite(value)):
+        _fail(key, value, "must be > 0 and finite")
+    if check == "nonnegative" and not value >= 0:
+        _fail(key, value, "must be >= 0")
+    if check == "nonnegative" and math.isinf(value) and f.name != "mu":
+        _fail(key, value, "must be finite")
+    if check == "finite" and not math.isfinite(value):
+        _fail(key, value, "must be finite")
+    if check == "unit" and not 0 <= value <= 1:
+        _fail(key, value, "must be in [0, 1]")
+    if check == "slope" and not -45 < value < 45:
+        _fail(key, value, "must be in (-45, 45) degrees")
+    return value
+
+
+def _apply(base: Config, values: Mapping[str, Any], source: str) -> Config:
+    """Return `base` with nested `values` {section: {key: value}} applied and checked."""
+    sections = {}
+    for name, section_values in values.items():
+        if name == "preset":
+            continue
+        if name not in SECTIONS:
+            close = difflib.get_close_matches(name, list(SECTIONS), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise ConfigError(f"unknown section '{name}' in {source}{hint}; sections: {', '.join(SECTIONS)}")
+        if not isinstance(section_values, Mapping):
+            raise ConfigError(f"{name} in {source} must be a table of key = value")
+        cls = SECTIONS[name]
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        current = getattr(base, name)
+        changes = {}
+        for key, value in section_values.items():
+            if key not in fields:
+                close = difflib.get_close_matches(key, list(fields), n=1)
+                hint = f" (did you mean '{name}.{close[0]}'?)" if close else ""
+                raise ConfigError(f"unknown key '{name}.{key}' in {source}{hint}")
+            changes[key] = _coerce(f"{name}.{key}", value, getattr(current, key), fields[key])
+        sections[name] = dataclasses.replace(current, **changes)
+    cfg = dataclasses.replace(base, **sections)
+    _check_whole(cfg)
+    return cfg
+
+
+def _check_whole(cfg: Config) -> None:
+    """Checks that involve more than one value."""
+    t = cfg.terrain
+    if len(t.fourier_a) != len(t.fourier_b):
+        raise ConfigError(f"terrain.fourier_b has {len(t.fourier_b)} values but terrain.fourier_a has "
+                          f"{len(t.fourier_a)}: they must be the same length")
+    if len(t.step_x) != len(t.step_height):
+        raise ConfigError(f"terrain.step_height has {len(t.step_height)} values but terrain.step_x has "
+                          f"{len(t.step_x)}: they must be the same length")
+    ev = cfg.evaluation
+    if ev.dt > ev.duration:
+        raise ConfigError(f"evaluation.dt = {ev.dt!r} is invalid: must be <= evaluation.duration ({ev.duration})")
+    if ev.duration / ev.dt > 1e9:
+        raise ConfigError(f"evaluation.duration / evaluation.dt = {ev.duration / ev.dt:.3g} steps: at most 1e9")
+    lo, hi = cfg.body.hip_range
+    if not lo <= cfg.start.hip_angle <= hi:
+        raise ConfigError(f"start.hip_angle = {cfg.start.hip_angle!r} is invalid: must lie in body.hip_range "
+                          f"[{lo}, {hi}]")
+    lo, hi = cfg.body.knee_range
+    if not lo <= cfg.start.knee_angle <= hi:
+        raise ConfigError(f"start.knee_angle = {cfg.start.knee_angle!r} is invalid: must lie in "
+                          f"body.knee_range [{lo}, {hi}]")
+
+
+def parse_override(text: str) -> tuple[str, str, Any]:
+    """Parse ``section.key=value`` (value in TOML syntax; bare words are strings)."""
+    if "=" not in text or "." not in text.split("=", 1)[0]:
+        raise ConfigError(f"--set {text!r} is invalid: expected section.key=value, e.g. ground.mu=0.8")
+    path, raw = text.split("=", 1)
+    section, key = path.strip().split(".", 1)
+    raw = raw.strip()
+    try:
+        value = tomllib.loads(f"v = {raw}")["v"]
+    except tomllib.TOMLDecodeError:
+        value = raw
+    return section, key, value
+
+
+def load_config(path: str | Path | None = None, preset: str = "paper",
+                overrides: Mapping[str, Any] | list[str] | None = None) -> Config:
+    """Resolve a configuration: the preset, then a TOML file, then overrides.
+
+    `overrides` is either a list of ``"section.key=value"`` strings or a mapping
+    ``{"section.key": value}`` / ``{"section": {"key": value}}``. Raises `ConfigError`.
+    """
+    if preset not in PRESETS:
+        close = difflib.get_close_matches(str(preset), PRESETS, n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise ConfigError(f"preset = {preset!r} is invalid{hint}: allowed: {', '.join(PRESETS)}")
+    cfg = _apply(Config(preset=preset), _PRESET_VALUES[preset], f"preset {preset}")
+    if path is not None:
+        p = Path(path)
+        try:
+            data = tomllib.loads(p.read_text())
+        except FileNotFoundError:
+            raise ConfigError(f"config file {str(p)!r} does not exist") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"config file {str(p)!r} cannot be read: {exc}") from None
+        except tomllib.TOMLDecodeError as exc:
+            raise ConfigError(f"config file {str(p)!r} is not valid TOML: {exc}") from None
+        if "preset" in data and data["preset"] != preset:
+            cfg = load_config(None, data["preset"]) if data["preset"] in PRESETS else cfg
+            if data["preset"] not in PRESETS:
+                raise ConfigError(f"preset = {data['preset']!r} in {p} is invalid: allowed: {', '.join(PRESETS)}")
+        cfg = _apply(cfg, data, str(p))
+    if overrides:
+        nested: dict[str, dict[str, Any]] = {}
+        items = overrides.items() if isinstance(overrides, Mapping) else (
+            ((s + "." + k), v) for s, k, v in map(parse_override, overrides))
+        for name, value in items:
+            if isinstance(value, Mapping) and "." not in name:
+                nested.setdefault(name, {}).update(value)
+                continue
+            if "." not in name:
+                raise ConfigError(f"override {name!r} is invalid: expected section.key")
+            section, key = name.split(".", 1)
+            nested.setdefault(section, {})[key] = value
+        cfg = _apply(cfg, nested, "overrides")
+    return cfg
+
+
+def config_to_dict(cfg: Config) -> dict[str, Any]:
+    """Nested plain dict (lists for tuples), as written to config.toml."""
+    out: dict[str, Any] = {"preset": cfg.preset}
+    for name in SECTIONS:
+        sec = getattr(cfg, name)
+        out[name] = {f.name: _plain(getattr(sec, f.name)) for f in dataclasses.fields(sec)}
+    return out
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, tuple):
+        return [_plain(x) for x in v]
+    return v
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(type(v))
+
+
+def config_to_toml(cfg: Config, comments: bool = True) -> str:
+    """The resolved configuration as TOML text, with units and descriptions as comments."""
+    lines = [f'preset = "{cfg.preset}"', ""]
+    for name, cls in SECTIONS.items():
+        lines.append(f"[{name}]")
+        sec = getattr(cfg, name)
+        for f in dataclasses.fields(cls):
+            text = f"{f.name} = {_toml_value(_plain(getattr(sec, f.name)))}"
+            if comments and f.name != "template":
+                unit = f" [{f.metadata['unit']}]" if f.metadata["unit"] else ""
+                text += f"  # {f.metadata['doc']}{unit}"
+            lines.append(text)
+        lines.append("")
+    return "\n".join(lines)
+
+
+def config_from_dict(data: Mapping[str, Any]) -> Config:
+    """Rebuild a Config from `config_to_dict` output (e.g. a run's config.toml)."""
+    preset = data.get("preset", "paper")
+    base = load_config(preset=preset)
+    return _apply(base, {k: v for k, v in data.items() if k != "preset"}, "stored config")

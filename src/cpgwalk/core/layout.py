@@ -1,0 +1,32 @@
+"""Index names for the flat arrays the compiled core reads and writes.
+
+`model` is one float64 vector of constants (built by `cpgwalk.model.model_vector`);
+recorded trajectories are (rows, N_CHANNELS) arrays with the channels below.
+"""
+
+# model vector
+M_M, M_M1, M_L1, M_M2, M_L2, M_G, M_OMEGA = 0, 1, 2, 3, 4, 5, 6
+M_HIP_LO, M_HIP_HI, M_KNEE_LO, M_KNEE_HI = 7, 8, 9, 10
+M_DYNAMICS, M_DAMPING = 11, 12          # dynamics: 0 multibody, 1 simplified
+M_KX, M_KY, M_BX, M_BY, M_MU, M_CLIP = 13, 14, 15, 16, 17, 18
+M_DT, M_NSTEPS, M_HOLD_STEPS, M_WARM_STEPS = 19, 20, 21, 22
+M_HIP_X0, M_HIP_HEIGHT, M_THETA1, M_HIP_ANGLE0, M_KNEE_ANGLE0 = 23, 24, 25, 26, 27
+M_FITNESS, M_KNEE_FB, M_SLOPE_TAN, M_WAVELENGTH, M_KNEE_TAU_RATIO = 28, 29, 30, 31, 32
+M_U_INIT = 33                           # 8 values: 33..40
+N_MODEL = 41
+
+DYN_MULTIBODY, DYN_SIMPLIFIED = 0, 1
+FIT_HIP, FIT_REARMOST = 0, 1
+KNEE_FB_OTHER, KNEE_FB_OWN = 0, 1
+
+# recorded channels
+CHANNELS = (
+    "t", "hip_x", "hip_y", "theta1", "hip_right", "hip_left", "knee_right", "knee_left",
+    "knee_right_x", "knee_right_y", "knee_left_x", "knee_left_y",
+    "foot_right_x", "foot_right_y", "foot_left_x", "foot_left_y",
+    "contact_right", "contact_left",
+    "y_RH_F", "y_RH_E", "y_LH_F", "y_LH_E", "y_RK_F", "y_RK_E", "y_LK_F", "y_LK_E",
+    "com_x", "com_y", "momentum_x", "momentum_y", "angular_momentum",
+)
+N_CHANNELS = len(CHANNELS)
+CH = {name: i for i, name in enumerate(CHANNELS)}

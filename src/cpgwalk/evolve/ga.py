@@ -1,0 +1,118 @@
+"""The genetic algorithm of MODEL.md §7 as an ask/tell optimizer. Fitness is MAXIMISED.
+
+All random draws come from one `numpy.random.Generator` (PCG64) seeded once, so a seed
+reproduces a run exactly whatever evaluates the individuals. The whole state
+(`GAState`) is plain arrays and can be checkpointed and restored.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import Ga
+
+
+@dataclass
+class GAState:
+    """Everything needed to continue a run: the population to evaluate next and the generator."""
+
+    generation: int               # index of the population in `population` (0 = initial)
+    population: np.ndarray        # (N, n_genes) to be evaluated next
+    best_genes: np.ndarray        # best individual found so far (n_genes,) or empty
+    best_fitness: float
+    rng_state: str                # JSON of the bit generator's state
+
+
+def tournament(fitness: np.ndarray, size: int, probability: float, rng: np.random.Generator) -> int:
+    """Index chosen by MODEL.md §7's tournament: start at random; size-1 challengers, each taken
+    with `probability` when its fitness is >= the current one's."""
+    n = fitness.shape[0]
+    current = int(rng.integers(n))
+    for _ in range(size - 1):
+        challenger = int(rng.integers(n))
+        if fitness[challenger] >= fitness[current] and rng.random() < probability:
+            current = challenger
+    return current
+
+
+def two_point_crossover(a: np.ndarray, b: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Cuts c1 uniform in [0, n), c2 uniform in [c1, n]; the middle segment [c1, c2) swaps."""
+    n = a.shape[0]
+    c1 = int(rng.integers(n))
+    c2 = int(rng.integers(c1, n + 1))
+    child_a, child_b = a.copy(), b.copy()
+    child_a[c1:c2], child_b[c1:c2] = b[c1:c2], a[c1:c2]
+    return child_a, child_b
+
+
+def mutate(genes: np.ndarray, probability: float, operator: str, rng: np.random.Generator) -> np.ndarray:
+    """'scale': each gene with `probability` times U[0.8, 1.2]; 'one-point': with `probability`,
+    one random gene so. Clipped to [0, 1]. Returns a new array."""
+    out = genes.copy()
+    if operator == "scale":
+        for j in range(out.shape[0]):
+            if rng.random() < probability:
+                out[j] *= 0.8 + 0.4 * rng.random()
+    else:
+        if rng.random() < probability:
+            j = int(rng.integers(out.shape[0]))
+            out[j] *= 0.8 + 0.4 * rng.random()
+    np.clip(out, 0.0, 1.0, out=out)
+    return out
+
+
+class GeneticAlgorithm:
+    """ask/tell GA. ``pop = ga.ask()``; evaluate; ``ga.tell(fitness)``; repeat until ``ga.stop()``."""
+
+    def __init__(self, n_genes: int, settings: Ga, seed: int, state: GAState | None = None):
+        self.settings = settings
+        self.n_genes = n_genes
+        if state is None:
+            rng = np.random.Generator(np.random.PCG64(seed))
+            population = rng.random((settings.population, n_genes))
+            state = GAState(0, population, np.empty(0), -np.inf, json.dumps(rng.bit_generator.state))
+        self.state = state
+        self.rng = np.random.Generator(np.random.PCG64())
+        self.rng.bit_generator.state = json.loads(state.rng_state)
+
+    def ask(self) -> np.ndarray:
+        """The population to evaluate now (N, n_genes), genes in [0, 1]."""
+        return self.state.population.copy()
+
+    def tell(self, fitness: np.ndarray) -> dict[str, float]:
+        """Record the fitness of the asked population, breed the next one; returns metrics."""
+        s, st = self.settings, self.state
+        fitness = np.asarray(fitness, dtype=np.float64)
+        if fitness.shape != (st.population.shape[0],):
+            raise ValueError(f"fitness has shape {fitness.shape}, expected ({st.population.shape[0]},)")
+        fitness = np.where(np.isnan(fitness), -np.inf, fitness)  # NaN is the worst score
+        i_best = int(np.argmax(fitness))
+        if st.best_genes.size == 0 or fitness[i_best] > st.best_fitness:
+            st.best_genes = st.population[i_best].copy()
+            st.best_fitness = float(fitness[i_best])
+        n = st.population.shape[0]
+        pairs = int(np.floor(n * s.crossover / 2))
+        nxt = np.empty_like(st.population)
+        pos = 0
+        for _ in range(pairs):
+            a = st.population[tournament(fitness, s.tournament_size, s.tournament_probability, self.rng)]
+            b = st.population[tournament(fitness, s.tournament_size, s.tournament_probability, self.rng)]
+            nxt[pos], nxt[pos + 1] = two_point_crossover(a, b, self.rng)
+            pos += 2
+        while pos < n:
+            parent = st.population[tournament(fitness, s.tournament_size, s.tournament_probability, self.rng)]
+            nxt[pos] = mutate(parent, s.mutation, s.mutation_operator, self.rng)
+            pos += 1
+        if s.elitism:
+            nxt[0] = st.best_genes
+        st.population = nxt
+        st.generation += 1
+        st.rng_state = json.dumps(self.rng.bit_generator.state)
+        return {"generation_best": float(fitness[i_best]), "best_so_far": st.best_fitness}
+
+    def stop(self) -> dict[str, bool]:
+        """Reasons to stop (empty dict: keep going)."""
+        return {"generations": True} if self.state.generation >= self.settings.generations else {}

@@ -1,0 +1,216 @@
+"""A whole evolution run and its run directory.
+
+Files: ``config.toml`` (resolved), ``run.json`` (seed, version), ``history.csv`` (a row per
+generation), ``best.json`` (the best genome) and ``checkpoint.npz``, written atomically
+after every generation. A run killed at any moment loses at most the generation in
+progress; ``resume=True`` continues it to exactly the result of an uninterrupted run.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import shutil
+import tempfile
+import time
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..config import Config, config_from_dict, config_to_dict, config_to_toml
+from ..errors import ConfigError, RunDirError
+from ..evaluator import Evaluator, LocalEvaluator, Progress
+from ..genome import FEEDBACK_OFF_BELOW, P_A1, P_A2, Network, decode, save_genome
+from .ga import GAState, GeneticAlgorithm
+
+HISTORY_FIELDS = ("generation", "best", "best_so_far", "mean", "median", "fraction_fallen",
+                  "feedback_off_walkers", "evaluations", "wall_seconds")
+RUN_FILES = ("config.toml", "run.json", "history.csv", "best.json", "checkpoint.npz")
+
+
+@dataclass
+class EvolutionResult:
+    """What `evolve` returns. Fitness is maximised (metres)."""
+
+    out_dir: Path
+    history: list[dict[str, float]]
+    best_genes: np.ndarray
+    best_fitness: float
+    best_network: Network
+    seed: int
+    stop_reasons: dict[str, bool] = field(default_factory=dict)
+
+
+def generation_stats(generation: int, fitness: np.ndarray, fell: np.ndarray, params: np.ndarray,
+                     best_so_far: float, evaluations: int, wall_seconds: float) -> dict[str, float]:
+    """One history row. Mean and median are over finite fitness values (-inf = diverged)."""
+    finite = fitness[np.isfinite(fitness)]
+    walkers = ~fell
+    fb_off = (np.abs(params[:, P_A1]) <= FEEDBACK_OFF_BELOW) & (np.abs(params[:, P_A2]) <= FEEDBACK_OFF_BELOW)
+    return {
+        "generation": generation,
+        "best": float(fitness.max()),
+        "best_so_far": float(best_so_far),
+        "mean": float(finite.mean()) if finite.size else math.nan,
+        "median": float(np.median(finite)) if finite.size else math.nan,
+        "fraction_fallen": float(fell.mean()),
+        "feedback_off_walkers": int((walkers & fb_off).sum()),
+        "evaluations": int(evaluations),
+        "wall_seconds": round(float(wall_seconds), 3),
+    }
+
+
+def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    tmp_path = Path(tmp)
+    try:
+        write(tmp_path)
+        with open(tmp_path, "rb+") as fh:
+            os.fsync(fh.fileno())
+        os.replace(tmp_path, path)
+    finally:
+        if tmp_path.exists():
+            tmp_path.unlink()
+
+
+def _write_text(path: Path, text: str) -> None:
+    _atomic_write(path, lambda p: p.write_text(text))
+
+
+def _save_checkpoint(out: Path, state: GAState, history: list[dict[str, float]], seed: int,
+                     evaluated: np.ndarray, fitness: np.ndarray) -> None:
+    def write(p: Path) -> None:
+        with open(p, "wb") as fh:
+            np.savez(fh, generation=state.generation, population=state.population, best_genes=state.best_genes,
+                     best_fitness=state.best_fitness, rng_state=np.array(state.rng_state),
+                     history=np.array(json.dumps(history)), seed=seed, evaluated_population=evaluated,
+                     evaluated_fitness=fitness, version=np.array(__version__))
+    _atomic_write(out / "checkpoint.npz", write)
+
+
+def _load_checkpoint(out: Path) -> tuple[GAState, list[dict[str, float]], int]:
+    try:
+        with np.load(out / "checkpoint.npz", allow_pickle=False) as z:
+            state = GAState(int(z["generation"]), z["population"].copy(), z["best_genes"].copy(),
+                            float(z["best_fitness"]), str(z["rng_state"]))
+            history = json.loads(str(z["history"]))
+            seed = int(z["seed"])
+    except (OSError, KeyError, ValueError) as exc:
+        raise RunDirError(f"checkpoint {out / 'checkpoint.npz'} cannot be read: {exc}") from None
+    return state, history, seed
+
+
+def _write_history(out: Path, history: list[dict[str, float]]) -> None:
+    def write(p: Path) -> None:
+        with open(p, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=HISTORY_FIELDS)
+            w.writeheader()
+            for row in history:
+                w.writerow(row)
+    _atomic_write(out / "history.csv", write)
+
+
+def read_history(run_dir: str | Path) -> list[dict[str, float]]:
+    """history.csv of a run directory as a list of dicts of numbers."""
+    with open(Path(run_dir) / "history.csv", newline="") as fh:
+        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+
+
+def load_run_config(run_dir: str | Path) -> Config:
+    """The resolved configuration stored in a run directory."""
+    path = Path(run_dir) / "config.toml"
+    try:
+        return config_from_dict(tomllib.loads(path.read_text()))
+    except FileNotFoundError:
+        raise RunDirError(f"{run_dir} is not a run directory: no config.toml") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path} is not valid TOML: {exc}") from None
+
+
+def check_run_dir(out_dir: str | Path, resume: bool, force: bool) -> Path:
+    """Raise RunDirError if the run directory cannot be used as asked; touches nothing."""
+    out = Path(out_dir)
+    if resume and force:
+        raise RunDirError("--resume and --force exclude each other: choose one")
+    if resume:
+        if not (out / "checkpoint.npz").exists():
+            raise RunDirError(f"cannot resume: {out} holds no checkpoint.npz")
+        return out
+    if out.exists() and any(out.iterdir()):
+        if not force:
+            raise RunDirError(f"run directory {out} already exists: pass --resume to continue it or --force "
+                              "to overwrite it")
+        if not (out / "config.toml").exists() and not (out / "checkpoint.npz").exists():
+            raise RunDirError(f"--force refuses to delete {out}: it does not look like a cpgwalk run directory")
+    return out
+
+
+def prepare_run_dir(out_dir: str | Path, resume: bool, force: bool) -> Path:
+    """Check and, for a new run, create the run directory; never overwrite silently."""
+    out = check_run_dir(out_dir, resume, force)
+    if resume:
+        return out
+    if out.exists() and any(out.iterdir()):
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run", resume: bool = False,
+           force: bool = False, threads: int | None = None, evaluator: Evaluator | None = None,
+           progress: Progress | None = None,
+           on_generation: Callable[[dict[str, float]], None] | None = None) -> EvolutionResult:
+    """Evolve CPG networks with the GA of MODEL.md §7 (fitness maximised).
+
+    config: the configuration (None with resume: use the run's stored one).
+    progress(done, total) is called during each generation; on_generation(row) after it.
+    """
+    out = Path(out_dir)
+    if resume:
+        out = prepare_run_dir(out, True, False)
+        stored = load_run_config(out)
+        if config is not None and config_to_dict(config) != config_to_dict(stored):
+            raise ConfigError(f"--resume continues {out} with its stored configuration; the configuration "
+                              "given differs (drop --preset/--config/--set or start a new run)")
+        config = stored
+        state, history, seed = _load_checkpoint(out)
+    else:
+        if config is None:
+            raise ConfigError("evolve needs a configuration (or resume=True)")
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ConfigError(f"seed = {seed!r} is invalid: must be a whole number >= 0")
+        out = prepare_run_dir(out, False, force)
+        _write_text(out / "config.toml", config_to_toml(config))
+        _write_text(out / "run.json", json.dumps({"seed": int(seed), "cpgwalk_version": __version__,
+                                                  "preset": config.preset}, indent=2) + "\n")
+        state, history = None, []
+    ga = GeneticAlgorithm(config.n_genes, config.ga, int(seed), state)
+    evaluator = evaluator or LocalEvaluator(config, threads)
+    evaluations = int(history[-1]["evaluations"]) if history else 0
+    while not ga.stop():
+        started = time.perf_counter()
+        population = ga.ask()
+        result = evaluator.evaluate(population, progress)
+        generation = ga.state.generation
+        ga.tell(result.fitness)
+        evaluations += population.shape[0]
+        row = generation_stats(generation, result.fitness, result.fell, decode(population, config),
+                               ga.state.best_fitness, evaluations, time.perf_counter() - started)
+        history.append(row)
+        save_genome(out / "best.json.tmp", ga.state.best_genes, config,
+                    {"fitness": ga.state.best_fitness, "seed": int(seed), "generation": generation})
+        os.replace(out / "best.json.tmp", out / "best.json")
+        _write_history(out, history)
+        _save_checkpoint(out, ga.state, history, int(seed), population, result.fitness)
+        if on_generation is not None:
+            on_generation(row)
+    best = Network.from_params(decode(ga.state.best_genes, config)[0])
+    return EvolutionResult(out, history, ga.state.best_genes.copy(), ga.state.best_fitness, best, int(seed),
+                           ga.stop())

@@ -1,0 +1,210 @@
+"""Genes in [0, 1] and the CPG network they decode to (MODEL.md §5).
+
+The gene tables are declared once here; decoding, `best.json`, documentation and
+the CLI all read them.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .config import NEURONS, WEIGHT_NAMES, Config
+from .errors import GenomeError
+
+# The decoded parameter vector the compiled core reads, in this order.
+PARAM_NAMES = ("tau", "tau_prime", "beta", "u0", "w") + tuple(f"w{i}" for i in range(1, 9)) + ("a1", "a2")
+PARAM_UNITS = {"tau": "s", "tau_prime": "s"}
+P_TAU, P_TAU_PRIME, P_BETA, P_U0, P_W = 0, 1, 2, 3, 4
+P_W1 = 5  # w1..w8 at 5..12
+P_A1, P_A2 = 13, 14
+N_PARAMS = len(PARAM_NAMES)
+
+# Gene kinds: ("value", parameter, range field) or ("switch", parameter).
+PAPER_GENES: tuple[tuple[str, ...], ...] = (
+    ("value", "w", "w_range"), ("value", "u0", "u0_range"), ("value", "tau", "tau_range"),
+    ("value", "tau_prime", "tau_prime_range"), ("value", "beta", "beta_range"),
+    *(("value", f"w{i}", "weight_range") for i in range(1, 9)),
+    *(("switch", f"w{i}") for i in range(1, 9)),
+    ("value", "a1", "feedback_range"), ("value", "a2", "feedback_range"),
+    ("switch", "a1"), ("switch", "a2"),
+)
+ORIGINAL_GENES: tuple[tuple[str, ...], ...] = (
+    *(("value", f"w{i}", "weight_range") for i in range(1, 9)),
+    *(("switch", f"w{i}") for i in range(1, 9)),
+    ("value", "u0", "u0_range"), ("value", "tau", "tau_range"),
+    ("value", "tau_prime", "tau_prime_range"), ("value", "beta", "beta_range"),
+    ("value", "a1", "feedback_range"), ("value", "a2", "feedback_range"),
+)
+LAYOUTS = {"paper": PAPER_GENES, "original": ORIGINAL_GENES}
+
+FEEDBACK_OFF_BELOW = 1e-2  # |a| <= this counts as "feedback off" (the paper's statistic)
+
+
+def gene_names(layout: str) -> list[str]:
+    """Human names of the genes of a layout, e.g. ``['w', 'u0', ..., 'w1_on', ...]``."""
+    return [g[1] if g[0] == "value" else g[1] + "_on" for g in LAYOUTS[layout]]
+
+
+@dataclass(frozen=True)
+class Network:
+    """A decoded CPG parameter set (effective values: switched-off weights are 0)."""
+
+    tau: float
+    tau_prime: float
+    beta: float
+    u0: float
+    w: float
+    weights: tuple[float, ...]  # w1..w8
+    a1: float
+    a2: float
+
+    def to_params(self) -> np.ndarray:
+        """The parameter vector of PARAM_NAMES order (float64, shape (15,))."""
+        return np.array([self.tau, self.tau_prime, self.beta, self.u0, self.w, *self.weights,
+                         self.a1, self.a2], dtype=np.float64)
+
+    @classmethod
+    def from_params(cls, p: np.ndarray) -> Network:
+        p = [float(x) for x in p]
+        return cls(p[P_TAU], p[P_TAU_PRIME], p[P_BETA], p[P_U0], p[P_W], tuple(p[P_W1:P_W1 + 8]),
+                   p[P_A1], p[P_A2])
+
+    @property
+    def feedback_off(self) -> bool:
+        """Both feedback paths off (switched off or |a| <= 0.01), as the paper counts them."""
+        return abs(self.a1) <= FEEDBACK_OFF_BELOW and abs(self.a2) <= FEEDBACK_OFF_BELOW
+
+    def describe(self) -> dict[str, Any]:
+        """Parameters with names and units, for best.json and reports."""
+        d = asdict(self)
+        d["weights"] = list(self.weights)
+        return {"values": d, "units": {"tau": "s", "tau_prime": "s", "knee time constants": "tau * knee_tau_ratio"}}
+
+
+def check_genes(genes: Any, cfg: Config) -> np.ndarray:
+    """Validate a genome array: 1-D or 2-D, the layout's length, finite, within [0, 1]."""
+    arr = np.asarray(genes, dtype=np.float64)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    n = cfg.n_genes
+    if arr.ndim != 2 or arr.shape[1] != n:
+        raise GenomeError(f"genes have shape {np.shape(genes)}: the {cfg.genome.layout} layout needs "
+                          f"{n} genes per individual")
+    if not np.all(np.isfinite(arr)):
+        raise GenomeError("genes contain a non-finite value: every gene must lie in [0, 1]")
+    if arr.min(initial=0.0) < 0 or arr.max(initial=0.0) > 1:
+        bad = arr[(arr < 0) | (arr > 1)][0]
+        raise GenomeError(f"gene value {bad!r} is out of range: every gene must lie in [0, 1]")
+    return arr
+
+
+def decode(genes: Any, cfg: Config) -> np.ndarray:
+    """Genes (N, n_genes) in [0, 1] -> parameter matrix (N, 15) in PARAM_NAMES order."""
+    arr = check_genes(genes, cfg)
+    table = LAYOUTS[cfg.genome.layout]
+    gc = cfg.genome
+    params = np.zeros((arr.shape[0], N_PARAMS))
+    params[:, P_W] = gc.fixed_w
+    on = {name: np.ones(arr.shape[0], dtype=bool) for name in PARAM_NAMES}
+    for col, gene in enumerate(table):
+        if gene[0] == "value":
+            lo, hi = getattr(gc, gene[2])
+            params[:, PARAM_NAMES.index(gene[1])] = lo + arr[:, col] * (hi - lo)
+        else:
+            on[gene[1]] = arr[:, col] >= gc.switch_threshold
+    for name, mask in on.items():
+        params[~mask, PARAM_NAMES.index(name)] = 0.0
+    return params
+
+
+def encode_network(net: Network, cfg: Config) -> np.ndarray:
+    """Genes that decode to `net` (switch genes 1 or 0). Raises GenomeError if out of range."""
+    table = LAYOUTS[cfg.genome.layout]
+    p = net.to_params()
+    genes = np.zeros(len(table))
+    for col, gene in enumerate(table):
+        idx = PARAM_NAMES.index(gene[1])
+        if gene[0] == "switch":
+            genes[col] = 1.0 if p[idx] != 0 else 0.0
+            continue
+        lo, hi = getattr(cfg.genome, gene[2])
+        if p[idx] == 0 and gene[1] in PARAM_NAMES[P_W1:]:
+            genes[col] = (0 - lo) / (hi - lo) if lo <= 0 <= hi else 0.0
+            continue
+        x = (p[idx] - lo) / (hi - lo)
+        if not -1e-12 <= x <= 1 + 1e-12:
+            raise GenomeError(f"{gene[1]} = {p[idx]} is outside {gene[2]} [{lo}, {hi}]")
+        genes[col] = min(max(x, 0.0), 1.0)
+    if cfg.genome.layout == "original" and abs(net.w - cfg.genome.fixed_w) > 1e-12:
+        raise GenomeError(f"w = {net.w} cannot be encoded: the original layout fixes w at {cfg.genome.fixed_w}")
+    return genes
+
+
+def connections(params: np.ndarray, cfg: Config) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Active connections per individual from the template: (to, from, weight, count).
+
+    Arrays are (N, T) with T the template length; the first count[i] entries of row i
+    are the nonzero connections of individual i.
+    """
+    params = np.atleast_2d(params)
+    tmpl = cfg.cpg.template
+    to_idx = np.array([NEURONS.index(t[0]) for t in tmpl], dtype=np.int64)
+    from_idx = np.array([NEURONS.index(t[1]) for t in tmpl], dtype=np.int64)
+    wcol = np.array([P_W + WEIGHT_NAMES.index(t[2]) for t in tmpl], dtype=np.int64)
+    weights = params[:, wcol] if len(tmpl) else np.zeros((params.shape[0], 0))
+    order = np.argsort(weights == 0, axis=1, kind="stable")
+    n = params.shape[0]
+    conn_to = np.ascontiguousarray(np.broadcast_to(to_idx, (n, len(tmpl)))[np.arange(n)[:, None], order])
+    conn_from = np.ascontiguousarray(np.broadcast_to(from_idx, (n, len(tmpl)))[np.arange(n)[:, None], order])
+    conn_w = np.ascontiguousarray(np.take_along_axis(weights, order, axis=1))
+    count = (weights != 0).sum(axis=1).astype(np.int64)
+    return conn_to.astype(np.int64), conn_from.astype(np.int64), conn_w, count
+
+
+def weight_matrix(net: Network, cfg: Config) -> np.ndarray:
+    """The 8 x 8 matrix W (row <- column) of a network under the configured template."""
+    p = net.to_params()
+    W = np.zeros((8, 8))
+    for to, frm, wname in cfg.cpg.template:
+        W[NEURONS.index(to), NEURONS.index(frm)] += p[P_W + WEIGHT_NAMES.index(wname)]
+    return W
+
+
+def save_genome(path: str | Path, genes: np.ndarray, cfg: Config, extra: dict[str, Any] | None = None) -> None:
+    """Write a genome JSON: genes, gene names, decoded parameters, preset, layout, version."""
+    from . import __version__
+    genes = check_genes(genes, cfg)[0]
+    net = Network.from_params(decode(genes, cfg)[0])
+    doc = {"genes": genes.tolist(), "gene_names": gene_names(cfg.genome.layout),
+           "layout": cfg.genome.layout, "preset": cfg.preset, "cpgwalk_version": __version__,
+           "parameters": net.describe()}
+    doc.update(extra or {})
+    Path(path).write_text(json.dumps(doc, indent=2, allow_nan=True) + "\n")
+
+
+def load_genome(path: str | Path, cfg: Config) -> np.ndarray:
+    """Read the genes of a genome JSON (e.g. a run's best.json) and check them against `cfg`."""
+    p = Path(path)
+    try:
+        doc = json.loads(p.read_text())
+    except FileNotFoundError:
+        raise GenomeError(f"genome file {str(p)!r} does not exist") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise GenomeError(f"genome file {str(p)!r} is not valid JSON: {exc}") from None
+    genes = doc.get("genes") if isinstance(doc, dict) else doc
+    if not isinstance(genes, list) or not all(isinstance(g, (int, float)) and not isinstance(g, bool)
+                                              for g in genes):
+        raise GenomeError(f"genome file {str(p)!r}: 'genes' must be a list of numbers")
+    layout = doc.get("layout") if isinstance(doc, dict) else None
+    if layout is not None and layout != cfg.genome.layout:
+        raise GenomeError(f"genome file {str(p)!r} has layout {layout!r} but the configuration uses "
+                          f"{cfg.genome.layout!r} (try --preset {layout})")
+    try:
+        return check_genes(genes, cfg)[0]
+    except GenomeError as exc:
+        raise GenomeError(f"genome file {str(p)!r}: {exc}") from None

@@ -1,0 +1,73 @@
+"""Config -> the flat arrays the compiled core reads (see `cpgwalk.core.layout`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .config import Config
+from .core import layout as L
+
+
+@dataclass(frozen=True)
+class ModelArrays:
+    """The constants vector and the terrain arrays of one configuration."""
+
+    model: np.ndarray
+    fourier_a: np.ndarray
+    fourier_b: np.ndarray
+    step_x: np.ndarray
+    step_height: np.ndarray
+
+    def args(self) -> tuple[np.ndarray, ...]:
+        return self.model, self.fourier_a, self.fourier_b, self.step_x, self.step_height
+
+
+def steps(seconds: float, dt: float) -> int:
+    """Whole number of time steps in `seconds` (rounded to the nearest)."""
+    return int(round(seconds / dt))
+
+
+def model_arrays(cfg: Config) -> ModelArrays:
+    """Pack a configuration for the compiled core."""
+    b, gr, te, cpg, st, ev = cfg.body, cfg.ground, cfg.terrain, cfg.cpg, cfg.start, cfg.evaluation
+    vec = np.zeros(L.N_MODEL)
+    vec[L.M_M], vec[L.M_M1], vec[L.M_L1], vec[L.M_M2], vec[L.M_L2] = b.m, b.m1, b.l1, b.m2, b.l2
+    vec[L.M_G], vec[L.M_OMEGA] = b.g, b.omega_max
+    vec[L.M_HIP_LO], vec[L.M_HIP_HI] = b.hip_range
+    vec[L.M_KNEE_LO], vec[L.M_KNEE_HI] = b.knee_range
+    vec[L.M_DYNAMICS] = L.DYN_MULTIBODY if b.dynamics == "multibody" else L.DYN_SIMPLIFIED
+    vec[L.M_DAMPING] = b.damping
+    vec[L.M_KX], vec[L.M_KY], vec[L.M_BX], vec[L.M_BY] = gr.k_x, gr.k_y, gr.b_x, gr.b_y
+    vec[L.M_MU] = gr.mu
+    vec[L.M_CLIP] = 1.0 if gr.clip_normal else 0.0
+    vec[L.M_DT] = ev.dt
+    vec[L.M_NSTEPS] = steps(ev.duration, ev.dt)
+    # held for the steps with step * dt <= hold (the original releases at the first step after it)
+    vec[L.M_HOLD_STEPS] = steps(st.hold, ev.dt) if st.hold > 0 else -1
+    vec[L.M_WARM_STEPS] = steps(cpg.warmup, ev.dt)
+    vec[L.M_HIP_X0], vec[L.M_HIP_HEIGHT], vec[L.M_THETA1] = st.hip_x, st.hip_height, st.theta1
+    vec[L.M_HIP_ANGLE0], vec[L.M_KNEE_ANGLE0] = st.hip_angle, st.knee_angle
+    vec[L.M_FITNESS] = L.FIT_HIP if ev.fitness == "hip" else L.FIT_REARMOST
+    vec[L.M_KNEE_FB] = L.KNEE_FB_OTHER if cpg.knee_feedback == "other" else L.KNEE_FB_OWN
+    vec[L.M_SLOPE_TAN] = math.tan(math.radians(te.slope))
+    vec[L.M_WAVELENGTH] = te.wavelength
+    vec[L.M_KNEE_TAU_RATIO] = cpg.knee_tau_ratio
+    vec[L.M_U_INIT:L.M_U_INIT + 8] = cpg.u_initial
+    return ModelArrays(vec, np.array(te.fourier_a, dtype=np.float64), np.array(te.fourier_b, dtype=np.float64),
+                       np.array(te.step_x, dtype=np.float64), np.array(te.step_height, dtype=np.float64))
+
+
+def ground_profile(cfg: Config, x: np.ndarray) -> np.ndarray:
+    """p(x) in metres, vectorised (for plots and checks)."""
+    te = cfg.terrain
+    x = np.asarray(x, dtype=np.float64)
+    y = x * math.tan(math.radians(te.slope))
+    for k, (a, bk) in enumerate(zip(te.fourier_a, te.fourier_b), start=1):
+        arg = 2 * math.pi * k * x / te.wavelength
+        y = y + a * np.cos(arg) + bk * np.sin(arg)
+    for sx, sh in zip(te.step_x, te.step_height):
+        y = y + np.where(x >= sx, sh, 0.0)
+    return y

@@ -1,0 +1,164 @@
+"""Public entry points over the compiled core: `simulate` one network, `evaluate` a population."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numba
+import numpy as np
+
+from .config import Config
+from .core.layout import CH, CHANNELS, N_CHANNELS
+from .core.rollout import evaluate_population, run_one
+from .errors import ConfigError
+from .genome import Network, connections, decode
+from .model import model_arrays, steps
+
+
+@dataclass(frozen=True)
+class EvaluationResult:
+    """Per-individual results of `evaluate` (arrays of length N).
+
+    fitness: maximised (metres); -inf for a non-finite or diverging state.
+    fell: True if the walker fell (or its state diverged); t_end: seconds of body time
+    simulated (the fall time when it fell); hip_y_max: highest hip height reached (m).
+    """
+
+    fitness: np.ndarray
+    fell: np.ndarray
+    t_end: np.ndarray
+    hip_y_max: np.ndarray
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """One simulated evaluation. Trajectory channels (when recorded) are in `data`,
+    also readable as attributes, e.g. ``rollout.hip_x``; see `cpgwalk.core.layout.CHANNELS`."""
+
+    fitness: float
+    fell: bool
+    t_fall: float | None
+    t_end: float
+    hip_y_start: float
+    hip_y_max: float
+    data: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    def __getattr__(self, name: str) -> Any:
+        data = object.__getattribute__(self, "data")
+        if name in data:
+            return data[name]
+        raise AttributeError(name)
+
+    @property
+    def distance(self) -> float:
+        """Hip displacement in x from placing to the end (m); needs a recorded trajectory."""
+        return float(self.data["hip_x"][-1] - self.data["hip_x"][0])
+
+    @property
+    def mean_speed(self) -> float:
+        """distance / t_end (m/s)."""
+        return self.distance / self.t_end if self.t_end > 0 else 0.0
+
+    def touchdowns(self, min_swing: float = 0.15) -> list[tuple[float, str]]:
+        """(time, 'right'|'left') of each recorded touchdown that ends a swing: contact onset after
+        the foot was airborne at least `min_swing` seconds (ground bounces are shorter)."""
+        out = []
+        t = self.data["t"]
+        for side in ("right", "left"):
+            c = self.data[f"contact_{side}"] > 0.5
+            onsets = np.nonzero(c[1:] & ~c[:-1])[0] + 1
+            offsets = np.nonzero(~c[1:] & c[:-1])[0] + 1
+            for i in onsets:
+                before = offsets[offsets < i]
+                if before.size and t[i] - t[before[-1]] >= min_swing:
+                    out.append((float(t[i]), side))
+        return sorted(out)
+
+    @property
+    def step_period(self) -> float:
+        """Mean time between alternating swing touchdowns (s); nan if fewer than two steps."""
+        times = []
+        last = None
+        for t, side in self.touchdowns():
+            if side != last:
+                times.append(t)
+                last = side
+        return float(np.mean(np.diff(times))) if len(times) >= 3 else math.nan
+
+
+def _params_of(network_or_genes: Network | Any, cfg: Config) -> np.ndarray:
+    if isinstance(network_or_genes, Network):
+        return network_or_genes.to_params()[None, :]
+    return decode(network_or_genes, cfg)
+
+
+def simulate(network_or_genes: Network | Any, config: Config, record_every: int | None = None) -> Rollout:
+    """Simulate one network (a `Network` or a gene vector) under `config`.
+
+    record_every: record the state every this many steps (row 0 is the placed body);
+    None records nothing but the summary.
+    """
+    params = _params_of(network_or_genes, config)
+    if params.shape[0] != 1:
+        raise ConfigError(f"simulate takes one network, got {params.shape[0]}")
+    arrays = model_arrays(config)
+    conn_to, conn_from, conn_w, n_conn = connections(params, config)
+    n_steps = steps(config.evaluation.duration, config.evaluation.dt)
+    if record_every is not None and (int(record_every) != record_every or record_every < 1):
+        raise ConfigError(f"record_every = {record_every!r} is invalid: must be a whole number >= 1")
+    every = int(record_every or 0)
+    rows = n_steps // every + 1 if every else 0
+    rec = np.full((rows, N_CHANNELS), np.nan)
+    fitness, fell, t_end, hip_y_max, filled = run_one(*arrays.args(), params[0], conn_to[0], conn_from[0],
+                                                      conn_w[0], n_conn[0], rec, every)
+    data = {name: rec[:filled, CH[name]].copy() for name in CHANNELS} if every else {}
+    hip_y_start = float(arrays.model[24] + _ground0(config))
+    return Rollout(float(fitness), bool(fell), float(t_end) if fell else None, float(t_end), hip_y_start,
+                   float(hip_y_max), data)
+
+
+def _ground0(cfg: Config) -> float:
+    from .model import ground_profile
+    return float(ground_profile(cfg, np.array([cfg.start.hip_x]))[0])
+
+
+def max_threads() -> int:
+    """Threads available to the compiled evaluator (numba.config.NUMBA_NUM_THREADS)."""
+    return int(numba.config.NUMBA_NUM_THREADS)
+
+
+def evaluate(genes: Any, config: Config, threads: int | None = None) -> EvaluationResult:
+    """Evaluate a population of genomes (N, n_genes) in parallel; fitness is maximised.
+
+    The results do not depend on `threads` (each individual is simulated alone).
+    """
+    params = decode(genes, config)
+    return evaluate_params(params, config, threads)
+
+
+def evaluate_params(params: np.ndarray, config: Config, threads: int | None = None,
+                    done: np.ndarray | None = None) -> EvaluationResult:
+    """`evaluate` for already decoded parameter rows (N, 15); `done` (N int8) marks finished rows."""
+    n = params.shape[0]
+    arrays = model_arrays(config)
+    conn_to, conn_from, conn_w, n_conn = connections(params, config)
+    fitness = np.empty(n)
+    fell = np.empty(n, dtype=np.bool_)
+    t_end = np.empty(n)
+    hip_y_max = np.empty(n)
+    if done is None:
+        done = np.zeros(n, dtype=np.int8)
+    if threads is not None and not 1 <= int(threads) <= max_threads():
+        raise ConfigError(f"threads = {threads!r} is invalid: must be in 1..{max_threads()}")
+    previous = numba.get_num_threads()
+    numba.set_num_threads(int(threads) if threads else max_threads())
+    old_chunk = numba.set_parallel_chunksize(1)  # individuals differ in length: balance dynamically
+    try:
+        evaluate_population(*arrays.args(), np.ascontiguousarray(params), conn_to, conn_from, conn_w, n_conn,
+                            fitness, fell, t_end, hip_y_max, done)
+    finally:
+        numba.set_parallel_chunksize(old_chunk)
+        numba.set_num_threads(previous)
+    return EvaluationResult(fitness, fell, t_end, hip_y_max)
