@@ -213,7 +213,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print(f"fitness      {r.fitness:.4f} m  ({cfg.evaluation.fitness})")
     print(f"distance     {r.distance:.4f} m  (hip displacement)")
     print(f"mean speed   {r.mean_speed:.4f} m/s")
-    print(f"fell         {'yes, at t = %.3f s' % r.t_fall if r.fell else 'no'}  (simulated {r.t_end:.3f} s)")
+    fell = f"yes, at t = {r.t_fall:.3f} s" if r.fell else "no"
+    print(f"fell         {fell}  (simulated {r.t_end:.3f} s)")
     print(f"step period  {_fmt(r.step_period)} s  (mean time between alternating touchdowns)")
     print(f"hip height   max {r.hip_y_max:.4f} m  (start {r.hip_y_start:.4f} m)")
     print(f"wall time    {wall:.2f} s")

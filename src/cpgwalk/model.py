@@ -65,9 +65,9 @@ def ground_profile(cfg: Config, x: np.ndarray) -> np.ndarray:
     te = cfg.terrain
     x = np.asarray(x, dtype=np.float64)
     y = x * math.tan(math.radians(te.slope))
-    for k, (a, bk) in enumerate(zip(te.fourier_a, te.fourier_b), start=1):
+    for k, (a, bk) in enumerate(zip(te.fourier_a, te.fourier_b, strict=True), start=1):
         arg = 2 * math.pi * k * x / te.wavelength
         y = y + a * np.cos(arg) + bk * np.sin(arg)
-    for sx, sh in zip(te.step_x, te.step_height):
+    for sx, sh in zip(te.step_x, te.step_height, strict=True):
         y = y + np.where(x >= sx, sh, 0.0)
     return y
