@@ -71,7 +71,8 @@ def cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_f
         v[i] += (y[i] - v[i]) * dt_tau_p[i]
         u[i] += du
     for i in range(8):
-        y[i] = u[i] if u[i] > 0.0 else 0.0
+        # max(0, u) that keeps NaN: a diverged CPG must show in its outputs
+        y[i] = 0.0 if u[i] <= 0.0 else u[i]
 
 
 @njit(cache=True, inline="always")

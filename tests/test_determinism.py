@@ -1,0 +1,55 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from cpgwalk import load_config
+from cpgwalk.evolve.run import evolve, read_history
+
+TINY = {"ga.population": 16, "ga.generations": 5, "evaluation.duration": 0.6}
+
+
+def _strip(history):
+    return [{k: v for k, v in row.items() if k != "wall_seconds"} for row in history]
+
+
+def test_same_seed_same_history_with_one_and_two_threads(tmp_path):
+    cfg = load_config(overrides=TINY)
+    a = evolve(cfg, seed=7, out_dir=tmp_path / "a", threads=1)
+    b = evolve(cfg, seed=7, out_dir=tmp_path / "b", threads=2)
+    c = evolve(cfg, seed=8, out_dir=tmp_path / "c", threads=2)
+    assert _strip(a.history) == _strip(b.history)
+    assert np.array_equal(a.best_genes, b.best_genes)
+    assert _strip(a.history) != _strip(c.history)
+
+
+def test_resume_after_kill_equals_uninterrupted(tmp_path):
+    overrides = {"ga.population": 24, "ga.generations": 6, "evaluation.duration": 1.5}
+    cfg = load_config(overrides=overrides)
+    full = evolve(cfg, seed=3, out_dir=tmp_path / "full")
+    run = tmp_path / "killed"
+    args = [sys.executable, "-m", "cpgwalk", "evolve", "--quiet", "--seed", "3", "--out", str(run)]
+    for k, v in overrides.items():
+        args += ["--set", f"{k}={v}"]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline:  # kill it once some but not all generations are saved
+        if (run / "history.csv").exists() and len((run / "history.csv").read_text().splitlines()) >= 3:
+            break
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    saved = len(read_history(run))
+    assert 2 <= saved < 6
+    resumed = subprocess.run([sys.executable, "-m", "cpgwalk", "evolve", "--quiet", "--resume", "--out", str(run)],
+                             capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    assert _strip(read_history(run)) == _strip(full.history)
+    best = json.loads((run / "best.json").read_text())
+    assert np.array_equal(np.array(best["genes"]), full.best_genes)
+    leftovers = [p.name for p in run.iterdir() if p.name.endswith(".tmp")]
+    assert not leftovers
