@@ -1,0 +1,69 @@
+"""Speed of the compiled evaluator: ns per individual-step and seconds per generation.
+
+    python benchmarks/bench.py            # both presets, 1 thread and all threads
+    python benchmarks/bench.py --quick    # shorter
+
+An individual-step is one body step (CPG + joints + body + ground) of one individual;
+the 1 s CPG warm-up (CPG-only steps) is included in the time but not in the step count,
+so the figures are a conservative cost per body step. The workload is a population of
+walkers perturbed slightly (preset original: the stored network; preset paper: an
+evolved 10 s walker shipped beside this script), so nearly every individual runs every step.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cpgwalk import load_config, networks
+from cpgwalk.genome import decode, encode_network, load_genome
+from cpgwalk.simulate import evaluate_params, max_threads
+
+WALKER = Path(__file__).with_name("paper-walker.json")  # cpgwalk evolve --seed 1 --generations 8 (10 s walker)
+
+
+def walkers(cfg, n, seed=0):
+    if cfg.preset == "paper":
+        base = load_genome(WALKER, cfg)
+    else:
+        base = encode_network(networks.original_best(), cfg)
+    rng = np.random.default_rng(seed)
+    genes = np.clip(base + rng.normal(0, 0.002, (n, base.size)) * (base > 0) * (base < 1), 0, 1)
+    return decode(genes, cfg)
+
+
+def measure(cfg, params, threads):
+    evaluate_params(params[:2], cfg.replace(evaluation={"duration": 0.01}), threads)  # compile / warm
+    start = time.perf_counter()
+    res = evaluate_params(params, cfg, threads)
+    wall = time.perf_counter() - start
+    body_steps = float(np.round(res.t_end / cfg.evaluation.dt).sum())
+    return wall, body_steps, res
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="2 s evaluations instead of 10 s")
+    ap.add_argument("--population", type=int, default=200)
+    args = ap.parse_args()
+    duration = 2.0 if args.quick else 10.0
+    print(f"threads available: {max_threads()}; evaluation {duration} s at dt = 1e-5; population {args.population}")
+    print(f"{'preset':10} {'threads':>7} {'ns/ind-step':>12} {'ns/ind-step/thread':>19} {'walked':>7} "
+          f"{'s/generation (all walk 10 s)':>29}")
+    for preset in ("paper", "original"):
+        cfg = load_config(preset=preset, overrides={"evaluation.duration": duration})
+        for threads in sorted({1, max_threads()}):
+            n = args.population if threads > 1 else max(args.population // 4, 8)
+            params = walkers(cfg, n)
+            wall, steps, res = measure(cfg, params, threads)
+            ns = wall / steps * 1e9
+            per_gen = ns * 1e-9 * 200 * 1e6  # 200 individuals x 1e6 steps
+            print(f"{preset:10} {threads:7d} {ns:12.1f} {ns * threads:19.1f} {int((~res.fell).sum()):4d}/{n:<3d} "
+                  f"{per_gen:29.1f}")
+
+
+if __name__ == "__main__":
+    main()
