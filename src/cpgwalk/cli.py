@@ -97,10 +97,8 @@ def resolve_config(args: argparse.Namespace, extra: dict[str, Any] | None = None
     if getattr(args, "dt", None) is not None:
         overrides["evaluation.dt"] = args.dt
     overrides.update(extra or {})
-    cfg = load_config(args.config, args.preset or "paper", overrides or None)
-    if args.set:
-        cfg = load_config(args.config, args.preset or "paper", {**overrides, **_set_dict(args.set)})
-    return cfg
+    overrides.update(_set_dict(args.set))
+    return load_config(args.config, args.preset or "paper", overrides or None)
 
 
 def _set_dict(items: list[str]) -> dict[str, Any]:

@@ -356,10 +356,11 @@ def load_config(path: str | Path | None = None, preset: str = "paper",
             raise ConfigError(f"config file {str(p)!r} cannot be read: {exc}") from None
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(f"config file {str(p)!r} is not valid TOML: {exc}") from None
-        if "preset" in data and data["preset"] != preset:
-            cfg = load_config(None, data["preset"]) if data["preset"] in PRESETS else cfg
-            if data["preset"] not in PRESETS:
-                raise ConfigError(f"preset = {data['preset']!r} in {p} is invalid: allowed: {', '.join(PRESETS)}")
+        file_preset = data.get("preset", preset)
+        if file_preset not in PRESETS:
+            raise ConfigError(f"preset = {file_preset!r} in {p} is invalid: allowed: {', '.join(PRESETS)}")
+        if file_preset != preset:  # the file's preset is the base its values refer to
+            cfg = load_config(None, file_preset)
         cfg = _apply(cfg, data, str(p))
     if overrides:
         nested: dict[str, dict[str, Any]] = {}

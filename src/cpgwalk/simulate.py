@@ -14,7 +14,7 @@ from .core.layout import CH, CHANNELS, N_CHANNELS
 from .core.rollout import evaluate_population, run_one
 from .errors import ConfigError
 from .genome import Network, connections, decode
-from .model import model_arrays, steps
+from .model import ground_profile, model_arrays, steps
 
 
 @dataclass(frozen=True)
@@ -114,14 +114,9 @@ def simulate(network_or_genes: Network | Any, config: Config, record_every: int 
     fitness, fell, t_end, hip_y_max, filled = run_one(*arrays.args(), params[0], conn_to[0], conn_from[0],
                                                       conn_w[0], n_conn[0], rec, every)
     data = {name: rec[:filled, CH[name]].copy() for name in CHANNELS} if every else {}
-    hip_y_start = float(arrays.model[24] + _ground0(config))
+    hip_y_start = config.start.hip_height + float(ground_profile(config, np.array([config.start.hip_x]))[0])
     return Rollout(float(fitness), bool(fell), float(t_end) if fell else None, float(t_end), hip_y_start,
                    float(hip_y_max), data)
-
-
-def _ground0(cfg: Config) -> float:
-    from .model import ground_profile
-    return float(ground_profile(cfg, np.array([cfg.start.hip_x]))[0])
 
 
 def max_threads() -> int:
