@@ -111,7 +111,7 @@ def _fmt(x: float, digits: int = 3) -> str:
 
 
 def cmd_evolve(args: argparse.Namespace) -> int:
-    from .evolve.run import check_run_dir, evolve, load_run_config
+    from .evolve.run import check_run_dir, evolve, load_run_config, read_history
     extra: dict[str, Any] = {}
     if args.population is not None:
         extra["ga.population"] = args.population
@@ -123,10 +123,12 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("runs") / f"{args.preset or 'paper'}-seed{args.seed}"
     check_run_dir(out, args.resume, args.force)
     given = bool(args.config or args.set or extra or args.duration or args.dt or args.terrain or args.preset)
+    start_gen = 0
     if args.resume:
+        # the run's stored configuration; one given here must equal it (evolve checks)
         cfg = resolve_config(args, extra) if given else None
-        stored = load_run_config(out) if (out / "config.toml").exists() else None
-        total_gens = (cfg or stored).ga.generations if (cfg or stored) else 0
+        total_gens = load_run_config(out).ga.generations
+        start_gen = len(read_history(out)) if (out / "history.csv").exists() else 0
     else:
         cfg = resolve_config(args, extra)
         total_gens = cfg.ga.generations
@@ -134,10 +136,10 @@ def cmd_evolve(args: argparse.Namespace) -> int:
         result = evolve(cfg, args.seed, out, resume=args.resume, force=args.force, threads=args.threads)
         print(result.out_dir)
         return 0
-    return _evolve_live(cfg, args, out, total_gens)
+    return _evolve_live(cfg, args, out, start_gen, total_gens)
 
 
-def _evolve_live(cfg: Config | None, args: argparse.Namespace, out: Path, total_gens: int) -> int:
+def _evolve_live(cfg: Config | None, args: argparse.Namespace, out: Path, start_gen: int, total_gens: int) -> int:
     from rich.console import Console
     from rich.progress import (
         BarColumn,
@@ -151,13 +153,12 @@ def _evolve_live(cfg: Config | None, args: argparse.Namespace, out: Path, total_
 
     from .evolve.run import evolve
     console = Console(stderr=True)
-    state = {"gen": 0, "done_before": 0, "pop": 0, "last": None}
+    state = {"gen": start_gen, "done_before": 0, "pop": 0}  # counts this session's evaluations
     columns = (TextColumn("[bold]gen {task.fields[gen]}/{task.fields[gens]}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("evals  best {task.fields[best]}  mean {task.fields[mean]}  fallen {task.fields[fallen]}"),
                TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn())
-    rows: list[dict[str, float]] = []
     with Progress(*columns, console=console, transient=False) as bar:
-        task = bar.add_task("evolve", total=None, gen=0, gens=total_gens, best="—", mean="—", fallen="—")
+        task = bar.add_task("evolve", total=None, gen=start_gen, gens=total_gens, best="—", mean="—", fallen="—")
 
         def progress(done: int, total: int) -> None:
             if bar.tasks[task].total is None:
@@ -167,7 +168,6 @@ def _evolve_live(cfg: Config | None, args: argparse.Namespace, out: Path, total_
             bar.update(task, completed=state["done_before"] + done, gen=state["gen"] + 1)
 
         def on_generation(row: dict[str, float]) -> None:
-            rows.append(row)
             state["gen"] = int(row["generation"]) + 1
             state["done_before"] += state["pop"]
             bar.update(task, completed=state["done_before"], best=_fmt(row["best_so_far"]), mean=_fmt(row["mean"]),
