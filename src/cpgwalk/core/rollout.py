@@ -161,6 +161,11 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
     leg_cross = m2 * l1 * l2
     thigh_rate = m1 * l1 * l1 / 4.0 + m2 * l1 * l1 + inertia1
     shank_rate = m2 * l2 * l2 / 4.0 + inertia2
+    # reciprocals and mass weights, so that no division sits on the step's dependency chain
+    inv_dt = 1.0 / dt
+    inv_mass = 1.0 / mass
+    w_thigh = 0.5 * m1 * inv_mass   # C relative to the hip = w_thigh (K_R + K_L) + w_shank (K_R + F_R + K_L + F_L)
+    w_shank = 0.5 * m2 * inv_mass
 
     # --- CPG set-up and warm-up (no feedback) ---
     tau, tau_p, beta, u0 = params[_TAU], params[_TAU_P], params[_BETA], params[_U0]
@@ -205,8 +210,8 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
     knee_lx, knee_ly = l1 * math.sin(phi_l), -l1 * math.cos(phi_l)
     foot_rx, foot_ry = knee_rx + l2 * math.sin(psi_r), knee_ry - l2 * math.cos(psi_r)
     foot_lx, foot_ly = knee_lx + l2 * math.sin(psi_l), knee_ly - l2 * math.cos(psi_l)
-    com_rx = (m1 * 0.5 * (knee_rx + knee_lx) + m2 * 0.5 * (knee_rx + foot_rx + knee_lx + foot_lx)) / mass
-    com_ry = (m1 * 0.5 * (knee_ry + knee_ly) + m2 * 0.5 * (knee_ry + foot_ry + knee_ly + foot_ly)) / mass
+    com_rx = w_thigh * (knee_rx + knee_lx) + w_shank * (knee_rx + foot_rx + knee_lx + foot_lx)
+    com_ry = w_thigh * (knee_ry + knee_ly) + w_shank * (knee_ry + foot_ry + knee_ly + foot_ly)
     com_x = hip_x + com_rx
     com_y = hip_y + com_ry
 
@@ -259,16 +264,16 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
 
         # joints driven by speed (clip, then clamp at the limits)
         new = joint_update(hip_r, out_hr, omega_dt, hip_lo, hip_hi)
-        rate_hr = (new - hip_r) / dt
+        rate_hr = (new - hip_r) * inv_dt
         hip_r = new
         new = joint_update(hip_l, out_hl, omega_dt, hip_lo, hip_hi)
-        rate_hl = (new - hip_l) / dt
+        rate_hl = (new - hip_l) * inv_dt
         hip_l = new
         new = joint_update(knee_r, out_kr, omega_dt, knee_lo, knee_hi)
-        rate_kr = (new - knee_r) / dt
+        rate_kr = (new - knee_r) * inv_dt
         knee_r = new
         new = joint_update(knee_l, out_kl, omega_dt, knee_lo, knee_hi)
-        rate_kl = (new - knee_l) / dt
+        rate_kl = (new - knee_l) * inv_dt
         knee_l = new
 
         # kinematics relative to the hip at the new joint angles and the current theta1
@@ -284,8 +289,8 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
         knee_lx, knee_ly = l1 * s_tl, -l1 * c_tl
         foot_rx, foot_ry = knee_rx + l2 * s_sr, knee_ry - l2 * c_sr
         foot_lx, foot_ly = knee_lx + l2 * s_sl, knee_ly - l2 * c_sl
-        com_rx = (m1 * 0.5 * (knee_rx + knee_lx) + m2 * 0.5 * (knee_rx + foot_rx + knee_lx + foot_lx)) / mass
-        com_ry = (m1 * 0.5 * (knee_ry + knee_ly) + m2 * 0.5 * (knee_ry + foot_ry + knee_ly + foot_ly)) / mass
+        com_rx = w_thigh * (knee_rx + knee_lx) + w_shank * (knee_rx + foot_rx + knee_lx + foot_lx)
+        com_ry = w_thigh * (knee_ry + knee_ly) + w_shank * (knee_ry + foot_ry + knee_ly + foot_ly)
 
         # joint-driven velocities relative to the hip (theta1 frozen)
         w_tr, w_tl = rate_hr, rate_hl
@@ -296,13 +301,14 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
         fd_lx, fd_ly = kd_lx + l2 * w_sl * c_sl, kd_ly + l2 * w_sl * s_sl
 
         if multibody:
-            cd_x = (m1 * 0.5 * (kd_rx + kd_lx) + m2 * 0.5 * (kd_rx + fd_rx + kd_lx + fd_lx)) / mass
-            cd_y = (m1 * 0.5 * (kd_ry + kd_ly) + m2 * 0.5 * (kd_ry + fd_ry + kd_ly + fd_ly)) / mass
+            cd_x = w_thigh * (kd_rx + kd_lx) + w_shank * (kd_rx + fd_rx + kd_lx + fd_lx)
+            cd_y = w_thigh * (kd_ry + kd_ly) + w_shank * (kd_ry + fd_ry + kd_ly + fd_ly)
             cos_kr = c_tr * c_sr + s_tr * s_sr
             cos_kl = c_tl * c_sl + s_tl * s_sl
             # inertia of the frozen body about C, and h: angular momentum of the joint motion
             inertia_c = 2.0 * (leg_const + inertia1 + inertia2) + leg_cross * (cos_kr + cos_kl) \
                 - mass * (com_rx * com_rx + com_ry * com_ry)
+            inv_inertia = 1.0 / inertia_c
             h = thigh_rate * (w_tr + w_tl) + shank_rate * (w_sr + w_sl) \
                 + 0.5 * leg_cross * (cos_kr * (w_tr + w_sr) + cos_kl * (w_tl + w_sl)) \
                 - mass * (com_rx * cd_y - com_ry * cd_x)
@@ -314,10 +320,10 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
             else:
                 hip_x = com_x - com_rx
                 hip_y = com_y - com_ry
-                theta1_rate = (ang - h) / inertia_c
+                theta1_rate = (ang - h) * inv_inertia
                 # hip velocity: dC/dt - d(c_rel)/dt
-                hv_x = mom_x / mass - (-theta1_rate * com_ry + cd_x)
-                hv_y = mom_y / mass - (theta1_rate * com_rx + cd_y)
+                hv_x = mom_x * inv_mass - (-theta1_rate * com_ry + cd_x)
+                hv_y = mom_y * inv_mass - (theta1_rate * com_rx + cd_y)
             vr_x = hv_x - theta1_rate * foot_ry + fd_rx
             vr_y = hv_y + theta1_rate * foot_rx + fd_ry
             vl_x = hv_x - theta1_rate * foot_ly + fd_lx
@@ -347,9 +353,9 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
                 mom_y += (force_ry + force_ly - mass * grav) * dt
                 ang += ((x_r - com_x) * force_ry - (y_r - com_y) * force_rx
                         + (x_l - com_x) * force_ly - (y_l - com_y) * force_lx) * dt
-                com_x += mom_x / mass * dt
-                com_y += mom_y / mass * dt
-                delta = (ang - h) / inertia_c * dt
+                com_x += mom_x * inv_mass * dt
+                com_y += mom_y * inv_mass * dt
+                delta = (ang - h) * inv_inertia * dt
                 theta1 += delta
                 # the hip and the relative points after the rotation by delta
                 cd, sd = small_rotation(delta)
@@ -374,8 +380,8 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
             if not held:
                 hip_x += vel_x * dt
                 hip_y += vel_y * dt
-            vel_x += (force_rx + force_lx) / mass * dt
-            vel_y += ((force_ry + force_ly) / mass - grav) * dt
+            vel_x += (force_rx + force_lx) * inv_mass * dt
+            vel_y += ((force_ry + force_ly) * inv_mass - grav) * dt
             vel_x *= damp
             vel_y *= damp
             ang *= damp
