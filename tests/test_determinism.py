@@ -14,7 +14,8 @@ TINY = {"ga.population": 16, "ga.generations": 5, "evaluation.duration": 0.6}
 
 
 def _strip(history):
-    return [{k: v for k, v in row.items() if k != "wall_seconds"} for row in history]
+    """The history without wall times, as JSON text (so that NaN compares equal to NaN)."""
+    return json.dumps([{k: float(v) for k, v in row.items() if k != "wall_seconds"} for row in history])
 
 
 def test_same_seed_same_history_with_one_and_two_threads(tmp_path):

@@ -70,5 +70,6 @@ def test_paper_preset_evolves_a_walker_without_catapult(tmp_path):
     assert not r.fell and r.t_end == pytest.approx(10.0)
     assert r.distance > 0.5
     assert r.hip_y_max <= r.hip_y_start + 1e-12  # the hip never rose above its start height
-    first_walker = min(int(h["generation"]) for h in result.history if h["fraction_fallen"] < 1.0)
+    # a walker that covers real ground (> 0.5 m in 10 s without a fall) within a few generations
+    first_walker = min(int(h["generation"]) for h in result.history if h["best_walker"] > 0.5)
     assert first_walker <= 6

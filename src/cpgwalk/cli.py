@@ -176,12 +176,13 @@ def _evolve_live(cfg: Config | None, args: argparse.Namespace, out: Path, start_
         result = evolve(cfg, args.seed, out, resume=args.resume, force=args.force, threads=args.threads,
                         progress=progress, on_generation=on_generation)
     table = Table(title=f"cpgwalk evolve — {result.out_dir}")
-    for name in ("gen", "best", "best so far", "mean", "median", "fallen", "walkers w/o feedback", "s"):
+    for name in ("gen", "best", "best so far", "mean", "median", "best walker", "fallen", "walkers w/o feedback",
+                 "s"):
         table.add_column(name, justify="right")
     for row in result.history:
         table.add_row(str(int(row["generation"])), _fmt(row["best"]), _fmt(row["best_so_far"]), _fmt(row["mean"]),
-                      _fmt(row["median"]), f"{row['fraction_fallen']:.0%}", str(int(row["feedback_off_walkers"])),
-                      _fmt(row["wall_seconds"], 1))
+                      _fmt(row["median"]), _fmt(row["best_walker"]), f"{row['fraction_fallen']:.0%}",
+                      str(int(row["feedback_off_walkers"])), _fmt(row["wall_seconds"], 1))
     console.print(table)
     console.print(f"best fitness {result.best_fitness:.4f} m — best genome: {result.out_dir / 'best.json'}")
     print(result.out_dir)

@@ -29,7 +29,7 @@ from ..evaluator import Evaluator, LocalEvaluator, Progress
 from ..genome import FEEDBACK_OFF_BELOW, P_A1, P_A2, Network, decode, save_genome
 from .ga import GAState, GeneticAlgorithm
 
-HISTORY_FIELDS = ("generation", "best", "best_so_far", "mean", "median", "fraction_fallen",
+HISTORY_FIELDS = ("generation", "best", "best_so_far", "mean", "median", "best_walker", "fraction_fallen",
                   "feedback_off_walkers", "evaluations", "wall_seconds")
 RUN_FILES = ("config.toml", "run.json", "history.csv", "best.json", "checkpoint.npz")
 
@@ -49,7 +49,8 @@ class EvolutionResult:
 
 def generation_stats(generation: int, fitness: np.ndarray, fell: np.ndarray, params: np.ndarray,
                      best_so_far: float, evaluations: int, wall_seconds: float) -> dict[str, float]:
-    """One history row. Mean and median are over finite fitness values (-inf = diverged)."""
+    """One history row. Mean and median are over finite fitness values (-inf = diverged);
+    best_walker is the best fitness among the individuals that did not fall (nan if none)."""
     finite = fitness[np.isfinite(fitness)]
     walkers = ~fell
     fb_off = (np.abs(params[:, P_A1]) <= FEEDBACK_OFF_BELOW) & (np.abs(params[:, P_A2]) <= FEEDBACK_OFF_BELOW)
@@ -59,6 +60,7 @@ def generation_stats(generation: int, fitness: np.ndarray, fell: np.ndarray, par
         "best_so_far": float(best_so_far),
         "mean": float(finite.mean()) if finite.size else math.nan,
         "median": float(np.median(finite)) if finite.size else math.nan,
+        "best_walker": float(fitness[walkers].max()) if walkers.any() else math.nan,
         "fraction_fallen": float(fell.mean()),
         "feedback_off_walkers": int((walkers & fb_off).sum()),
         "evaluations": int(evaluations),
