@@ -54,3 +54,18 @@ def test_resume_after_kill_equals_uninterrupted(tmp_path):
     assert np.array_equal(np.array(best["genes"]), full.best_genes)
     leftovers = [p.name for p in run.iterdir() if p.name.endswith(".tmp")]
     assert not leftovers
+
+
+def test_reusing_evaluator_equals_evaluating_everything():
+    from cpgwalk.evaluator import LocalEvaluator, ReusingEvaluator
+    cfg = load_config(overrides={"evaluation.duration": 0.5})
+    rng = np.random.default_rng(11)
+    first = rng.random((6, 25))
+    second = np.vstack([first[[0, 0, 3]], rng.random((3, 25))])  # repeats of the last call and within the call
+    plain = LocalEvaluator(cfg)
+    reuse = ReusingEvaluator(LocalEvaluator(cfg))
+    for pop in (first, second):
+        a, b = plain.evaluate(pop), reuse.evaluate(pop)
+        for field in ("fitness", "fell", "t_end", "hip_y_max"):
+            assert np.array_equal(getattr(a, field), getattr(b, field))
+    assert reuse.simulated == 6 + 3

@@ -54,3 +54,39 @@ class LocalEvaluator:
             raise box["error"]  # type: ignore[misc]
         progress(params.shape[0], params.shape[0])
         return box["result"]  # type: ignore[return-value]
+
+
+class ReusingEvaluator:
+    """Wraps an evaluator: a genome identical to one of the previous call (or repeated within
+    this call) is not simulated again. Evaluations are deterministic, so the results are
+    exactly those of evaluating everything; in the GA the elite and the unmutated copies
+    repeat. Only the previous call's results are kept."""
+
+    def __init__(self, inner: Evaluator):
+        self.inner = inner
+        self._previous: dict[bytes, tuple[float, bool, float, float]] = {}
+        self.simulated = 0  # genomes actually simulated, over all calls
+
+    def evaluate(self, genes: np.ndarray, progress: Progress | None = None) -> EvaluationResult:
+        genes = np.ascontiguousarray(genes, dtype=np.float64)
+        keys = [row.tobytes() for row in genes]
+        fresh: dict[bytes, int] = {}
+        for i, key in enumerate(keys):
+            if key not in self._previous and key not in fresh:
+                fresh[key] = i
+        known = len(keys) - len(fresh)
+        results = dict(self._previous)
+        if fresh:
+            rows = np.array(list(fresh.values()))
+            inner_progress = None if progress is None else (lambda done, _total: progress(known + done, len(keys)))
+            res = self.inner.evaluate(genes[rows], inner_progress)
+            for j, key in enumerate(fresh):
+                results[key] = (float(res.fitness[j]), bool(res.fell[j]), float(res.t_end[j]),
+                                float(res.hip_y_max[j]))
+            self.simulated += len(fresh)
+        elif progress is not None:
+            progress(len(keys), len(keys))
+        table = np.array([results[key] for key in keys], dtype=np.float64).reshape(len(keys), 4)
+        self._previous = {key: results[key] for key in keys}
+        return EvaluationResult(table[:, 0].copy(), table[:, 1].astype(bool), table[:, 2].copy(),
+                                table[:, 3].copy())

@@ -25,7 +25,7 @@ import numpy as np
 from .. import __version__
 from ..config import Config, config_from_dict, config_to_dict, config_to_toml
 from ..errors import ConfigError, RunDirError
-from ..evaluator import Evaluator, LocalEvaluator, Progress
+from ..evaluator import Evaluator, LocalEvaluator, Progress, ReusingEvaluator
 from ..genome import FEEDBACK_OFF_BELOW, P_A1, P_A2, Network, decode, save_genome
 from .ga import GAState, GeneticAlgorithm
 
@@ -194,7 +194,7 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
                                                   "preset": config.preset}, indent=2) + "\n")
         state, history = None, []
     ga = GeneticAlgorithm(config.n_genes, config.ga, int(seed), state)
-    evaluator = evaluator or LocalEvaluator(config, threads)
+    evaluator = ReusingEvaluator(evaluator or LocalEvaluator(config, threads))
     evaluations = int(history[-1]["evaluations"]) if history else 0
     while not ga.stop():
         started = time.perf_counter()
