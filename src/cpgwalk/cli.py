@@ -59,6 +59,41 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--record-every", type=int, default=10, metavar="STEPS",
                      help="record every this many steps (default 10)")
 
+    plot = sub.add_parser("plot", help="the paper's evolution figure of one or more runs (PNG and PDF)",
+                          description="(a) best and mean fitness, (b) percentage fallen, per generation; "
+                                      "several runs: a line each and their mean and spread.")
+    plot.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
+    plot.add_argument("--out", metavar="STEM", help="output path without extension (default RUN_DIR/evolution)")
+
+    def add_subject(p: argparse.ArgumentParser) -> None:
+        p.add_argument("genome", nargs="?", metavar="GENOME", help="a genome file, e.g. RUN_DIR/best.json "
+                       "(its run's config.toml is used unless --preset/--config/--set are given)")
+        p.add_argument("--network", choices=("original-best", "paper-table"), help="a built-in network")
+        _add_config_options(p)
+
+    gait = sub.add_parser("gait", help="the best-gait figure (stick figures) and the time series figure")
+    add_subject(gait)
+    gait.add_argument("--interval", type=float, default=0.055, help="seconds between stick figures (0.055)")
+    gait.add_argument("--out", metavar="STEM", default="gait", help="output path without extension (gait)")
+
+    net = sub.add_parser("network", help="the network figure: the neurons as the body, and the matrix W")
+    add_subject(net)
+    net.add_argument("--out", metavar="STEM", default="network", help="output path without extension")
+
+    anim = sub.add_parser("animate", help="a real-time animation: .gif, .mp4 (ffmpeg) or a self-contained .html")
+    add_subject(anim)
+    anim.add_argument("--out", metavar="FILE", default="walk.gif", help="walk.gif | walk.mp4 | walk.html")
+
+    rep = sub.add_parser("report", help="an HTML page and a Markdown twin for a run directory")
+    rep.add_argument("run_dir", metavar="RUN_DIR")
+
+    slp = sub.add_parser("slopes", help="distance and falls against the ground slope (table and figure)")
+    add_subject(slp)
+    slp.add_argument("--from", dest="slope_from", type=float, default=-5.0, help="first slope (deg, -5)")
+    slp.add_argument("--to", dest="slope_to", type=float, default=5.0, help="last slope (deg, 5)")
+    slp.add_argument("--step", dest="slope_step", type=float, default=1.0, help="slope step (deg, 1)")
+    slp.add_argument("--out", metavar="STEM", default="slopes", help="figure path without extension")
+
     cfg = sub.add_parser("config", help="show the resolved configuration")
     cfg_sub = cfg.add_subparsers(dest="config_command", required=True, metavar="ACTION")
     show = cfg_sub.add_parser("show", help="print the fully resolved configuration as TOML")
@@ -228,6 +263,125 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _config_given(args: argparse.Namespace) -> bool:
+    return bool(args.preset or args.config or args.set or args.duration or args.dt or args.terrain)
+
+
+def resolve_subject(args: argparse.Namespace) -> tuple[Any, Config, str]:
+    """(Network or genes, configuration, label) from GENOME / --network and the config options."""
+    from . import networks
+    from .evolve.run import load_run_config
+    from .genome import load_genome
+    if args.genome and args.network:
+        raise ConfigError("give either GENOME or --network, not both")
+    if args.genome:
+        run_config = Path(args.genome).parent / "config.toml"
+        if not _config_given(args) and run_config.exists():
+            cfg = load_run_config(Path(args.genome).parent)
+        else:
+            cfg = resolve_config(args)
+        return load_genome(args.genome, cfg), cfg, args.genome
+    name = args.network or "original-best"
+    return networks.by_name(name), resolve_config(args), name
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from .evolve.run import read_history
+    from .viz import save_figure
+    from .viz.evolution import evolution_figure
+    runs = []
+    for d in args.run_dirs:
+        if not (Path(d) / "history.csv").exists():
+            raise ConfigError(f"{d} is not a run directory: no history.csv")
+        runs.append((Path(d).name, read_history(d)))
+    stem = Path(args.out) if args.out else Path(args.run_dirs[0]) / "evolution"
+    for path in save_figure(evolution_figure(runs), stem):
+        print(path)
+    return 0
+
+
+def cmd_gait(args: argparse.Namespace) -> int:
+    from .simulate import simulate
+    from .viz import save_figure
+    from .viz.gait import gait_figure, timeseries_figure
+    if not args.interval > 0:
+        raise ConfigError(f"--interval {args.interval} is invalid: must be > 0")
+    subject, cfg, _ = resolve_subject(args)
+    r = simulate(subject, cfg, record_every=10)
+    fig, drawn = gait_figure(r, cfg, args.interval)
+    paths = save_figure(fig, args.out) + save_figure(timeseries_figure(r), f"{args.out}-timeseries")
+    for path in paths:
+        print(path)
+    print(f"{len(drawn.stick_rows)} stick figures, {len(drawn.right_marks)} right and {len(drawn.left_marks)} "
+          "left touchdowns", file=sys.stderr)
+    return 0
+
+
+def cmd_network(args: argparse.Namespace) -> int:
+    from .genome import Network, decode
+    from .viz import save_figure
+    from .viz.network import network_figure
+    subject, cfg, _ = resolve_subject(args)
+    net = subject if isinstance(subject, Network) else Network.from_params(decode(subject, cfg)[0])
+    fig, _ = network_figure(net, cfg)
+    for path in save_figure(fig, args.out):
+        print(path)
+    return 0
+
+
+def cmd_animate(args: argparse.Namespace) -> int:
+    from .simulate import simulate
+    from .viz import require_matplotlib
+    from .viz.animate import write_animation
+    if not args.out.lower().endswith((".gif", ".mp4", ".html")):
+        raise ConfigError(f"--out {args.out!r} is invalid: the file must end in .gif, .mp4 or .html")
+    if args.out.lower().endswith((".gif", ".mp4")):
+        require_matplotlib()
+    subject, cfg, label = resolve_subject(args)
+    r = simulate(subject, cfg, record_every=100)
+    n = write_animation(r, cfg, args.out, title=f"{label} ({cfg.preset})")
+    print(args.out)
+    print(f"{n} frames at 25 frames per second of body time", file=sys.stderr)
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from .evolve.run import load_run_config, read_history
+    from .genome import Network, decode, load_genome
+    from .simulate import simulate
+    from .viz import require_matplotlib
+    from .viz.report import build_report
+    require_matplotlib()
+    run_dir = Path(args.run_dir)
+    if not (run_dir / "history.csv").exists() or not (run_dir / "best.json").exists():
+        raise ConfigError(f"{run_dir} is not a finished run directory: it needs history.csv and best.json")
+    cfg = load_run_config(run_dir)
+    genes = load_genome(run_dir / "best.json", cfg)
+    rollout = simulate(genes, cfg, record_every=10)
+    net = Network.from_params(decode(genes, cfg)[0])
+    html_path, md_path = build_report(run_dir, cfg, read_history(run_dir), genes, rollout, net)
+    print(html_path)
+    print(md_path)
+    return 0
+
+
+def cmd_slopes(args: argparse.Namespace) -> int:
+    from .stats import slope_sweep
+    from .viz import save_figure
+    from .viz.slopes import slopes_figure, slopes_table
+    if not args.slope_step > 0 or args.slope_to < args.slope_from:
+        raise ConfigError(f"--from {args.slope_from} --to {args.slope_to} --step {args.slope_step} is invalid: "
+                          "need step > 0 and from <= to")
+    subject, cfg, _ = resolve_subject(args)
+    count = int(math.floor((args.slope_to - args.slope_from) / args.slope_step + 1e-9)) + 1
+    slopes = [args.slope_from + k * args.slope_step for k in range(count)]
+    rows = slope_sweep(subject, cfg, slopes)
+    print(slopes_table(rows))
+    for path in save_figure(slopes_figure(rows), args.out):
+        print(path)
+    return 0
+
+
 def cmd_config(args: argparse.Namespace) -> int:
     sys.stdout.write(config_to_toml(resolve_config(args)))
     return 0
@@ -239,9 +393,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "evolve":
             return cmd_evolve(args)
-        if args.command == "simulate":
-            return cmd_simulate(args)
-        return cmd_config(args)
+        commands = {"simulate": cmd_simulate, "plot": cmd_plot, "gait": cmd_gait, "network": cmd_network,
+                    "animate": cmd_animate, "report": cmd_report, "slopes": cmd_slopes, "config": cmd_config}
+        return commands[args.command](args)
     except CpgwalkError as exc:
         print(f"cpgwalk: error: {exc}", file=sys.stderr)
         return 2

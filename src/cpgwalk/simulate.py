@@ -61,6 +61,12 @@ class Rollout:
         """distance / t_end (m/s)."""
         return self.distance / self.t_end if self.t_end > 0 else 0.0
 
+    def contact_onsets(self, side: str) -> np.ndarray:
+        """Indices of the recorded rows where foot `side` ('right'|'left') touches down (0 -> 1),
+        bounces included."""
+        c = self.data[f"contact_{side}"] > 0.5
+        return np.nonzero(c[1:] & ~c[:-1])[0] + 1
+
     def touchdowns(self, min_swing: float = 0.15) -> list[tuple[float, str]]:
         """(time, 'right'|'left') of each recorded touchdown that ends a swing: contact onset after
         the foot was airborne at least `min_swing` seconds (ground bounces are shorter)."""
@@ -68,9 +74,8 @@ class Rollout:
         t = self.data["t"]
         for side in ("right", "left"):
             c = self.data[f"contact_{side}"] > 0.5
-            onsets = np.nonzero(c[1:] & ~c[:-1])[0] + 1
             offsets = np.nonzero(~c[1:] & c[:-1])[0] + 1
-            for i in onsets:
+            for i in self.contact_onsets(side):
                 before = offsets[offsets < i]
                 if before.size and t[i] - t[before[-1]] >= min_swing:
                     out.append((float(t[i]), side))
