@@ -5,6 +5,7 @@ import json
 import math
 import shutil
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -202,3 +203,11 @@ def test_html_viewer_in_headless_chromium(walk, tmp_path):
         assert _not_blank(shot)
     finally:
         driver.quit()
+
+
+def test_core_does_not_import_plotting():
+    code = ("import sys, cpgwalk; from cpgwalk.evolve.run import evolve; import cpgwalk.cli; "
+            "cfg = cpgwalk.load_config(overrides={'evaluation.duration': 0.01}); "
+            "cpgwalk.simulate(cpgwalk.networks.original_best(), cfg); "
+            "bad = [m for m in ('matplotlib', 'PIL', 'selenium') if m in sys.modules]; assert not bad, bad")
+    subprocess.run([sys.executable, "-c", code], check=True)
