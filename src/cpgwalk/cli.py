@@ -94,6 +94,27 @@ def build_parser() -> argparse.ArgumentParser:
     slp.add_argument("--step", dest="slope_step", type=float, default=1.0, help="slope step (deg, 1)")
     slp.add_argument("--out", metavar="STEM", default="slopes", help="figure path without extension")
 
+    hw = sub.add_parser("hardware", help="run a network's CPG in real time on a servo-driven walker",
+                        description="Stream joint positions to a servo board over a serial port (pyserial: "
+                                    "device paths and URLs such as loop:// or socket://host:port).")
+    add_subject(hw)
+    hw.add_argument("--port", help="serial port or pyserial URL (not needed with --dry-run)")
+    hw.add_argument("--protocol", choices=("original", "maestro", "ssc32"), default="original",
+                    help="original: the paper's Basic Stamp board; maestro: Pololu compact; ssc32: Lynxmotion")
+    hw.add_argument("--calibration", metavar="FILE.toml", help="per-joint channel and pulse mapping "
+                    "(default: the original's mapping on channels 0-3)")
+    hw.add_argument("--rate", type=float, default=50.0, help="frames per second (50)")
+    hw.add_argument("--speed-scale", type=float, default=1.0,
+                    help="sim-to-real scaling of every unit output alike (the paper's linear scaling, 1.0)")
+    hw.add_argument("--feedback", choices=("on", "off"), default="on",
+                    help="on: feedback from the commanded pose (no sensors); off: open loop")
+    hw.add_argument("--ramp", type=float, default=1.0, help="seconds to move from neutral to the start pose (1)")
+    hw.add_argument("--baud", type=int, help="baud rate (default: the protocol's: 9600 original, 115200 others)")
+    hw.add_argument("--run-for", dest="run_for", type=float,
+                    help="seconds of gait to stream (default: until Ctrl-C); --duration is the evaluation's")
+    hw.add_argument("--dry-run", metavar="OUT.csv", help="write the exact frames with timestamps instead of sending")
+    hw.add_argument("--quiet", action="store_true", help="no live status line")
+
     cfg = sub.add_parser("config", help="show the resolved configuration")
     cfg_sub = cfg.add_subparsers(dest="config_command", required=True, metavar="ACTION")
     show = cfg_sub.add_parser("show", help="print the fully resolved configuration as TOML")
@@ -382,6 +403,53 @@ def cmd_slopes(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_hardware(args: argparse.Namespace) -> int:
+    from .genome import Network, decode
+    from .hardware.calibration import load_calibration, original_calibration
+    from .hardware.host import HostCpg
+    from .hardware.protocols import PROTOCOLS
+    from .hardware.stream import DryRunSink, SerialSink, stream
+    if not args.rate > 0 or args.rate > 1000:
+        raise ConfigError(f"--rate {args.rate} is invalid: must be in (0, 1000] Hz")
+    if not args.speed_scale > 0:
+        raise ConfigError(f"--speed-scale {args.speed_scale} is invalid: must be > 0")
+    if args.run_for is not None and not args.run_for > 0:
+        raise ConfigError(f"--run-for {args.run_for} is invalid: must be > 0 seconds")
+    if args.ramp < 0:
+        raise ConfigError(f"--ramp {args.ramp} is invalid: must be >= 0 seconds")
+    if not args.dry_run and not args.port:
+        raise ConfigError("--port is required (or --dry-run OUT.csv)")
+    subject, cfg, label = resolve_subject(args)
+    params = subject.to_params() if isinstance(subject, Network) else decode(subject, cfg)[0]
+    calibration = load_calibration(args.calibration) if args.calibration else original_calibration()
+    protocol = PROTOCOLS[args.protocol]
+    host = HostCpg(params, cfg, args.speed_scale, args.feedback == "on")
+    sink = DryRunSink(args.dry_run) if args.dry_run else SerialSink(args.port, args.baud or protocol.baudrate)
+
+    def status(stats, elapsed: float) -> None:
+        if not args.quiet:
+            print(f"\r{elapsed:8.2f} s  frames {stats.frames}  late {stats.late}  "
+                  f"worst {1000 * stats.worst_lateness:.2f} ms", end="", file=sys.stderr, flush=True)
+
+    try:
+        stats = stream(host, calibration, protocol, sink, args.rate, args.run_for, args.ramp, status)
+    finally:
+        sink.close()
+    if not args.quiet:
+        print(file=sys.stderr)
+    s = stats.summary(args.rate)
+    line = (f"{label}: {s['frames']} frames ({stats.gait_frames} of gait) to {sink.name} via {protocol.name}; "
+            f"late {s['late']}, worst lateness {s['worst_lateness_ms']:.2f} ms")
+    if "mean_rate" in s:
+        line += (f"; mean rate {s['mean_rate']:.2f} Hz, jitter p50/p95/p99/max {s['jitter_p50_ms']:.2f}/"
+                 f"{s['jitter_p95_ms']:.2f}/{s['jitter_p99_ms']:.2f}/{s['jitter_max_ms']:.2f} ms")
+    print(line)
+    if stats.error:
+        neutral = "sent" if stats.neutral_ok else "attempted, failed"
+        raise CpgwalkError(f"{stats.error} (neutral pose: {neutral})")
+    return 0
+
+
 def cmd_config(args: argparse.Namespace) -> int:
     sys.stdout.write(config_to_toml(resolve_config(args)))
     return 0
@@ -394,7 +462,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "evolve":
             return cmd_evolve(args)
         commands = {"simulate": cmd_simulate, "plot": cmd_plot, "gait": cmd_gait, "network": cmd_network,
-                    "animate": cmd_animate, "report": cmd_report, "slopes": cmd_slopes, "config": cmd_config}
+                    "animate": cmd_animate, "report": cmd_report, "slopes": cmd_slopes, "hardware": cmd_hardware,
+                    "config": cmd_config}
         return commands[args.command](args)
     except CpgwalkError as exc:
         print(f"cpgwalk: error: {exc}", file=sys.stderr)

@@ -1,0 +1,70 @@
+"""The CPG and the joint-speed integration alone, for driving a real walker (no body model).
+
+Feedback follows MODEL.md §4 with what the host knows: joint angles are the commanded ones
+(Link 1 taken upright, theta1 = 0) and a foot is in contact when the commanded pose puts it
+lowest (both feet within `contact_tolerance` metres of each other: both in contact).
+"""
+
+import math
+
+from numba import njit
+
+from .rollout import cpg_step, joint_update
+
+
+@njit(cache=True)
+def advance_joints(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, conn_to, conn_from, conn_w, n_conn,
+                   joints, limits, omega_dt, l1, l2, n_steps, speed_scale, use_feedback, knee_other,
+                   contact_tolerance):
+    """Advance the CPG and the four joints [hip_r, hip_l, knee_r, knee_l] (rad) by n_steps steps.
+
+    limits: [hip_lo, hip_hi, knee_lo, knee_hi]; speed_scale multiplies every unit output alike
+    (the paper's sim-to-real scaling). Returns False if the CPG state stopped being finite.
+    """
+    pi = math.pi
+    for _ in range(n_steps):
+        phi_r = joints[0] - pi
+        phi_l = joints[1] - pi
+        psi_r = phi_r - joints[2]
+        psi_l = phi_l - joints[3]
+        if use_feedback:
+            foot_r = -l1 * math.cos(phi_r) - l2 * math.cos(psi_r)
+            foot_l = -l1 * math.cos(phi_l) - l2 * math.cos(psi_l)
+            t_r = 1.0 if foot_r <= foot_l + contact_tolerance else 0.0
+            t_l = 1.0 if foot_l <= foot_r + contact_tolerance else 0.0
+            f_hip_r = a1 * (phi_l - phi_r + t_l)
+            f_hip_l = a1 * (phi_r - phi_l + t_r)
+            if knee_other:
+                f_knee_r = a2 * t_l * psi_l
+                f_knee_l = a2 * t_r * psi_r
+            else:
+                f_knee_r = a2 * t_l * psi_r
+                f_knee_l = a2 * t_r * psi_l
+        else:
+            f_hip_r = f_hip_l = f_knee_r = f_knee_l = 0.0
+        feedback[0] = f_hip_r
+        feedback[1] = -f_hip_r
+        feedback[2] = f_hip_l
+        feedback[3] = -f_hip_l
+        feedback[4] = f_knee_r
+        feedback[5] = -f_knee_r
+        feedback[6] = f_knee_l
+        feedback[7] = -f_knee_l
+        cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w, n_conn)
+        outputs = (y[0] - y[1], y[2] - y[3], y[4] - y[5], y[6] - y[7])
+        if not (abs(outputs[0]) + abs(outputs[1]) + abs(outputs[2]) + abs(outputs[3]) < 1e300):
+            return False
+        for j in range(4):
+            lo = limits[0] if j < 2 else limits[2]
+            hi = limits[1] if j < 2 else limits[3]
+            joints[j] = joint_update(joints[j], speed_scale * outputs[j], omega_dt, lo, hi)
+    return True
+
+
+@njit(cache=True)
+def warm_up(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w, n_conn, n_steps):
+    """The CPG alone, without feedback, for n_steps steps (MODEL.md §4's warm-up)."""
+    for i in range(8):
+        feedback[i] = 0.0
+    for _ in range(n_steps):
+        cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w, n_conn)

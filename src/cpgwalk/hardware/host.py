@@ -1,0 +1,70 @@
+"""The CPG of a network running on the host, advanced by wall-clock intervals (compiled core)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import Config
+from ..core.hostcpg import advance_joints, warm_up
+from ..errors import CpgwalkError
+from ..genome import P_A1, P_A2, P_BETA, P_TAU, P_TAU_PRIME, P_U0, connections
+from ..model import steps
+
+
+class HostCpg:
+    """CPG + joint speeds of one network (parameter vector of `cpgwalk.genome.PARAM_NAMES`)."""
+
+    CONTACT_TOLERANCE = 0.005  # m: feet this close in height both count as on the ground
+
+    def __init__(self, params: np.ndarray, cfg: Config, speed_scale: float = 1.0, feedback: bool = True):
+        self.cfg = cfg
+        p = np.asarray(params, dtype=np.float64)
+        self.p = p
+        self.speed_scale = float(speed_scale)
+        self.feedback = bool(feedback)
+        self.conn = connections(p[None, :], cfg)
+        dt = cfg.evaluation.dt
+        ratio = np.where(np.arange(8) < 4, 1.0, cfg.cpg.knee_tau_ratio)
+        self.dt_tau = dt / (p[P_TAU] * ratio)
+        self.dt_tau_p = dt / (p[P_TAU_PRIME] * ratio)
+        self.u = np.array(cfg.cpg.u_initial, dtype=np.float64)
+        self.v = np.zeros(8)
+        self.y = np.maximum(self.u, 0.0)
+        self.act = np.zeros(8)
+        self.fb = np.zeros(8)
+        b = cfg.body
+        self.limits = np.array([*b.hip_range, *b.knee_range])
+        st = cfg.start
+        self.joints = np.array([st.hip_angle, st.hip_angle, st.knee_angle, st.knee_angle])
+        self.t = 0.0
+        # the CPG settles alone first, as in every evaluation (MODEL.md §4)
+        warm_up(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA], p[P_U0],
+                self.conn[0][0], self.conn[1][0], self.conn[2][0], int(self.conn[3][0]), steps(cfg.cpg.warmup, dt))
+        self.advance(0.0)  # compile before any deadline: the first frame must not wait for the JIT
+
+    def initial_pose(self) -> np.ndarray:
+        return self.joints.copy()
+
+    def advance(self, seconds: float) -> np.ndarray:
+        """Integrate `seconds` of CPG time (whole steps of evaluation.dt); returns the joint angles."""
+        n = steps(seconds, self.cfg.evaluation.dt)
+        p, b = self.p, self.cfg.body
+        ok = advance_joints(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA],
+                            p[P_U0], p[P_A1], p[P_A2], self.conn[0][0], self.conn[1][0], self.conn[2][0],
+                            int(self.conn[3][0]), self.joints, self.limits, b.omega_max * self.cfg.evaluation.dt,
+                            b.l1, b.l2, n, self.speed_scale, self.feedback, self.cfg.cpg.knee_feedback == "other",
+                            self.CONTACT_TOLERANCE)
+        if not ok:
+            raise CpgwalkError("the CPG state is no longer finite: this network diverges")
+        self.t += n * self.cfg.evaluation.dt
+        return self.joints.copy()
+
+
+def joint_trajectory(params: np.ndarray, cfg: Config, duration: float, rate: float, speed_scale: float = 1.0,
+                     feedback: bool = True) -> np.ndarray:
+    """Joint angles (frames, 4) the host sends at `rate` Hz for `duration` s (frame 0: the initial pose)."""
+    host = HostCpg(params, cfg, speed_scale, feedback)
+    frames = [host.initial_pose()]
+    for _ in range(int(round(duration * rate))):
+        frames.append(host.advance(1.0 / rate))
+    return np.array(frames)
