@@ -113,7 +113,7 @@ def test_end_to_end_over_a_pty_equals_the_simulated_joints(capsys):
     rate, run_for, ramp = 50.0, 1.0, 0.2
     try:
         assert main(["hardware", "--preset", "original", "--network", "original-best", "--port", os.ttyname(slave),
-                     "--protocol", "maestro", "--rate", "50", "--run-for", str(run_for), "--ramp", str(ramp),
+                     "--protocol", "maestro", "--rate", "50", "--duration", str(run_for), "--ramp", str(ramp),
                      "--quiet"]) == 0
         time.sleep(0.3)
     finally:
@@ -135,7 +135,7 @@ def test_end_to_end_over_a_pty_equals_the_simulated_joints(capsys):
 
 def test_pacing_50_hz_for_2_s_without_drift(tmp_path):
     out = tmp_path / "frames.csv"
-    assert main(["hardware", "--preset", "original", "--dry-run", str(out), "--run-for", "2", "--ramp", "0",
+    assert main(["hardware", "--preset", "original", "--dry-run", str(out), "--duration", "2", "--ramp", "0",
                  "--quiet"]) == 0
     rows = list(csv.DictReader(open(out)))
     gait = [r for r in rows if r["phase"] == "gait"]
@@ -156,7 +156,7 @@ def test_port_closing_mid_run_is_a_clean_error(capsys):
     board.start()
     try:
         code = main(["hardware", "--preset", "original", "--port", os.ttyname(slave), "--protocol", "maestro",
-                     "--run-for", "5", "--ramp", "0.1", "--quiet"])
+                     "--duration", "5", "--ramp", "0.1", "--quiet"])
     finally:
         board.stop = True
         board.join(2)
@@ -168,16 +168,16 @@ def test_port_closing_mid_run_is_a_clean_error(capsys):
 
 
 def test_unopenable_port_and_bad_options(capsys):
-    assert main(["hardware", "--port", "/dev/no-such-port", "--run-for", "1"]) == 2
+    assert main(["hardware", "--port", "/dev/no-such-port", "--duration", "1"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("cpgwalk: error: cannot open port") and err.count("\n") == 0
-    assert main(["hardware", "--run-for", "1"]) == 2
+    assert main(["hardware", "--duration", "1"]) == 2
     assert "--port is required" in capsys.readouterr().err
     assert main(["hardware", "--port", "loop://", "--rate", "0"]) == 2
     assert "--rate" in capsys.readouterr().err
 
 
 def test_pyserial_urls_work_as_ports(capsys):
-    assert main(["hardware", "--preset", "original", "--port", "loop://", "--protocol", "ssc32", "--run-for", "0.2",
+    assert main(["hardware", "--preset", "original", "--port", "loop://", "--protocol", "ssc32", "--duration", "0.2",
                  "--ramp", "0", "--quiet"]) == 0
     assert "to loop:// via ssc32" in capsys.readouterr().out

@@ -20,13 +20,14 @@ DESCRIPTION = ("Evolve Matsuoka CPG controllers for a five-link planar biped "
                "(Baydin, 'Evolution of central pattern generators ...').")
 
 
-def _add_config_options(p: argparse.ArgumentParser) -> None:
+def _add_config_options(p: argparse.ArgumentParser, duration: bool = True) -> None:
     p.add_argument("--preset", choices=PRESETS, default=None,
                    help="model preset: paper (multibody, default) or original (the original implementation)")
     p.add_argument("--config", metavar="FILE.toml", help="TOML file overriding any value (sections as MODEL.md)")
     p.add_argument("--set", metavar="SECTION.KEY=VALUE", action="append", default=[],
                    help="override one value, e.g. --set ground.mu=0.8 (repeatable)")
-    p.add_argument("--duration", type=float, help="evaluation length in seconds (evaluation.duration)")
+    if duration:
+        p.add_argument("--duration", type=float, help="evaluation length in seconds (evaluation.duration)")
     p.add_argument("--dt", type=float, help="time step in seconds (evaluation.dt)")
     p.add_argument("--terrain", metavar="flat|slope:DEG|FILE.toml",
                    help="ground profile: flat, slope:DEG, or a TOML file with a [terrain] table")
@@ -65,11 +66,11 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
     plot.add_argument("--out", metavar="STEM", help="output path without extension (default RUN_DIR/evolution)")
 
-    def add_subject(p: argparse.ArgumentParser) -> None:
+    def add_subject(p: argparse.ArgumentParser, duration: bool = True) -> None:
         p.add_argument("genome", nargs="?", metavar="GENOME", help="a genome file, e.g. RUN_DIR/best.json "
                        "(its run's config.toml is used unless --preset/--config/--set are given)")
         p.add_argument("--network", choices=("original-best", "paper-table"), help="a built-in network")
-        _add_config_options(p)
+        _add_config_options(p, duration)
 
     gait = sub.add_parser("gait", help="the best-gait figure (stick figures) and the time series figure")
     add_subject(gait)
@@ -97,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     hw = sub.add_parser("hardware", help="run a network's CPG in real time on a servo-driven walker",
                         description="Stream joint positions to a servo board over a serial port (pyserial: "
                                     "device paths and URLs such as loop:// or socket://host:port).")
-    add_subject(hw)
+    add_subject(hw, duration=False)
     hw.add_argument("--port", help="serial port or pyserial URL (not needed with --dry-run)")
     hw.add_argument("--protocol", choices=("original", "maestro", "ssc32"), default="original",
                     help="original: the paper's Basic Stamp board; maestro: Pololu compact; ssc32: Lynxmotion")
@@ -110,8 +111,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="on: feedback from the commanded pose (no sensors); off: open loop")
     hw.add_argument("--ramp", type=float, default=1.0, help="seconds to move from neutral to the start pose (1)")
     hw.add_argument("--baud", type=int, help="baud rate (default: the protocol's: 9600 original, 115200 others)")
-    hw.add_argument("--run-for", dest="run_for", type=float,
-                    help="seconds of gait to stream (default: until Ctrl-C); --duration is the evaluation's")
+    hw.add_argument("--duration", dest="run_for", type=float,
+                    help="seconds of gait to stream (default: until Ctrl-C)")
     hw.add_argument("--dry-run", metavar="OUT.csv", help="write the exact frames with timestamps instead of sending")
     hw.add_argument("--quiet", action="store_true", help="no live status line")
 
@@ -285,7 +286,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def _config_given(args: argparse.Namespace) -> bool:
-    return bool(args.preset or args.config or args.set or args.duration or args.dt or args.terrain)
+    return bool(args.preset or args.config or args.set or getattr(args, "duration", None) or args.dt
+                or args.terrain)
 
 
 def resolve_subject(args: argparse.Namespace) -> tuple[Any, Config, str]:
@@ -414,7 +416,7 @@ def cmd_hardware(args: argparse.Namespace) -> int:
     if not args.speed_scale > 0:
         raise ConfigError(f"--speed-scale {args.speed_scale} is invalid: must be > 0")
     if args.run_for is not None and not args.run_for > 0:
-        raise ConfigError(f"--run-for {args.run_for} is invalid: must be > 0 seconds")
+        raise ConfigError(f"--duration {args.run_for} is invalid: must be > 0 seconds")
     if args.ramp < 0:
         raise ConfigError(f"--ramp {args.ramp} is invalid: must be >= 0 seconds")
     if not args.dry_run and not args.port:
