@@ -158,6 +158,9 @@ def prepare_run_dir(out_dir: str | Path, resume: bool, force: bool) -> Path:
     """Check and, for a new run, create the run directory; never overwrite silently."""
     out = check_run_dir(out_dir, resume, force)
     if resume:
+        # temp files of a writer killed mid-write (the files they were to replace are intact)
+        for stale in out.glob(".*.tmp"):
+            stale.unlink()
         return out
     if out.exists() and any(out.iterdir()):
         shutil.rmtree(out)
@@ -206,9 +209,9 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
         row = generation_stats(generation, result.fitness, result.fell, decode(population, config),
                                ga.state.best_fitness, evaluations, time.perf_counter() - started)
         history.append(row)
-        save_genome(out / "best.json.tmp", ga.state.best_genes, config,
-                    {"fitness": ga.state.best_fitness, "seed": int(seed), "generation": generation})
-        os.replace(out / "best.json.tmp", out / "best.json")
+        best_extra = {"fitness": ga.state.best_fitness, "seed": int(seed), "generation": generation}
+        _atomic_write(out / "best.json",
+                      lambda p, extra=best_extra: save_genome(p, ga.state.best_genes, config, extra))
         _write_history(out, history)
         _save_checkpoint(out, ga.state, history, int(seed), population, result.fitness)
         if on_generation is not None:
