@@ -6,6 +6,7 @@ import sys
 import time
 
 import numpy as np
+import pytest
 
 from cpgwalk import load_config
 from cpgwalk.evolve.run import evolve, read_history
@@ -18,8 +19,9 @@ def _strip(history):
     return json.dumps([{k: float(v) for k, v in row.items() if k != "wall_seconds"} for row in history])
 
 
-def test_same_seed_same_history_with_one_and_two_threads(tmp_path):
-    cfg = load_config(overrides=TINY)
+@pytest.mark.parametrize("optimizer", ["ga", "cmaes"])
+def test_same_seed_same_history_with_one_and_two_threads(tmp_path, optimizer):
+    cfg = load_config(overrides={**TINY, "ga.optimizer": optimizer})
     a = evolve(cfg, seed=7, out_dir=tmp_path / "a", threads=1)
     b = evolve(cfg, seed=7, out_dir=tmp_path / "b", threads=2)
     c = evolve(cfg, seed=8, out_dir=tmp_path / "c", threads=2)
@@ -28,8 +30,9 @@ def test_same_seed_same_history_with_one_and_two_threads(tmp_path):
     assert _strip(a.history) != _strip(c.history)
 
 
-def test_resume_after_kill_equals_uninterrupted(tmp_path):
-    overrides = {"ga.population": 24, "ga.generations": 6, "evaluation.duration": 1.5}
+@pytest.mark.parametrize("optimizer", ["ga", "cmaes"])
+def test_resume_after_kill_equals_uninterrupted(tmp_path, optimizer):
+    overrides = {"ga.population": 24, "ga.generations": 6, "evaluation.duration": 1.5, "ga.optimizer": optimizer}
     cfg = load_config(overrides=overrides)
     full = evolve(cfg, seed=3, out_dir=tmp_path / "full")
     run = tmp_path / "killed"

@@ -66,3 +66,25 @@ def test_elitism_keeps_the_best_in_slot_zero():
     fit = pop.sum(axis=1)
     ga.tell(fit)
     assert np.array_equal(ga.ask()[0], pop[fit.argmax()])
+
+
+def test_cmaes_converges_on_a_toy_problem_within_bounds():
+    from cpgwalk.evolve.cmaes import CmaEs
+    target = np.linspace(0.05, 0.95, 10)
+    es = CmaEs(10, Ga(population=20, generations=120, optimizer="cmaes", cmaes_sigma=0.3), seed=2)
+    best = []
+    while not es.stop():
+        pop = es.ask()
+        assert pop.min() >= 0 and pop.max() <= 1
+        es.tell(-((pop - target) ** 2).sum(axis=1))
+        best.append(es.best_fitness)
+    assert all(b2 >= b1 for b1, b2 in zip(best, best[1:], strict=False))
+    assert best[-1] > -1e-6
+
+
+def test_cmaes_worst_score_for_non_finite_fitness():
+    from cpgwalk.evolve.cmaes import CmaEs
+    es = CmaEs(5, Ga(population=8, generations=3, optimizer="cmaes"), seed=0)
+    pop = es.ask()
+    es.tell(np.array([-np.inf, np.nan, 1.0, 2.0, 0.0, 0.5, -1.0, 0.1]))
+    assert es.best_fitness == 2.0 and np.array_equal(es.best_genes, pop[3])

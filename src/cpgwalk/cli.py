@@ -44,6 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0, help="random seed (default 0); a seed reproduces a run exactly")
     ev.add_argument("--population", type=int, help="individuals per generation (ga.population, default 200)")
     ev.add_argument("--generations", type=int, help="generations (ga.generations, default 30)")
+    ev.add_argument("--optimizer", choices=("ga", "cmaes"), help="ga (MODEL.md §7, default) or cmaes (pycma)")
     ev.add_argument("--threads", type=int, help="evaluation threads (default: all cores)")
     ev.add_argument("--out", metavar="DIR", help="run directory (default runs/PRESET-seedSEED)")
     ev.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
@@ -174,6 +175,8 @@ def cmd_evolve(args: argparse.Namespace) -> int:
         extra["ga.population"] = args.population
     if args.generations is not None:
         extra["ga.generations"] = args.generations
+    if args.optimizer is not None:
+        extra["ga.optimizer"] = args.optimizer
     from .simulate import max_threads
     if args.threads is not None and not 1 <= args.threads <= max_threads():
         raise ConfigError(f"--threads {args.threads} is invalid: must be in 1..{max_threads()}")

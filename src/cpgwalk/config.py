@@ -139,8 +139,12 @@ class Evaluation:
 
 @dataclass(frozen=True)
 class Ga:
-    """MODEL.md §7: the genetic algorithm (fitness is maximised)."""
+    """MODEL.md §7: the genetic algorithm (fitness is maximised); also the choice of optimizer."""
 
+    optimizer: str = _spec("ga", "ga (MODEL.md §7) or cmaes (pycma, same genome, bounds [0, 1])", "", "choice",
+                           ("ga", "cmaes"))
+    cmaes_sigma: float = _spec(0.25, "CMA-ES initial step size (genes in [0, 1]); its population is ga.population",
+                               "", "positive")
     population: int = _spec(200, "individuals per generation", "", "popsize")
     generations: int = _spec(30, "generations", "", "posint")
     crossover: float = _spec(0.8, "crossover probability p_c", "", "unit")

@@ -116,3 +116,30 @@ class GeneticAlgorithm:
     def stop(self) -> dict[str, bool]:
         """Reasons to stop (empty dict: keep going)."""
         return {"generations": True} if self.state.generation >= self.settings.generations else {}
+
+    # --- the optimizer protocol shared with CmaEs (see cpgwalk.evolve.optimizers) ---
+    name = "ga"
+
+    @property
+    def generation(self) -> int:
+        return self.state.generation
+
+    @property
+    def best_genes(self) -> np.ndarray:
+        return self.state.best_genes
+
+    @property
+    def best_fitness(self) -> float:
+        return self.state.best_fitness
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """Everything to continue the run, as arrays for a checkpoint."""
+        st = self.state
+        return {"generation": np.array(st.generation), "population": st.population, "best_genes": st.best_genes,
+                "best_fitness": np.array(st.best_fitness), "rng_state": np.array(st.rng_state)}
+
+    @classmethod
+    def from_state_arrays(cls, n_genes: int, settings: Ga, seed: int, z) -> GeneticAlgorithm:
+        state = GAState(int(z["generation"]), np.array(z["population"]), np.array(z["best_genes"]),
+                        float(z["best_fitness"]), str(z["rng_state"]))
+        return cls(n_genes, settings, seed, state)

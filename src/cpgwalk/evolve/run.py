@@ -27,7 +27,7 @@ from ..config import Config, config_from_dict, config_to_dict, config_to_toml
 from ..errors import ConfigError, RunDirError
 from ..evaluator import Evaluator, LocalEvaluator, Progress, ReusingEvaluator
 from ..genome import FEEDBACK_OFF_BELOW, P_A1, P_A2, Network, decode, save_genome
-from .ga import GAState, GeneticAlgorithm
+from .ga import GeneticAlgorithm
 
 HISTORY_FIELDS = ("generation", "best", "best_so_far", "mean", "median", "best_walker", "fraction_fallen",
                   "feedback_off_walkers", "evaluations", "wall_seconds")
@@ -86,27 +86,43 @@ def _write_text(path: Path, text: str) -> None:
     _atomic_write(path, lambda p: p.write_text(text))
 
 
-def _save_checkpoint(out: Path, state: GAState, history: list[dict[str, float]], seed: int,
+def make_optimizer(config: Config, seed: int, arrays=None):
+    """The configured optimizer (ga.optimizer), new or restored from checkpoint arrays."""
+    if config.ga.optimizer == "cmaes":
+        from .cmaes import CmaEs
+        cls = CmaEs
+    else:
+        cls = GeneticAlgorithm
+    if arrays is None:
+        return cls(config.n_genes, config.ga, seed)
+    return cls.from_state_arrays(config.n_genes, config.ga, seed, arrays)
+
+
+def _save_checkpoint(out: Path, optimizer, history: list[dict[str, float]], seed: int,
                      evaluated: np.ndarray, fitness: np.ndarray) -> None:
+    arrays = {f"opt_{k}": v for k, v in optimizer.state_arrays().items()}
+
     def write(p: Path) -> None:
         with open(p, "wb") as fh:
-            np.savez(fh, generation=state.generation, population=state.population, best_genes=state.best_genes,
-                     best_fitness=state.best_fitness, rng_state=np.array(state.rng_state),
-                     history=np.array(json.dumps(history)), seed=seed, evaluated_population=evaluated,
-                     evaluated_fitness=fitness, version=np.array(__version__))
+            np.savez(fh, optimizer=np.array(optimizer.name), history=np.array(json.dumps(history)), seed=seed,
+                     evaluated_population=evaluated, evaluated_fitness=fitness, version=np.array(__version__),
+                     **arrays)
     _atomic_write(out / "checkpoint.npz", write)
 
 
-def _load_checkpoint(out: Path) -> tuple[GAState, list[dict[str, float]], int]:
+def _load_checkpoint(out: Path, config: Config):
     try:
         with np.load(out / "checkpoint.npz", allow_pickle=False) as z:
-            state = GAState(int(z["generation"]), z["population"].copy(), z["best_genes"].copy(),
-                            float(z["best_fitness"]), str(z["rng_state"]))
-            history = json.loads(str(z["history"]))
+            name = str(z["optimizer"])
             seed = int(z["seed"])
+            history = json.loads(str(z["history"]))
+            arrays = {k[4:]: z[k].copy() for k in z.files if k.startswith("opt_")}
     except (OSError, KeyError, ValueError) as exc:
         raise RunDirError(f"checkpoint {out / 'checkpoint.npz'} cannot be read: {exc}") from None
-    return state, history, seed
+    if name != config.ga.optimizer:
+        raise RunDirError(f"checkpoint {out / 'checkpoint.npz'} is of optimizer {name!r} but the run's "
+                          f"configuration says {config.ga.optimizer!r}")
+    return make_optimizer(config, seed, arrays), history, seed
 
 
 def _write_history(out: Path, history: list[dict[str, float]]) -> None:
@@ -172,7 +188,7 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
            force: bool = False, threads: int | None = None, evaluator: Evaluator | None = None,
            progress: Progress | None = None,
            on_generation: Callable[[dict[str, float]], None] | None = None) -> EvolutionResult:
-    """Evolve CPG networks with the GA of MODEL.md §7 (fitness maximised).
+    """Evolve CPG networks with the GA of MODEL.md §7 or CMA-ES (ga.optimizer); fitness maximised.
 
     config: the configuration (None with resume: use the run's stored one).
     progress(done, total) is called during each generation; on_generation(row) after it.
@@ -185,7 +201,7 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
             raise ConfigError(f"--resume continues {out} with its stored configuration; the configuration "
                               "given differs (drop --preset/--config/--set or start a new run)")
         config = stored
-        state, history, seed = _load_checkpoint(out)
+        optimizer, history, seed = _load_checkpoint(out, config)
     else:
         if config is None:
             raise ConfigError("evolve needs a configuration (or resume=True)")
@@ -195,27 +211,28 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
         _write_text(out / "config.toml", config_to_toml(config))
         _write_text(out / "run.json", json.dumps({"seed": int(seed), "cpgwalk_version": __version__,
                                                   "preset": config.preset}, indent=2) + "\n")
-        state, history = None, []
-    ga = GeneticAlgorithm(config.n_genes, config.ga, int(seed), state)
+        history = []
+        optimizer = make_optimizer(config, int(seed))
     evaluator = ReusingEvaluator(evaluator or LocalEvaluator(config, threads))
     evaluations = int(history[-1]["evaluations"]) if history else 0
-    while not ga.stop():
+    while not optimizer.stop():
         started = time.perf_counter()
-        population = ga.ask()
+        population = optimizer.ask()
         result = evaluator.evaluate(population, progress)
-        generation = ga.state.generation
-        ga.tell(result.fitness)
+        generation = optimizer.generation
+        optimizer.tell(result.fitness)
         evaluations += population.shape[0]
         row = generation_stats(generation, result.fitness, result.fell, decode(population, config),
-                               ga.state.best_fitness, evaluations, time.perf_counter() - started)
+                               optimizer.best_fitness, evaluations, time.perf_counter() - started)
         history.append(row)
-        best_extra = {"fitness": ga.state.best_fitness, "seed": int(seed), "generation": generation}
+        best_extra = {"fitness": optimizer.best_fitness, "seed": int(seed), "generation": generation,
+                      "optimizer": optimizer.name}
         _atomic_write(out / "best.json",
-                      lambda p, extra=best_extra: save_genome(p, ga.state.best_genes, config, extra))
+                      lambda p, extra=best_extra: save_genome(p, optimizer.best_genes, config, extra))
         _write_history(out, history)
-        _save_checkpoint(out, ga.state, history, int(seed), population, result.fitness)
+        _save_checkpoint(out, optimizer, history, int(seed), population, result.fitness)
         if on_generation is not None:
             on_generation(row)
-    best = Network.from_params(decode(ga.state.best_genes, config)[0])
-    return EvolutionResult(out, history, ga.state.best_genes.copy(), ga.state.best_fitness, best, int(seed),
-                           ga.stop())
+    best = Network.from_params(decode(optimizer.best_genes, config)[0])
+    return EvolutionResult(out, history, optimizer.best_genes.copy(), optimizer.best_fitness, best, int(seed),
+                           optimizer.stop())
