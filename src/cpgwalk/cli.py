@@ -46,6 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--generations", type=int, help="generations (ga.generations, default 30)")
     ev.add_argument("--optimizer", choices=("ga", "cmaes"), help="ga (MODEL.md §7, default) or cmaes (pycma)")
     ev.add_argument("--threads", type=int, help="evaluation threads (default: all cores)")
+    ev.add_argument("--backend", choices=("local", "ray"), default="local",
+                    help="local: this machine's threads (default); ray: Ray tasks on a cluster")
+    ev.add_argument("--address", help="Ray cluster: auto or ray://host:port (default: start a local Ray)")
     ev.add_argument("--out", metavar="DIR", help="run directory (default runs/PRESET-seedSEED)")
     ev.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
     ev.add_argument("--force", action="store_true", help="overwrite an existing run directory")
@@ -116,6 +119,13 @@ def build_parser() -> argparse.ArgumentParser:
                     help="seconds of gait to stream (default: until Ctrl-C)")
     hw.add_argument("--dry-run", metavar="OUT.csv", help="write the exact frames with timestamps instead of sending")
     hw.add_argument("--quiet", action="store_true", help="no live status line")
+
+    sw = sub.add_parser("sweep", help="many independent runs from a sweep file, as Ray tasks (resumable)",
+                        description="Seeds x presets x grid values, each run in its own directory; finished "
+                                    "runs are skipped, interrupted ones resumed. See cpgwalk.sweep for the file.")
+    sw.add_argument("sweep_file", metavar="SWEEP.toml")
+    sw.add_argument("--address", help="Ray cluster: auto or ray://host:port (default: start a local Ray)")
+    sw.add_argument("--quiet", action="store_true", help="no progress display")
 
     cfg = sub.add_parser("config", help="show the resolved configuration")
     cfg_sub = cfg.add_subparsers(dest="config_command", required=True, metavar="ACTION")
@@ -192,14 +202,26 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     else:
         cfg = resolve_config(args, extra)
         total_gens = cfg.ga.generations
-    if args.quiet:
-        result = evolve(cfg, args.seed, out, resume=args.resume, force=args.force, threads=args.threads)
-        print(result.out_dir)
-        return 0
-    return _evolve_live(cfg, args, out, start_gen, total_gens)
+    evaluator = None
+    if args.backend == "ray":
+        from .ray_backend import RayEvaluator
+        evaluator = RayEvaluator(cfg or load_run_config(out), args.address)
+    elif args.address:
+        raise ConfigError("--address goes with --backend ray")
+    try:
+        if args.quiet:
+            result = evolve(cfg, args.seed, out, resume=args.resume, force=args.force, threads=args.threads,
+                            evaluator=evaluator)
+            print(result.out_dir)
+            return 0
+        return _evolve_live(cfg, args, out, start_gen, total_gens, evaluator)
+    finally:
+        if evaluator is not None:
+            evaluator.close()
 
 
-def _evolve_live(cfg: Config | None, args: argparse.Namespace, out: Path, start_gen: int, total_gens: int) -> int:
+def _evolve_live(cfg: Config | None, args: argparse.Namespace, out: Path, start_gen: int, total_gens: int,
+                 evaluator=None) -> int:
     from rich.console import Console
     from rich.progress import (
         BarColumn,
@@ -234,7 +256,7 @@ def _evolve_live(cfg: Config | None, args: argparse.Namespace, out: Path, start_
                        fallen=f"{row['fraction_fallen']:.0%}")
 
         result = evolve(cfg, args.seed, out, resume=args.resume, force=args.force, threads=args.threads,
-                        progress=progress, on_generation=on_generation)
+                        evaluator=evaluator, progress=progress, on_generation=on_generation)
     table = Table(title=f"cpgwalk evolve — {result.out_dir}")
     for name in ("gen", "best", "best so far", "mean", "median", "best walker", "fallen", "walkers w/o feedback",
                  "s"):
@@ -455,6 +477,28 @@ def cmd_hardware(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import load_sweep, sweep
+    runs, _ = load_sweep(args.sweep_file)  # every configuration checked before anything starts
+    if args.quiet:
+        summary = sweep(args.sweep_file, args.address)
+    else:
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+        columns = (TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("runs {task.description}"),
+                   TimeElapsedColumn())
+        with Progress(*columns, console=Console(stderr=True)) as bar:
+            task = bar.add_task("", total=len(runs))
+
+            def update(done: int, total: int, latest: str | None) -> None:
+                bar.update(task, completed=done, description=f"(last: {latest})" if latest else "")
+            summary = sweep(args.sweep_file, args.address, update)
+    print(f"{summary['runs']} runs: {summary['ran']} ran, {summary['skipped']} skipped (already finished)")
+    for name, fitness in sorted(summary["best"].items()):
+        print(f"  {name}: best {fitness:.4f} m")
+    return 0
+
+
 def cmd_config(args: argparse.Namespace) -> int:
     sys.stdout.write(config_to_toml(resolve_config(args)))
     return 0
@@ -468,6 +512,7 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_evolve(args)
         commands = {"simulate": cmd_simulate, "plot": cmd_plot, "gait": cmd_gait, "network": cmd_network,
                     "animate": cmd_animate, "report": cmd_report, "slopes": cmd_slopes, "hardware": cmd_hardware,
+                    "sweep": cmd_sweep,
                     "config": cmd_config}
         return commands[args.command](args)
     except CpgwalkError as exc:

@@ -129,11 +129,23 @@ def max_threads() -> int:
     return int(numba.config.NUMBA_NUM_THREADS)
 
 
-def evaluate(genes: Any, config: Config, threads: int | None = None) -> EvaluationResult:
+def evaluate(genes: Any, config: Config, threads: int | None = None, backend: str = "local",
+             address: str | None = None) -> EvaluationResult:
     """Evaluate a population of genomes (N, n_genes) in parallel; fitness is maximised.
 
-    The results do not depend on `threads` (each individual is simulated alone).
+    backend: "local" (this machine's threads) or "ray" (tasks on a Ray cluster at `address`,
+    or a local Ray started for the call). The results depend neither on `threads` nor on the
+    backend (each individual is simulated alone, deterministically).
     """
+    if backend == "ray":
+        from .ray_backend import RayEvaluator
+        evaluator = RayEvaluator(config, address)
+        try:
+            return evaluator.evaluate(np.asarray(genes, dtype=np.float64))
+        finally:
+            evaluator.close()
+    if backend != "local":
+        raise ConfigError(f"backend = {backend!r} is invalid: allowed: local, ray")
     params = decode(genes, config)
     return evaluate_params(params, config, threads)
 
