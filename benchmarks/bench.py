@@ -25,14 +25,18 @@ from cpgwalk.simulate import evaluate_params, max_threads
 WALKER = Path(__file__).with_name("paper-walker.json")  # cpgwalk evolve --seed 1 --generations 8 (10 s walker)
 
 
-def walkers(cfg, n, seed=0):
+def walker_genes(cfg, n, seed=0):
+    """n genomes near a walker: the shipped paper walker or the stored network, perturbed slightly."""
     if cfg.preset == "paper":
         base = load_genome(WALKER, cfg)
     else:
         base = encode_network(networks.original_best(), cfg)
     rng = np.random.default_rng(seed)
-    genes = np.clip(base + rng.normal(0, 0.002, (n, base.size)) * (base > 0) * (base < 1), 0, 1)
-    return decode(genes, cfg)
+    return np.clip(base + rng.normal(0, 0.002, (n, base.size)) * (base > 0) * (base < 1), 0, 1)
+
+
+def walkers(cfg, n, seed=0):
+    return decode(walker_genes(cfg, n, seed), cfg)
 
 
 def measure(cfg, params, threads):

@@ -46,8 +46,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--generations", type=int, help="generations (ga.generations, default 30)")
     ev.add_argument("--optimizer", choices=("ga", "cmaes"), help="ga (MODEL.md §7, default) or cmaes (pycma)")
     ev.add_argument("--threads", type=int, help="evaluation threads (default: all cores)")
-    ev.add_argument("--backend", choices=("local", "ray"), default="local",
-                    help="local: this machine's threads (default); ray: Ray tasks on a cluster")
+    ev.add_argument("--backend", choices=("local", "ray", "cuda"), default="local",
+                    help="local: this machine's threads (default); ray: Ray tasks on a cluster; "
+                         "cuda: one GPU thread per individual")
     ev.add_argument("--address", help="Ray cluster: auto or ray://host:port (default: start a local Ray)")
     ev.add_argument("--out", metavar="DIR", help="run directory (default runs/PRESET-seedSEED)")
     ev.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
@@ -206,7 +207,10 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     if args.backend == "ray":
         from .ray_backend import RayEvaluator
         evaluator = RayEvaluator(cfg or load_run_config(out), args.address)
-    elif args.address:
+    elif args.backend == "cuda":
+        from .cuda_backend import CudaEvaluator
+        evaluator = CudaEvaluator(cfg or load_run_config(out))
+    if args.address and args.backend != "ray":
         raise ConfigError("--address goes with --backend ray")
     try:
         if args.quiet:
@@ -216,7 +220,7 @@ def cmd_evolve(args: argparse.Namespace) -> int:
             return 0
         return _evolve_live(cfg, args, out, start_gen, total_gens, evaluator)
     finally:
-        if evaluator is not None:
+        if evaluator is not None and hasattr(evaluator, "close"):
             evaluator.close()
 
 

@@ -117,7 +117,7 @@ def simulate(network_or_genes: Network | Any, config: Config, record_every: int 
     rows = n_steps // every + 1 if every else 0
     rec = np.full((rows, N_CHANNELS), np.nan)
     fitness, fell, t_end, hip_y_max, filled = run_one(*arrays.args(), params[0], conn_to[0], conn_from[0],
-                                                      conn_w[0], n_conn[0], rec, every)
+                                                      conn_w[0], n_conn[0], np.empty((7, 8)), rec, every)
     data = {name: rec[:filled, CH[name]].copy() for name in CHANNELS} if every else {}
     hip_y_start = config.start.hip_height + float(ground_profile(config, np.array([config.start.hip_x]))[0])
     return Rollout(float(fitness), bool(fell), float(t_end) if fell else None, float(t_end), hip_y_start,
@@ -133,9 +133,10 @@ def evaluate(genes: Any, config: Config, threads: int | None = None, backend: st
              address: str | None = None) -> EvaluationResult:
     """Evaluate a population of genomes (N, n_genes) in parallel; fitness is maximised.
 
-    backend: "local" (this machine's threads) or "ray" (tasks on a Ray cluster at `address`,
-    or a local Ray started for the call). The results depend neither on `threads` nor on the
-    backend (each individual is simulated alone, deterministically).
+    backend: "local" (this machine's threads), "ray" (tasks on a Ray cluster at `address`,
+    or a local Ray started for the call) or "cuda" (one GPU thread per individual). The results
+    depend neither on `threads` nor on the local/ray choice (each individual is simulated alone,
+    deterministically); see `cpgwalk.cuda_backend` for the GPU's agreement.
     """
     if backend == "ray":
         from .ray_backend import RayEvaluator
@@ -144,8 +145,11 @@ def evaluate(genes: Any, config: Config, threads: int | None = None, backend: st
             return evaluator.evaluate(np.asarray(genes, dtype=np.float64))
         finally:
             evaluator.close()
+    if backend == "cuda":
+        from .cuda_backend import CudaEvaluator
+        return CudaEvaluator(config).evaluate(np.asarray(genes, dtype=np.float64))
     if backend != "local":
-        raise ConfigError(f"backend = {backend!r} is invalid: allowed: local, ray")
+        raise ConfigError(f"backend = {backend!r} is invalid: allowed: local, ray, cuda")
     params = decode(genes, config)
     return evaluate_params(params, config, threads)
 

@@ -131,9 +131,11 @@ def small_rotation(delta):
 
 @njit(cache=True)
 def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, n_conn,
-            rec, rec_every):
+            scratch, rec, rec_every):
     """Simulate one network. Returns (fitness, fell, t_end, hip_y_max, rows_recorded).
 
+    scratch: a (7, 8) float64 work array (the CPG state), so that nothing is allocated here and
+    the same function compiles as a GPU device function.
     rec: (rows, N_CHANNELS) array filled every `rec_every` steps (row 0 = the placed body);
     rec_every = 0 records nothing. Fitness is -inf for a non-finite or diverging state.
     """
@@ -171,14 +173,16 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
     tau, tau_p, beta, u0 = params[_TAU], params[_TAU_P], params[_BETA], params[_U0]
     a1, a2 = params[_A1], params[_A2]
     ratio = model[M_KNEE_TAU_RATIO]
-    u = np.empty(8)
-    v = np.zeros(8)
-    y = np.empty(8)
-    act = np.empty(8)
-    feedback = np.zeros(8)
-    dt_tau = np.empty(8)
-    dt_tau_p = np.empty(8)
+    u = scratch[0]
+    v = scratch[1]
+    y = scratch[2]
+    act = scratch[3]
+    feedback = scratch[4]
+    dt_tau = scratch[5]
+    dt_tau_p = scratch[6]
     for i in range(8):
+        v[i] = 0.0
+        feedback[i] = 0.0
         u[i] = model[M_U_INIT + i]
         y[i] = u[i] if u[i] > 0.0 else 0.0
         r = 1.0 if i < 4 else ratio
@@ -459,8 +463,9 @@ def evaluate_population(model, fourier_a, fourier_b, step_x, step_height, params
     """
     no_record = np.empty((0, N_CHANNELS))
     for i in prange(params.shape[0]):
+        scratch = np.empty((7, 8))  # once per individual, never per time step
         f, fl, te, hy, _ = run_one(model, fourier_a, fourier_b, step_x, step_height, params[i], conn_to[i],
-                                   conn_from[i], conn_w[i], n_conn[i], no_record, 0)
+                                   conn_from[i], conn_w[i], n_conn[i], scratch, no_record, 0)
         fitness[i] = f
         fell[i] = fl
         t_end[i] = te
