@@ -9,7 +9,7 @@ import math
 
 from numba import njit
 
-from .rollout import cpg_step, joint_update
+from .rollout import cpg_step, joint_update, write_feedback
 
 
 @njit(cache=True)
@@ -32,24 +32,9 @@ def advance_joints(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, c
             foot_l = -l1 * math.cos(phi_l) - l2 * math.cos(psi_l)
             t_r = 1.0 if foot_r <= foot_l + contact_tolerance else 0.0
             t_l = 1.0 if foot_l <= foot_r + contact_tolerance else 0.0
-            f_hip_r = a1 * (phi_l - phi_r + t_l)
-            f_hip_l = a1 * (phi_r - phi_l + t_r)
-            if knee_other:
-                f_knee_r = a2 * t_l * psi_l
-                f_knee_l = a2 * t_r * psi_r
-            else:
-                f_knee_r = a2 * t_l * psi_r
-                f_knee_l = a2 * t_r * psi_l
+            write_feedback(feedback, a1, a2, phi_r, phi_l, psi_r, psi_l, t_r, t_l, knee_other)
         else:
-            f_hip_r = f_hip_l = f_knee_r = f_knee_l = 0.0
-        feedback[0] = f_hip_r
-        feedback[1] = -f_hip_r
-        feedback[2] = f_hip_l
-        feedback[3] = -f_hip_l
-        feedback[4] = f_knee_r
-        feedback[5] = -f_knee_r
-        feedback[6] = f_knee_l
-        feedback[7] = -f_knee_l
+            write_feedback(feedback, 0.0, 0.0, phi_r, phi_l, psi_r, psi_l, 0.0, 0.0, knee_other)
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w, n_conn)
         outputs = (y[0] - y[1], y[2] - y[3], y[4] - y[5], y[6] - y[7])
         if not (abs(outputs[0]) + abs(outputs[1]) + abs(outputs[2]) + abs(outputs[3]) < 1e300):

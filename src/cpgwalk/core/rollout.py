@@ -76,6 +76,27 @@ def cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_f
 
 
 @njit(cache=True, inline="always")
+def write_feedback(feedback, a1, a2, phi_r, phi_l, psi_r, psi_l, t_r, t_l, knee_other):
+    """The feedback of MODEL.md §4 into the eight neurons (f_E = -f_F in every unit)."""
+    f_hip_r = a1 * (phi_l - phi_r + t_l)
+    f_hip_l = a1 * (phi_r - phi_l + t_r)
+    if knee_other:
+        f_knee_r = a2 * t_l * psi_l
+        f_knee_l = a2 * t_r * psi_r
+    else:
+        f_knee_r = a2 * t_l * psi_r
+        f_knee_l = a2 * t_r * psi_l
+    feedback[0] = f_hip_r
+    feedback[1] = -f_hip_r
+    feedback[2] = f_hip_l
+    feedback[3] = -f_hip_l
+    feedback[4] = f_knee_r
+    feedback[5] = -f_knee_r
+    feedback[6] = f_knee_l
+    feedback[7] = -f_knee_l
+
+
+@njit(cache=True, inline="always")
 def joint_update(angle, output, omega_dt, low, high):
     """New joint angle under speed omega*clip(output, -1, 1), clamped to [low, high]."""
     if output > 1.0:
@@ -240,22 +261,7 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
         phi_l = theta1 + hip_l - pi
         psi_r = phi_r - knee_r
         psi_l = phi_l - knee_l
-        f_hip_r = a1 * (phi_l - phi_r + t_l)
-        f_hip_l = a1 * (phi_r - phi_l + t_r)
-        if knee_other:
-            f_knee_r = a2 * t_l * psi_l
-            f_knee_l = a2 * t_r * psi_r
-        else:
-            f_knee_r = a2 * t_l * psi_r
-            f_knee_l = a2 * t_r * psi_l
-        feedback[0] = f_hip_r
-        feedback[1] = -f_hip_r
-        feedback[2] = f_hip_l
-        feedback[3] = -f_hip_l
-        feedback[4] = f_knee_r
-        feedback[5] = -f_knee_r
-        feedback[6] = f_knee_l
-        feedback[7] = -f_knee_l
+        write_feedback(feedback, a1, a2, phi_r, phi_l, psi_r, psi_l, t_r, t_l, knee_other)
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w, n_conn)
         out_hr = y[0] - y[1]
         out_hl = y[2] - y[3]
