@@ -6,7 +6,6 @@ import argparse
 import math
 import sys
 import time
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -143,13 +142,11 @@ def _terrain_overrides(spec: str) -> dict[str, Any]:
             return {"terrain.slope": float(spec.split(":", 1)[1])}
         except ValueError:
             raise ConfigError(f"--terrain {spec!r} is invalid: expected slope:DEGREES, e.g. slope:-3") from None
+    from .tomlfile import read_toml
     path = Path(spec)
     if not path.exists():
         raise ConfigError(f"--terrain {spec!r} is invalid: allowed: flat, slope:DEG or an existing TOML file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"--terrain file {spec!r} is not valid TOML: {exc}") from None
+    data = read_toml(path, "--terrain")
     table = data.get("terrain", data)
     if not isinstance(table, dict):
         raise ConfigError(f"--terrain file {spec!r} must hold a [terrain] table")

@@ -351,15 +351,9 @@ def load_config(path: str | Path | None = None, preset: str = "paper",
         raise ConfigError(f"preset = {preset!r} is invalid{hint}: allowed: {', '.join(PRESETS)}")
     cfg = _apply(Config(preset=preset), _PRESET_VALUES[preset], f"preset {preset}")
     if path is not None:
+        from .tomlfile import read_toml
         p = Path(path)
-        try:
-            data = tomllib.loads(p.read_text())
-        except FileNotFoundError:
-            raise ConfigError(f"config file {str(p)!r} does not exist") from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ConfigError(f"config file {str(p)!r} cannot be read: {exc}") from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"config file {str(p)!r} is not valid TOML: {exc}") from None
+        data = read_toml(p, "config")
         file_preset = data.get("preset", preset)
         if file_preset not in PRESETS:
             raise ConfigError(f"preset = {file_preset!r} in {p} is invalid: allowed: {', '.join(PRESETS)}")

@@ -19,13 +19,13 @@ from __future__ import annotations
 
 import itertools
 import re
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from .config import PRESETS, Config, load_config
 from .errors import ConfigError
+from .tomlfile import read_toml
 
 
 @dataclass(frozen=True)
@@ -43,12 +43,7 @@ def _slug(text: str) -> str:
 def load_sweep(path: str | Path) -> tuple[list[SweepRun], int]:
     """The runs of a sweep file, each configuration checked; and the threads per run."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"sweep file {str(p)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"sweep file {str(p)!r} is not valid TOML: {exc}") from None
+    data = read_toml(p, "sweep")
     allowed = {"out", "seeds", "presets", "threads", "set", "grid"}
     unknown = sorted(set(data) - allowed)
     if unknown:

@@ -8,11 +8,11 @@ is first clamped to the joint's range.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ConfigError
+from ..tomlfile import read_toml
 
 JOINTS = ("right_hip", "left_hip", "right_knee", "left_knee")  # the order of every frame
 FIELDS = ("channel", "pulse_at_ref", "ref_angle", "us_per_rad", "direction", "min_pulse", "max_pulse")
@@ -60,12 +60,7 @@ def original_calibration() -> Calibration:
 def load_calibration(path: str | Path) -> Calibration:
     """Read a calibration TOML: a [joint] table per joint with FIELDS, optional [neutral]."""
     p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"calibration file {str(p)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"calibration file {str(p)!r} is not valid TOML: {exc}") from None
+    data = read_toml(p, "calibration")
     joints = []
     for name in JOINTS:
         table = data.get(name)
