@@ -37,8 +37,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"cpgwalk {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    ev = sub.add_parser("evolve", help="run the GA (the paper's experiment by default)",
-                        description="Evolve CPG networks with the GA of MODEL.md §7 on all local cores.")
+    ev = sub.add_parser("evolve", help="run the GA or CMA-ES (the paper's experiment by default)",
+                        description="Evolve CPG networks with the GA of MODEL.md §7 (or CMA-ES) on all local "
+                                    "cores, a Ray cluster or a GPU. Fitness is maximised.")
     _add_config_options(ev)
     ev.add_argument("--seed", type=int, default=0, help="random seed (default 0); a seed reproduces a run exactly")
     ev.add_argument("--population", type=int, help="individuals per generation (ga.population, default 200)")
