@@ -18,9 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-from cpgwalk import load_config, networks
-from cpgwalk.genome import decode, encode_network, load_genome
-from cpgwalk.simulate import evaluate_params, max_threads
+from cpgwalk.simd import use_wide_vectors, wide_vectors_in_use
+
+use_wide_vectors()  # as the cpgwalk command does; CPGWALK_VECTOR_WIDTH=256 to compare
+
+from cpgwalk import load_config, networks  # noqa: E402
+from cpgwalk.genome import decode, encode_network, load_genome  # noqa: E402
+from cpgwalk.simulate import evaluate_params, max_threads  # noqa: E402
 
 WALKER = Path(__file__).with_name("paper-walker.json")  # cpgwalk evolve --seed 1 --generations 8 (10 s walker)
 
@@ -54,13 +58,15 @@ def main() -> None:
     ap.add_argument("--population", type=int, default=200)
     args = ap.parse_args()
     duration = 2.0 if args.quick else 10.0
-    print(f"threads available: {max_threads()}; evaluation {duration} s at dt = 1e-5; population {args.population}")
+    width = 512 if wide_vectors_in_use() else 256
+    print(f"threads available: {max_threads()}; evaluation {duration} s at dt = 1e-5; population {args.population}; "
+          f"vectors up to {width} bit")
     print(f"{'preset':10} {'threads':>7} {'ns/ind-step':>12} {'ns/ind-step/thread':>19} {'walked':>7} "
           f"{'s/generation (all walk 10 s)':>29}")
     for preset in ("paper", "original"):
         cfg = load_config(preset=preset, overrides={"evaluation.duration": duration})
         for threads in sorted({1, max_threads()}):
-            n = args.population if threads > 1 else max(args.population // 4, 8)
+            n = args.population
             params = walkers(cfg, n)
             wall, steps, res = measure(cfg, params, threads)
             ns = wall / steps * 1e9

@@ -4,7 +4,7 @@ import numpy as np
 from numba import njit
 from scipy.integrate import solve_ivp
 
-from cpgwalk.core.rollout import cpg_step
+from cpgwalk.core.step import cpg_step
 
 TAU, TAU_P, BETA, U0, W = 0.285, 0.302, 3.078, 0.805, -2.0
 
@@ -25,7 +25,7 @@ def _euler_unit(dt, n_steps):
     conn_w = np.array([W, W])
     out = np.empty(n_steps)
     for s in range(n_steps):
-        cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, BETA, U0, conn_to, conn_from, conn_w, 2)
+        cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, BETA, U0, conn_to, conn_from, conn_w)
         out[s] = y[0] - y[1]
     return out
 

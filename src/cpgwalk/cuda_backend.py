@@ -8,7 +8,7 @@ allocates nothing (its CPG state comes in as a scratch row). Under Numba's CUDA 
 the same functions instead (`python_twin`).
 
 Agreement with the CPU backend: in the simulator bit for bit. On a GPU the arithmetic differs
-in the last bits (the GPU's sin/cos and fused multiply-adds), and the gait is chaotic, so long
+in the last bits (the GPU fuses multiply-adds), and the gait is chaotic, so long
 evaluations drift apart; short ones agree to rounding.
 """
 
@@ -23,7 +23,7 @@ from .core import rollout
 from .core.layout import N_CHANNELS
 from .errors import CpgwalkError
 from .evaluator import Progress
-from .genome import connections, decode
+from .genome import decode, template_weights
 from .model import model_arrays
 from .simulate import EvaluationResult
 
@@ -74,11 +74,11 @@ def _kernel():
 
         @cuda.jit
         def evaluate_kernel(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w,
-                            n_conn, scratch, rec, fitness, fell, t_end, hip_y_max):
+                            scratch, rec, fitness, fell, t_end, hip_y_max):
             i = cuda.grid(1)
             if i < params.shape[0]:
-                f, fl, te, hy, _ = run(model, fourier_a, fourier_b, step_x, step_height, params[i], conn_to[i],
-                                       conn_from[i], conn_w[i], n_conn[i], scratch[i], rec, 0)
+                f, fl, te, hy, _ = run(model, fourier_a, fourier_b, step_x, step_height, params[i], conn_to,
+                                       conn_from, conn_w[i], scratch[i], rec, 0)
                 fitness[i] = f
                 fell[i] = fl
                 t_end[i] = te
@@ -102,11 +102,11 @@ class CudaEvaluator:
         cuda = _cuda()
         params = decode(genes, self.config)
         n = params.shape[0]
-        conn_to, conn_from, conn_w, n_conn = connections(params, self.config)
+        conn_to, conn_from, conn_w = template_weights(params, self.config)
         to_dev = cuda.to_device
         args = [to_dev(np.ascontiguousarray(a)) for a in self.arrays.args()]
-        args += [to_dev(params), to_dev(conn_to), to_dev(conn_from), to_dev(conn_w), to_dev(n_conn),
-                 to_dev(np.zeros((n, 7, 8))), to_dev(np.zeros((0, N_CHANNELS)))]
+        args += [to_dev(params), to_dev(conn_to), to_dev(conn_from), to_dev(conn_w), to_dev(np.zeros((n, 7, 8))),
+                 to_dev(np.zeros((0, N_CHANNELS)))]
         outs = [to_dev(np.zeros(n)), to_dev(np.zeros(n, dtype=np.bool_)), to_dev(np.zeros(n)), to_dev(np.zeros(n))]
         blocks = max(1, -(-n // THREADS_PER_BLOCK))
         _kernel()[blocks, THREADS_PER_BLOCK](*args, *outs)

@@ -145,34 +145,35 @@ def encode_network(net: Network, cfg: Config) -> np.ndarray:
     return genes
 
 
-def connections(params: np.ndarray, cfg: Config) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Active connections per individual from the template: (to, from, weight, count).
+def template_weights(params: np.ndarray, cfg: Config) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The CPG's connections in the compiled core's form: (to, from, weights).
 
-    Arrays are (N, T) with T the template length; the first count[i] entries of row i
-    are the nonzero connections of individual i.
+    to, from: (T,) neuron indices of the configured template's T connections, the same for
+    every individual; weights: (N, T) their weights per parameter row (0 where a connection is
+    off). The core sums the connections into each neuron in template order.
     """
     params = np.atleast_2d(params)
     tmpl = cfg.cpg.template
-    to_idx = np.array([NEURONS.index(t[0]) for t in tmpl], dtype=np.int64)
-    from_idx = np.array([NEURONS.index(t[1]) for t in tmpl], dtype=np.int64)
+    conn_to = np.array([NEURONS.index(t[0]) for t in tmpl], dtype=np.int64)
+    conn_from = np.array([NEURONS.index(t[1]) for t in tmpl], dtype=np.int64)
     wcol = np.array([P_W + WEIGHT_NAMES.index(t[2]) for t in tmpl], dtype=np.int64)
-    weights = params[:, wcol] if len(tmpl) else np.zeros((params.shape[0], 0))
-    order = np.argsort(weights == 0, axis=1, kind="stable")
-    n = params.shape[0]
-    conn_to = np.ascontiguousarray(np.broadcast_to(to_idx, (n, len(tmpl)))[np.arange(n)[:, None], order])
-    conn_from = np.ascontiguousarray(np.broadcast_to(from_idx, (n, len(tmpl)))[np.arange(n)[:, None], order])
-    conn_w = np.ascontiguousarray(np.take_along_axis(weights, order, axis=1))
-    count = (weights != 0).sum(axis=1).astype(np.int64)
-    return conn_to.astype(np.int64), conn_from.astype(np.int64), conn_w, count
+    weights = np.ascontiguousarray(params[:, wcol]) if len(tmpl) else np.zeros((params.shape[0], 0))
+    return conn_to, conn_from, weights
+
+
+def weight_matrices(params: np.ndarray, cfg: Config) -> np.ndarray:
+    """The (N, 8, 8) matrices W[to, from] of parameter rows under the configured template
+    (a pair listed twice in the template gets the sum of its weights)."""
+    params = np.atleast_2d(params)
+    W = np.zeros((params.shape[0], 8, 8))
+    for to, frm, wname in cfg.cpg.template:
+        W[:, NEURONS.index(to), NEURONS.index(frm)] += params[:, P_W + WEIGHT_NAMES.index(wname)]
+    return W
 
 
 def weight_matrix(net: Network, cfg: Config) -> np.ndarray:
     """The 8 x 8 matrix W (row <- column) of a network under the configured template."""
-    p = net.to_params()
-    W = np.zeros((8, 8))
-    for to, frm, wname in cfg.cpg.template:
-        W[NEURONS.index(to), NEURONS.index(frm)] += p[P_W + WEIGHT_NAMES.index(wname)]
-    return W
+    return weight_matrices(net.to_params(), cfg)[0]
 
 
 def save_genome(path: str | Path, genes: np.ndarray, cfg: Config, extra: dict[str, Any] | None = None) -> None:

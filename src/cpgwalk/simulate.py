@@ -10,10 +10,11 @@ import numba
 import numpy as np
 
 from .config import Config
+from .core.lanes import LANES, evaluate_population
 from .core.layout import CH, CHANNELS, N_CHANNELS
-from .core.rollout import evaluate_population, run_one
+from .core.rollout import run_one
 from .errors import ConfigError
-from .genome import Network, connections, decode
+from .genome import Network, decode, template_weights
 from .model import ground_profile, model_arrays, steps
 
 
@@ -109,15 +110,15 @@ def simulate(network_or_genes: Network | Any, config: Config, record_every: int 
     if params.shape[0] != 1:
         raise ConfigError(f"simulate takes one network, got {params.shape[0]}")
     arrays = model_arrays(config)
-    conn_to, conn_from, conn_w, n_conn = connections(params, config)
+    conn_to, conn_from, conn_w = template_weights(params, config)
     n_steps = steps(config.evaluation.duration, config.evaluation.dt)
     if record_every is not None and (int(record_every) != record_every or record_every < 1):
         raise ConfigError(f"record_every = {record_every!r} is invalid: must be a whole number >= 1")
     every = int(record_every or 0)
     rows = n_steps // every + 1 if every else 0
     rec = np.full((rows, N_CHANNELS), np.nan)
-    fitness, fell, t_end, hip_y_max, filled = run_one(*arrays.args(), params[0], conn_to[0], conn_from[0],
-                                                      conn_w[0], n_conn[0], np.empty((7, 8)), rec, every)
+    fitness, fell, t_end, hip_y_max, filled = run_one(*arrays.args(), params[0], conn_to, conn_from,
+                                                      conn_w[0], np.empty((7, 8)), rec, every)
     data = {name: rec[:filled, CH[name]].copy() for name in CHANNELS} if every else {}
     hip_y_start = config.start.hip_height + float(ground_profile(config, np.array([config.start.hip_x]))[0])
     return Rollout(float(fitness), bool(fell), float(t_end) if fell else None, float(t_end), hip_y_start,
@@ -154,12 +155,18 @@ def evaluate(genes: Any, config: Config, threads: int | None = None, backend: st
     return evaluate_params(params, config, threads)
 
 
+def _groups(n: int, threads: int) -> int:
+    """Groups of individuals for the lane kernel: one per thread, smaller ones (but at least
+    4 lanes' worth) when that balances the threads better; results do not depend on it."""
+    return max(1, min(n // (4 * LANES), 4 * threads)) if n >= 4 * LANES * threads else max(1, min(threads, n))
+
+
 def evaluate_params(params: np.ndarray, config: Config, threads: int | None = None,
                     done: np.ndarray | None = None) -> EvaluationResult:
     """`evaluate` for already decoded parameter rows (N, 15); `done` (N int8) marks finished rows."""
     n = params.shape[0]
     arrays = model_arrays(config)
-    conn_to, conn_from, conn_w, n_conn = connections(params, config)
+    conn_to, conn_from, conn_w = template_weights(params, config)
     fitness = np.empty(n)
     fell = np.empty(n, dtype=np.bool_)
     t_end = np.empty(n)
@@ -170,10 +177,11 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
         raise ConfigError(f"threads = {threads!r} is invalid: must be in 1..{max_threads()}")
     previous = numba.get_num_threads()
     numba.set_num_threads(int(threads) if threads else max_threads())
-    old_chunk = numba.set_parallel_chunksize(1)  # individuals differ in length: balance dynamically
+    n_threads = int(threads) if threads else max_threads()
+    old_chunk = numba.set_parallel_chunksize(1)  # groups differ in length: balance dynamically
     try:
-        evaluate_population(*arrays.args(), np.ascontiguousarray(params), conn_to, conn_from, conn_w, n_conn,
-                            fitness, fell, t_end, hip_y_max, done)
+        evaluate_population(*arrays.args(), np.ascontiguousarray(params), conn_to, conn_from, conn_w,
+                            fitness, fell, t_end, hip_y_max, done, _groups(n, n_threads), LANES)
     finally:
         numba.set_parallel_chunksize(old_chunk)
         numba.set_num_threads(previous)

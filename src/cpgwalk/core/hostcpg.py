@@ -9,11 +9,11 @@ import math
 
 from numba import njit
 
-from .rollout import cpg_step, joint_update, write_feedback
+from .step import cpg_step, joint_update, write_feedback
 
 
-@njit(cache=True)
-def advance_joints(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, conn_to, conn_from, conn_w, n_conn,
+@njit(cache=True, error_model="numpy")
+def advance_joints(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, conn_to, conn_from, conn_w,
                    joints, limits, omega_dt, l1, l2, n_steps, speed_scale, use_feedback, knee_other,
                    contact_tolerance):
     """Advance the CPG and the four joints [hip_r, hip_l, knee_r, knee_l] (rad) by n_steps steps.
@@ -32,10 +32,11 @@ def advance_joints(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, c
             foot_l = -l1 * math.cos(phi_l) - l2 * math.cos(psi_l)
             t_r = 1.0 if foot_r <= foot_l + contact_tolerance else 0.0
             t_l = 1.0 if foot_l <= foot_r + contact_tolerance else 0.0
-            write_feedback(feedback, a1, a2, phi_r, phi_l, psi_r, psi_l, t_r, t_l, knee_other)
+            write_feedback(feedback, a1, a2, 0.0, joints[0], joints[1], joints[2], joints[3], t_r, t_l, knee_other)
         else:
-            write_feedback(feedback, 0.0, 0.0, phi_r, phi_l, psi_r, psi_l, 0.0, 0.0, knee_other)
-        cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w, n_conn)
+            write_feedback(feedback, 0.0, 0.0, 0.0, joints[0], joints[1], joints[2], joints[3], 0.0, 0.0,
+                           knee_other)
+        cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
         outputs = (y[0] - y[1], y[2] - y[3], y[4] - y[5], y[6] - y[7])
         if not (abs(outputs[0]) + abs(outputs[1]) + abs(outputs[2]) + abs(outputs[3]) < 1e300):
             return False
@@ -46,10 +47,10 @@ def advance_joints(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, c
     return True
 
 
-@njit(cache=True)
-def warm_up(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w, n_conn, n_steps):
+@njit(cache=True, error_model="numpy")
+def warm_up(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w, n_steps):
     """The CPG alone, without feedback, for n_steps steps (MODEL.md §4's warm-up)."""
     for i in range(8):
         feedback[i] = 0.0
     for _ in range(n_steps):
-        cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w, n_conn)
+        cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)

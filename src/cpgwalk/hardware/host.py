@@ -7,7 +7,7 @@ import numpy as np
 from ..config import Config
 from ..core.hostcpg import advance_joints, warm_up
 from ..errors import CpgwalkError
-from ..genome import P_A1, P_A2, P_BETA, P_TAU, P_TAU_PRIME, P_U0, connections
+from ..genome import P_A1, P_A2, P_BETA, P_TAU, P_TAU_PRIME, P_U0, template_weights
 from ..model import steps
 
 
@@ -22,7 +22,8 @@ class HostCpg:
         self.p = p
         self.speed_scale = float(speed_scale)
         self.feedback = bool(feedback)
-        self.conn = connections(p[None, :], cfg)
+        conn_to, conn_from, weights = template_weights(p, cfg)
+        self.connections = (conn_to, conn_from, weights[0])
         dt = cfg.evaluation.dt
         ratio = np.where(np.arange(8) < 4, 1.0, cfg.cpg.knee_tau_ratio)
         self.dt_tau = dt / (p[P_TAU] * ratio)
@@ -39,7 +40,7 @@ class HostCpg:
         self.t = 0.0
         # the CPG settles alone first, as in every evaluation (MODEL.md §4)
         warm_up(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA], p[P_U0],
-                self.conn[0][0], self.conn[1][0], self.conn[2][0], int(self.conn[3][0]), steps(cfg.cpg.warmup, dt))
+                *self.connections, steps(cfg.cpg.warmup, dt))
         self.advance(0.0)  # compile before any deadline: the first frame must not wait for the JIT
 
     def initial_pose(self) -> np.ndarray:
@@ -50,8 +51,8 @@ class HostCpg:
         n = steps(seconds, self.cfg.evaluation.dt)
         p, b = self.p, self.cfg.body
         ok = advance_joints(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA],
-                            p[P_U0], p[P_A1], p[P_A2], self.conn[0][0], self.conn[1][0], self.conn[2][0],
-                            int(self.conn[3][0]), self.joints, self.limits, b.omega_max * self.cfg.evaluation.dt,
+                            p[P_U0], p[P_A1], p[P_A2], *self.connections, self.joints, self.limits,
+                            b.omega_max * self.cfg.evaluation.dt,
                             b.l1, b.l2, n, self.speed_scale, self.feedback, self.cfg.cpg.knee_feedback == "other",
                             self.CONTACT_TOLERANCE)
         if not ok:

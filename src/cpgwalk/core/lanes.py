@@ -1,0 +1,440 @@
+"""The population kernel: LANES individuals advance in lockstep, one SIMD lane each.
+
+A thread takes a group of individuals and keeps LANES of them running. Their state is a
+structure of arrays, one flat float64 buffer with every variable a row of LANES values at
+a fixed offset, and each stage of the time step is a loop over the lanes with no call and
+no branch the compiler cannot turn into a select, so LLVM vectorises it (and, the offsets
+being constants, without run-time alias checks). When an individual ends (a fall, a
+diverging state, the end of the evaluation) its result is written and the next one of the
+group takes its lane, so a fall costs no idle lane while work is left.
+
+Every stage calls the scalar arithmetic of `cpgwalk.core.step` element by element, so an
+individual's result does not depend on its lane, its group or the thread count, and equals
+`cpgwalk.core.rollout.run_one`'s bit for bit.
+"""
+
+import numpy as np
+from numba import njit, prange
+
+from .layout import M_HIP_X0, M_SLOPE_TAN, M_U_INIT, M_WARM_STEPS, M_WAVELENGTH
+from .step import (
+    P_A1,
+    P_A2,
+    P_BETA,
+    P_U0,
+    body_advance,
+    body_constants,
+    body_prepare,
+    feedback_terms,
+    final_fitness,
+    has_fallen,
+    neuron_update,
+    outputs_diverged,
+    placed_body,
+    relu,
+    time_constants,
+)
+from .terrain import fourier_term, ground_height
+
+LANES = 32  # individuals per group in lockstep: two AVX2 / one AVX-512 vector of float64
+
+_ROWS = (
+    # body state
+    "theta1", "hip_r", "hip_l", "knee_r", "knee_l", "hip_x", "hip_y", "com_x", "com_y",
+    "mom_x", "mom_y", "ang", "vel_x", "vel_y", "contact_r", "contact_l",
+    "anchor_rx", "anchor_ry", "anchor_lx", "anchor_ly",
+    "knee_rx", "knee_ry", "knee_lx", "knee_ly", "foot_rx", "foot_ry", "foot_lx", "foot_ly",
+    "hip_y_max", "step", "active", "ended", "fell", "diverged",
+    # between the stages of one step
+    "com_rx", "com_ry", "h", "inv_inertia", "vr_x", "vr_y", "vl_x", "vl_y",
+    "x_r", "y_r", "x_l", "y_l", "ground_r", "ground_l", "ground_hip",
+    # per-individual constants
+    "beta", "u0", "a1", "a2",
+)
+(THETA1, HIP_R, HIP_L, KNEE_R, KNEE_L, HIP_X, HIP_Y, COM_X, COM_Y, MOM_X, MOM_Y, ANG, VEL_X, VEL_Y,
+ CONTACT_R, CONTACT_L, ANCHOR_RX, ANCHOR_RY, ANCHOR_LX, ANCHOR_LY,
+ KNEE_RX, KNEE_RY, KNEE_LX, KNEE_LY, FOOT_RX, FOOT_RY, FOOT_LX, FOOT_LY,
+ HIP_Y_MAX, STEP, ACTIVE, ENDED, FELL, DIVERGED,
+ COM_RX, COM_RY, H, INV_INERTIA, VR_X, VR_Y, VL_X, VL_Y, X_R, Y_R, X_L, Y_L, GROUND_R, GROUND_L, GROUND_HIP,
+ BETA, U0, A1, A2) = (i * LANES for i in range(len(_ROWS)))
+# CPG: eight rows each (neuron i at +i*LANES); then the T connection weights (T rows)
+U = len(_ROWS) * LANES
+V = U + 8 * LANES
+Y = V + 8 * LANES
+FB = Y + 8 * LANES
+DT_TAU = FB + 8 * LANES
+DT_TAU_P = DT_TAU + 8 * LANES
+ACT = DT_TAU_P + 8 * LANES
+CONN_W = ACT + 8 * LANES  # + t * LANES: weight of connection t
+# per individual after the warm-up: u, v, y of the eight neurons
+_WARM_U, _WARM_V, _WARM_Y, _WARM_SIZE = 0, 8, 16, 24
+
+
+@njit(cache=True, inline="always")
+def _flag(value):
+    return 1.0 if value else 0.0
+
+
+@njit(cache=True, inline="always")
+def _stage_cpg(s, n_lanes, conn_to, conn_from):
+    """One CPG step of every lane (`step.cpg_step`), with the feedback already in the FB rows.
+
+    n_lanes (= LANES, passed at run time): with a constant trip count LLVM unrolls the tiny
+    connection loops and then vectorises across connections with gathers instead of across
+    lanes. Their row offsets are unsigned, as a signed index carries Numba's negative-index
+    wraparound, which stops vectorisation.
+    """
+    for i in range(8):
+        for k in range(LANES):
+            s[ACT + i * LANES + k] = 0.0
+    for t in range(conn_to.shape[0]):
+        act = np.uint64(ACT + conn_to[t] * LANES)
+        y = np.uint64(Y + conn_from[t] * LANES)
+        w = np.uint64(CONN_W + t * LANES)
+        for k in range(n_lanes):
+            lane = np.uint64(k)
+            s[act + lane] += s[w + lane] * s[y + lane]
+    for i in range(8):
+        for k in range(LANES):
+            u, v = neuron_update(s[U + i * LANES + k], s[V + i * LANES + k], s[Y + i * LANES + k],
+                                 s[ACT + i * LANES + k], s[FB + i * LANES + k], s[DT_TAU + i * LANES + k],
+                                 s[DT_TAU_P + i * LANES + k], s[BETA + k], s[U0 + k])
+            s[U + i * LANES + k] = u
+            s[V + i * LANES + k] = v
+            s[Y + i * LANES + k] = relu(u)
+
+
+@njit(cache=True, inline="always")
+def _stage_feedback(s, knee_other):
+    """MODEL.md §4's feedback of every lane's current state into its FB rows."""
+    for k in range(LANES):
+        f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(
+            s[A1 + k], s[A2 + k], s[THETA1 + k], s[HIP_R + k], s[HIP_L + k], s[KNEE_R + k], s[KNEE_L + k],
+            s[CONTACT_R + k], s[CONTACT_L + k], knee_other)
+        s[FB + k] = f_hip_r
+        s[FB + LANES + k] = -f_hip_r
+        s[FB + 2 * LANES + k] = f_hip_l
+        s[FB + 3 * LANES + k] = -f_hip_l
+        s[FB + 4 * LANES + k] = f_knee_r
+        s[FB + 5 * LANES + k] = -f_knee_r
+        s[FB + 6 * LANES + k] = f_knee_l
+        s[FB + 7 * LANES + k] = -f_knee_l
+
+
+@njit(cache=True, inline="always")
+def _stage_prepare(s, b, multibody):
+    """Unit outputs, joints, the body's points and the feet's velocities (`step.body_prepare`)."""
+    for k in range(LANES):
+        held = s[STEP + k] <= b.hold_steps
+        out_hr = s[Y + k] - s[Y + LANES + k]
+        out_hl = s[Y + 2 * LANES + k] - s[Y + 3 * LANES + k]
+        out_kr = s[Y + 4 * LANES + k] - s[Y + 5 * LANES + k]
+        out_kl = s[Y + 6 * LANES + k] - s[Y + 7 * LANES + k]
+        s[DIVERGED + k] = _flag(outputs_diverged(out_hr, out_hl, out_kr, out_kl))
+        (hip_r, hip_l, knee_r, knee_l, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly,
+         com_rx, com_ry, h, inv_inertia, hip_x, hip_y, com_x, com_y, vr_x, vr_y, vl_x, vl_y) = body_prepare(
+            b, multibody, held, s[THETA1 + k], s[HIP_R + k], s[HIP_L + k], s[KNEE_R + k], s[KNEE_L + k],
+            out_hr, out_hl, out_kr, out_kl, s[HIP_X + k], s[HIP_Y + k], s[COM_X + k], s[COM_Y + k],
+            s[MOM_X + k], s[MOM_Y + k], s[ANG + k], s[VEL_X + k], s[VEL_Y + k])
+        s[HIP_R + k] = hip_r
+        s[HIP_L + k] = hip_l
+        s[KNEE_R + k] = knee_r
+        s[KNEE_L + k] = knee_l
+        s[KNEE_RX + k] = knee_rx
+        s[KNEE_RY + k] = knee_ry
+        s[KNEE_LX + k] = knee_lx
+        s[KNEE_LY + k] = knee_ly
+        s[FOOT_RX + k] = foot_rx
+        s[FOOT_RY + k] = foot_ry
+        s[FOOT_LX + k] = foot_lx
+        s[FOOT_LY + k] = foot_ly
+        s[COM_RX + k] = com_rx
+        s[COM_RY + k] = com_ry
+        s[H + k] = h
+        s[INV_INERTIA + k] = inv_inertia
+        s[HIP_X + k] = hip_x
+        s[HIP_Y + k] = hip_y
+        s[COM_X + k] = com_x
+        s[COM_Y + k] = com_y
+        s[VR_X + k] = vr_x
+        s[VR_Y + k] = vr_y
+        s[VL_X + k] = vl_x
+        s[VL_Y + k] = vl_y
+        s[X_R + k] = hip_x + foot_rx
+        s[Y_R + k] = hip_y + foot_ry
+        s[X_L + k] = hip_x + foot_lx
+        s[Y_L + k] = hip_y + foot_ly
+
+
+@njit(cache=True, inline="always")
+def _stage_ground(s, x_row, out_row, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height):
+    """p(x) of every lane (`terrain.ground_height`, term by term in the same order)."""
+    for k in range(LANES):
+        s[out_row + k] = s[x_row + k] * slope_tan
+    for f in range(fourier_a.shape[0]):
+        a_f, b_f = fourier_a[f], fourier_b[f]
+        for k in range(LANES):
+            s[out_row + k] += fourier_term(s[x_row + k], f, a_f, b_f, wavelength)
+    for j in range(step_x.shape[0]):
+        edge, rise = step_x[j], step_height[j]
+        for k in range(LANES):
+            s[out_row + k] += rise if s[x_row + k] >= edge else 0.0
+
+
+@njit(cache=True, inline="always")
+def _stage_advance(s, b, multibody):
+    """Ground forces and the body's update (`step.body_advance`)."""
+    for k in range(LANES):
+        held = s[STEP + k] <= b.hold_steps
+        (contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly, hip_x, hip_y, com_x, com_y,
+         mom_x, mom_y, ang, vel_x, vel_y, theta1, knee_rx, knee_ry, knee_lx, knee_ly,
+         foot_rx, foot_ry, foot_lx, foot_ly) = body_advance(
+            b, multibody, held,
+            (s[CONTACT_R + k] != 0.0, s[CONTACT_L + k] != 0.0,
+             s[ANCHOR_RX + k], s[ANCHOR_RY + k], s[ANCHOR_LX + k], s[ANCHOR_LY + k]),
+            (s[X_R + k], s[Y_R + k], s[X_L + k], s[Y_L + k], s[VR_X + k], s[VR_Y + k], s[VL_X + k], s[VL_Y + k]),
+            s[GROUND_R + k], s[GROUND_L + k], s[HIP_X + k], s[HIP_Y + k], s[COM_X + k], s[COM_Y + k],
+            s[MOM_X + k], s[MOM_Y + k], s[ANG + k], s[VEL_X + k], s[VEL_Y + k], s[THETA1 + k],
+            s[H + k], s[INV_INERTIA + k],
+            (s[COM_RX + k], s[COM_RY + k], s[KNEE_RX + k], s[KNEE_RY + k], s[KNEE_LX + k], s[KNEE_LY + k],
+             s[FOOT_RX + k], s[FOOT_RY + k], s[FOOT_LX + k], s[FOOT_LY + k]))
+        s[CONTACT_R + k] = _flag(contact_r)
+        s[CONTACT_L + k] = _flag(contact_l)
+        s[ANCHOR_RX + k] = anchor_rx
+        s[ANCHOR_RY + k] = anchor_ry
+        s[ANCHOR_LX + k] = anchor_lx
+        s[ANCHOR_LY + k] = anchor_ly
+        s[HIP_X + k] = hip_x
+        s[HIP_Y + k] = hip_y
+        s[COM_X + k] = com_x
+        s[COM_Y + k] = com_y
+        s[MOM_X + k] = mom_x
+        s[MOM_Y + k] = mom_y
+        s[ANG + k] = ang
+        s[VEL_X + k] = vel_x
+        s[VEL_Y + k] = vel_y
+        s[THETA1 + k] = theta1
+        s[KNEE_RX + k] = knee_rx
+        s[KNEE_RY + k] = knee_ry
+        s[KNEE_LX + k] = knee_lx
+        s[KNEE_LY + k] = knee_ly
+        s[FOOT_RX + k] = foot_rx
+        s[FOOT_RY + k] = foot_ry
+        s[FOOT_LX + k] = foot_lx
+        s[FOOT_LY + k] = foot_ly
+        # a diverged step is not part of the evaluation (run_one stops before its body update)
+        if hip_y > s[HIP_Y_MAX + k] and s[DIVERGED + k] == 0.0:
+            s[HIP_Y_MAX + k] = hip_y
+
+
+@njit(cache=True, inline="always")
+def _stage_end(s, n_steps):
+    """Count the step; mark the lanes whose individual ended. Returns how many ended."""
+    ended_count = 0
+    for k in range(LANES):
+        fell = has_fallen(s[HIP_X + k], s[HIP_Y + k], s[THETA1 + k], s[KNEE_RY + k], s[KNEE_LY + k],
+                          s[GROUND_HIP + k])
+        diverged = s[DIVERGED + k] != 0.0
+        step = s[STEP + k] + 1.0
+        s[STEP + k] = step
+        s[FELL + k] = _flag(fell or diverged)
+        ended = s[ACTIVE + k] != 0.0 and (fell or diverged or step >= n_steps)
+        s[ENDED + k] = _flag(ended)
+        ended_count += 1 if ended else 0
+    return ended_count
+
+
+@njit(cache=True, inline="always")
+def _load_cpg(s, k, model, params, conn_w, b):
+    """Lane k gets an individual's CPG constants and the CPG's initial state."""
+    for t in range(conn_w.shape[0]):
+        s[CONN_W + t * LANES + k] = conn_w[t]
+    for i in range(8):
+        dt_tau, dt_tau_p = time_constants(params, i, b.dt, b.knee_tau_ratio)
+        s[DT_TAU + i * LANES + k] = dt_tau
+        s[DT_TAU_P + i * LANES + k] = dt_tau_p
+        s[U + i * LANES + k] = model[M_U_INIT + i]
+        s[V + i * LANES + k] = 0.0
+        s[Y + i * LANES + k] = relu(model[M_U_INIT + i])
+        s[FB + i * LANES + k] = 0.0
+    s[BETA + k] = params[P_BETA]
+    s[U0 + k] = params[P_U0]
+    s[A1 + k] = params[P_A1]
+    s[A2 + k] = params[P_A2]
+
+
+@njit(cache=True, error_model="numpy")
+def _warm_up(s, n_lanes, model, params, conn_to, conn_from, conn_w, first, last, b, warm):
+    """The CPG warm-up (no feedback) of individuals first..last-1, LANES at a time, into warm."""
+    for start in range(first, last, LANES):
+        for k in range(LANES):
+            i = min(start + k, last - 1)
+            _load_cpg(s, k, model, params[i], conn_w[i], b)
+        for _ in range(int(model[M_WARM_STEPS])):
+            stage_cpg(s, n_lanes, conn_to, conn_from)
+        for k in range(min(LANES, last - start)):
+            for i in range(8):
+                warm[start + k - first, _WARM_U + i] = s[U + i * LANES + k]
+                warm[start + k - first, _WARM_V + i] = s[V + i * LANES + k]
+                warm[start + k - first, _WARM_Y + i] = s[Y + i * LANES + k]
+
+
+@njit(cache=True, inline="always")
+def _load(s, k, model, params, conn_w, b, warm_row, placed, active):
+    """Lane k starts an individual: warmed CPG, the body as placed."""
+    _load_cpg(s, k, model, params, conn_w, b)
+    for i in range(8):
+        s[U + i * LANES + k] = warm_row[_WARM_U + i]
+        s[V + i * LANES + k] = warm_row[_WARM_V + i]
+        s[Y + i * LANES + k] = warm_row[_WARM_Y + i]
+    theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y, com_x, com_y = placed
+    s[THETA1 + k] = theta1
+    s[HIP_R + k] = s[HIP_L + k] = hip
+    s[KNEE_R + k] = s[KNEE_L + k] = knee
+    s[HIP_X + k] = hip_x
+    s[HIP_Y + k] = hip_y
+    s[COM_X + k] = com_x
+    s[COM_Y + k] = com_y
+    s[KNEE_RX + k] = s[KNEE_LX + k] = knee_x
+    s[KNEE_RY + k] = s[KNEE_LY + k] = knee_y
+    s[FOOT_RX + k] = s[FOOT_LX + k] = foot_x
+    s[FOOT_RY + k] = s[FOOT_LY + k] = foot_y
+    for row in (MOM_X, MOM_Y, ANG, VEL_X, VEL_Y, CONTACT_R, CONTACT_L, ANCHOR_RX, ANCHOR_RY, ANCHOR_LX, ANCHOR_LY,
+                STEP, ENDED, FELL, DIVERGED):
+        s[row + k] = 0.0
+    s[HIP_Y_MAX + k] = hip_y
+    s[ACTIVE + k] = active
+
+
+# Each stage compiles once as a function of its own: inlining them all into the time loop gives
+# LLVM one huge function and made the first compilation take ~90 s instead of ~20.
+@njit(cache=True, error_model="numpy")
+def stage_feedback(s, knee_other):
+    _stage_feedback(s, knee_other)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_cpg(s, n_lanes, conn_to, conn_from):
+    _stage_cpg(s, n_lanes, conn_to, conn_from)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_prepare_multibody(s, b):
+    _stage_prepare(s, b, True)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_prepare_simplified(s, b):
+    _stage_prepare(s, b, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_advance_multibody(s, b):
+    _stage_advance(s, b, True)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_advance_simplified(s, b):
+    _stage_advance(s, b, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_ground(s, x_row, out_row, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height):
+    _stage_ground(s, x_row, out_row, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_end(s, n_steps):
+    return _stage_end(s, n_steps)
+
+
+@njit(cache=True, error_model="numpy")
+def run_group(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, first, last,
+              fitness, fell, t_end, hip_y_max, done, n_lanes):
+    """Evaluate individuals first..last-1 (rows of params / conn_w) into the output arrays."""
+    b = body_constants(model)
+    multibody = b.multibody
+    slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
+    ground_start = ground_height(model[M_HIP_X0], slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+    theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y = placed_body(model, ground_start)
+    com_x = hip_x + b.w_thigh * (knee_x + knee_x) + b.w_shank * (knee_x + foot_x + knee_x + foot_x)
+    com_y = hip_y + b.w_thigh * (knee_y + knee_y) + b.w_shank * (knee_y + foot_y + knee_y + foot_y)
+    placed = (theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y, com_x, com_y)
+    if b.n_steps <= 0:  # nothing to simulate: the placed body is the result (as in run_one)
+        for i in range(first, last):
+            fitness[i], fell[i] = final_fitness(b, hip_x, hip_x, hip_y, theta1, knee_x, knee_x, foot_x, foot_x, True)
+            t_end[i] = 0.0
+            hip_y_max[i] = hip_y
+            done[i] = 1
+        return
+
+    s = np.zeros(CONN_W + conn_to.shape[0] * LANES)
+    warm = np.empty((last - first, _WARM_SIZE))
+    _warm_up(s, n_lanes, model, params, conn_to, conn_from, conn_w, first, last, b, warm)
+
+    lane_of = np.full(LANES, -1)
+    next_individual = first
+    running = 0
+    for k in range(LANES):
+        if next_individual < last:
+            _load(s, k, model, params[next_individual], conn_w[next_individual], b,
+                  warm[next_individual - first], placed, 1.0)
+            lane_of[k] = next_individual
+            next_individual += 1
+            running += 1
+        else:  # an idle lane runs a copy of the first individual, ignored
+            _load(s, k, model, params[first], conn_w[first], b, warm[0], placed, 0.0)
+
+    while running > 0:
+        stage_feedback(s, b.knee_other)
+        stage_cpg(s, n_lanes, conn_to, conn_from)
+        if multibody:
+            stage_prepare_multibody(s, b)
+        else:
+            stage_prepare_simplified(s, b)
+        stage_ground(s, X_R, GROUND_R, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+        stage_ground(s, X_L, GROUND_L, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+        if multibody:
+            stage_advance_multibody(s, b)
+        else:
+            stage_advance_simplified(s, b)
+        stage_ground(s, HIP_X, GROUND_HIP, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+        if stage_end(s, b.n_steps) == 0:
+            continue
+        for k in range(LANES):
+            if s[ENDED + k] == 0.0:
+                continue
+            i = lane_of[k]
+            f, diverged = final_fitness(b, s[HIP_X + k], hip_x, s[HIP_Y + k], s[THETA1 + k], s[KNEE_RX + k],
+                                        s[KNEE_LX + k], s[FOOT_RX + k], s[FOOT_LX + k], s[DIVERGED + k] == 0.0)
+            fitness[i] = f
+            fell[i] = s[FELL + k] != 0.0 or diverged
+            t_end[i] = s[STEP + k] * b.dt
+            hip_y_max[i] = s[HIP_Y_MAX + k]
+            done[i] = 1
+            if next_individual < last:
+                _load(s, k, model, params[next_individual], conn_w[next_individual], b,
+                      warm[next_individual - first], placed, 1.0)
+                lane_of[k] = next_individual
+                next_individual += 1
+            else:
+                _load(s, k, model, params[first], conn_w[first], b, warm[0], placed, 0.0)
+                lane_of[k] = -1
+                running -= 1
+
+
+@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
+def evaluate_population(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w,
+                        fitness, fell, t_end, hip_y_max, done, n_groups, n_lanes):
+    """Evaluate every row of `params` (conn_w: (N, T)), n_groups groups in parallel.
+    n_lanes must be LANES (see `_stage_cpg` for why it is an argument).
+
+    done[i] is set to 1 when individual i is finished (read by a progress display).
+    """
+    n = params.shape[0]
+    for g in prange(n_groups):
+        first = g * n // n_groups
+        last = (g + 1) * n // n_groups
+        if last > first:
+            run_group(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w,
+                      first, last, fitness, fell, t_end, hip_y_max, done, n_lanes)

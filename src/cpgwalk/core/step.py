@@ -1,0 +1,405 @@
+"""The arithmetic of one time step (MODEL.md §2-§4), as inline functions of scalars.
+
+Both evaluation kernels are built from these: `rollout.run_one` (one individual, scalar,
+recording) and `lanes` (many individuals in SIMD lanes). Same functions, same operations in
+the same order, no fused multiply-adds: the two give the same result bit for bit.
+"""
+
+import math
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+from .layout import (
+    DYN_MULTIBODY,
+    FIT_REARMOST,
+    KNEE_FB_OTHER,
+    M_BX,
+    M_BY,
+    M_CLIP,
+    M_DAMPING,
+    M_DT,
+    M_DYNAMICS,
+    M_FITNESS,
+    M_G,
+    M_HIP_ANGLE0,
+    M_HIP_HEIGHT,
+    M_HIP_HI,
+    M_HIP_LO,
+    M_HIP_X0,
+    M_HOLD_STEPS,
+    M_KNEE_ANGLE0,
+    M_KNEE_FB,
+    M_KNEE_HI,
+    M_KNEE_LO,
+    M_KNEE_TAU_RATIO,
+    M_KX,
+    M_KY,
+    M_L1,
+    M_L2,
+    M_M,
+    M_M1,
+    M_M2,
+    M_MU,
+    M_NSTEPS,
+    M_OMEGA,
+    M_THETA1,
+)
+from .trig import sincos
+
+# parameter vector indices (cpgwalk.genome.PARAM_NAMES)
+P_TAU, P_TAU_P, P_BETA, P_U0, P_A1, P_A2 = 0, 1, 2, 3, 13, 14
+
+# |state| beyond this is a diverging state: the evaluation ends as a fall
+DIVERGED = 1e6
+
+PI = math.pi
+
+Body = namedtuple("Body", (
+    "l1", "l2", "mass", "inv_mass", "grav", "dt", "inv_dt", "omega_dt",
+    "hip_lo", "hip_hi", "knee_lo", "knee_hi", "w_thigh", "w_shank",
+    "inertia_rods", "leg_cross", "thigh_rate", "shank_rate", "damp",
+    "kx", "ky", "bx", "by", "mu", "clip", "multibody", "knee_other", "rearmost",
+    "n_steps", "hold_steps", "knee_tau_ratio",
+))
+
+
+@njit(cache=True, inline="always")
+def body_constants(model):
+    """The model vector's constants, with the derived ones (no division left for the step)."""
+    m, m1, l1, m2, l2 = model[M_M], model[M_M1], model[M_L1], model[M_M2], model[M_L2]
+    mass = m + 2.0 * (m1 + m2)
+    dt = model[M_DT]
+    inv_mass = 1.0 / mass
+    inertia1 = m1 * l1 * l1 / 12.0
+    inertia2 = m2 * l2 * l2 / 12.0
+    leg_const = m1 * l1 * l1 / 4.0 + m2 * (l1 * l1 + l2 * l2 / 4.0)
+    return Body(
+        l1, l2, mass, inv_mass, model[M_G], dt, 1.0 / dt, model[M_OMEGA] * dt,
+        model[M_HIP_LO], model[M_HIP_HI], model[M_KNEE_LO], model[M_KNEE_HI],
+        # C relative to the hip = w_thigh (K_R + K_L) + w_shank (K_R + F_R + K_L + F_L)
+        0.5 * m1 * inv_mass, 0.5 * m2 * inv_mass,
+        # constant part of the body's inertia about the hip, and the knee cross term
+        2.0 * (leg_const + inertia1 + inertia2), m2 * l1 * l2,
+        m1 * l1 * l1 / 4.0 + m2 * l1 * l1 + inertia1, m2 * l2 * l2 / 4.0 + inertia2,
+        math.exp(-model[M_DAMPING] * dt),
+        model[M_KX], model[M_KY], model[M_BX], model[M_BY], model[M_MU], model[M_CLIP] != 0.0,
+        int(model[M_DYNAMICS]) == DYN_MULTIBODY, int(model[M_KNEE_FB]) == KNEE_FB_OTHER,
+        int(model[M_FITNESS]) == FIT_REARMOST,
+        int(model[M_NSTEPS]), int(model[M_HOLD_STEPS]), model[M_KNEE_TAU_RATIO],
+    )
+
+
+@njit(cache=True, inline="always")
+def time_constants(params, i, dt, ratio):
+    """(dt / tau_i, dt / tau'_i) of neuron i (knee units, 4..7, slower by `ratio`)."""
+    r = 1.0 if i < 4 else ratio
+    return dt / (params[P_TAU] * r), dt / (params[P_TAU_P] * r)
+
+
+@njit(cache=True, inline="always")
+def relu(u):
+    """max(0, u) that keeps NaN: a diverged CPG must show in its outputs."""
+    return 0.0 if u <= 0.0 else u
+
+
+@njit(cache=True, inline="always")
+def neuron_update(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0):
+    """One explicit Euler step of one Matsuoka neuron: new (u, v)."""
+    du = (u0 - u + act - beta * v + feedback) * dt_tau
+    return u + du, v + (y - v) * dt_tau_p
+
+
+@njit(cache=True, inline="always")
+def cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w):
+    """One step of the eight neurons; u, v, y updated in place.
+
+    conn_to, conn_from, conn_w: the T connections (neuron indices, weights), summed into each
+    neuron in this order.
+    """
+    for i in range(8):
+        act[i] = 0.0
+    for t in range(conn_to.shape[0]):
+        act[conn_to[t]] += conn_w[t] * y[conn_from[t]]
+    for i in range(8):
+        u[i], v[i] = neuron_update(u[i], v[i], y[i], act[i], feedback[i], dt_tau[i], dt_tau_p[i], beta, u0)
+    for i in range(8):
+        y[i] = relu(u[i])
+
+
+@njit(cache=True, inline="always")
+def feedback_terms(a1, a2, theta1, hip_r, hip_l, knee_r, knee_l, t_r, t_l, knee_other):
+    """The feedback of MODEL.md §4 into the flexor of each unit (the extensor gets minus it):
+    (hip right, hip left, knee right, knee left). t_r, t_l: 1.0 for a foot in contact."""
+    phi_r = theta1 + hip_r - PI
+    phi_l = theta1 + hip_l - PI
+    psi_r = phi_r - knee_r
+    psi_l = phi_l - knee_l
+    f_hip_r = a1 * (phi_l - phi_r + t_l)
+    f_hip_l = a1 * (phi_r - phi_l + t_r)
+    if knee_other:
+        return f_hip_r, f_hip_l, a2 * t_l * psi_l, a2 * t_r * psi_r
+    return f_hip_r, f_hip_l, a2 * t_l * psi_r, a2 * t_r * psi_l
+
+
+@njit(cache=True, inline="always")
+def write_feedback(feedback, a1, a2, theta1, hip_r, hip_l, knee_r, knee_l, t_r, t_l, knee_other):
+    """`feedback_terms` into the eight neurons (f_E = -f_F in every unit)."""
+    f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, theta1, hip_r, hip_l, knee_r, knee_l,
+                                                          t_r, t_l, knee_other)
+    feedback[0] = f_hip_r
+    feedback[1] = -f_hip_r
+    feedback[2] = f_hip_l
+    feedback[3] = -f_hip_l
+    feedback[4] = f_knee_r
+    feedback[5] = -f_knee_r
+    feedback[6] = f_knee_l
+    feedback[7] = -f_knee_l
+
+
+@njit(cache=True, inline="always")
+def outputs_diverged(out_hr, out_hl, out_kr, out_kl):
+    """True when a unit output is not finite."""
+    return not (abs(out_hr) + abs(out_hl) + abs(out_kr) + abs(out_kl) < 1e300)
+
+
+@njit(cache=True, inline="always")
+def joint_update(angle, output, omega_dt, low, high):
+    """New joint angle under speed omega*clip(output, -1, 1), clamped to [low, high]."""
+    if output > 1.0:
+        output = 1.0
+    elif output < -1.0:
+        output = -1.0
+    new = angle + omega_dt * output
+    if new < low:
+        new = low
+    elif new > high:
+        new = high
+    return new
+
+
+@njit(cache=True, inline="always")
+def leg_points(l1, l2, theta1, hip, knee):
+    """Knee and foot relative to the hip, with the leg's (sin, cos) of thigh and shank."""
+    phi = theta1 + hip - PI
+    psi = phi - knee
+    s_t, c_t = sincos(phi)
+    s_s, c_s = sincos(psi)
+    knee_x, knee_y = l1 * s_t, -l1 * c_t
+    return knee_x, knee_y, knee_x + l2 * s_s, knee_y - l2 * c_s, s_t, c_t, s_s, c_s
+
+
+@njit(cache=True, inline="always")
+def body_prepare(b, multibody, held, theta1, hip_r, hip_l, knee_r, knee_l, out_hr, out_hl, out_kr, out_kl,
+                 hip_x, hip_y, com_x, com_y, mom_x, mom_y, ang, vel_x, vel_y):
+    """Joints driven by the CPG outputs, then the body's points and the feet's velocities.
+
+    multibody: b.multibody, a separate argument so that a kernel can pass a constant.
+    Returns the new joint angles, the knees and feet relative to the hip, C relative to the
+    hip, h (angular momentum of the joint motion about C) and 1/I_C (multibody), the hip and
+    C, and the feet's velocities (m/s).
+    """
+    new = joint_update(hip_r, out_hr, b.omega_dt, b.hip_lo, b.hip_hi)
+    rate_hr = (new - hip_r) * b.inv_dt
+    hip_r = new
+    new = joint_update(hip_l, out_hl, b.omega_dt, b.hip_lo, b.hip_hi)
+    rate_hl = (new - hip_l) * b.inv_dt
+    hip_l = new
+    new = joint_update(knee_r, out_kr, b.omega_dt, b.knee_lo, b.knee_hi)
+    rate_kr = (new - knee_r) * b.inv_dt
+    knee_r = new
+    new = joint_update(knee_l, out_kl, b.omega_dt, b.knee_lo, b.knee_hi)
+    rate_kl = (new - knee_l) * b.inv_dt
+    knee_l = new
+
+    # points relative to the hip at the new joint angles and the current theta1
+    l1, l2 = b.l1, b.l2
+    knee_rx, knee_ry, foot_rx, foot_ry, s_tr, c_tr, s_sr, c_sr = leg_points(l1, l2, theta1, hip_r, knee_r)
+    knee_lx, knee_ly, foot_lx, foot_ly, s_tl, c_tl, s_sl, c_sl = leg_points(l1, l2, theta1, hip_l, knee_l)
+    w_thigh, w_shank = b.w_thigh, b.w_shank
+    com_rx = w_thigh * (knee_rx + knee_lx) + w_shank * (knee_rx + foot_rx + knee_lx + foot_lx)
+    com_ry = w_thigh * (knee_ry + knee_ly) + w_shank * (knee_ry + foot_ry + knee_ly + foot_ly)
+
+    # joint-driven velocities relative to the hip (theta1 frozen)
+    w_tr, w_tl = rate_hr, rate_hl
+    w_sr, w_sl = rate_hr - rate_kr, rate_hl - rate_kl
+    kd_rx, kd_ry = l1 * w_tr * c_tr, l1 * w_tr * s_tr
+    kd_lx, kd_ly = l1 * w_tl * c_tl, l1 * w_tl * s_tl
+    fd_rx, fd_ry = kd_rx + l2 * w_sr * c_sr, kd_ry + l2 * w_sr * s_sr
+    fd_lx, fd_ly = kd_lx + l2 * w_sl * c_sl, kd_ly + l2 * w_sl * s_sl
+
+    h = 0.0
+    inv_inertia = 0.0
+    if multibody:
+        cd_x = w_thigh * (kd_rx + kd_lx) + w_shank * (kd_rx + fd_rx + kd_lx + fd_lx)
+        cd_y = w_thigh * (kd_ry + kd_ly) + w_shank * (kd_ry + fd_ry + kd_ly + fd_ly)
+        cos_kr = c_tr * c_sr + s_tr * s_sr
+        cos_kl = c_tl * c_sl + s_tl * s_sl
+        # inertia of the frozen body about C, and h: angular momentum of the joint motion
+        inertia_c = b.inertia_rods + b.leg_cross * (cos_kr + cos_kl) - b.mass * (com_rx * com_rx + com_ry * com_ry)
+        inv_inertia = 1.0 / inertia_c
+        h = b.thigh_rate * (w_tr + w_tl) + b.shank_rate * (w_sr + w_sl) \
+            + 0.5 * b.leg_cross * (cos_kr * (w_tr + w_sr) + cos_kl * (w_tl + w_sl)) \
+            - b.mass * (com_rx * cd_y - com_ry * cd_x)
+        if held:
+            com_x = hip_x + com_rx
+            com_y = hip_y + com_ry
+            theta1_rate = 0.0
+            hv_x = hv_y = 0.0
+        else:
+            hip_x = com_x - com_rx
+            hip_y = com_y - com_ry
+            theta1_rate = (ang - h) * inv_inertia
+            # hip velocity: dC/dt - d(c_rel)/dt
+            hv_x = mom_x * b.inv_mass - (-theta1_rate * com_ry + cd_x)
+            hv_y = mom_y * b.inv_mass - (theta1_rate * com_rx + cd_y)
+        vr_x = hv_x - theta1_rate * foot_ry + fd_rx
+        vr_y = hv_y + theta1_rate * foot_rx + fd_ry
+        vl_x = hv_x - theta1_rate * foot_ly + fd_lx
+        vl_y = hv_y + theta1_rate * foot_lx + fd_ly
+    else:
+        com_x = hip_x + com_rx
+        com_y = hip_y + com_ry
+        vr_x = vel_x - ang * foot_ry + fd_rx
+        vr_y = vel_y + ang * foot_rx + fd_ry
+        vl_x = vel_x - ang * foot_ly + fd_lx
+        vl_y = vel_y + ang * foot_lx + fd_ly
+    return (hip_r, hip_l, knee_r, knee_l, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly,
+            com_rx, com_ry, h, inv_inertia, hip_x, hip_y, com_x, com_y, vr_x, vr_y, vl_x, vl_y)
+
+
+@njit(cache=True, inline="always")
+def ground_force(contact, anchor_x, anchor_y, x, y, vx, vy, ground_y, kx, ky, bx, by, mu, clip):
+    """Contact update and ground force on one foot (MODEL.md §3).
+
+    Returns (contact, anchor_x, anchor_y, force_x, force_y); forces in newtons.
+    """
+    if contact:
+        if y > ground_y:
+            contact = False
+    elif y <= ground_y:
+        contact = True
+        anchor_x = x
+        anchor_y = y
+    if not contact:
+        return False, anchor_x, anchor_y, 0.0, 0.0
+    force_x = -kx * (x - anchor_x) - bx * vx
+    force_y = -ky * (y - anchor_y) - by * vy
+    if clip and force_y < 0.0:
+        force_y = 0.0
+    if mu == np.inf:
+        return True, anchor_x, anchor_y, force_x, force_y
+    limit = mu * force_y if force_y > 0.0 else 0.0
+    if abs(force_x) > limit:
+        # Coulomb: the anchor slides along x so that |F_x| = mu F_y
+        force_x = limit if force_x > 0 else -limit
+        if kx > 0.0:
+            anchor_x = x + (force_x + bx * vx) / kx
+    return True, anchor_x, anchor_y, force_x, force_y
+
+
+@njit(cache=True, inline="always")
+def rotate(cos_d, sin_d, x, y):
+    """(x, y) rotated by the angle with this cosine and sine."""
+    return cos_d * x - sin_d * y, sin_d * x + cos_d * y
+
+
+@njit(cache=True, inline="always")
+def body_advance(b, multibody, held, contacts, feet, ground_r, ground_l, hip_x, hip_y, com_x, com_y, mom_x, mom_y, ang,
+                 vel_x, vel_y, theta1, h, inv_inertia, points):
+    """Ground forces on the feet, then the body's update (multibody: as in `body_prepare`).
+
+    contacts: (contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly); feet: their
+    world positions and velocities (x_r, y_r, x_l, y_l, vr_x, vr_y, vl_x, vl_y); points: C,
+    knees and feet relative to the hip (com_rx, com_ry, knee_rx, ..., foot_ly). (Tuples, as a
+    call of over 30 arguments is not compiled.) Returns the contacts and anchors, hip, C,
+    momenta (P, L or v, omega), theta1, and the knees and feet relative to the hip (rotated
+    with Link 1).
+    """
+    contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly = contacts
+    x_r, y_r, x_l, y_l, vr_x, vr_y, vl_x, vl_y = feet
+    com_rx, com_ry, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly = points
+    contact_r, anchor_rx, anchor_ry, force_rx, force_ry = ground_force(
+        contact_r, anchor_rx, anchor_ry, x_r, y_r, vr_x, vr_y, ground_r, b.kx, b.ky, b.bx, b.by, b.mu, b.clip)
+    contact_l, anchor_lx, anchor_ly, force_lx, force_ly = ground_force(
+        contact_l, anchor_lx, anchor_ly, x_l, y_l, vl_x, vl_y, ground_l, b.kx, b.ky, b.bx, b.by, b.mu, b.clip)
+    dt = b.dt
+    if multibody:
+        if not held:
+            # P' = F_R + F_L - M g ;  L' = sum (F_pos - C) x F ;  symplectic Euler
+            mom_x += (force_rx + force_lx) * dt
+            mom_y += (force_ry + force_ly - b.mass * b.grav) * dt
+            ang += ((x_r - com_x) * force_ry - (y_r - com_y) * force_rx
+                    + (x_l - com_x) * force_ly - (y_l - com_y) * force_lx) * dt
+            com_x += mom_x * b.inv_mass * dt
+            com_y += mom_y * b.inv_mass * dt
+            delta = (ang - h) * inv_inertia * dt
+            theta1 += delta
+            # the hip and the relative points after the rotation by delta
+            sin_d, cos_d = sincos(delta)
+            com_rx, com_ry = rotate(cos_d, sin_d, com_rx, com_ry)
+            knee_rx, knee_ry = rotate(cos_d, sin_d, knee_rx, knee_ry)
+            knee_lx, knee_ly = rotate(cos_d, sin_d, knee_lx, knee_ly)
+            foot_rx, foot_ry = rotate(cos_d, sin_d, foot_rx, foot_ry)
+            foot_lx, foot_ly = rotate(cos_d, sin_d, foot_lx, foot_ly)
+            hip_x = com_x - com_rx
+            hip_y = com_y - com_ry
+    else:
+        # the original's rigid-body update (MODEL.md §2b), in its order
+        if contact_r or contact_l:
+            if contact_r:
+                dx, dy = com_x - anchor_rx, com_y - anchor_ry
+            else:
+                dx, dy = com_x - anchor_lx, com_y - anchor_ly
+            torque = (x_r - com_x) * force_ry - (y_r - com_y) * force_rx \
+                + (x_l - com_x) * force_ly - (y_l - com_y) * force_lx
+            ang += torque / (b.mass * (dx * dx + dy * dy)) * dt
+        theta1 += ang * dt
+        if not held:
+            hip_x += vel_x * dt
+            hip_y += vel_y * dt
+        vel_x += (force_rx + force_lx) * b.inv_mass * dt
+        vel_y += ((force_ry + force_ly) * b.inv_mass - b.grav) * dt
+        vel_x *= b.damp
+        vel_y *= b.damp
+        ang *= b.damp
+        mom_x = b.mass * vel_x
+        mom_y = b.mass * vel_y
+    return (contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly, hip_x, hip_y, com_x, com_y,
+            mom_x, mom_y, ang, vel_x, vel_y, theta1, knee_rx, knee_ry, knee_lx, knee_ly,
+            foot_rx, foot_ry, foot_lx, foot_ly)
+
+
+@njit(cache=True, inline="always")
+def has_fallen(hip_x, hip_y, theta1, knee_ry, knee_ly, ground_hip):
+    """The hip or a knee at or below p(x_hip), or a non-finite / diverging state."""
+    return not (hip_y > ground_hip and hip_y + knee_ry > ground_hip and hip_y + knee_ly > ground_hip
+                and abs(hip_x) < DIVERGED and abs(hip_y) < DIVERGED and abs(theta1) < DIVERGED)
+
+
+@njit(cache=True, inline="always")
+def placed_body(model, ground_start):
+    """The body at placing (MODEL.md §6): theta1, joints, hip, and the knees and feet relative
+    to the hip; ground_start = p(x_hip)."""
+    theta1 = model[M_THETA1]
+    hip = model[M_HIP_ANGLE0]
+    knee = model[M_KNEE_ANGLE0]
+    hip_x = model[M_HIP_X0]
+    hip_y = ground_start + model[M_HIP_HEIGHT]
+    knee_x, knee_y, foot_x, foot_y, _, _, _, _ = leg_points(model[M_L1], model[M_L2], theta1, hip, knee)
+    return theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y
+
+
+@njit(cache=True, inline="always")
+def final_fitness(b, hip_x, hip_x_start, hip_y, theta1, knee_rx, knee_lx, foot_rx, foot_lx, outputs_finite):
+    """(fitness, diverged): MODEL.md §6's fitness of the final state, -inf when not finite."""
+    if b.rearmost:
+        rear = min(hip_x, hip_x + knee_rx, hip_x + knee_lx, hip_x + foot_rx, hip_x + foot_lx)
+        fitness = max(rear, 0.001)
+    else:
+        fitness = hip_x - hip_x_start
+    finite = abs(hip_x) < DIVERGED and abs(hip_y) < DIVERGED and abs(theta1) < DIVERGED and outputs_finite
+    if not finite or not (abs(fitness) < DIVERGED):
+        return -np.inf, True
+    return fitness, False

@@ -1,0 +1,51 @@
+"""sin and cos together, in straight-line arithmetic the compiler can vectorise.
+
+libm's sin/cos are opaque calls: a loop over a population's lanes that calls them cannot
+be turned into SIMD code. This is the fdlibm algorithm (Cody-Waite reduction by pi/2 in
+three parts, then the minimax kernels on [-pi/4, pi/4]) written without branches. Within
+2 ulp of libm for |x| < 1e5 (the model's angles stay far below; a state beyond 1e6 ends
+the evaluation as diverged). NaN and inf give NaN.
+"""
+
+import numpy as np
+from numba import njit
+
+# fdlibm __kernel_sin / __kernel_cos coefficients
+_S1 = -1.66666666666666324348e-01
+_S2 = 8.33333333332248946124e-03
+_S3 = -1.98412698298579493134e-04
+_S4 = 2.75573137070700676789e-06
+_S5 = -2.50507602534068634195e-08
+_S6 = 1.58969099521155010221e-10
+_C1 = 4.16666666666666019037e-02
+_C2 = -1.38888888888741095749e-03
+_C3 = 2.48015872894767294178e-05
+_C4 = -2.75573143513906633035e-07
+_C5 = 2.08757232129817482790e-09
+_C6 = -1.13596475577881948265e-11
+# pi/2 in three parts (33 + 33 + rest bits), so n * part is exact for the n we meet
+_PIO2_1 = 1.57079632673412561417e+00
+_PIO2_2 = 6.07710050630396597660e-11
+_PIO2_3 = 2.02226624871116645580e-21
+_TWO_OVER_PI = 6.36619772367581382433e-01
+
+
+@njit(cache=True, inline="always")
+def sincos(x):
+    """(sin x, cos x) for x in radians."""
+    n = np.floor(x * _TWO_OVER_PI + 0.5)  # float floor: no conversion to int (inf stays inf)
+    r = ((x - n * _PIO2_1) - n * _PIO2_2) - n * _PIO2_3
+    z = r * r
+    s = r + z * r * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    half_z = 0.5 * z
+    w = 1.0 - half_z
+    c = w + (((1.0 - w) - half_z) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
+    quadrant = n - 4.0 * np.floor(n * 0.25)
+    odd = quadrant == 1.0 or quadrant == 3.0
+    sin_x = c if odd else s
+    cos_x = s if odd else c
+    if quadrant >= 2.0:
+        sin_x = -sin_x
+    if quadrant == 1.0 or quadrant == 2.0:
+        cos_x = -cos_x
+    return sin_x, cos_x

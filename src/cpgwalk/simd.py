@@ -1,0 +1,44 @@
+"""Let the compiled core use the CPU's widest vectors (512-bit with AVX-512).
+
+LLVM tunes recent Intel CPUs to prefer 256-bit vectors even where AVX-512 is available.
+The population kernel (`cpgwalk.core.lanes`) is vectorised across individuals and runs
+about 1.3x faster with 512-bit vectors. Numba fixes its target machine at the first
+compilation in a process, so this must run before anything is compiled; the `cpgwalk`
+command does it first thing. Results are the same bit for bit either way: the kernel has
+no floating-point reduction and no fused multiply-add, so the vector width cannot change
+an individual's arithmetic.
+"""
+
+from __future__ import annotations
+
+import os
+
+
+def use_wide_vectors() -> bool:
+    """Make Numba compile for 512-bit vectors on an AVX-512 CPU. Returns True if it took effect.
+
+    Does nothing when NUMBA_CPU_FEATURES is set, when CPGWALK_VECTOR_WIDTH=256, on a CPU
+    without AVX-512, or when Numba has compiled something in this process already.
+    """
+    if os.environ.get("NUMBA_CPU_FEATURES") or os.environ.get("CPGWALK_VECTOR_WIDTH") == "256":
+        return False
+    import llvmlite.binding as llvm
+    import numba
+    from numba.core import registry
+
+    if "_toplevel_target_context" in vars(registry.cpu_target):
+        return False  # the target machine exists already
+    try:
+        features = llvm.get_host_cpu_features()
+    except RuntimeError:
+        return False
+    if not features.get("avx512f"):
+        return False
+    numba.config.CPU_FEATURES = features.flatten() + ",-prefer-256-bit"
+    return True
+
+
+def wide_vectors_in_use() -> bool:
+    """True when this process compiles for 512-bit vectors (see `use_wide_vectors`)."""
+    import numba
+    return "-prefer-256-bit" in (numba.config.CPU_FEATURES or "")

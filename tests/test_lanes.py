@@ -1,0 +1,103 @@
+"""The SIMD population kernel against the scalar one, and the vectorisable sin/cos against libm.
+
+The population kernel (`cpgwalk.core.lanes`) and `simulate`'s scalar `run_one` are separate
+compiled loops built from the same step arithmetic; they must agree bit for bit for every
+individual, wherever it sits among the lanes, whatever the group and thread counts.
+"""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from cpgwalk import evaluate, load_config, simulate
+from cpgwalk.core.lanes import LANES
+from cpgwalk.core.trig import sincos
+
+ROUGH = {"terrain.slope": 2.0, "terrain.fourier_a": [0.01, 0.004], "terrain.fourier_b": [0.0, 0.006],
+         "terrain.step_x": [0.3, 0.8], "terrain.step_height": [0.015, -0.01]}
+
+
+def _population(cfg, n, seed):
+    """Random genomes (mostly falls at all times) plus extremes (divergence, saturation)."""
+    genes = np.random.default_rng(seed).random((n, cfg.n_genes))
+    genes[3] = 1.0
+    genes[7] = 0.0
+    return genes
+
+
+def _same(a, b):
+    return a == b or (np.isnan(a) and np.isnan(b))
+
+
+@pytest.mark.parametrize("preset", ["paper", "original"])
+@pytest.mark.parametrize("terrain", ["flat", "rough"])
+def test_population_kernel_equals_scalar_simulation_bit_for_bit(preset, terrain):
+    overrides = {"evaluation.duration": 0.8, "cpg.warmup": 0.05, "start.hold": 0.05}
+    if terrain == "rough":
+        overrides.update(ROUGH)
+    cfg = load_config(preset=preset, overrides=overrides)
+    n = 2 * LANES + 5  # lanes refilled, and a partly idle last round
+    genes = _population(cfg, n, seed=11)
+    batch = evaluate(genes, cfg, threads=2)
+    assert 0 < batch.fell.sum() < n  # both outcomes occur
+    assert len(set(np.round(batch.t_end, 6))) > 3  # ends at many different steps
+    for i in range(n):
+        one = simulate(genes[i], cfg)
+        assert _same(one.fitness, batch.fitness[i]), (i, one.fitness, batch.fitness[i])
+        assert one.fell == batch.fell[i] and one.t_end == batch.t_end[i] and one.hip_y_max == batch.hip_y_max[i]
+
+
+def test_results_do_not_depend_on_lane_group_or_threads():
+    cfg = load_config(overrides={"evaluation.duration": 0.5, "cpg.warmup": 0.05})
+    genes = _population(cfg, 3 * LANES, seed=5)
+    whole = evaluate(genes, cfg, threads=1)
+    shuffled = np.random.default_rng(0).permutation(len(genes))
+    other = evaluate(genes[shuffled], cfg, threads=2)
+    for name in ("fitness", "fell", "t_end", "hip_y_max"):
+        assert np.array_equal(getattr(whole, name)[shuffled], getattr(other, name), equal_nan=name != "fell")
+    alone = evaluate(genes[:1], cfg, threads=1)
+    assert alone.fitness[0] == whole.fitness[0] and alone.t_end[0] == whole.t_end[0]
+
+
+VECTOR_WIDTH_CHECK = r"""
+import sys
+import numpy as np
+from cpgwalk.simd import use_wide_vectors, wide_vectors_in_use
+use_wide_vectors()
+from cpgwalk import evaluate, load_config
+cfg = load_config(overrides={"evaluation.duration": 0.4, "cpg.warmup": 0.05})
+res = evaluate(np.random.default_rng(5).random((40, cfg.n_genes)), cfg, threads=1)
+np.save(sys.argv[1], np.stack([res.fitness, res.t_end, res.hip_y_max]))
+print(wide_vectors_in_use())
+"""
+
+
+def test_vector_width_does_not_change_results(tmp_path):
+    outs = []
+    for width in ("256", "widest"):
+        env = dict(os.environ, CPGWALK_VECTOR_WIDTH=width, NUMBA_CACHE_DIR=str(tmp_path / f"cache{width}"))
+        env.pop("NUMBA_CPU_FEATURES", None)
+        path = tmp_path / f"{width}.npy"
+        res = subprocess.run([sys.executable, "-c", VECTOR_WIDTH_CHECK, str(path)], env=env, capture_output=True,
+                             text=True, timeout=600)
+        assert res.returncode == 0, res.stderr[-2000:]
+        outs.append(np.load(path))
+        if width == "256":
+            assert res.stdout.strip() == "False"
+    assert np.array_equal(outs[0], outs[1], equal_nan=True)
+
+
+def test_sincos_agrees_with_libm():
+    x = np.concatenate([np.random.default_rng(1).uniform(-100.0, 100.0, 20000),
+                        np.linspace(-7.0, 7.0, 20001), [0.0, -0.0, 1e-300, np.pi / 4, np.pi / 2, np.pi, 1e5]])
+    got = np.array([sincos(v) for v in x])
+    ulp_sin = np.abs(got[:, 0] - np.sin(x)) / np.spacing(np.maximum(np.abs(np.sin(x)), 1e-300))
+    ulp_cos = np.abs(got[:, 1] - np.cos(x)) / np.spacing(np.abs(np.cos(x)))
+    # within 2 ulp of libm where the value is not tiny; absolute error below 1e-16 everywhere
+    big = np.abs(np.sin(x)) > 1e-3
+    assert ulp_sin[big].max() <= 2.0 and ulp_cos[np.abs(np.cos(x)) > 1e-3].max() <= 2.0
+    assert np.abs(got[:, 0] - np.sin(x)).max() < 2e-16 and np.abs(got[:, 1] - np.cos(x)).max() < 2e-16
+    assert all(np.isnan(sincos(v)).all() for v in (np.nan, np.inf, -np.inf))
