@@ -5,7 +5,8 @@
 
 An individual-step is one body step (CPG + joints + body + ground) of one individual;
 the 1 s CPG warm-up (CPG-only steps) is included in the time but not in the step count,
-so the figures are a conservative cost per body step. The workload is a population of
+so the figures are a conservative cost per body step. CPGWALK_VECTOR_WIDTH=256 compares
+against 256-bit vectors on an AVX-512 CPU (see cpgwalk.simd). The workload is a population of
 walkers perturbed slightly (preset original: the stored network; preset paper: an
 evolved 10 s walker shipped beside this script), so nearly every individual runs every step.
 """
@@ -18,13 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cpgwalk.simd import use_wide_vectors, wide_vectors_in_use
-
-use_wide_vectors()  # as the cpgwalk command does; CPGWALK_VECTOR_WIDTH=256 to compare
-
-from cpgwalk import load_config, networks  # noqa: E402
-from cpgwalk.genome import decode, encode_network, load_genome  # noqa: E402
-from cpgwalk.simulate import evaluate_params, max_threads  # noqa: E402
+from cpgwalk import load_config, networks
+from cpgwalk.genome import decode, encode_network, load_genome
+from cpgwalk.simd import wide_vectors_in_use
+from cpgwalk.simulate import evaluate_params, max_threads
 
 WALKER = Path(__file__).with_name("paper-walker.json")  # cpgwalk evolve --seed 1 --generations 8 (10 s walker)
 
@@ -43,11 +41,14 @@ def walkers(cfg, n, seed=0):
     return decode(walker_genes(cfg, n, seed), cfg)
 
 
-def measure(cfg, params, threads):
+def measure(cfg, params, threads, repeat):
+    """Best wall time of `repeat` evaluations (the fastest run is the least disturbed one)."""
     evaluate_params(params[:2], cfg.replace(evaluation={"duration": 0.01}), threads)  # compile / warm
-    start = time.perf_counter()
-    res = evaluate_params(params, cfg, threads)
-    wall = time.perf_counter() - start
+    wall = float("inf")
+    for _ in range(repeat):
+        start = time.perf_counter()
+        res = evaluate_params(params, cfg, threads)
+        wall = min(wall, time.perf_counter() - start)
     body_steps = float(np.round(res.t_end / cfg.evaluation.dt).sum())
     return wall, body_steps, res
 
@@ -56,11 +57,12 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="2 s evaluations instead of 10 s")
     ap.add_argument("--population", type=int, default=200)
+    ap.add_argument("--repeat", type=int, default=3, help="best of this many runs per row (default 3)")
     args = ap.parse_args()
     duration = 2.0 if args.quick else 10.0
     width = 512 if wide_vectors_in_use() else 256
     print(f"threads available: {max_threads()}; evaluation {duration} s at dt = 1e-5; population {args.population}; "
-          f"vectors up to {width} bit")
+          f"vectors up to {width} bit; best of {args.repeat}")
     print(f"{'preset':10} {'threads':>7} {'ns/ind-step':>12} {'ns/ind-step/thread':>19} {'walked':>7} "
           f"{'s/generation (all walk 10 s)':>29}")
     for preset in ("paper", "original"):
@@ -68,7 +70,7 @@ def main() -> None:
         for threads in sorted({1, max_threads()}):
             n = args.population
             params = walkers(cfg, n)
-            wall, steps, res = measure(cfg, params, threads)
+            wall, steps, res = measure(cfg, params, threads, args.repeat)
             ns = wall / steps * 1e9
             per_gen = ns * 1e-9 * 200 * 1e6  # 200 individuals x 1e6 steps
             print(f"{preset:10} {threads:7d} {ns:12.1f} {ns * threads:19.1f} {int((~res.fell).sum()):4d}/{n:<3d} "

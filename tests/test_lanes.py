@@ -65,9 +65,8 @@ def test_results_do_not_depend_on_lane_group_or_threads():
 VECTOR_WIDTH_CHECK = r"""
 import sys
 import numpy as np
-from cpgwalk.simd import use_wide_vectors, wide_vectors_in_use
-use_wide_vectors()
 from cpgwalk import evaluate, load_config
+from cpgwalk.simd import wide_vectors_in_use
 cfg = load_config(overrides={"evaluation.duration": 0.4, "cpg.warmup": 0.05})
 res = evaluate(np.random.default_rng(5).random((40, cfg.n_genes)), cfg, threads=1)
 np.save(sys.argv[1], np.stack([res.fitness, res.t_end, res.hip_y_max]))
@@ -75,18 +74,23 @@ print(wide_vectors_in_use())
 """
 
 
+def _has_avx512():
+    import llvmlite.binding as llvm
+    return bool(llvm.get_host_cpu_features().get("avx512f"))
+
+
 def test_vector_width_does_not_change_results(tmp_path):
     outs = []
     for width in ("256", "widest"):
-        env = dict(os.environ, CPGWALK_VECTOR_WIDTH=width, NUMBA_CACHE_DIR=str(tmp_path / f"cache{width}"))
+        env = dict(os.environ, CPGWALK_VECTOR_WIDTH=width)
         env.pop("NUMBA_CPU_FEATURES", None)
         path = tmp_path / f"{width}.npy"
         res = subprocess.run([sys.executable, "-c", VECTOR_WIDTH_CHECK, str(path)], env=env, capture_output=True,
                              text=True, timeout=600)
         assert res.returncode == 0, res.stderr[-2000:]
         outs.append(np.load(path))
-        if width == "256":
-            assert res.stdout.strip() == "False"
+        wide = res.stdout.strip() == "True"
+        assert wide == (width != "256" and _has_avx512())
     assert np.array_equal(outs[0], outs[1], equal_nan=True)
 
 

@@ -2,6 +2,12 @@
 
 __version__ = "0.1.0"
 
+# Before any of the package's compiled functions is declared (Numba fixes its target machine
+# then): 512-bit vectors on AVX-512 CPUs, same results. CPGWALK_VECTOR_WIDTH=256 turns it off.
+from .simd import use_wide_vectors as _use_wide_vectors  # noqa: E402
+
+_use_wide_vectors()
+
 from . import networks  # noqa: E402
 from .config import Config, load_config  # noqa: E402
 from .errors import ConfigError, CpgwalkError, GenomeError, RunDirError  # noqa: E402

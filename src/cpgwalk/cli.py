@@ -14,7 +14,6 @@ import numpy as np
 from . import __version__
 from .config import PRESETS, Config, config_to_toml, load_config
 from .errors import ConfigError, CpgwalkError
-from .simd import use_wide_vectors
 
 DESCRIPTION = ("Evolve Matsuoka CPG controllers for a five-link planar biped "
                "(Baydin, 'Evolution of central pattern generators ...').")
@@ -508,7 +507,6 @@ def cmd_config(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    use_wide_vectors()  # before anything compiles; same results, faster on AVX-512 CPUs
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -2,9 +2,10 @@
 
 LLVM tunes recent Intel CPUs to prefer 256-bit vectors even where AVX-512 is available.
 The population kernel (`cpgwalk.core.lanes`) is vectorised across individuals and runs
-about 1.3x faster with 512-bit vectors. Numba fixes its target machine at the first
-compilation in a process, so this must run before anything is compiled; the `cpgwalk`
-command does it first thing. Results are the same bit for bit either way: the kernel has
+about 1.2x faster with 512-bit vectors. Numba fixes its target machine when the first
+function is compiled or declared with cache=True, so `import cpgwalk` does this first thing;
+it then holds for all Numba code of the process (an import of cpgwalk after Numba code was
+compiled leaves the setting alone). Results are the same bit for bit either way: the kernel has
 no floating-point reduction and no fused multiply-add, so the vector width cannot change
 an individual's arithmetic.
 """

@@ -245,6 +245,77 @@ def _stage_end(s, n_steps):
 
 
 @njit(cache=True, inline="always")
+def _stage_body_on_plane(s, b, multibody, slope_tan, n_steps):
+    """`_stage_prepare`, the ground, `_stage_advance` and `_stage_end` in one loop, for ground
+    without Fourier terms or steps (p(x) = x tan(slope)): the step's intermediate values stay
+    in registers. The same operations as the separate stages. Returns how many lanes ended."""
+    ended_count = 0
+    for k in range(LANES):
+        held = s[STEP + k] <= b.hold_steps
+        out_hr = s[Y + k] - s[Y + LANES + k]
+        out_hl = s[Y + 2 * LANES + k] - s[Y + 3 * LANES + k]
+        out_kr = s[Y + 4 * LANES + k] - s[Y + 5 * LANES + k]
+        out_kl = s[Y + 6 * LANES + k] - s[Y + 7 * LANES + k]
+        diverged = outputs_diverged(out_hr, out_hl, out_kr, out_kl)
+        s[DIVERGED + k] = _flag(diverged)
+        (hip_r, hip_l, knee_r, knee_l, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly,
+         com_rx, com_ry, h, inv_inertia, hip_x, hip_y, com_x, com_y, vr_x, vr_y, vl_x, vl_y) = body_prepare(
+            b, multibody, held, s[THETA1 + k], s[HIP_R + k], s[HIP_L + k], s[KNEE_R + k], s[KNEE_L + k],
+            out_hr, out_hl, out_kr, out_kl, s[HIP_X + k], s[HIP_Y + k], s[COM_X + k], s[COM_Y + k],
+            s[MOM_X + k], s[MOM_Y + k], s[ANG + k], s[VEL_X + k], s[VEL_Y + k])
+        s[HIP_R + k] = hip_r
+        s[HIP_L + k] = hip_l
+        s[KNEE_R + k] = knee_r
+        s[KNEE_L + k] = knee_l
+        x_r, y_r = hip_x + foot_rx, hip_y + foot_ry
+        x_l, y_l = hip_x + foot_lx, hip_y + foot_ly
+        (contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly, hip_x, hip_y, com_x, com_y,
+         mom_x, mom_y, ang, vel_x, vel_y, theta1, knee_rx, knee_ry, knee_lx, knee_ly,
+         foot_rx, foot_ry, foot_lx, foot_ly) = body_advance(
+            b, multibody, held,
+            (s[CONTACT_R + k] != 0.0, s[CONTACT_L + k] != 0.0,
+             s[ANCHOR_RX + k], s[ANCHOR_RY + k], s[ANCHOR_LX + k], s[ANCHOR_LY + k]),
+            (x_r, y_r, x_l, y_l, vr_x, vr_y, vl_x, vl_y), x_r * slope_tan, x_l * slope_tan,
+            hip_x, hip_y, com_x, com_y, s[MOM_X + k], s[MOM_Y + k], s[ANG + k], s[VEL_X + k], s[VEL_Y + k],
+            s[THETA1 + k], h, inv_inertia,
+            (com_rx, com_ry, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly))
+        s[CONTACT_R + k] = _flag(contact_r)
+        s[CONTACT_L + k] = _flag(contact_l)
+        s[ANCHOR_RX + k] = anchor_rx
+        s[ANCHOR_RY + k] = anchor_ry
+        s[ANCHOR_LX + k] = anchor_lx
+        s[ANCHOR_LY + k] = anchor_ly
+        s[HIP_X + k] = hip_x
+        s[HIP_Y + k] = hip_y
+        s[COM_X + k] = com_x
+        s[COM_Y + k] = com_y
+        s[MOM_X + k] = mom_x
+        s[MOM_Y + k] = mom_y
+        s[ANG + k] = ang
+        s[VEL_X + k] = vel_x
+        s[VEL_Y + k] = vel_y
+        s[THETA1 + k] = theta1
+        s[KNEE_RX + k] = knee_rx
+        s[KNEE_RY + k] = knee_ry
+        s[KNEE_LX + k] = knee_lx
+        s[KNEE_LY + k] = knee_ly
+        s[FOOT_RX + k] = foot_rx
+        s[FOOT_RY + k] = foot_ry
+        s[FOOT_LX + k] = foot_lx
+        s[FOOT_LY + k] = foot_ly
+        if hip_y > s[HIP_Y_MAX + k] and not diverged:
+            s[HIP_Y_MAX + k] = hip_y
+        fell = has_fallen(hip_x, hip_y, theta1, knee_ry, knee_ly, hip_x * slope_tan)
+        step = s[STEP + k] + 1.0
+        s[STEP + k] = step
+        s[FELL + k] = _flag(fell or diverged)
+        ended = s[ACTIVE + k] != 0.0 and (fell or diverged or step >= n_steps)
+        s[ENDED + k] = _flag(ended)
+        ended_count += 1 if ended else 0
+    return ended_count
+
+
+@njit(cache=True, inline="always")
 def _load_cpg(s, k, model, params, conn_w, b):
     """Lane k gets an individual's CPG constants and the CPG's initial state."""
     for t in range(conn_w.shape[0]):
@@ -339,6 +410,16 @@ def stage_advance_simplified(s, b):
 
 
 @njit(cache=True, error_model="numpy")
+def stage_body_on_plane_multibody(s, b, slope_tan, n_steps):
+    return _stage_body_on_plane(s, b, True, slope_tan, n_steps)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_body_on_plane_simplified(s, b, slope_tan, n_steps):
+    return _stage_body_on_plane(s, b, False, slope_tan, n_steps)
+
+
+@njit(cache=True, error_model="numpy")
 def stage_ground(s, x_row, out_row, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height):
     _stage_ground(s, x_row, out_row, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
 
@@ -385,21 +466,28 @@ def run_group(model, fourier_a, fourier_b, step_x, step_height, params, conn_to,
         else:  # an idle lane runs a copy of the first individual, ignored
             _load(s, k, model, params[first], conn_w[first], b, warm[0], placed, 0.0)
 
+    plane = fourier_a.shape[0] == 0 and step_x.shape[0] == 0
     while running > 0:
         stage_feedback(s, b.knee_other)
         stage_cpg(s, n_lanes, conn_to, conn_from)
-        if multibody:
-            stage_prepare_multibody(s, b)
+        if plane and multibody:
+            ended = stage_body_on_plane_multibody(s, b, slope_tan, b.n_steps)
+        elif plane:
+            ended = stage_body_on_plane_simplified(s, b, slope_tan, b.n_steps)
         else:
-            stage_prepare_simplified(s, b)
-        stage_ground(s, X_R, GROUND_R, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-        stage_ground(s, X_L, GROUND_L, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-        if multibody:
-            stage_advance_multibody(s, b)
-        else:
-            stage_advance_simplified(s, b)
-        stage_ground(s, HIP_X, GROUND_HIP, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-        if stage_end(s, b.n_steps) == 0:
+            if multibody:
+                stage_prepare_multibody(s, b)
+            else:
+                stage_prepare_simplified(s, b)
+            stage_ground(s, X_R, GROUND_R, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+            stage_ground(s, X_L, GROUND_L, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+            if multibody:
+                stage_advance_multibody(s, b)
+            else:
+                stage_advance_simplified(s, b)
+            stage_ground(s, HIP_X, GROUND_HIP, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+            ended = stage_end(s, b.n_steps)
+        if ended == 0:
             continue
         for k in range(LANES):
             if s[ENDED + k] == 0.0:

@@ -58,16 +58,17 @@ PI = math.pi
 
 Body = namedtuple("Body", (
     "l1", "l2", "mass", "inv_mass", "grav", "dt", "inv_dt", "omega_dt",
-    "hip_lo", "hip_hi", "knee_lo", "knee_hi", "w_thigh", "w_shank",
+    "hip_range", "knee_range", "w_thigh", "w_shank",
     "inertia_rods", "leg_cross", "thigh_rate", "shank_rate", "damp",
-    "kx", "ky", "bx", "by", "mu", "clip", "multibody", "knee_other", "rearmost",
+    "kx", "inv_kx", "ky", "bx", "by", "mu", "clip", "multibody", "knee_other", "rearmost",
     "n_steps", "hold_steps", "knee_tau_ratio",
 ))
 
 
 @njit(cache=True, inline="always")
 def body_constants(model):
-    """The model vector's constants, with the derived ones (no division left for the step)."""
+    """The model vector's constants, with the derived ones (no division left for the step).
+    At most 30 fields: a call of more arguments compiles to a form Numba cannot inline."""
     m, m1, l1, m2, l2 = model[M_M], model[M_M1], model[M_L1], model[M_M2], model[M_L2]
     mass = m + 2.0 * (m1 + m2)
     dt = model[M_DT]
@@ -77,14 +78,15 @@ def body_constants(model):
     leg_const = m1 * l1 * l1 / 4.0 + m2 * (l1 * l1 + l2 * l2 / 4.0)
     return Body(
         l1, l2, mass, inv_mass, model[M_G], dt, 1.0 / dt, model[M_OMEGA] * dt,
-        model[M_HIP_LO], model[M_HIP_HI], model[M_KNEE_LO], model[M_KNEE_HI],
+        (model[M_HIP_LO], model[M_HIP_HI]), (model[M_KNEE_LO], model[M_KNEE_HI]),
         # C relative to the hip = w_thigh (K_R + K_L) + w_shank (K_R + F_R + K_L + F_L)
         0.5 * m1 * inv_mass, 0.5 * m2 * inv_mass,
         # constant part of the body's inertia about the hip, and the knee cross term
         2.0 * (leg_const + inertia1 + inertia2), m2 * l1 * l2,
         m1 * l1 * l1 / 4.0 + m2 * l1 * l1 + inertia1, m2 * l2 * l2 / 4.0 + inertia2,
         math.exp(-model[M_DAMPING] * dt),
-        model[M_KX], model[M_KY], model[M_BX], model[M_BY], model[M_MU], model[M_CLIP] != 0.0,
+        model[M_KX], 1.0 / model[M_KX] if model[M_KX] > 0.0 else 0.0, model[M_KY], model[M_BX], model[M_BY],
+        model[M_MU], model[M_CLIP] != 0.0,
         int(model[M_DYNAMICS]) == DYN_MULTIBODY, int(model[M_KNEE_FB]) == KNEE_FB_OTHER,
         int(model[M_FITNESS]) == FIT_REARMOST,
         int(model[M_NSTEPS]), int(model[M_HOLD_STEPS]), model[M_KNEE_TAU_RATIO],
@@ -200,16 +202,16 @@ def body_prepare(b, multibody, held, theta1, hip_r, hip_l, knee_r, knee_l, out_h
     hip, h (angular momentum of the joint motion about C) and 1/I_C (multibody), the hip and
     C, and the feet's velocities (m/s).
     """
-    new = joint_update(hip_r, out_hr, b.omega_dt, b.hip_lo, b.hip_hi)
+    new = joint_update(hip_r, out_hr, b.omega_dt, b.hip_range[0], b.hip_range[1])
     rate_hr = (new - hip_r) * b.inv_dt
     hip_r = new
-    new = joint_update(hip_l, out_hl, b.omega_dt, b.hip_lo, b.hip_hi)
+    new = joint_update(hip_l, out_hl, b.omega_dt, b.hip_range[0], b.hip_range[1])
     rate_hl = (new - hip_l) * b.inv_dt
     hip_l = new
-    new = joint_update(knee_r, out_kr, b.omega_dt, b.knee_lo, b.knee_hi)
+    new = joint_update(knee_r, out_kr, b.omega_dt, b.knee_range[0], b.knee_range[1])
     rate_kr = (new - knee_r) * b.inv_dt
     knee_r = new
-    new = joint_update(knee_l, out_kl, b.omega_dt, b.knee_lo, b.knee_hi)
+    new = joint_update(knee_l, out_kl, b.omega_dt, b.knee_range[0], b.knee_range[1])
     rate_kl = (new - knee_l) * b.inv_dt
     knee_l = new
 
@@ -270,10 +272,11 @@ def body_prepare(b, multibody, held, theta1, hip_r, hip_l, knee_r, knee_l, out_h
 
 
 @njit(cache=True, inline="always")
-def ground_force(contact, anchor_x, anchor_y, x, y, vx, vy, ground_y, kx, ky, bx, by, mu, clip):
+def ground_force(contact, anchor_x, anchor_y, x, y, vx, vy, ground_y, kx, inv_kx, ky, bx, by, mu, clip):
     """Contact update and ground force on one foot (MODEL.md §3).
 
     Returns (contact, anchor_x, anchor_y, force_x, force_y); forces in newtons.
+    inv_kx = 1 / kx (a multiplication is cheaper than a division in the vectorised step).
     """
     if contact:
         if y > ground_y:
@@ -295,7 +298,7 @@ def ground_force(contact, anchor_x, anchor_y, x, y, vx, vy, ground_y, kx, ky, bx
         # Coulomb: the anchor slides along x so that |F_x| = mu F_y
         force_x = limit if force_x > 0 else -limit
         if kx > 0.0:
-            anchor_x = x + (force_x + bx * vx) / kx
+            anchor_x = x + (force_x + bx * vx) * inv_kx
     return True, anchor_x, anchor_y, force_x, force_y
 
 
@@ -321,9 +324,11 @@ def body_advance(b, multibody, held, contacts, feet, ground_r, ground_l, hip_x, 
     x_r, y_r, x_l, y_l, vr_x, vr_y, vl_x, vl_y = feet
     com_rx, com_ry, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly = points
     contact_r, anchor_rx, anchor_ry, force_rx, force_ry = ground_force(
-        contact_r, anchor_rx, anchor_ry, x_r, y_r, vr_x, vr_y, ground_r, b.kx, b.ky, b.bx, b.by, b.mu, b.clip)
+        contact_r, anchor_rx, anchor_ry, x_r, y_r, vr_x, vr_y, ground_r, b.kx, b.inv_kx, b.ky, b.bx, b.by, b.mu,
+        b.clip)
     contact_l, anchor_lx, anchor_ly, force_lx, force_ly = ground_force(
-        contact_l, anchor_lx, anchor_ly, x_l, y_l, vl_x, vl_y, ground_l, b.kx, b.ky, b.bx, b.by, b.mu, b.clip)
+        contact_l, anchor_lx, anchor_ly, x_l, y_l, vl_x, vl_y, ground_l, b.kx, b.inv_kx, b.ky, b.bx, b.by, b.mu,
+        b.clip)
     dt = b.dt
     if multibody:
         if not held:
