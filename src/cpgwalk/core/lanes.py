@@ -1,5 +1,9 @@
 """The population kernel: LANES individuals advance in lockstep, one SIMD lane each.
 
+(The stages repeat their loads and stores instead of sharing per-lane helper functions: an
+inlined helper that takes the state array gets reference-count calls inside the lane loop,
+which stop its vectorisation — measured 86 instead of 19 ns per lane-step.)
+
 A thread takes a group of individuals and keeps LANES of them running. Their state is a
 structure of arrays, one flat float64 buffer with every variable a row of LANES values at
 a fixed offset, and each stage of the time step is a loop over the lanes with no call and
@@ -25,6 +29,7 @@ from .step import (
     body_advance,
     body_constants,
     body_prepare,
+    extensor_feedback,
     feedback_terms,
     final_fitness,
     has_fallen,
@@ -112,13 +117,13 @@ def _stage_feedback(s, knee_other):
             s[A1 + k], s[A2 + k], s[THETA1 + k], s[HIP_R + k], s[HIP_L + k], s[KNEE_R + k], s[KNEE_L + k],
             s[CONTACT_R + k], s[CONTACT_L + k], knee_other)
         s[FB + k] = f_hip_r
-        s[FB + LANES + k] = -f_hip_r
+        s[FB + LANES + k] = extensor_feedback(f_hip_r)
         s[FB + 2 * LANES + k] = f_hip_l
-        s[FB + 3 * LANES + k] = -f_hip_l
+        s[FB + 3 * LANES + k] = extensor_feedback(f_hip_l)
         s[FB + 4 * LANES + k] = f_knee_r
-        s[FB + 5 * LANES + k] = -f_knee_r
+        s[FB + 5 * LANES + k] = extensor_feedback(f_knee_r)
         s[FB + 6 * LANES + k] = f_knee_l
-        s[FB + 7 * LANES + k] = -f_knee_l
+        s[FB + 7 * LANES + k] = extensor_feedback(f_knee_l)
 
 
 @njit(cache=True, inline="always")

@@ -151,13 +151,20 @@ def write_feedback(feedback, a1, a2, theta1, hip_r, hip_l, knee_r, knee_l, t_r, 
     f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, theta1, hip_r, hip_l, knee_r, knee_l,
                                                           t_r, t_l, knee_other)
     feedback[0] = f_hip_r
-    feedback[1] = -f_hip_r
+    feedback[1] = extensor_feedback(f_hip_r)
     feedback[2] = f_hip_l
-    feedback[3] = -f_hip_l
+    feedback[3] = extensor_feedback(f_hip_l)
     feedback[4] = f_knee_r
-    feedback[5] = -f_knee_r
+    feedback[5] = extensor_feedback(f_knee_r)
     feedback[6] = f_knee_l
-    feedback[7] = -f_knee_l
+    feedback[7] = extensor_feedback(f_knee_l)
+
+
+@njit(cache=True, inline="always")
+def extensor_feedback(flexor_feedback):
+    """-f as 0 - f: a zero stays +0.0, like the warm-up's zero feedback, so that the lane kernel
+    (which stores one value per unit) matches the scalar path to the sign of zero."""
+    return 0.0 - flexor_feedback
 
 
 @njit(cache=True, inline="always")
