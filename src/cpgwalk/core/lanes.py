@@ -1,9 +1,5 @@
 """The population kernel: LANES individuals advance in lockstep, one SIMD lane each.
 
-(The stages repeat their loads and stores instead of sharing per-lane helper functions: an
-inlined helper that takes the state array gets reference-count calls inside the lane loop,
-which stop its vectorisation — measured 86 instead of 19 ns per lane-step.)
-
 A thread takes a group of individuals and keeps LANES of them running. Their state is a
 structure of arrays, one flat float64 buffer with every variable a row of LANES values at
 a fixed offset, and each stage of the time step is a loop over the lanes with no call and
@@ -15,6 +11,10 @@ group takes its lane, so a fall costs no idle lane while work is left.
 Every stage calls the scalar arithmetic of `cpgwalk.core.step` element by element, so an
 individual's result does not depend on its lane, its group or the thread count, and equals
 `cpgwalk.core.rollout.run_one`'s bit for bit.
+
+The stages repeat their loads and stores instead of sharing per-lane helper functions: an
+inlined helper that takes the state array gets reference-count calls inside the lane loop,
+which stop its vectorisation (measured: 86 instead of 19 ns per lane-step).
 """
 
 import numpy as np
