@@ -12,9 +12,10 @@ Every stage calls the scalar arithmetic of `cpgwalk.core.step` element by elemen
 individual's result does not depend on its lane, its group or the thread count, and equals
 `cpgwalk.core.rollout.run_one`'s bit for bit.
 
-The stages repeat their loads and stores instead of sharing per-lane helper functions: an
-inlined helper that takes the state array gets reference-count calls inside the lane loop,
-which stop its vectorisation (measured: 86 instead of 19 ns per lane-step).
+The stages share straight-line helpers for their loads and stores, but keep the branching
+arithmetic (`step.body_prepare`, `step.body_advance`, the hip_y_max update) in the loop body:
+an inlined helper that takes the state array *and* branches gets reference-count calls inside
+the lane loop, which stop its vectorisation (measured: 86 instead of 21 ns per lane-step).
 """
 
 import numpy as np
@@ -81,6 +82,65 @@ def _flag(value):
 
 
 @njit(cache=True, inline="always")
+def _outputs(s, k):
+    """Lane k's four unit outputs y_F - y_E (hip right, hip left, knee right, knee left)."""
+    return (s[Y + k] - s[Y + LANES + k], s[Y + 2 * LANES + k] - s[Y + 3 * LANES + k],
+            s[Y + 4 * LANES + k] - s[Y + 5 * LANES + k], s[Y + 6 * LANES + k] - s[Y + 7 * LANES + k])
+
+
+@njit(cache=True, inline="always")
+def _contacts(s, k):
+    """Lane k's contacts and anchors, as `step.body_advance` takes them."""
+    return (s[CONTACT_R + k] != 0.0, s[CONTACT_L + k] != 0.0,
+            s[ANCHOR_RX + k], s[ANCHOR_RY + k], s[ANCHOR_LX + k], s[ANCHOR_LY + k])
+
+
+@njit(cache=True, inline="always")
+def _store_points(s, k, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly):
+    """Lane k's knees and feet relative to the hip."""
+    s[KNEE_RX + k] = knee_rx
+    s[KNEE_RY + k] = knee_ry
+    s[KNEE_LX + k] = knee_lx
+    s[KNEE_LY + k] = knee_ly
+    s[FOOT_RX + k] = foot_rx
+    s[FOOT_RY + k] = foot_ry
+    s[FOOT_LX + k] = foot_lx
+    s[FOOT_LY + k] = foot_ly
+
+
+@njit(cache=True, inline="always")
+def _store_advanced(s, k, contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly, hip_x, hip_y,
+                    com_x, com_y, mom_x, mom_y, ang, vel_x, vel_y, theta1, knee_rx, knee_ry, knee_lx, knee_ly,
+                    foot_rx, foot_ry, foot_lx, foot_ly):
+    """Lane k's state after `step.body_advance` (contacts as 0.0 / 1.0)."""
+    s[CONTACT_R + k] = contact_r
+    s[CONTACT_L + k] = contact_l
+    s[ANCHOR_RX + k] = anchor_rx
+    s[ANCHOR_RY + k] = anchor_ry
+    s[ANCHOR_LX + k] = anchor_lx
+    s[ANCHOR_LY + k] = anchor_ly
+    s[HIP_X + k] = hip_x
+    s[HIP_Y + k] = hip_y
+    s[COM_X + k] = com_x
+    s[COM_Y + k] = com_y
+    s[MOM_X + k] = mom_x
+    s[MOM_Y + k] = mom_y
+    s[ANG + k] = ang
+    s[VEL_X + k] = vel_x
+    s[VEL_Y + k] = vel_y
+    s[THETA1 + k] = theta1
+    _store_points(s, k, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly)
+
+
+@njit(cache=True, inline="always")
+def _end_flags(step, active, fell, diverged, n_steps):
+    """After a step: (steps done, fell flag, ended flag), flags as 0.0 / 1.0."""
+    step += 1.0
+    stopped = fell or diverged
+    return step, _flag(stopped), _flag(active != 0.0 and (stopped or step >= n_steps))
+
+
+@njit(cache=True, inline="always")
 def _stage_cpg(s, n_lanes, conn_to, conn_from):
     """One CPG step of every lane (`step.cpg_step`), with the feedback already in the FB rows.
 
@@ -131,10 +191,7 @@ def _stage_prepare(s, b, multibody):
     """Unit outputs, joints, the body's points and the feet's velocities (`step.body_prepare`)."""
     for k in range(LANES):
         held = s[STEP + k] <= b.hold_steps
-        out_hr = s[Y + k] - s[Y + LANES + k]
-        out_hl = s[Y + 2 * LANES + k] - s[Y + 3 * LANES + k]
-        out_kr = s[Y + 4 * LANES + k] - s[Y + 5 * LANES + k]
-        out_kl = s[Y + 6 * LANES + k] - s[Y + 7 * LANES + k]
+        out_hr, out_hl, out_kr, out_kl = _outputs(s, k)
         s[DIVERGED + k] = _flag(outputs_diverged(out_hr, out_hl, out_kr, out_kl))
         (hip_r, hip_l, knee_r, knee_l, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly,
          com_rx, com_ry, h, inv_inertia, hip_x, hip_y, com_x, com_y, vr_x, vr_y, vl_x, vl_y) = body_prepare(
@@ -145,14 +202,7 @@ def _stage_prepare(s, b, multibody):
         s[HIP_L + k] = hip_l
         s[KNEE_R + k] = knee_r
         s[KNEE_L + k] = knee_l
-        s[KNEE_RX + k] = knee_rx
-        s[KNEE_RY + k] = knee_ry
-        s[KNEE_LX + k] = knee_lx
-        s[KNEE_LY + k] = knee_ly
-        s[FOOT_RX + k] = foot_rx
-        s[FOOT_RY + k] = foot_ry
-        s[FOOT_LX + k] = foot_lx
-        s[FOOT_LY + k] = foot_ly
+        _store_points(s, k, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly)
         s[COM_RX + k] = com_rx
         s[COM_RY + k] = com_ry
         s[H + k] = h
@@ -194,39 +244,16 @@ def _stage_advance(s, b, multibody):
         (contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly, hip_x, hip_y, com_x, com_y,
          mom_x, mom_y, ang, vel_x, vel_y, theta1, knee_rx, knee_ry, knee_lx, knee_ly,
          foot_rx, foot_ry, foot_lx, foot_ly) = body_advance(
-            b, multibody, held,
-            (s[CONTACT_R + k] != 0.0, s[CONTACT_L + k] != 0.0,
-             s[ANCHOR_RX + k], s[ANCHOR_RY + k], s[ANCHOR_LX + k], s[ANCHOR_LY + k]),
+            b, multibody, held, _contacts(s, k),
             (s[X_R + k], s[Y_R + k], s[X_L + k], s[Y_L + k], s[VR_X + k], s[VR_Y + k], s[VL_X + k], s[VL_Y + k]),
             s[GROUND_R + k], s[GROUND_L + k], s[HIP_X + k], s[HIP_Y + k], s[COM_X + k], s[COM_Y + k],
             s[MOM_X + k], s[MOM_Y + k], s[ANG + k], s[VEL_X + k], s[VEL_Y + k], s[THETA1 + k],
             s[H + k], s[INV_INERTIA + k],
             (s[COM_RX + k], s[COM_RY + k], s[KNEE_RX + k], s[KNEE_RY + k], s[KNEE_LX + k], s[KNEE_LY + k],
              s[FOOT_RX + k], s[FOOT_RY + k], s[FOOT_LX + k], s[FOOT_LY + k]))
-        s[CONTACT_R + k] = _flag(contact_r)
-        s[CONTACT_L + k] = _flag(contact_l)
-        s[ANCHOR_RX + k] = anchor_rx
-        s[ANCHOR_RY + k] = anchor_ry
-        s[ANCHOR_LX + k] = anchor_lx
-        s[ANCHOR_LY + k] = anchor_ly
-        s[HIP_X + k] = hip_x
-        s[HIP_Y + k] = hip_y
-        s[COM_X + k] = com_x
-        s[COM_Y + k] = com_y
-        s[MOM_X + k] = mom_x
-        s[MOM_Y + k] = mom_y
-        s[ANG + k] = ang
-        s[VEL_X + k] = vel_x
-        s[VEL_Y + k] = vel_y
-        s[THETA1 + k] = theta1
-        s[KNEE_RX + k] = knee_rx
-        s[KNEE_RY + k] = knee_ry
-        s[KNEE_LX + k] = knee_lx
-        s[KNEE_LY + k] = knee_ly
-        s[FOOT_RX + k] = foot_rx
-        s[FOOT_RY + k] = foot_ry
-        s[FOOT_LX + k] = foot_lx
-        s[FOOT_LY + k] = foot_ly
+        _store_advanced(s, k, _flag(contact_r), _flag(contact_l), anchor_rx, anchor_ry, anchor_lx, anchor_ly,
+                        hip_x, hip_y, com_x, com_y, mom_x, mom_y, ang, vel_x, vel_y, theta1,
+                        knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly)
         # a diverged step is not part of the evaluation (run_one stops before its body update)
         if hip_y > s[HIP_Y_MAX + k] and s[DIVERGED + k] == 0.0:
             s[HIP_Y_MAX + k] = hip_y
@@ -239,13 +266,9 @@ def _stage_end(s, n_steps):
     for k in range(LANES):
         fell = has_fallen(s[HIP_X + k], s[HIP_Y + k], s[THETA1 + k], s[KNEE_RY + k], s[KNEE_LY + k],
                           s[GROUND_HIP + k])
-        diverged = s[DIVERGED + k] != 0.0
-        step = s[STEP + k] + 1.0
-        s[STEP + k] = step
-        s[FELL + k] = _flag(fell or diverged)
-        ended = s[ACTIVE + k] != 0.0 and (fell or diverged or step >= n_steps)
-        s[ENDED + k] = _flag(ended)
-        ended_count += 1 if ended else 0
+        s[STEP + k], s[FELL + k], s[ENDED + k] = _end_flags(s[STEP + k], s[ACTIVE + k], fell,
+                                                            s[DIVERGED + k] != 0.0, n_steps)
+        ended_count += int(s[ENDED + k])
     return ended_count
 
 
@@ -257,10 +280,7 @@ def _stage_body_on_plane(s, b, multibody, slope_tan, n_steps):
     ended_count = 0
     for k in range(LANES):
         held = s[STEP + k] <= b.hold_steps
-        out_hr = s[Y + k] - s[Y + LANES + k]
-        out_hl = s[Y + 2 * LANES + k] - s[Y + 3 * LANES + k]
-        out_kr = s[Y + 4 * LANES + k] - s[Y + 5 * LANES + k]
-        out_kl = s[Y + 6 * LANES + k] - s[Y + 7 * LANES + k]
+        out_hr, out_hl, out_kr, out_kl = _outputs(s, k)
         diverged = outputs_diverged(out_hr, out_hl, out_kr, out_kl)
         s[DIVERGED + k] = _flag(diverged)
         (hip_r, hip_l, knee_r, knee_l, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly,
@@ -277,46 +297,19 @@ def _stage_body_on_plane(s, b, multibody, slope_tan, n_steps):
         (contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly, hip_x, hip_y, com_x, com_y,
          mom_x, mom_y, ang, vel_x, vel_y, theta1, knee_rx, knee_ry, knee_lx, knee_ly,
          foot_rx, foot_ry, foot_lx, foot_ly) = body_advance(
-            b, multibody, held,
-            (s[CONTACT_R + k] != 0.0, s[CONTACT_L + k] != 0.0,
-             s[ANCHOR_RX + k], s[ANCHOR_RY + k], s[ANCHOR_LX + k], s[ANCHOR_LY + k]),
+            b, multibody, held, _contacts(s, k),
             (x_r, y_r, x_l, y_l, vr_x, vr_y, vl_x, vl_y), x_r * slope_tan, x_l * slope_tan,
             hip_x, hip_y, com_x, com_y, s[MOM_X + k], s[MOM_Y + k], s[ANG + k], s[VEL_X + k], s[VEL_Y + k],
             s[THETA1 + k], h, inv_inertia,
             (com_rx, com_ry, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly))
-        s[CONTACT_R + k] = _flag(contact_r)
-        s[CONTACT_L + k] = _flag(contact_l)
-        s[ANCHOR_RX + k] = anchor_rx
-        s[ANCHOR_RY + k] = anchor_ry
-        s[ANCHOR_LX + k] = anchor_lx
-        s[ANCHOR_LY + k] = anchor_ly
-        s[HIP_X + k] = hip_x
-        s[HIP_Y + k] = hip_y
-        s[COM_X + k] = com_x
-        s[COM_Y + k] = com_y
-        s[MOM_X + k] = mom_x
-        s[MOM_Y + k] = mom_y
-        s[ANG + k] = ang
-        s[VEL_X + k] = vel_x
-        s[VEL_Y + k] = vel_y
-        s[THETA1 + k] = theta1
-        s[KNEE_RX + k] = knee_rx
-        s[KNEE_RY + k] = knee_ry
-        s[KNEE_LX + k] = knee_lx
-        s[KNEE_LY + k] = knee_ly
-        s[FOOT_RX + k] = foot_rx
-        s[FOOT_RY + k] = foot_ry
-        s[FOOT_LX + k] = foot_lx
-        s[FOOT_LY + k] = foot_ly
+        _store_advanced(s, k, _flag(contact_r), _flag(contact_l), anchor_rx, anchor_ry, anchor_lx, anchor_ly,
+                        hip_x, hip_y, com_x, com_y, mom_x, mom_y, ang, vel_x, vel_y, theta1,
+                        knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly)
         if hip_y > s[HIP_Y_MAX + k] and not diverged:
             s[HIP_Y_MAX + k] = hip_y
         fell = has_fallen(hip_x, hip_y, theta1, knee_ry, knee_ly, hip_x * slope_tan)
-        step = s[STEP + k] + 1.0
-        s[STEP + k] = step
-        s[FELL + k] = _flag(fell or diverged)
-        ended = s[ACTIVE + k] != 0.0 and (fell or diverged or step >= n_steps)
-        s[ENDED + k] = _flag(ended)
-        ended_count += 1 if ended else 0
+        s[STEP + k], s[FELL + k], s[ENDED + k] = _end_flags(s[STEP + k], s[ACTIVE + k], fell, diverged, n_steps)
+        ended_count += int(s[ENDED + k])
     return ended_count
 
 
@@ -382,6 +375,20 @@ def _load(s, k, model, params, conn_w, b, warm_row, placed, active):
     s[ACTIVE + k] = active
 
 
+@njit(cache=True, inline="always")
+def _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b, warm, placed):
+    """Lane k takes the group's next individual, or, when none is left, idles on a copy of the
+    first one (lane_of[k] = -1, results ignored). Returns the new next individual."""
+    if next_individual < last:
+        _load(s, k, model, params[next_individual], conn_w[next_individual], b, warm[next_individual - first],
+              placed, 1.0)
+        lane_of[k] = next_individual
+        return next_individual + 1
+    _load(s, k, model, params[first], conn_w[first], b, warm[0], placed, 0.0)
+    lane_of[k] = -1
+    return next_individual
+
+
 # Each stage compiles once as a function of its own: inlining them all into the time loop gives
 # LLVM one huge function and made the first compilation take ~90 s instead of ~20.
 @njit(cache=True, error_model="numpy")
@@ -442,10 +449,8 @@ def run_group(model, fourier_a, fourier_b, step_x, step_height, params, conn_to,
     multibody = b.multibody
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
     ground_start = ground_height(model[M_HIP_X0], slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-    theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y = placed_body(model, ground_start)
-    com_x = hip_x + b.w_thigh * (knee_x + knee_x) + b.w_shank * (knee_x + foot_x + knee_x + foot_x)
-    com_y = hip_y + b.w_thigh * (knee_y + knee_y) + b.w_shank * (knee_y + foot_y + knee_y + foot_y)
-    placed = (theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y, com_x, com_y)
+    placed = placed_body(model, b, ground_start)
+    theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y, com_x, com_y = placed
     if b.n_steps <= 0:  # nothing to simulate: the placed body is the result (as in run_one)
         for i in range(first, last):
             fitness[i], fell[i] = final_fitness(b, hip_x, hip_x, hip_y, theta1, knee_x, knee_x, foot_x, foot_x, True)
@@ -460,16 +465,10 @@ def run_group(model, fourier_a, fourier_b, step_x, step_height, params, conn_to,
 
     lane_of = np.full(LANES, -1)
     next_individual = first
-    running = 0
     for k in range(LANES):
-        if next_individual < last:
-            _load(s, k, model, params[next_individual], conn_w[next_individual], b,
-                  warm[next_individual - first], placed, 1.0)
-            lane_of[k] = next_individual
-            next_individual += 1
-            running += 1
-        else:  # an idle lane runs a copy of the first individual, ignored
-            _load(s, k, model, params[first], conn_w[first], b, warm[0], placed, 0.0)
+        next_individual = _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b, warm,
+                                      placed)
+    running = int((lane_of >= 0).sum())
 
     plane = fourier_a.shape[0] == 0 and step_x.shape[0] == 0
     while running > 0:
@@ -505,14 +504,9 @@ def run_group(model, fourier_a, fourier_b, step_x, step_height, params, conn_to,
             t_end[i] = s[STEP + k] * b.dt
             hip_y_max[i] = s[HIP_Y_MAX + k]
             done[i] = 1
-            if next_individual < last:
-                _load(s, k, model, params[next_individual], conn_w[next_individual], b,
-                      warm[next_individual - first], placed, 1.0)
-                lane_of[k] = next_individual
-                next_individual += 1
-            else:
-                _load(s, k, model, params[first], conn_w[first], b, warm[0], placed, 0.0)
-                lane_of[k] = -1
+            next_individual = _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b,
+                                          warm, placed)
+            if lane_of[k] < 0:
                 running -= 1
 
 

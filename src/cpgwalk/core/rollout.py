@@ -64,7 +64,7 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
 
     # --- body placed ---
     ground_start = ground_height(model[M_HIP_X0], slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-    theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y = placed_body(model, ground_start)
+    theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y, com_x, com_y = placed_body(model, b, ground_start)
     hip_r = hip_l = hip
     knee_r = knee_l = knee
     knee_rx = knee_lx = knee_x
@@ -72,9 +72,6 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
     foot_rx = foot_lx = foot_x
     foot_ry = foot_ly = foot_y
     hip_x_start = hip_x
-    w_thigh, w_shank = b.w_thigh, b.w_shank
-    com_x = hip_x + w_thigh * (knee_rx + knee_lx) + w_shank * (knee_rx + foot_rx + knee_lx + foot_lx)
-    com_y = hip_y + w_thigh * (knee_ry + knee_ly) + w_shank * (knee_ry + foot_ry + knee_ly + foot_ly)
     contact_r = contact_l = False
     anchor_rx = anchor_ry = anchor_lx = anchor_ly = 0.0
     mom_x = mom_y = 0.0          # multibody: P = M dC/dt; simplified: M v

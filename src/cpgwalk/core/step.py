@@ -189,6 +189,13 @@ def joint_update(angle, output, omega_dt, low, high):
 
 
 @njit(cache=True, inline="always")
+def driven_joint(b, angle, output, joint_range):
+    """`joint_update` within joint_range = (low, high): (new angle, its rate in rad/s)."""
+    new = joint_update(angle, output, b.omega_dt, joint_range[0], joint_range[1])
+    return new, (new - angle) * b.inv_dt
+
+
+@njit(cache=True, inline="always")
 def leg_points(l1, l2, theta1, hip, knee):
     """Knee and foot relative to the hip, with the leg's (sin, cos) of thigh and shank."""
     phi = theta1 + hip - PI
@@ -209,18 +216,10 @@ def body_prepare(b, multibody, held, theta1, hip_r, hip_l, knee_r, knee_l, out_h
     hip, h (angular momentum of the joint motion about C) and 1/I_C (multibody), the hip and
     C, and the feet's velocities (m/s).
     """
-    new = joint_update(hip_r, out_hr, b.omega_dt, b.hip_range[0], b.hip_range[1])
-    rate_hr = (new - hip_r) * b.inv_dt
-    hip_r = new
-    new = joint_update(hip_l, out_hl, b.omega_dt, b.hip_range[0], b.hip_range[1])
-    rate_hl = (new - hip_l) * b.inv_dt
-    hip_l = new
-    new = joint_update(knee_r, out_kr, b.omega_dt, b.knee_range[0], b.knee_range[1])
-    rate_kr = (new - knee_r) * b.inv_dt
-    knee_r = new
-    new = joint_update(knee_l, out_kl, b.omega_dt, b.knee_range[0], b.knee_range[1])
-    rate_kl = (new - knee_l) * b.inv_dt
-    knee_l = new
+    hip_r, rate_hr = driven_joint(b, hip_r, out_hr, b.hip_range)
+    hip_l, rate_hl = driven_joint(b, hip_l, out_hl, b.hip_range)
+    knee_r, rate_kr = driven_joint(b, knee_r, out_kr, b.knee_range)
+    knee_l, rate_kl = driven_joint(b, knee_l, out_kl, b.knee_range)
 
     # points relative to the hip at the new joint angles and the current theta1
     l1, l2 = b.l1, b.l2
@@ -391,16 +390,18 @@ def has_fallen(hip_x, hip_y, theta1, knee_ry, knee_ly, ground_hip):
 
 
 @njit(cache=True, inline="always")
-def placed_body(model, ground_start):
-    """The body at placing (MODEL.md §6): theta1, joints, hip, and the knees and feet relative
-    to the hip; ground_start = p(x_hip)."""
+def placed_body(model, b, ground_start):
+    """The body at placing (MODEL.md §6): theta1, joints, hip, the knee and foot relative to the
+    hip (both legs alike), and C; ground_start = p(x_hip)."""
     theta1 = model[M_THETA1]
     hip = model[M_HIP_ANGLE0]
     knee = model[M_KNEE_ANGLE0]
     hip_x = model[M_HIP_X0]
     hip_y = ground_start + model[M_HIP_HEIGHT]
-    knee_x, knee_y, foot_x, foot_y, _, _, _, _ = leg_points(model[M_L1], model[M_L2], theta1, hip, knee)
-    return theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y
+    knee_x, knee_y, foot_x, foot_y, _, _, _, _ = leg_points(b.l1, b.l2, theta1, hip, knee)
+    com_x = hip_x + b.w_thigh * (knee_x + knee_x) + b.w_shank * (knee_x + foot_x + knee_x + foot_x)
+    com_y = hip_y + b.w_thigh * (knee_y + knee_y) + b.w_shank * (knee_y + foot_y + knee_y + foot_y)
+    return theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y, com_x, com_y
 
 
 @njit(cache=True, inline="always")
