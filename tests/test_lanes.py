@@ -50,6 +50,34 @@ def test_population_kernel_equals_scalar_simulation_bit_for_bit(preset, terrain)
         assert one.fell == batch.fell[i] and one.t_end == batch.t_end[i] and one.hip_y_max == batch.hip_y_max[i]
 
 
+@pytest.mark.parametrize("template", [
+    # a self-connection, a pair listed twice, neurons with 0..3 inputs
+    [["RH-F", "RH-F", "w1"], ["RH-F", "LK-E", "w2"], ["LK-E", "RH-F", "w8"], ["RH-F", "LK-E", "w2"],
+     ["RK-E", "RK-F", "w"], ["RK-F", "RK-E", "w"], ["LH-F", "RH-E", "w5"]],
+    [],
+])
+def test_population_kernel_equals_scalar_for_other_templates(template, tmp_path, monkeypatch):
+    monkeypatch.setenv("CPGWALK_KERNEL_DIR", str(tmp_path))
+    cfg = load_config(overrides={"evaluation.duration": 0.6, "cpg.warmup": 0.05, "cpg.template": template})
+    genes = _population(cfg, LANES + 3, seed=2)
+    batch = evaluate(genes, cfg, threads=2)
+    for i in range(len(genes)):
+        one = simulate(genes[i], cfg)
+        assert _same(one.fitness, batch.fitness[i]) and one.t_end == batch.t_end[i], i
+    generated = list(tmp_path.glob("cpgwalk_cpg_*.py"))
+    assert len(generated) == 1 and ("(none)" if not template else "0<-0") in generated[0].read_text()
+
+
+def test_generated_kernels_fall_back_to_a_temporary_folder(tmp_path, monkeypatch):
+    from cpgwalk import cpgcode
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    monkeypatch.setenv("CPGWALK_KERNEL_DIR", str(blocker / "kernels"))  # under a file: cannot be made
+    monkeypatch.setenv("XDG_CACHE_HOME", str(blocker))
+    folder = cpgcode._folder()
+    assert folder.is_dir() and not folder.is_relative_to(tmp_path)
+
+
 def test_results_do_not_depend_on_lane_group_or_threads():
     cfg = load_config(overrides={"evaluation.duration": 0.5, "cpg.warmup": 0.05})
     genes = _population(cfg, 3 * LANES, seed=5)

@@ -13,6 +13,7 @@ from .config import Config
 from .core.lanes import LANES, evaluate_population
 from .core.layout import CH, CHANNELS, N_CHANNELS
 from .core.rollout import run_one
+from .cpgcode import cpg_stage
 from .errors import ConfigError
 from .genome import Network, decode, template_weights
 from .model import ground_profile, model_arrays, steps
@@ -167,6 +168,7 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
     n = params.shape[0]
     arrays = model_arrays(config)
     conn_to, conn_from, conn_w = template_weights(params, config)
+    cpg = cpg_stage(conn_to, conn_from)
     fitness = np.empty(n)
     fell = np.empty(n, dtype=np.bool_)
     t_end = np.empty(n)
@@ -180,8 +182,8 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
     n_threads = int(threads) if threads else max_threads()
     old_chunk = numba.set_parallel_chunksize(1)  # groups differ in length: balance dynamically
     try:
-        evaluate_population(*arrays.args(), np.ascontiguousarray(params), conn_to, conn_from, conn_w,
-                            fitness, fell, t_end, hip_y_max, done, _groups(n, n_threads), LANES)
+        evaluate_population(*arrays.args(), np.ascontiguousarray(params), cpg, conn_w,
+                            fitness, fell, t_end, hip_y_max, done, _groups(n, n_threads))
     finally:
         numba.set_parallel_chunksize(old_chunk)
         numba.set_num_threads(previous)

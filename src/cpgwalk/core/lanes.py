@@ -10,7 +10,9 @@ group takes its lane, so a fall costs no idle lane while work is left.
 
 Every stage calls the scalar arithmetic of `cpgwalk.core.step` element by element, so an
 individual's result does not depend on its lane, its group or the thread count, and equals
-`cpgwalk.core.rollout.run_one`'s bit for bit.
+`cpgwalk.core.rollout.run_one`'s bit for bit. The CPG stage (feedback, connections, neurons)
+is generated for the configured connection template by `cpgwalk.cpgcode` and passed in as a
+compiled function: with the connections as constants it is three times faster.
 
 The stages share straight-line helpers for their loads and stores, but keep the branching
 arithmetic (`step.body_prepare`, `step.body_advance`, the hip_y_max update) in the loop body:
@@ -30,11 +32,8 @@ from .step import (
     body_advance,
     body_constants,
     body_prepare,
-    extensor_feedback,
-    feedback_terms,
     final_fitness,
     has_fallen,
-    neuron_update,
     outputs_diverged,
     placed_body,
     relu,
@@ -55,23 +54,19 @@ _ROWS = (
     "com_rx", "com_ry", "h", "inv_inertia", "vr_x", "vr_y", "vl_x", "vl_y",
     "x_r", "y_r", "x_l", "y_l", "ground_r", "ground_l", "ground_hip",
     # per-individual constants
-    "beta", "u0", "a1", "a2",
+    "beta", "u0", "a1", "a2", "dt_tau_hip", "dt_tau_knee", "dt_tau_p_hip", "dt_tau_p_knee",
 )
 (THETA1, HIP_R, HIP_L, KNEE_R, KNEE_L, HIP_X, HIP_Y, COM_X, COM_Y, MOM_X, MOM_Y, ANG, VEL_X, VEL_Y,
  CONTACT_R, CONTACT_L, ANCHOR_RX, ANCHOR_RY, ANCHOR_LX, ANCHOR_LY,
  KNEE_RX, KNEE_RY, KNEE_LX, KNEE_LY, FOOT_RX, FOOT_RY, FOOT_LX, FOOT_LY,
  HIP_Y_MAX, STEP, ACTIVE, ENDED, FELL, DIVERGED,
  COM_RX, COM_RY, H, INV_INERTIA, VR_X, VR_Y, VL_X, VL_Y, X_R, Y_R, X_L, Y_L, GROUND_R, GROUND_L, GROUND_HIP,
- BETA, U0, A1, A2) = (i * LANES for i in range(len(_ROWS)))
+ BETA, U0, A1, A2, DT_TAU_HIP, DT_TAU_KNEE, DT_TAU_P_HIP, DT_TAU_P_KNEE) = (i * LANES for i in range(len(_ROWS)))
 # CPG: eight rows each (neuron i at +i*LANES); then the T connection weights (T rows)
 U = len(_ROWS) * LANES
 V = U + 8 * LANES
 Y = V + 8 * LANES
-FB = Y + 8 * LANES
-DT_TAU = FB + 8 * LANES
-DT_TAU_P = DT_TAU + 8 * LANES
-ACT = DT_TAU_P + 8 * LANES
-CONN_W = ACT + 8 * LANES  # + t * LANES: weight of connection t
+CONN_W = Y + 8 * LANES  # + t * LANES: weight of connection t
 # per individual after the warm-up: u, v, y of the eight neurons
 _WARM_U, _WARM_V, _WARM_Y, _WARM_SIZE = 0, 8, 16, 24
 
@@ -141,55 +136,9 @@ def _end_flags(step, active, fell, diverged, n_steps):
 
 
 @njit(cache=True, inline="always")
-def _stage_cpg(s, n_lanes, conn_to, conn_from):
-    """One CPG step of every lane (`step.cpg_step`), with the feedback already in the FB rows.
-
-    n_lanes (= LANES, passed at run time): with a constant trip count LLVM unrolls the tiny
-    connection loops and then vectorises across connections with gathers instead of across
-    lanes. Their row offsets are unsigned, as a signed index carries Numba's negative-index
-    wraparound, which stops vectorisation.
-    """
-    for i in range(8):
-        for k in range(LANES):
-            s[ACT + i * LANES + k] = 0.0
-    for t in range(conn_to.shape[0]):
-        act = np.uint64(ACT + conn_to[t] * LANES)
-        y = np.uint64(Y + conn_from[t] * LANES)
-        w = np.uint64(CONN_W + t * LANES)
-        for k in range(n_lanes):
-            lane = np.uint64(k)
-            s[act + lane] += s[w + lane] * s[y + lane]
-    for i in range(8):
-        for k in range(LANES):
-            u, v = neuron_update(s[U + i * LANES + k], s[V + i * LANES + k], s[Y + i * LANES + k],
-                                 s[ACT + i * LANES + k], s[FB + i * LANES + k], s[DT_TAU + i * LANES + k],
-                                 s[DT_TAU_P + i * LANES + k], s[BETA + k], s[U0 + k])
-            s[U + i * LANES + k] = u
-            s[V + i * LANES + k] = v
-            s[Y + i * LANES + k] = relu(u)
-
-
-@njit(cache=True, inline="always")
-def _stage_feedback(s, knee_other):
-    """MODEL.md §4's feedback of every lane's current state into its FB rows."""
-    for k in range(LANES):
-        f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(
-            s[A1 + k], s[A2 + k], s[THETA1 + k], s[HIP_R + k], s[HIP_L + k], s[KNEE_R + k], s[KNEE_L + k],
-            s[CONTACT_R + k], s[CONTACT_L + k], knee_other)
-        s[FB + k] = f_hip_r
-        s[FB + LANES + k] = extensor_feedback(f_hip_r)
-        s[FB + 2 * LANES + k] = f_hip_l
-        s[FB + 3 * LANES + k] = extensor_feedback(f_hip_l)
-        s[FB + 4 * LANES + k] = f_knee_r
-        s[FB + 5 * LANES + k] = extensor_feedback(f_knee_r)
-        s[FB + 6 * LANES + k] = f_knee_l
-        s[FB + 7 * LANES + k] = extensor_feedback(f_knee_l)
-
-
-@njit(cache=True, inline="always")
-def _stage_prepare(s, b, multibody):
+def _stage_prepare(s, n_lanes, b, multibody):
     """Unit outputs, joints, the body's points and the feet's velocities (`step.body_prepare`)."""
-    for k in range(LANES):
+    for k in range(n_lanes):
         held = s[STEP + k] <= b.hold_steps
         out_hr, out_hl, out_kr, out_kl = _outputs(s, k)
         s[DIVERGED + k] = _flag(outputs_diverged(out_hr, out_hl, out_kr, out_kl))
@@ -222,24 +171,24 @@ def _stage_prepare(s, b, multibody):
 
 
 @njit(cache=True, inline="always")
-def _stage_ground(s, x_row, out_row, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height):
+def _stage_ground(s, n_lanes, x_row, out_row, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height):
     """p(x) of every lane (`terrain.ground_height`, term by term in the same order)."""
-    for k in range(LANES):
+    for k in range(n_lanes):
         s[out_row + k] = s[x_row + k] * slope_tan
     for f in range(fourier_a.shape[0]):
         a_f, b_f = fourier_a[f], fourier_b[f]
-        for k in range(LANES):
+        for k in range(n_lanes):
             s[out_row + k] += fourier_term(s[x_row + k], f, a_f, b_f, wavelength)
     for j in range(step_x.shape[0]):
         edge, rise = step_x[j], step_height[j]
-        for k in range(LANES):
+        for k in range(n_lanes):
             s[out_row + k] += rise if s[x_row + k] >= edge else 0.0
 
 
 @njit(cache=True, inline="always")
-def _stage_advance(s, b, multibody):
+def _stage_advance(s, n_lanes, b, multibody):
     """Ground forces and the body's update (`step.body_advance`)."""
-    for k in range(LANES):
+    for k in range(n_lanes):
         held = s[STEP + k] <= b.hold_steps
         (contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly, hip_x, hip_y, com_x, com_y,
          mom_x, mom_y, ang, vel_x, vel_y, theta1, knee_rx, knee_ry, knee_lx, knee_ly,
@@ -260,10 +209,10 @@ def _stage_advance(s, b, multibody):
 
 
 @njit(cache=True, inline="always")
-def _stage_end(s, n_steps):
+def _stage_end(s, n_lanes, n_steps):
     """Count the step; mark the lanes whose individual ended. Returns how many ended."""
     ended_count = 0
-    for k in range(LANES):
+    for k in range(n_lanes):
         fell = has_fallen(s[HIP_X + k], s[HIP_Y + k], s[THETA1 + k], s[KNEE_RY + k], s[KNEE_LY + k],
                           s[GROUND_HIP + k])
         s[STEP + k], s[FELL + k], s[ENDED + k] = _end_flags(s[STEP + k], s[ACTIVE + k], fell,
@@ -273,12 +222,12 @@ def _stage_end(s, n_steps):
 
 
 @njit(cache=True, inline="always")
-def _stage_body_on_plane(s, b, multibody, slope_tan, n_steps):
+def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps):
     """`_stage_prepare`, the ground, `_stage_advance` and `_stage_end` in one loop, for ground
     without Fourier terms or steps (p(x) = x tan(slope)): the step's intermediate values stay
     in registers. The same operations as the separate stages. Returns how many lanes ended."""
     ended_count = 0
-    for k in range(LANES):
+    for k in range(n_lanes):
         held = s[STEP + k] <= b.hold_steps
         out_hr, out_hl, out_kr, out_kl = _outputs(s, k)
         diverged = outputs_diverged(out_hr, out_hl, out_kr, out_kl)
@@ -319,13 +268,12 @@ def _load_cpg(s, k, model, params, conn_w, b):
     for t in range(conn_w.shape[0]):
         s[CONN_W + t * LANES + k] = conn_w[t]
     for i in range(8):
-        dt_tau, dt_tau_p = time_constants(params, i, b.dt, b.knee_tau_ratio)
-        s[DT_TAU + i * LANES + k] = dt_tau
-        s[DT_TAU_P + i * LANES + k] = dt_tau_p
         s[U + i * LANES + k] = model[M_U_INIT + i]
         s[V + i * LANES + k] = 0.0
         s[Y + i * LANES + k] = relu(model[M_U_INIT + i])
-        s[FB + i * LANES + k] = 0.0
+    # neurons 0..3 (hips) share their time constants, as do 4..7 (knees)
+    s[DT_TAU_HIP + k], s[DT_TAU_P_HIP + k] = time_constants(params, 0, b.dt, b.knee_tau_ratio)
+    s[DT_TAU_KNEE + k], s[DT_TAU_P_KNEE + k] = time_constants(params, 4, b.dt, b.knee_tau_ratio)
     s[BETA + k] = params[P_BETA]
     s[U0 + k] = params[P_U0]
     s[A1 + k] = params[P_A1]
@@ -333,14 +281,15 @@ def _load_cpg(s, k, model, params, conn_w, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _warm_up(s, n_lanes, model, params, conn_to, conn_from, conn_w, first, last, b, warm):
+def _warm_up(s, cpg, model, params, conn_w, first, last, b, warm):
     """The CPG warm-up (no feedback) of individuals first..last-1, LANES at a time, into warm."""
     for start in range(first, last, LANES):
         for k in range(LANES):
             i = min(start + k, last - 1)
             _load_cpg(s, k, model, params[i], conn_w[i], b)
+        n_lanes = lanes_needed(last - start)
         for _ in range(int(model[M_WARM_STEPS])):
-            stage_cpg(s, n_lanes, conn_to, conn_from)
+            cpg(s.ctypes, s.size, n_lanes, b.knee_other, False)
         for k in range(min(LANES, last - start)):
             for i in range(8):
                 warm[start + k - first, _WARM_U + i] = s[U + i * LANES + k]
@@ -376,6 +325,34 @@ def _load(s, k, model, params, conn_w, b, warm_row, placed, active):
 
 
 @njit(cache=True, inline="always")
+def lanes_needed(running):
+    """Lanes to compute for this many running individuals: whole vectors of 8."""
+    return min(LANES, (running + 7) // 8 * 8)
+
+
+@njit(cache=True)
+def _compact(s, lane_of, n_lanes, running):
+    """Move the running individuals (lane_of >= 0) of lanes 0..n_lanes-1 to the lowest lanes, so
+    that the group's last individuals take fewer lanes. Returns the new lane count. A lane moved
+    out of is marked inactive: it may still be computed, but never ends or reports."""
+    rows = s.size // LANES
+    source = n_lanes - 1
+    for k in range(n_lanes):
+        if lane_of[k] >= 0:
+            continue
+        while source > k and lane_of[source] < 0:
+            source -= 1
+        if source <= k:
+            break
+        for row in range(rows):
+            s[row * LANES + k] = s[row * LANES + source]
+        lane_of[k] = lane_of[source]
+        lane_of[source] = -1
+        s[ACTIVE + source] = 0.0
+    return lanes_needed(running)
+
+
+@njit(cache=True, inline="always")
 def _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b, warm, placed):
     """Lane k takes the group's next individual, or, when none is left, idles on a copy of the
     first one (lane_of[k] = -1, results ignored). Returns the new next individual."""
@@ -392,59 +369,50 @@ def _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn
 # Each stage compiles once as a function of its own: inlining them all into the time loop gives
 # LLVM one huge function and made the first compilation take ~90 s instead of ~20.
 @njit(cache=True, error_model="numpy")
-def stage_feedback(s, knee_other):
-    _stage_feedback(s, knee_other)
+def stage_prepare_multibody(s, n_lanes, b):
+    _stage_prepare(s, n_lanes, b, True)
 
 
 @njit(cache=True, error_model="numpy")
-def stage_cpg(s, n_lanes, conn_to, conn_from):
-    _stage_cpg(s, n_lanes, conn_to, conn_from)
+def stage_prepare_simplified(s, n_lanes, b):
+    _stage_prepare(s, n_lanes, b, False)
 
 
 @njit(cache=True, error_model="numpy")
-def stage_prepare_multibody(s, b):
-    _stage_prepare(s, b, True)
+def stage_advance_multibody(s, n_lanes, b):
+    _stage_advance(s, n_lanes, b, True)
 
 
 @njit(cache=True, error_model="numpy")
-def stage_prepare_simplified(s, b):
-    _stage_prepare(s, b, False)
+def stage_advance_simplified(s, n_lanes, b):
+    _stage_advance(s, n_lanes, b, False)
 
 
 @njit(cache=True, error_model="numpy")
-def stage_advance_multibody(s, b):
-    _stage_advance(s, b, True)
+def stage_body_on_plane_multibody(s, n_lanes, b, slope_tan, n_steps):
+    return _stage_body_on_plane(s, n_lanes, b, True, slope_tan, n_steps)
 
 
 @njit(cache=True, error_model="numpy")
-def stage_advance_simplified(s, b):
-    _stage_advance(s, b, False)
+def stage_body_on_plane_simplified(s, n_lanes, b, slope_tan, n_steps):
+    return _stage_body_on_plane(s, n_lanes, b, False, slope_tan, n_steps)
 
 
 @njit(cache=True, error_model="numpy")
-def stage_body_on_plane_multibody(s, b, slope_tan, n_steps):
-    return _stage_body_on_plane(s, b, True, slope_tan, n_steps)
+def stage_ground(s, n_lanes, x_row, out_row, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height):
+    _stage_ground(s, n_lanes, x_row, out_row, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
 
 
 @njit(cache=True, error_model="numpy")
-def stage_body_on_plane_simplified(s, b, slope_tan, n_steps):
-    return _stage_body_on_plane(s, b, False, slope_tan, n_steps)
+def stage_end(s, n_lanes, n_steps):
+    return _stage_end(s, n_lanes, n_steps)
 
 
 @njit(cache=True, error_model="numpy")
-def stage_ground(s, x_row, out_row, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height):
-    _stage_ground(s, x_row, out_row, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-
-
-@njit(cache=True, error_model="numpy")
-def stage_end(s, n_steps):
-    return _stage_end(s, n_steps)
-
-
-@njit(cache=True, error_model="numpy")
-def run_group(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, first, last,
-              fitness, fell, t_end, hip_y_max, done, n_lanes):
-    """Evaluate individuals first..last-1 (rows of params / conn_w) into the output arrays."""
+def run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+              fitness, fell, t_end, hip_y_max, done):
+    """Evaluate individuals first..last-1 (rows of params / conn_w) into the output arrays.
+    cpg: the CPG stage for the template of conn_w's columns (`cpgwalk.cpgcode.cpg_stage`)."""
     b = body_constants(model)
     multibody = b.multibody
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
@@ -459,9 +427,9 @@ def run_group(model, fourier_a, fourier_b, step_x, step_height, params, conn_to,
             done[i] = 1
         return
 
-    s = np.zeros(CONN_W + conn_to.shape[0] * LANES)
+    s = np.zeros(CONN_W + conn_w.shape[1] * LANES)
     warm = np.empty((last - first, _WARM_SIZE))
-    _warm_up(s, n_lanes, model, params, conn_to, conn_from, conn_w, first, last, b, warm)
+    _warm_up(s, cpg, model, params, conn_w, first, last, b, warm)
 
     lane_of = np.full(LANES, -1)
     next_individual = first
@@ -471,29 +439,30 @@ def run_group(model, fourier_a, fourier_b, step_x, step_height, params, conn_to,
     running = int((lane_of >= 0).sum())
 
     plane = fourier_a.shape[0] == 0 and step_x.shape[0] == 0
+    n_lanes = lanes_needed(running)  # (a run-time value: a constant would compile every stage twice)
     while running > 0:
-        stage_feedback(s, b.knee_other)
-        stage_cpg(s, n_lanes, conn_to, conn_from)
+        cpg(s.ctypes, s.size, n_lanes, b.knee_other, True)
         if plane and multibody:
-            ended = stage_body_on_plane_multibody(s, b, slope_tan, b.n_steps)
+            ended = stage_body_on_plane_multibody(s, n_lanes, b, slope_tan, b.n_steps)
         elif plane:
-            ended = stage_body_on_plane_simplified(s, b, slope_tan, b.n_steps)
+            ended = stage_body_on_plane_simplified(s, n_lanes, b, slope_tan, b.n_steps)
         else:
             if multibody:
-                stage_prepare_multibody(s, b)
+                stage_prepare_multibody(s, n_lanes, b)
             else:
-                stage_prepare_simplified(s, b)
-            stage_ground(s, X_R, GROUND_R, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-            stage_ground(s, X_L, GROUND_L, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+                stage_prepare_simplified(s, n_lanes, b)
+            stage_ground(s, n_lanes, X_R, GROUND_R, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+            stage_ground(s, n_lanes, X_L, GROUND_L, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
             if multibody:
-                stage_advance_multibody(s, b)
+                stage_advance_multibody(s, n_lanes, b)
             else:
-                stage_advance_simplified(s, b)
-            stage_ground(s, HIP_X, GROUND_HIP, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-            ended = stage_end(s, b.n_steps)
+                stage_advance_simplified(s, n_lanes, b)
+            stage_ground(s, n_lanes, HIP_X, GROUND_HIP, slope_tan, fourier_a, fourier_b, wavelength, step_x,
+                         step_height)
+            ended = stage_end(s, n_lanes, b.n_steps)
         if ended == 0:
             continue
-        for k in range(LANES):
+        for k in range(n_lanes):
             if s[ENDED + k] == 0.0:
                 continue
             i = lane_of[k]
@@ -508,13 +477,15 @@ def run_group(model, fourier_a, fourier_b, step_x, step_height, params, conn_to,
                                           warm, placed)
             if lane_of[k] < 0:
                 running -= 1
+        if next_individual >= last and lanes_needed(running) < n_lanes:
+            n_lanes = _compact(s, lane_of, n_lanes, running)
 
 
 @njit(cache=True, parallel=True, nogil=True, error_model="numpy")
-def evaluate_population(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w,
-                        fitness, fell, t_end, hip_y_max, done, n_groups, n_lanes):
-    """Evaluate every row of `params` (conn_w: (N, T)), n_groups groups in parallel.
-    n_lanes must be LANES (see `_stage_cpg` for why it is an argument).
+def evaluate_population(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w,
+                        fitness, fell, t_end, hip_y_max, done, n_groups):
+    """Evaluate every row of `params` (conn_w: (N, T)), n_groups groups in parallel; cpg: the
+    CPG stage generated for the T connections (`cpgwalk.cpgcode.cpg_stage`).
 
     done[i] is set to 1 when individual i is finished (read by a progress display).
     """
@@ -523,5 +494,5 @@ def evaluate_population(model, fourier_a, fourier_b, step_x, step_height, params
         first = g * n // n_groups
         last = (g + 1) * n // n_groups
         if last > first:
-            run_group(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w,
-                      first, last, fitness, fell, t_end, hip_y_max, done, n_lanes)
+            run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w,
+                      first, last, fitness, fell, t_end, hip_y_max, done)
