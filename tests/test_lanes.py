@@ -133,3 +133,25 @@ def test_sincos_agrees_with_libm():
     assert ulp_sin[big].max() <= 2.0 and ulp_cos[np.abs(np.cos(x)) > 1e-3].max() <= 2.0
     assert np.abs(got[:, 0] - np.sin(x)).max() < 2e-16 and np.abs(got[:, 1] - np.cos(x)).max() < 2e-16
     assert all(np.isnan(sincos(v)).all() for v in (np.nan, np.inf, -np.inf))
+
+
+def test_fma_rounds_once_compiled_and_in_python():
+    from fractions import Fraction
+
+    from numba import njit
+
+    from cpgwalk.core.fused import fma
+
+    compiled = njit(lambda a, b, c: fma(a, b, c))
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=(2, 3000)) * 10.0 ** rng.integers(-150, 150, (2, 3000))
+    c = np.where(rng.random(3000) < 0.3, -a * b, rng.normal(size=3000) * 10.0 ** rng.integers(-150, 150, 3000))
+    for x, y, z in zip(a, b, c, strict=True):
+        exact = Fraction(x) * Fraction(y) + Fraction(z)
+        want = float(exact)  # the exact value, rounded once
+        assert compiled(x, y, z) == want and fma(x, y, z) == want, (x, y, z)
+    assert compiled(0.1, 10.0, -1.0) == 2.0 ** -54 != 0.1 * 10.0 - 1.0  # the product's rounding error
+    for special in ((np.inf, 0.0, 1.0), (np.inf, 1.0, -np.inf), (1e300, 1e300, -np.inf), (np.nan, 1.0, 1.0)):
+        got, py = compiled(*special), fma(*special)
+        assert (got == py) or (np.isnan(got) and np.isnan(py)), special
+    assert fma(1e300, 1e300, -np.inf) == -np.inf and np.isnan(fma(np.inf, 0.0, 1.0))

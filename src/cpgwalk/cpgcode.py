@@ -15,7 +15,7 @@ kernel, so the two agree bit for bit.
 
 Generated files live in a cache folder (CPGWALK_KERNEL_DIR, else ~/.cache/cpgwalk/kernels,
 else a temporary folder), named by a hash of the template and of the sources they build on
-(`core/step.py`, `core/trig.py`, `core/lanes.py`), so an edit of those makes a fresh one.
+(`core/step.py`, `trig.py`, `fused.py`, `lanes.py`), so an edit of those makes a fresh one.
 Numba caches each one's machine code beside it: a template's first use in a fresh cache
 compiles for a few seconds, later ones load.
 """
@@ -34,7 +34,7 @@ import numpy as np
 from .core import lanes
 
 _CORE = Path(lanes.__file__).parent
-_SOURCES = ("step.py", "trig.py", "lanes.py")
+_SOURCES = ("step.py", "trig.py", "fused.py", "lanes.py")
 _VERSION = 1  # of the generated code's shape
 _loaded: dict[tuple, object] = {}
 
@@ -49,6 +49,7 @@ from numba import carray, cfunc, types
 from cpgwalk.core.lanes import (A1, A2, BETA, CONN_W, CONTACT_L, CONTACT_R, DT_TAU_HIP, DT_TAU_KNEE,
                                 DT_TAU_P_HIP, DT_TAU_P_KNEE, HIP_L, HIP_R, KNEE_L, KNEE_R, LANES, THETA1,
                                 U, U0, V, Y)
+from cpgwalk.core.fused import fma
 from cpgwalk.core.step import extensor_feedback, feedback_terms, neuron_update, relu
 
 SIGNATURE = types.void(types.CPointer(types.float64), types.intp, types.intp, types.boolean, types.boolean)
@@ -86,7 +87,7 @@ def stage_source(conn_to: np.ndarray, conn_from: np.ndarray) -> str:
     for i in range(8):
         body(f"        act{i} = 0.0")
     for t, (to, frm) in enumerate(pairs):
-        body(f"        act{to} += s[CONN_W + {t} * LANES + k] * y{frm}")
+        body(f"        act{to} = fma(s[CONN_W + {t} * LANES + k], y{frm}, act{to})")
     for i in range(8):
         kind = "hip" if i < 4 else "knee"
         body(f"        u, v = neuron_update(s[U + {i} * LANES + k], s[V + {i} * LANES + k], y{i}, act{i}, "

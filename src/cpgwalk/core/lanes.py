@@ -6,7 +6,10 @@ a fixed offset, and each stage of the time step is a loop over the lanes with no
 no branch the compiler cannot turn into a select, so LLVM vectorises it (and, the offsets
 being constants, without run-time alias checks). When an individual ends (a fall, a
 diverging state, the end of the evaluation) its result is written and the next one of the
-group takes its lane, so a fall costs no idle lane while work is left.
+group takes its lane, so a fall costs no idle lane while work is left. When none is left,
+the running individuals move to the lowest lanes and the stages run on as many lanes as
+they fill in whole vectors of 8 (`lanes_needed`): the group's last few individuals cost
+in proportion to their number, not a full round.
 
 Every stage calls the scalar arithmetic of `cpgwalk.core.step` element by element, so an
 individual's result does not depend on its lane, its group or the thread count, and equals

@@ -2,7 +2,8 @@
 
 Both evaluation kernels are built from these: `rollout.run_one` (one individual, scalar,
 recording) and `lanes` (many individuals in SIMD lanes). Same functions, same operations in
-the same order, no fused multiply-adds: the two give the same result bit for bit.
+the same order, fused multiply-adds only where written (`core.fused.fma`, never left to the
+compiler): the two give the same result bit for bit.
 """
 
 import math
@@ -11,6 +12,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from .fused import fma
 from .layout import (
     DYN_MULTIBODY,
     FIT_REARMOST,
@@ -46,7 +48,7 @@ from .layout import (
     M_OMEGA,
     M_THETA1,
 )
-from .trig import sincos
+from .trig import sincos, sincos_kernel
 
 # parameter vector indices (cpgwalk.genome.PARAM_NAMES)
 P_TAU, P_TAU_P, P_BETA, P_U0, P_A1, P_A2 = 0, 1, 2, 3, 13, 14
@@ -55,6 +57,7 @@ P_TAU, P_TAU_P, P_BETA, P_U0, P_A1, P_A2 = 0, 1, 2, 3, 13, 14
 DIVERGED = 1e6
 
 PI = math.pi
+QUARTER_PI = 0.25 * math.pi
 
 Body = namedtuple("Body", (
     "l1", "l2", "mass", "inv_mass", "grav", "dt", "inv_dt", "omega_dt",
@@ -109,8 +112,8 @@ def relu(u):
 @njit(cache=True, inline="always")
 def neuron_update(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0):
     """One explicit Euler step of one Matsuoka neuron: new (u, v)."""
-    du = (u0 - u + act - beta * v + feedback) * dt_tau
-    return u + du, v + (y - v) * dt_tau_p
+    du_dt_tau = fma(-beta, v, u0 - u + act) + feedback  # tau du/dt
+    return fma(du_dt_tau, dt_tau, u), fma(y - v, dt_tau_p, v)
 
 
 @njit(cache=True, inline="always")
@@ -123,7 +126,7 @@ def cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_f
     for i in range(8):
         act[i] = 0.0
     for t in range(conn_to.shape[0]):
-        act[conn_to[t]] += conn_w[t] * y[conn_from[t]]
+        act[conn_to[t]] = fma(conn_w[t], y[conn_from[t]], act[conn_to[t]])
     for i in range(8):
         u[i], v[i] = neuron_update(u[i], v[i], y[i], act[i], feedback[i], dt_tau[i], dt_tau_p[i], beta, u0)
     for i in range(8):
@@ -180,7 +183,7 @@ def joint_update(angle, output, omega_dt, low, high):
         output = 1.0
     elif output < -1.0:
         output = -1.0
-    new = angle + omega_dt * output
+    new = fma(omega_dt, output, angle)
     if new < low:
         new = low
     elif new > high:
@@ -203,7 +206,20 @@ def leg_points(l1, l2, theta1, hip, knee):
     s_t, c_t = sincos(phi)
     s_s, c_s = sincos(psi)
     knee_x, knee_y = l1 * s_t, -l1 * c_t
-    return knee_x, knee_y, knee_x + l2 * s_s, knee_y - l2 * c_s, s_t, c_t, s_s, c_s
+    return knee_x, knee_y, fma(l2, s_s, knee_x), fma(-l2, c_s, knee_y), s_t, c_t, s_s, c_s
+
+
+@njit(cache=True, inline="always")
+def com_offset(w_thigh, w_shank, knee_r, knee_l, foot_r, foot_l):
+    """One coordinate of C relative to the hip (or of its velocity) from the knees' and feet's."""
+    return fma(w_thigh, knee_r + knee_l, w_shank * (knee_r + foot_r + knee_l + foot_l))
+
+
+@njit(cache=True, inline="always")
+def ground_torque(com_x, com_y, x_r, y_r, x_l, y_l, force_rx, force_ry, force_lx, force_ly):
+    """Torque of the two ground forces about C (N m)."""
+    return fma(x_r - com_x, force_ry, -(y_r - com_y) * force_rx) + fma(x_l - com_x, force_ly,
+                                                                     -(y_l - com_y) * force_lx)
 
 
 @njit(cache=True, inline="always")
@@ -226,30 +242,33 @@ def body_prepare(b, multibody, held, theta1, hip_r, hip_l, knee_r, knee_l, out_h
     knee_rx, knee_ry, foot_rx, foot_ry, s_tr, c_tr, s_sr, c_sr = leg_points(l1, l2, theta1, hip_r, knee_r)
     knee_lx, knee_ly, foot_lx, foot_ly, s_tl, c_tl, s_sl, c_sl = leg_points(l1, l2, theta1, hip_l, knee_l)
     w_thigh, w_shank = b.w_thigh, b.w_shank
-    com_rx = w_thigh * (knee_rx + knee_lx) + w_shank * (knee_rx + foot_rx + knee_lx + foot_lx)
-    com_ry = w_thigh * (knee_ry + knee_ly) + w_shank * (knee_ry + foot_ry + knee_ly + foot_ly)
+    com_rx = com_offset(w_thigh, w_shank, knee_rx, knee_lx, foot_rx, foot_lx)
+    com_ry = com_offset(w_thigh, w_shank, knee_ry, knee_ly, foot_ry, foot_ly)
 
     # joint-driven velocities relative to the hip (theta1 frozen)
     w_tr, w_tl = rate_hr, rate_hl
     w_sr, w_sl = rate_hr - rate_kr, rate_hl - rate_kl
-    kd_rx, kd_ry = l1 * w_tr * c_tr, l1 * w_tr * s_tr
-    kd_lx, kd_ly = l1 * w_tl * c_tl, l1 * w_tl * s_tl
-    fd_rx, fd_ry = kd_rx + l2 * w_sr * c_sr, kd_ry + l2 * w_sr * s_sr
-    fd_lx, fd_ly = kd_lx + l2 * w_sl * c_sl, kd_ly + l2 * w_sl * s_sl
+    l1_w_tr, l1_w_tl = l1 * w_tr, l1 * w_tl
+    kd_rx, kd_ry = l1_w_tr * c_tr, l1_w_tr * s_tr
+    kd_lx, kd_ly = l1_w_tl * c_tl, l1_w_tl * s_tl
+    l2_w_sr, l2_w_sl = l2 * w_sr, l2 * w_sl
+    fd_rx, fd_ry = fma(l2_w_sr, c_sr, kd_rx), fma(l2_w_sr, s_sr, kd_ry)
+    fd_lx, fd_ly = fma(l2_w_sl, c_sl, kd_lx), fma(l2_w_sl, s_sl, kd_ly)
 
     h = 0.0
     inv_inertia = 0.0
     if multibody:
-        cd_x = w_thigh * (kd_rx + kd_lx) + w_shank * (kd_rx + fd_rx + kd_lx + fd_lx)
-        cd_y = w_thigh * (kd_ry + kd_ly) + w_shank * (kd_ry + fd_ry + kd_ly + fd_ly)
-        cos_kr = c_tr * c_sr + s_tr * s_sr
-        cos_kl = c_tl * c_sl + s_tl * s_sl
+        cd_x = com_offset(w_thigh, w_shank, kd_rx, kd_lx, fd_rx, fd_lx)
+        cd_y = com_offset(w_thigh, w_shank, kd_ry, kd_ly, fd_ry, fd_ly)
+        cos_kr = fma(c_tr, c_sr, s_tr * s_sr)
+        cos_kl = fma(c_tl, c_sl, s_tl * s_sl)
         # inertia of the frozen body about C, and h: angular momentum of the joint motion
-        inertia_c = b.inertia_rods + b.leg_cross * (cos_kr + cos_kl) - b.mass * (com_rx * com_rx + com_ry * com_ry)
+        inertia_c = fma(-b.mass, fma(com_rx, com_rx, com_ry * com_ry),
+                        fma(b.leg_cross, cos_kr + cos_kl, b.inertia_rods))
         inv_inertia = 1.0 / inertia_c
-        h = b.thigh_rate * (w_tr + w_tl) + b.shank_rate * (w_sr + w_sl) \
-            + 0.5 * b.leg_cross * (cos_kr * (w_tr + w_sr) + cos_kl * (w_tl + w_sl)) \
-            - b.mass * (com_rx * cd_y - com_ry * cd_x)
+        h = fma(b.thigh_rate, w_tr + w_tl, b.shank_rate * (w_sr + w_sl)) \
+            + fma(0.5 * b.leg_cross, fma(cos_kr, w_tr + w_sr, cos_kl * (w_tl + w_sl)),
+                  -b.mass * fma(com_rx, cd_y, -com_ry * cd_x))
         if held:
             com_x = hip_x + com_rx
             com_y = hip_y + com_ry
@@ -260,19 +279,19 @@ def body_prepare(b, multibody, held, theta1, hip_r, hip_l, knee_r, knee_l, out_h
             hip_y = com_y - com_ry
             theta1_rate = (ang - h) * inv_inertia
             # hip velocity: dC/dt - d(c_rel)/dt
-            hv_x = mom_x * b.inv_mass - (-theta1_rate * com_ry + cd_x)
-            hv_y = mom_y * b.inv_mass - (theta1_rate * com_rx + cd_y)
-        vr_x = hv_x - theta1_rate * foot_ry + fd_rx
-        vr_y = hv_y + theta1_rate * foot_rx + fd_ry
-        vl_x = hv_x - theta1_rate * foot_ly + fd_lx
-        vl_y = hv_y + theta1_rate * foot_lx + fd_ly
+            hv_x = fma(mom_x, b.inv_mass, -fma(-theta1_rate, com_ry, cd_x))
+            hv_y = fma(mom_y, b.inv_mass, -fma(theta1_rate, com_rx, cd_y))
+        vr_x = fma(-theta1_rate, foot_ry, hv_x) + fd_rx
+        vr_y = fma(theta1_rate, foot_rx, hv_y) + fd_ry
+        vl_x = fma(-theta1_rate, foot_ly, hv_x) + fd_lx
+        vl_y = fma(theta1_rate, foot_lx, hv_y) + fd_ly
     else:
         com_x = hip_x + com_rx
         com_y = hip_y + com_ry
-        vr_x = vel_x - ang * foot_ry + fd_rx
-        vr_y = vel_y + ang * foot_rx + fd_ry
-        vl_x = vel_x - ang * foot_ly + fd_lx
-        vl_y = vel_y + ang * foot_lx + fd_ly
+        vr_x = fma(-ang, foot_ry, vel_x) + fd_rx
+        vr_y = fma(ang, foot_rx, vel_y) + fd_ry
+        vl_x = fma(-ang, foot_ly, vel_x) + fd_lx
+        vl_y = fma(ang, foot_lx, vel_y) + fd_ly
     return (hip_r, hip_l, knee_r, knee_l, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly,
             com_rx, com_ry, h, inv_inertia, hip_x, hip_y, com_x, com_y, vr_x, vr_y, vl_x, vl_y)
 
@@ -293,8 +312,8 @@ def ground_force(contact, anchor_x, anchor_y, x, y, vx, vy, ground_y, kx, inv_kx
         anchor_y = y
     if not contact:
         return False, anchor_x, anchor_y, 0.0, 0.0
-    force_x = -kx * (x - anchor_x) - bx * vx
-    force_y = -ky * (y - anchor_y) - by * vy
+    force_x = fma(-kx, x - anchor_x, -bx * vx)
+    force_y = fma(-ky, y - anchor_y, -by * vy)
     if clip and force_y < 0.0:
         force_y = 0.0
     if mu == np.inf:
@@ -304,14 +323,14 @@ def ground_force(contact, anchor_x, anchor_y, x, y, vx, vy, ground_y, kx, inv_kx
         # Coulomb: the anchor slides along x so that |F_x| = mu F_y
         force_x = limit if force_x > 0 else -limit
         if kx > 0.0:
-            anchor_x = x + (force_x + bx * vx) * inv_kx
+            anchor_x = fma(fma(bx, vx, force_x), inv_kx, x)
     return True, anchor_x, anchor_y, force_x, force_y
 
 
 @njit(cache=True, inline="always")
 def rotate(cos_d, sin_d, x, y):
     """(x, y) rotated by the angle with this cosine and sine."""
-    return cos_d * x - sin_d * y, sin_d * x + cos_d * y
+    return fma(cos_d, x, -sin_d * y), fma(sin_d, x, cos_d * y)
 
 
 @njit(cache=True, inline="always")
@@ -339,16 +358,17 @@ def body_advance(b, multibody, held, contacts, feet, ground_r, ground_l, hip_x, 
     if multibody:
         if not held:
             # P' = F_R + F_L - M g ;  L' = sum (F_pos - C) x F ;  symplectic Euler
-            mom_x += (force_rx + force_lx) * dt
-            mom_y += (force_ry + force_ly - b.mass * b.grav) * dt
-            ang += ((x_r - com_x) * force_ry - (y_r - com_y) * force_rx
-                    + (x_l - com_x) * force_ly - (y_l - com_y) * force_lx) * dt
-            com_x += mom_x * b.inv_mass * dt
-            com_y += mom_y * b.inv_mass * dt
+            mom_x = fma(force_rx + force_lx, dt, mom_x)
+            mom_y = fma(fma(-b.mass, b.grav, force_ry + force_ly), dt, mom_y)
+            ang = fma(ground_torque(com_x, com_y, x_r, y_r, x_l, y_l, force_rx, force_ry, force_lx, force_ly),
+                      dt, ang)
+            com_x = fma(mom_x * b.inv_mass, dt, com_x)
+            com_y = fma(mom_y * b.inv_mass, dt, com_y)
             delta = (ang - h) * inv_inertia * dt
-            theta1 += delta
-            # the hip and the relative points after the rotation by delta
-            sin_d, cos_d = sincos(delta)
+            # the hip and the relative points after the rotation by delta; beyond pi/4 in one
+            # step (78 500 rad/s at dt = 1e-5) the state has diverged: theta1 becomes NaN
+            theta1 = theta1 + delta if abs(delta) <= QUARTER_PI else np.nan
+            sin_d, cos_d = sincos_kernel(delta)
             com_rx, com_ry = rotate(cos_d, sin_d, com_rx, com_ry)
             knee_rx, knee_ry = rotate(cos_d, sin_d, knee_rx, knee_ry)
             knee_lx, knee_ly = rotate(cos_d, sin_d, knee_lx, knee_ly)
@@ -363,15 +383,14 @@ def body_advance(b, multibody, held, contacts, feet, ground_r, ground_l, hip_x, 
                 dx, dy = com_x - anchor_rx, com_y - anchor_ry
             else:
                 dx, dy = com_x - anchor_lx, com_y - anchor_ly
-            torque = (x_r - com_x) * force_ry - (y_r - com_y) * force_rx \
-                + (x_l - com_x) * force_ly - (y_l - com_y) * force_lx
-            ang += torque / (b.mass * (dx * dx + dy * dy)) * dt
-        theta1 += ang * dt
+            torque = ground_torque(com_x, com_y, x_r, y_r, x_l, y_l, force_rx, force_ry, force_lx, force_ly)
+            ang = fma(torque / (b.mass * fma(dx, dx, dy * dy)), dt, ang)
+        theta1 = fma(ang, dt, theta1)
         if not held:
-            hip_x += vel_x * dt
-            hip_y += vel_y * dt
-        vel_x += (force_rx + force_lx) * b.inv_mass * dt
-        vel_y += ((force_ry + force_ly) * b.inv_mass - b.grav) * dt
+            hip_x = fma(vel_x, dt, hip_x)
+            hip_y = fma(vel_y, dt, hip_y)
+        vel_x = fma((force_rx + force_lx) * b.inv_mass, dt, vel_x)
+        vel_y = fma(fma(force_ry + force_ly, b.inv_mass, -b.grav), dt, vel_y)
         vel_x *= b.damp
         vel_y *= b.damp
         ang *= b.damp
@@ -399,8 +418,8 @@ def placed_body(model, b, ground_start):
     hip_x = model[M_HIP_X0]
     hip_y = ground_start + model[M_HIP_HEIGHT]
     knee_x, knee_y, foot_x, foot_y, _, _, _, _ = leg_points(b.l1, b.l2, theta1, hip, knee)
-    com_x = hip_x + b.w_thigh * (knee_x + knee_x) + b.w_shank * (knee_x + foot_x + knee_x + foot_x)
-    com_y = hip_y + b.w_thigh * (knee_y + knee_y) + b.w_shank * (knee_y + foot_y + knee_y + foot_y)
+    com_x = hip_x + com_offset(b.w_thigh, b.w_shank, knee_x, knee_x, foot_x, foot_x)
+    com_y = hip_y + com_offset(b.w_thigh, b.w_shank, knee_y, knee_y, foot_y, foot_y)
     return theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y, com_x, com_y
 
 

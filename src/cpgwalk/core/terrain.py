@@ -4,6 +4,7 @@ import math
 
 from numba import njit
 
+from .fused import fma
 from .trig import sincos
 
 
@@ -11,7 +12,7 @@ from .trig import sincos
 def fourier_term(x, k, a_k, b_k, wavelength):
     """Term k (0-based) of the series: a cos(2 pi (k+1) x / lambda) + b sin(...)."""
     sin_arg, cos_arg = sincos(2.0 * math.pi * (k + 1) * x / wavelength)
-    return a_k * cos_arg + b_k * sin_arg
+    return fma(a_k, cos_arg, b_k * sin_arg)
 
 
 @njit(cache=True, inline="always")

@@ -10,6 +10,8 @@ the evaluation as diverged). NaN and inf give NaN.
 import numpy as np
 from numba import njit
 
+from .fused import fma
+
 # fdlibm __kernel_sin / __kernel_cos coefficients
 _S1 = -1.66666666666666324348e-01
 _S2 = 8.33333333332248946124e-03
@@ -31,19 +33,28 @@ _TWO_OVER_PI = 6.36619772367581382433e-01
 
 
 @njit(cache=True, inline="always")
-def sincos(x):
-    """(sin x, cos x) for x in radians."""
-    n = np.floor(x * _TWO_OVER_PI + 0.5)  # float floor: no conversion to int (inf stays inf)
-    r = ((x - n * _PIO2_1) - n * _PIO2_2) - n * _PIO2_3
+def sincos_kernel(r):
+    """(sin r, cos r) for |r| <= pi/4 (the kernels alone, no reduction)."""
     z = r * r
-    s = r + z * r * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))))
+    sin_poly = fma(z, fma(z, fma(z, fma(z, fma(z, _S6, _S5), _S4), _S3), _S2), _S1)
+    sin_r = fma(z * r, sin_poly, r)
     half_z = 0.5 * z
     w = 1.0 - half_z
-    c = w + (((1.0 - w) - half_z) + z * z * (_C1 + z * (_C2 + z * (_C3 + z * (_C4 + z * (_C5 + z * _C6))))))
-    quadrant = n - 4.0 * np.floor(n * 0.25)
+    cos_poly = fma(z, fma(z, fma(z, fma(z, fma(z, _C6, _C5), _C4), _C3), _C2), _C1)
+    cos_r = w + fma(z * z, cos_poly, (1.0 - w) - half_z)
+    return sin_r, cos_r
+
+
+@njit(cache=True, inline="always")
+def sincos(x):
+    """(sin x, cos x) for x in radians."""
+    n = np.floor(fma(x, _TWO_OVER_PI, 0.5))  # float floor: no conversion to int (inf stays inf)
+    r = fma(-n, _PIO2_3, fma(-n, _PIO2_2, fma(-n, _PIO2_1, x)))
+    sin_r, cos_r = sincos_kernel(r)
+    quadrant = fma(-4.0, np.floor(n * 0.25), n)
     odd = quadrant == 1.0 or quadrant == 3.0
-    sin_x = c if odd else s
-    cos_x = s if odd else c
+    sin_x = cos_r if odd else sin_r
+    cos_x = sin_r if odd else cos_r
     if quadrant >= 2.0:
         sin_x = -sin_x
     if quadrant == 1.0 or quadrant == 2.0:
