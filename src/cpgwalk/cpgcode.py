@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .atomicfile import atomic_write
 from .core import lanes
 
 _CORE = Path(lanes.__file__).parent
@@ -133,9 +134,7 @@ def cpg_stage(conn_to: np.ndarray, conn_from: np.ndarray):
     name = f"cpgwalk_cpg_v{_VERSION}_{_digest(source)}"
     path = _folder() / f"{name}.py"
     if not path.exists() or path.read_text() != source:
-        tmp = path.with_suffix(f".{os.getpid()}.tmp")
-        tmp.write_text(source)
-        os.replace(tmp, path)  # atomic: processes sharing the folder never see half a file
+        atomic_write(path, lambda p: p.write_text(source))  # processes sharing the folder never see half a file
     spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     sys.modules[name] = module

@@ -9,7 +9,7 @@ import math
 
 from numba import njit
 
-from .step import cpg_step, joint_update, write_feedback
+from .step import cpg_step, joint_update, outputs_diverged, write_feedback
 
 
 @njit(cache=True, error_model="numpy")
@@ -38,7 +38,7 @@ def advance_joints(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, c
                            knee_other)
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
         outputs = (y[0] - y[1], y[2] - y[3], y[4] - y[5], y[6] - y[7])
-        if not (abs(outputs[0]) + abs(outputs[1]) + abs(outputs[2]) + abs(outputs[3]) < 1e300):
+        if outputs_diverged(outputs[0], outputs[1], outputs[2], outputs[3]):
             return False
         for j in range(4):
             lo = limits[0] if j < 2 else limits[2]

@@ -11,9 +11,7 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 import shutil
-import tempfile
 import time
 import tomllib
 from collections.abc import Callable
@@ -23,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..atomicfile import atomic_write
 from ..config import Config, config_from_dict, config_to_dict, config_to_toml
 from ..errors import ConfigError, RunDirError
 from ..evaluator import Evaluator, LocalEvaluator, Progress, ReusingEvaluator
@@ -68,22 +67,8 @@ def generation_stats(generation: int, fitness: np.ndarray, fell: np.ndarray, par
     }
 
 
-def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    tmp_path = Path(tmp)
-    try:
-        write(tmp_path)
-        with open(tmp_path, "rb+") as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp_path, path)
-    finally:
-        if tmp_path.exists():
-            tmp_path.unlink()
-
-
 def _write_text(path: Path, text: str) -> None:
-    _atomic_write(path, lambda p: p.write_text(text))
+    atomic_write(path, lambda p: p.write_text(text))
 
 
 def make_optimizer(config: Config, seed: int, arrays=None):
@@ -107,7 +92,7 @@ def _save_checkpoint(out: Path, optimizer, history: list[dict[str, float]], seed
             np.savez(fh, optimizer=np.array(optimizer.name), history=np.array(json.dumps(history)), seed=seed,
                      evaluated_population=evaluated, evaluated_fitness=fitness, version=np.array(__version__),
                      **arrays)
-    _atomic_write(out / "checkpoint.npz", write)
+    atomic_write(out / "checkpoint.npz", write)
 
 
 def _load_checkpoint(out: Path, config: Config):
@@ -132,7 +117,7 @@ def _write_history(out: Path, history: list[dict[str, float]]) -> None:
             w.writeheader()
             for row in history:
                 w.writerow(row)
-    _atomic_write(out / "history.csv", write)
+    atomic_write(out / "history.csv", write)
 
 
 def read_history(run_dir: str | Path) -> list[dict[str, float]]:
@@ -227,7 +212,7 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
         history.append(row)
         best_extra = {"fitness": optimizer.best_fitness, "seed": int(seed), "generation": generation,
                       "optimizer": optimizer.name}
-        _atomic_write(out / "best.json",
+        atomic_write(out / "best.json",
                       lambda p, extra=best_extra: save_genome(p, optimizer.best_genes, config, extra))
         _write_history(out, history)
         _save_checkpoint(out, optimizer, history, int(seed), population, result.fitness)
