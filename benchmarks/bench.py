@@ -6,7 +6,7 @@
 An individual-step is one body step (CPG + joints + body + ground) of one individual;
 the 1 s CPG warm-up (CPG-only steps) is included in the time but not in the step count,
 so the figures are a conservative cost per body step. CPGWALK_VECTOR_WIDTH=256 compares
-against 256-bit vectors on an AVX-512 CPU (see cpgwalk.simd). The workload is a population of
+against 256-bit vectors on an AVX-512 CPU (see cpgwalk.core.simd). The workload is a population of
 walkers perturbed slightly (preset original: the stored network; preset paper: an
 evolved 10 s walker shipped beside this script), so nearly every individual runs every step.
 """
@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from cpgwalk import load_config, networks
-from cpgwalk.genome import decode, encode_network, load_genome
-from cpgwalk.simd import wide_vectors_in_use
-from cpgwalk.simulate import evaluate_params, max_threads
+from cpgwalk.cpg.genome import decode, encode_network, load_genome
+from cpgwalk.core.simd import wide_vectors_in_use
+from cpgwalk.evaluation.simulate import evaluate_params, max_threads
 
 WALKER = Path(__file__).with_name("paper-walker.json")  # cpgwalk evolve --seed 1 --generations 8 (10 s walker)
 

@@ -16,8 +16,8 @@ import numpy as np
 from bench import walker_genes, walkers  # benchmarks/bench.py
 
 from cpgwalk import load_config
-from cpgwalk.cuda_backend import CudaEvaluator
-from cpgwalk.simulate import evaluate_params, max_threads
+from cpgwalk.evaluation.cuda import CudaEvaluator
+from cpgwalk.evaluation.simulate import evaluate_params, max_threads
 
 
 def main() -> None:

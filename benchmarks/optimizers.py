@@ -1,6 +1,6 @@
 """GA against CMA-ES on the paper preset: best fitness against evaluations, several seeds each.
 
-    python benchmarks/optimizers.py [--seeds 5] [--generations 30] [--out benchmarks/optimizers]
+    python benchmarks/optimizers.py [--seeds 5] [--generations 30] [--out docs/img/optimizers]
 
 Writes OUT.csv (optimizer, seed, generation, evaluations, best_so_far), OUT.png (mean and
 min-max over seeds against evaluations) and prints a table (final best per seed). Population 200
@@ -18,14 +18,14 @@ from pathlib import Path
 import numpy as np
 
 from cpgwalk import load_config
-from cpgwalk.evolve.run import evolve
+from cpgwalk.evolution.run import evolve
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--generations", type=int, default=30)
-    ap.add_argument("--out", default=str(Path(__file__).with_name("optimizers")))
+    ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "img" / "optimizers"))
     args = ap.parse_args()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

@@ -82,3 +82,32 @@ def test_bad_config_leaves_no_run_directory(tmp_path, capsys):
 def test_module_entry_point_and_help():
     res = subprocess.run([sys.executable, "-m", "cpgwalk", "evolve", "--help"], capture_output=True, text=True)
     assert res.returncode == 0 and "--resume" in res.stdout and "--threads" in res.stdout
+
+
+@pytest.mark.parametrize("args, field, figure", [
+    (["--set", "evaluation.dt=1e-12"], "evaluation.dt = 1e-12", "1e+12 warm-up steps"),
+    (["--set", "cpg.warmup=20000"], "cpg.warmup = 20000", "2e+09 warm-up steps"),
+    (["--population", "100000000"], "ga.population = 100000000", "GB of memory"),
+])
+def test_requests_that_cannot_finish_or_fit_are_refused_up_front(tmp_path, args, field, figure):
+    """Worked out by hand: 1 s / 1e-12 s = 1e12 warm-up steps; 20000 s / 1e-5 s = 2e9; 1e8 individuals
+    at >= 1 kB each are >= 100 GB, more than any machine this suite runs on."""
+    out = tmp_path / "run"
+    res = subprocess.run([sys.executable, "-m", "cpgwalk", "evolve", "--out", str(out), *args],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and field in lines[0] and figure in lines[0], res.stderr
+    assert not out.exists()
+
+
+def test_a_long_legal_run_shows_its_work_before_it_starts(tmp_path):
+    from cpgwalk import load_config
+    from cpgwalk.evolution.budget import describe, estimate_run
+    cfg = load_config(overrides={"ga.population": 200, "ga.generations": 30})
+    est = estimate_run(cfg, threads=2)
+    # by hand: 200 individuals x (1 s + 10 s) / 1e-5 s = 2.2e8 individual-steps a generation
+    assert est.steps_per_generation == pytest.approx(2.2e8)
+    # at 20 ns per step on 2 threads: 2.2 s a generation, 66 s for 30
+    assert est.seconds == pytest.approx(66.0)
+    assert "30 generations of 2.2e+08 individual-steps" in describe(est) and "66 s on 2 threads" in describe(est)

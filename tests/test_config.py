@@ -19,7 +19,7 @@ def test_presets_follow_model_md():
     assert orig.ground.b_x == 0 and orig.ground.b_y == 0 and math.isinf(orig.ground.mu)
     assert (orig.ga.crossover, orig.ga.mutation) == (0.75, 0.32)
     assert orig.evaluation.fitness == "rearmost"
-    # total mass and height of MODEL.md §1
+    # total mass and height of docs/model.md §1
     b = paper.body
     assert b.m + 2 * (b.m1 + b.m2) == pytest.approx(0.240)
     assert b.l1 + b.l2 == pytest.approx(0.19)

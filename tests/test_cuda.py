@@ -11,7 +11,7 @@ import sys
 CHECK = r"""
 import numpy as np
 from cpgwalk import evaluate, load_config
-from cpgwalk.cuda_backend import CudaEvaluator, simulator
+from cpgwalk.evaluation.cuda import CudaEvaluator, simulator
 assert simulator()
 for preset in ("paper", "original"):
     cfg = load_config(preset=preset, overrides={"evaluation.duration": 0.1, "cpg.warmup": 0.005,

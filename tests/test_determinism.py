@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cpgwalk import load_config
-from cpgwalk.evolve.run import evolve, read_history
+from cpgwalk.evolution.run import evolve, read_history
 
 TINY = {"ga.population": 16, "ga.generations": 5, "evaluation.duration": 0.6}
 
@@ -60,7 +60,7 @@ def test_resume_after_kill_equals_uninterrupted(tmp_path, optimizer):
 
 
 def test_reusing_evaluator_equals_evaluating_everything():
-    from cpgwalk.evaluator import LocalEvaluator, ReusingEvaluator
+    from cpgwalk.evaluation.evaluators import LocalEvaluator, ReusingEvaluator
     cfg = load_config(overrides={"evaluation.duration": 0.5})
     rng = np.random.default_rng(11)
     first = rng.random((6, 25))

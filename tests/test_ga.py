@@ -3,7 +3,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cpgwalk.config import Ga
-from cpgwalk.evolve.ga import GeneticAlgorithm, mutate, tournament, two_point_crossover
+from cpgwalk.evolution.ga import GeneticAlgorithm, mutate, tournament, two_point_crossover
 
 
 def _exact_tournament(fitness, size, p):
@@ -69,7 +69,7 @@ def test_elitism_keeps_the_best_in_slot_zero():
 
 
 def test_cmaes_converges_on_a_toy_problem_within_bounds():
-    from cpgwalk.evolve.cmaes import CmaEs
+    from cpgwalk.evolution.cmaes import CmaEs
     target = np.linspace(0.05, 0.95, 10)
     es = CmaEs(10, Ga(population=20, generations=120, optimizer="cmaes", cmaes_sigma=0.3), seed=2)
     best = []
@@ -83,7 +83,7 @@ def test_cmaes_converges_on_a_toy_problem_within_bounds():
 
 
 def test_cmaes_worst_score_for_non_finite_fitness():
-    from cpgwalk.evolve.cmaes import CmaEs
+    from cpgwalk.evolution.cmaes import CmaEs
     es = CmaEs(5, Ga(population=8, generations=3, optimizer="cmaes"), seed=0)
     pop = es.ask()
     es.tell(np.array([-np.inf, np.nan, 1.0, 2.0, 0.0, 0.5, -1.0, 0.1]))

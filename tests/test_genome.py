@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cpgwalk import GenomeError, load_config, networks
-from cpgwalk.genome import PARAM_NAMES, decode, encode_network, gene_names, load_genome, weight_matrix
+from cpgwalk.cpg.genome import PARAM_NAMES, decode, encode_network, gene_names, load_genome, weight_matrix
 
 
 def test_gene_counts_and_linear_ranges():

@@ -69,7 +69,7 @@ def test_population_kernel_equals_scalar_for_other_templates(template, tmp_path,
 
 
 def test_generated_kernels_fall_back_to_a_temporary_folder(tmp_path, monkeypatch):
-    from cpgwalk import cpgcode
+    from cpgwalk.core import cpgcode
     blocker = tmp_path / "file"
     blocker.write_text("")
     monkeypatch.setenv("CPGWALK_KERNEL_DIR", str(blocker / "kernels"))  # under a file: cannot be made
@@ -94,7 +94,7 @@ VECTOR_WIDTH_CHECK = r"""
 import sys
 import numpy as np
 from cpgwalk import evaluate, load_config
-from cpgwalk.simd import wide_vectors_in_use
+from cpgwalk.core.simd import wide_vectors_in_use
 cfg = load_config(overrides={"evaluation.duration": 0.4, "cpg.warmup": 0.05})
 res = evaluate(np.random.default_rng(5).random((40, cfg.n_genes)), cfg, threads=1)
 np.save(sys.argv[1], np.stack([res.fitness, res.t_end, res.hip_y_max]))

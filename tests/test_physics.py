@@ -1,4 +1,4 @@
-"""Multibody dynamics (MODEL.md §2a) against computations independent of the integrator."""
+"""Multibody dynamics (docs/model.md §2) against computations independent of the integrator."""
 
 import numpy as np
 import pytest
@@ -108,7 +108,7 @@ def test_mirror_symmetry():
 
 @pytest.mark.parametrize("preset", ["paper", "original"])
 def test_non_finite_state_is_a_fall_not_a_crash(preset):
-    from cpgwalk.genome import Network
+    from cpgwalk.cpg.genome import Network
     # strong mutual excitation: the CPG state overflows
     wild = Network(tau=0.005, tau_prime=0.5, beta=0.0, u0=5.0, w=5.0, weights=(2.0,) * 8, a1=0.0, a2=0.0)
     r = simulate(wild, load_config(preset=preset, overrides={"evaluation.duration": 3.0}))

@@ -11,9 +11,9 @@ import pytest
 import ray
 
 from cpgwalk import CpgwalkError, evaluate, load_config
-from cpgwalk.evolve.run import evolve, read_history
-from cpgwalk.ray_backend import RayEvaluator, connect
-from cpgwalk.sweep import load_sweep, sweep
+from cpgwalk.evaluation.ray import RayEvaluator, connect
+from cpgwalk.evolution.run import evolve, read_history
+from cpgwalk.evolution.sweep import load_sweep, sweep
 
 
 @pytest.fixture(scope="module", autouse=True)

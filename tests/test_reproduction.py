@@ -1,10 +1,10 @@
-"""The numbers MODEL.md §8 and the paper report, and the reference trajectory of shared/data."""
+"""The numbers docs/model.md §9 and the paper report, and the reference trajectory of tests/data."""
 
 import numpy as np
 import pytest
 
 from cpgwalk import evaluate, load_config, networks, simulate
-from cpgwalk.evolve.run import evolve
+from cpgwalk.evolution.run import evolve
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,7 @@ def test_evaluate_agrees_with_simulate():
 
 
 def test_paper_preset_evolves_a_walker_without_catapult(tmp_path):
-    # MODEL.md §8: population 200, mu = 1, the first 10 s walker within a few generations.
+    # docs/model.md §9: population 200, mu = 1, the first 10 s walker within a few generations.
     # Seed 8: one of the seeds whose run walks (README, "Results measured here"; which seeds
     # do changes with the last bits of the arithmetic, and did when fma came in).
     cfg = load_config(overrides={"ga.generations": 8})

@@ -13,10 +13,10 @@ import pytest
 from PIL import Image
 
 from cpgwalk import load_config, networks, simulate
+from cpgwalk.analysis.stats import first_walker_generation, plateau_generation, run_statistics
 from cpgwalk.cli import main
 from cpgwalk.config import NEURONS
-from cpgwalk.evolve.run import evolve
-from cpgwalk.stats import first_walker_generation, plateau_generation, run_statistics
+from cpgwalk.evolution.run import evolve
 from cpgwalk.viz.animate import FPS, html_viewer
 from cpgwalk.viz.gait import gait_figure
 from cpgwalk.viz.network import network_figure
@@ -86,7 +86,7 @@ def test_network_heat_map_equals_decoded_w():
     fig, W = network_figure(net, load_config())
     cells = np.asarray(fig.axes[1].images[0].get_array())
     assert np.array_equal(cells, W)
-    # worked out from MODEL.md §4 by hand for the stored network
+    # worked out from docs/model.md §5 by hand for the stored network
     assert cells[NEURONS.index("RH-F"), NEURONS.index("LH-F")] == -0.607
     assert cells[NEURONS.index("LK-E"), NEURONS.index("LH-F")] == -1.934
     assert cells[NEURONS.index("RH-E"), NEURONS.index("LH-E")] == -0.311
@@ -206,7 +206,7 @@ def test_html_viewer_in_headless_chromium(walk, tmp_path):
 
 
 def test_core_does_not_import_plotting():
-    code = ("import sys, cpgwalk; from cpgwalk.evolve.run import evolve; import cpgwalk.cli; "
+    code = ("import sys, cpgwalk; from cpgwalk.evolution.run import evolve; import cpgwalk.cli; "
             "cfg = cpgwalk.load_config(overrides={'evaluation.duration': 0.01}); "
             "cpgwalk.simulate(cpgwalk.networks.original_best(), cfg); "
             "bad = [m for m in ('matplotlib', 'PIL', 'selenium') if m in sys.modules]; assert not bad, bad")

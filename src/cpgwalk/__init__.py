@@ -1,25 +1,26 @@
-"""cpgwalk: evolve central-pattern-generator controllers for a five-link planar biped."""
+"""cpgwalk: evolve central-pattern-generator controllers for a five-link planar biped.
 
-__version__ = "0.1.0"
+Layers, each importing only from those below it (checked by import-linter in CI):
+``cli`` > ``viz`` | ``hardware`` > ``analysis`` > ``evolution`` > ``evaluation`` > ``cpg`` >
+``config`` > ``core`` > ``files`` | ``_version`` > ``errors``.
+"""
 
 # Before any of the package's compiled functions is declared (Numba fixes its target machine
 # then): 512-bit vectors on AVX-512 CPUs, same results. CPGWALK_VECTOR_WIDTH=256 turns it off.
-from .simd import use_wide_vectors as _use_wide_vectors  # noqa: E402
+from .core.simd import use_wide_vectors as _use_wide_vectors
 
 _use_wide_vectors()
 
-from . import networks  # noqa: E402
+from ._version import __version__  # noqa: E402
 from .config import Config, load_config  # noqa: E402
+from .cpg import networks  # noqa: E402
+from .cpg.genome import Network  # noqa: E402
 from .errors import ConfigError, CpgwalkError, GenomeError, RunDirError  # noqa: E402
-from .genome import Network  # noqa: E402
-from .simulate import EvaluationResult, Rollout, evaluate, simulate  # noqa: E402
+from .evaluation.evaluators import evaluate, make_evaluator  # noqa: E402
+from .evaluation.protocol import EvaluationResult  # noqa: E402
+from .evaluation.simulate import Rollout, simulate  # noqa: E402
+from .evolution.run import EvolutionResult, evolve  # noqa: E402
 
-
-def evolve(*args, **kwargs):
-    """Run the GA; see `cpgwalk.evolve.run.evolve`."""
-    from .evolve.run import evolve as _evolve
-    return _evolve(*args, **kwargs)
-
-
-__all__ = ["Config", "ConfigError", "CpgwalkError", "EvaluationResult", "GenomeError", "Network", "Rollout",
-           "RunDirError", "evaluate", "evolve", "load_config", "networks", "simulate", "__version__"]
+__all__ = ["Config", "ConfigError", "CpgwalkError", "EvaluationResult", "EvolutionResult", "GenomeError", "Network",
+           "Rollout", "RunDirError", "__version__", "evaluate", "evolve", "load_config", "make_evaluator", "networks",
+           "simulate"]

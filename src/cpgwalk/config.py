@@ -1,7 +1,7 @@
-"""The configuration: every constant of MODEL.md, its unit, its check, and the two presets.
+"""The configuration: every constant of docs/model.md, its unit, its check, and the two presets.
 
 A `Config` is a frozen dataclass of frozen section dataclasses (picklable, hashable).
-Sections follow MODEL.md: body, ground, terrain, cpg, genome, start, evaluation, ga.
+Sections follow docs/model.md: body, ground, terrain, cpg, genome, start, evaluation, ga.
 Units are SI; angles in radians unless a field says degrees.
 """
 
@@ -20,10 +20,13 @@ from .errors import ConfigError
 
 PRESETS = ("paper", "original")
 
+# one evaluation (CPG warm-up + body) may take at most this many steps: ~20 s of one core at ~20 ns
+MAX_STEPS_PER_EVALUATION = 10**9
+
 NEURONS = ("RH-F", "RH-E", "LH-F", "LH-E", "RK-F", "RK-E", "LK-F", "LK-E")
 WEIGHT_NAMES = ("w",) + tuple(f"w{i}" for i in range(1, 9))
 
-# MODEL.md §4: (to, from, weight) — row ← column; knees never drive hips.
+# docs/model.md §5: (to, from, weight) — row ← column; knees never drive hips.
 DEFAULT_TEMPLATE: tuple[tuple[str, str, str], ...] = (
     ("RH-F", "RH-E", "w"), ("RH-E", "RH-F", "w"),
     ("LH-F", "LH-E", "w"), ("LH-E", "LH-F", "w"),
@@ -46,7 +49,7 @@ def _spec(default: Any, doc: str, unit: str = "", check: str = "", choices: tupl
 
 @dataclass(frozen=True)
 class Body:
-    """MODEL.md §1, §2: the five-link walker and its dynamics."""
+    """docs/model.md §1-§3: the five-link walker and its dynamics."""
 
     m: float = _spec(0.100, "Link 1 (point mass at the hip)", "kg", "positive")
     m1: float = _spec(0.010, "each thigh (uniform rod)", "kg", "positive")
@@ -57,14 +60,14 @@ class Body:
     omega_max: float = _spec(5.51, "largest joint speed", "rad/s", "positive")
     hip_range: tuple = _spec((math.pi / 2, 3 * math.pi / 2), "hip angle range (pi = straight down)", "rad", "range")
     knee_range: tuple = _spec((0.0, math.pi / 2), "knee angle range (>= 0 folds backward)", "rad", "range")
-    dynamics: str = _spec("multibody", "multibody (MODEL §2a) or simplified (the original's, §2b)", "",
+    dynamics: str = _spec("multibody", "multibody (docs/model.md §2) or simplified (the original's, §3)", "",
                           "choice", ("multibody", "simplified"))
     damping: float = _spec(10.0, "simplified dynamics only: velocity damping rate", "1/s", "nonnegative")
 
 
 @dataclass(frozen=True)
 class Ground:
-    """MODEL.md §3: the spring(-damper) contact."""
+    """docs/model.md §4: the spring(-damper) contact."""
 
     k_x: float = _spec(3000.0, "horizontal ground stiffness", "N/m", "nonnegative")
     k_y: float = _spec(30000.0, "vertical ground stiffness", "N/m", "positive")
@@ -76,7 +79,7 @@ class Ground:
 
 @dataclass(frozen=True)
 class Terrain:
-    """MODEL.md §3: p(x) = x tan(slope) + Fourier series + steps."""
+    """docs/model.md §4: p(x) = x tan(slope) + Fourier series + steps."""
 
     slope: float = _spec(0.0, "ground slope (positive = uphill ahead)", "deg", "slope")
     fourier_a: tuple = _spec((), "cosine coefficients a_k, k = 1..K", "m", "floats")
@@ -88,7 +91,7 @@ class Terrain:
 
 @dataclass(frozen=True)
 class Cpg:
-    """MODEL.md §4: the Matsuoka network."""
+    """docs/model.md §5: the Matsuoka network."""
 
     knee_tau_ratio: float = _spec(0.5, "knee units' time constants as a fraction of the hips'", "", "positive")
     knee_feedback: str = _spec("other", "knee feedback from the other leg's shank (original) or its own (printed)",
@@ -101,7 +104,7 @@ class Cpg:
 
 @dataclass(frozen=True)
 class Genome:
-    """MODEL.md §5: gene layout and ranges (genes live in [0, 1])."""
+    """docs/model.md §6: gene layout and ranges (genes live in [0, 1])."""
 
     layout: str = _spec("paper", "paper (25 genes) or original (22 genes)", "", "choice", ("paper", "original"))
     w_range: tuple = _spec((-4.0, 0.0), "flexor-extensor weight w (paper layout)", "", "range")
@@ -117,7 +120,7 @@ class Genome:
 
 @dataclass(frozen=True)
 class Start:
-    """MODEL.md §6: the initial pose and the hold."""
+    """docs/model.md §7: the initial pose and the hold."""
 
     hip_x: float = _spec(0.01, "hip x at placing", "m", "finite")
     hip_height: float = _spec(0.21, "hip height above p(hip_x)", "m", "positive")
@@ -129,7 +132,7 @@ class Start:
 
 @dataclass(frozen=True)
 class Evaluation:
-    """MODEL.md §6: one evaluation."""
+    """docs/model.md §7: one evaluation."""
 
     dt: float = _spec(1e-5, "time step (body and CPG)", "s", "positive")
     duration: float = _spec(10.0, "longest evaluation, hold included", "s", "positive")
@@ -139,9 +142,9 @@ class Evaluation:
 
 @dataclass(frozen=True)
 class Ga:
-    """MODEL.md §7: the genetic algorithm (fitness is maximised); also the choice of optimizer."""
+    """docs/model.md §8: the genetic algorithm (fitness is maximised); also the choice of optimizer."""
 
-    optimizer: str = _spec("ga", "ga (MODEL.md §7) or cmaes (pycma, same genome, bounds [0, 1])", "", "choice",
+    optimizer: str = _spec("ga", "ga (docs/model.md §8) or cmaes (pycma, same genome, bounds [0, 1])", "", "choice",
                            ("ga", "cmaes"))
     cmaes_sigma: float = _spec(0.25, "CMA-ES initial step size (genes in [0, 1]); its population is ga.population",
                                "", "positive")
@@ -312,8 +315,14 @@ def _check_whole(cfg: Config) -> None:
     ev = cfg.evaluation
     if ev.dt > ev.duration:
         raise ConfigError(f"evaluation.dt = {ev.dt!r} is invalid: must be <= evaluation.duration ({ev.duration})")
-    if ev.duration / ev.dt > 1e9:
-        raise ConfigError(f"evaluation.duration / evaluation.dt = {ev.duration / ev.dt:.3g} steps: at most 1e9")
+    warm_steps = cfg.cpg.warmup / ev.dt
+    body_steps = ev.duration / ev.dt
+    if warm_steps + body_steps > MAX_STEPS_PER_EVALUATION:
+        raise ConfigError(
+            f"evaluation.dt = {ev.dt!r} makes one evaluation {warm_steps:.3g} warm-up steps (cpg.warmup = "
+            f"{cfg.cpg.warmup!r} s) + {body_steps:.3g} body steps (evaluation.duration = {ev.duration!r} s): "
+            f"at most {MAX_STEPS_PER_EVALUATION:.0e} steps in all (about 20 s of one core); raise evaluation.dt "
+            "or shorten cpg.warmup / evaluation.duration")
     lo, hi = cfg.body.hip_range
     if not lo <= cfg.start.hip_angle <= hi:
         raise ConfigError(f"start.hip_angle = {cfg.start.hip_angle!r} is invalid: must lie in body.hip_range "
@@ -351,7 +360,7 @@ def load_config(path: str | Path | None = None, preset: str = "paper",
         raise ConfigError(f"preset = {preset!r} is invalid{hint}: allowed: {', '.join(PRESETS)}")
     cfg = _apply(Config(preset=preset), _PRESET_VALUES[preset], f"preset {preset}")
     if path is not None:
-        from .tomlfile import read_toml
+        from .files import read_toml
         p = Path(path)
         data = read_toml(p, "config")
         file_preset = data.get("preset", preset)

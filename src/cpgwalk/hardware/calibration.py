@@ -1,7 +1,7 @@
 """Joint angle -> servo pulse width, per joint, from a TOML calibration file or built in.
 
 pulse (µs) = pulse_at_ref + direction * us_per_rad * (angle - ref_angle), clamped to
-[min_pulse, max_pulse]; the angle (MODEL.md convention: hips pi = straight down, knees >= 0)
+[min_pulse, max_pulse]; the angle (docs/model.md convention: hips pi = straight down, knees >= 0)
 is first clamped to the joint's range.
 """
 
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..tomlfile import read_toml
+from ..files import read_toml
 
 JOINTS = ("right_hip", "left_hip", "right_knee", "left_knee")  # the order of every frame
 FIELDS = ("channel", "pulse_at_ref", "ref_angle", "us_per_rad", "direction", "min_pulse", "max_pulse")

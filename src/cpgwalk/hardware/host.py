@@ -6,9 +6,9 @@ import numpy as np
 
 from ..config import Config
 from ..core.hostcpg import advance_joints, warm_up
+from ..cpg.genome import P_A1, P_A2, P_BETA, P_TAU, P_TAU_PRIME, P_U0, template_weights
 from ..errors import CpgwalkError
-from ..genome import P_A1, P_A2, P_BETA, P_TAU, P_TAU_PRIME, P_U0, template_weights
-from ..model import steps
+from ..evaluation.pack import steps
 
 
 class HostCpg:
@@ -38,7 +38,7 @@ class HostCpg:
         st = cfg.start
         self.joints = np.array([st.hip_angle, st.hip_angle, st.knee_angle, st.knee_angle])
         self.t = 0.0
-        # the CPG settles alone first, as in every evaluation (MODEL.md §4)
+        # the CPG settles alone first, as in every evaluation (docs/model.md §5)
         warm_up(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA], p[P_U0],
                 *self.connections, steps(cfg.cpg.warmup, dt))
         self.advance(0.0)  # compile before any deadline: the first frame must not wait for the JIT

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..config import Config
 from ..errors import CpgwalkError
-from ..model import ground_profile
+from ..evaluation.pack import ground_profile
 
 FPS = 25  # frames per second of body time: the animations play at real-time speed
 KEYS = ("t", "hip_x", "hip_y", "theta1", "knee_right_x", "knee_right_y", "knee_left_x", "knee_left_y",

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config import Config
-from ..model import ground_profile
+from ..evaluation.pack import ground_profile
 from . import new_figure
 
 LINK1_LENGTH = 0.07  # m, the drawn orientation line of Link 1 (as the original draws it)

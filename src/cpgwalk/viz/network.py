@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import NEURONS, Config
-from ..genome import Network, weight_matrix
+from ..cpg.genome import Network, weight_matrix
 from . import new_figure
 
 # hips above knees; the right leg on the right

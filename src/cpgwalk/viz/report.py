@@ -8,9 +8,9 @@ import math
 from pathlib import Path
 from typing import Any
 
+from ..analysis.stats import HUMAN_SCALE, gait_statistics, run_statistics
 from ..config import Config, config_to_toml
-from ..genome import Network
-from ..stats import HUMAN_SCALE, gait_statistics, run_statistics
+from ..cpg.genome import Network
 from . import save_figure
 from .animate import write_gif
 from .evolution import evolution_figure

@@ -23,9 +23,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .config import PRESETS, Config, load_config
-from .errors import ConfigError
-from .tomlfile import read_toml
+from ..config import PRESETS, Config, load_config
+from ..errors import ConfigError
+from ..files import read_toml
 
 
 @dataclass(frozen=True)
@@ -87,7 +87,7 @@ def run_state(run: SweepRun) -> str:
 
 def _execute(config: Config, seed: int, out_dir: str, threads: int) -> tuple[str, float]:
     """One run on a Ray worker: new, or resumed from its checkpoint."""
-    from .evolve.run import evolve
+    from .run import evolve
     run = SweepRun(Path(out_dir).name, config, seed, Path(out_dir))
     state = run_state(run)
     if state == "partial":
@@ -102,7 +102,7 @@ def sweep(path: str | Path, address: str | None = None, on_update=None) -> dict[
 
     on_update(done, total, latest_name) is called as runs finish.
     """
-    from .ray_backend import _ray, connect
+    from ..evaluation.ray import _ray, connect
     runs, threads = load_sweep(path)
     pending = [r for r in runs if run_state(r) != "done"]
     skipped = len(runs) - len(pending)

@@ -20,12 +20,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
-from ..atomicfile import atomic_write
+from .._version import __version__
 from ..config import Config, config_from_dict, config_to_dict, config_to_toml
+from ..cpg.genome import FEEDBACK_OFF_BELOW, P_A1, P_A2, Network, decode, save_genome
 from ..errors import ConfigError, RunDirError
-from ..evaluator import Evaluator, LocalEvaluator, Progress, ReusingEvaluator
-from ..genome import FEEDBACK_OFF_BELOW, P_A1, P_A2, Network, decode, save_genome
+from ..evaluation.evaluators import LocalEvaluator, ReusingEvaluator
+from ..evaluation.protocol import Evaluator, Progress
+from ..evaluation.simulate import max_threads
+from ..files import atomic_write
+from .budget import check_run_fits
 from .ga import GeneticAlgorithm
 
 HISTORY_FIELDS = ("generation", "best", "best_so_far", "mean", "median", "best_walker", "fraction_fallen",
@@ -173,7 +176,7 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
            force: bool = False, threads: int | None = None, evaluator: Evaluator | None = None,
            progress: Progress | None = None,
            on_generation: Callable[[dict[str, float]], None] | None = None) -> EvolutionResult:
-    """Evolve CPG networks with the GA of MODEL.md §7 or CMA-ES (ga.optimizer); fitness maximised.
+    """Evolve CPG networks with the GA of docs/model.md §8 or CMA-ES (ga.optimizer); fitness maximised.
 
     config: the configuration (None with resume: use the run's stored one).
     progress(done, total) is called during each generation; on_generation(row) after it.
@@ -186,12 +189,14 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
             raise ConfigError(f"--resume continues {out} with its stored configuration; the configuration "
                               "given differs (drop --preset/--config/--set or start a new run)")
         config = stored
+        check_run_fits(config, threads or max_threads())
         optimizer, history, seed = _load_checkpoint(out, config)
     else:
         if config is None:
             raise ConfigError("evolve needs a configuration (or resume=True)")
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ConfigError(f"seed = {seed!r} is invalid: must be a whole number >= 0")
+        check_run_fits(config, threads or max_threads())  # before anything is written
         out = prepare_run_dir(out, False, force)
         _write_text(out / "config.toml", config_to_toml(config))
         _write_text(out / "run.json", json.dumps({"seed": int(seed), "cpgwalk_version": __version__,

@@ -1,4 +1,4 @@
-"""The two named networks of MODEL.md §5."""
+"""The two named networks of docs/model.md §6."""
 
 from __future__ import annotations
 
@@ -22,7 +22,7 @@ NAMED = {"original-best": original_best, "paper-table": paper_table}
 
 def by_name(name: str) -> Network:
     """A named network; raises ValueError naming the allowed names."""
-    from .errors import ConfigError
+    from ..errors import ConfigError
     if name not in NAMED:
         raise ConfigError(f"--network {name!r} is invalid: allowed: {', '.join(NAMED)}")
     return NAMED[name]()

@@ -1,4 +1,5 @@
-"""Public entry points over the compiled core: `simulate` one network, `evaluate` a population."""
+"""Over the compiled core: `simulate` one network (scalar, recording), `evaluate_params` a population
+(SIMD lanes, local threads)."""
 
 from __future__ import annotations
 
@@ -9,29 +10,15 @@ from typing import Any
 import numba
 import numpy as np
 
-from .config import Config
-from .core.lanes import LANES, evaluate_population
-from .core.layout import CH, CHANNELS, N_CHANNELS
-from .core.rollout import run_one
-from .cpgcode import cpg_stage
-from .errors import ConfigError
-from .genome import Network, decode, template_weights
-from .model import ground_profile, model_arrays, steps
-
-
-@dataclass(frozen=True)
-class EvaluationResult:
-    """Per-individual results of `evaluate` (arrays of length N).
-
-    fitness: maximised (metres); -inf for a non-finite or diverging state.
-    fell: True if the walker fell (or its state diverged); t_end: seconds of body time
-    simulated (the fall time when it fell); hip_y_max: highest hip height reached (m).
-    """
-
-    fitness: np.ndarray
-    fell: np.ndarray
-    t_end: np.ndarray
-    hip_y_max: np.ndarray
+from ..config import Config
+from ..core.cpgcode import cpg_stage
+from ..core.lanes import LANES, evaluate_population
+from ..core.layout import CH, CHANNELS, N_CHANNELS
+from ..core.rollout import run_one
+from ..cpg.genome import N_PARAMS, Network, decode, template_weights
+from ..errors import ConfigError
+from .pack import ground_profile, model_arrays, steps
+from .protocol import EvaluationResult
 
 
 @dataclass(frozen=True)
@@ -131,31 +118,6 @@ def max_threads() -> int:
     return int(numba.config.NUMBA_NUM_THREADS)
 
 
-def evaluate(genes: Any, config: Config, threads: int | None = None, backend: str = "local",
-             address: str | None = None) -> EvaluationResult:
-    """Evaluate a population of genomes (N, n_genes) in parallel; fitness is maximised.
-
-    backend: "local" (this machine's threads), "ray" (tasks on a Ray cluster at `address`,
-    or a local Ray started for the call) or "cuda" (one GPU thread per individual). The results
-    depend neither on `threads` nor on the local/ray choice (each individual is simulated alone,
-    deterministically); see `cpgwalk.cuda_backend` for the GPU's agreement.
-    """
-    if backend == "ray":
-        from .ray_backend import RayEvaluator
-        evaluator = RayEvaluator(config, address)
-        try:
-            return evaluator.evaluate(np.asarray(genes, dtype=np.float64))
-        finally:
-            evaluator.close()
-    if backend == "cuda":
-        from .cuda_backend import CudaEvaluator
-        return CudaEvaluator(config).evaluate(np.asarray(genes, dtype=np.float64))
-    if backend != "local":
-        raise ConfigError(f"backend = {backend!r} is invalid: allowed: local, ray, cuda")
-    params = decode(genes, config)
-    return evaluate_params(params, config, threads)
-
-
 def _groups(n: int, threads: int) -> int:
     """Groups of individuals for the lane kernel: one per thread, smaller ones (but at least
     4 lanes' worth) when that balances the threads better; results do not depend on it."""
@@ -188,3 +150,14 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
         numba.set_parallel_chunksize(old_chunk)
         numba.set_num_threads(previous)
     return EvaluationResult(fitness, fell, t_end, hip_y_max)
+
+
+def prepare_kernels(config: Config) -> None:
+    """Compile (or load from the cache) the kernels `simulate` and `evaluate_params` use under
+    `config`, by running one individual for ten steps. The first run on a machine compiles (about a
+    minute); later ones load the cached machine code in about a second."""
+    quick = config.replace(evaluation={"duration": 10 * config.evaluation.dt}, cpg={"warmup": 0.0})
+    params = np.zeros((1, N_PARAMS))
+    params[0, :4] = 0.1  # tau, tau', beta, u0: any finite network
+    evaluate_params(params, quick, threads=1)
+    simulate(Network.from_params(params[0]), quick)

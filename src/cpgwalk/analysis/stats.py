@@ -55,7 +55,7 @@ def gait_statistics(rollout) -> dict[str, float]:
 
 def slope_sweep(subject, cfg, slopes: Sequence[float], record_every: int = 1000) -> list[dict[str, Any]]:
     """Distance (hip displacement, m), fitness and fall of `subject` (Network or genes) per slope (deg)."""
-    from .simulate import simulate
+    from ..evaluation.simulate import simulate
     rows = []
     for slope in slopes:
         r = simulate(subject, cfg.replace(terrain={"slope": float(slope)}), record_every=record_every)

@@ -1,27 +1,26 @@
-"""Evaluators: one protocol, ``evaluate(genes, progress=None) -> EvaluationResult``.
+"""Evaluators: one protocol, ``evaluate(genes, progress=None) -> EvaluationResult``
+(`cpgwalk.evaluation.protocol`), and `make_evaluator(backend, config)` to choose one.
 
 `LocalEvaluator` runs the compiled population kernel on this machine's threads. The
 kernel releases the GIL, so a caller's `progress(done, total)` callback is polled from
-this thread while the evaluation runs.
+this thread while the evaluation runs. `RayEvaluator` (`cpgwalk.evaluation.ray`) spreads a
+population over a Ray cluster, `CudaEvaluator` (`cpgwalk.evaluation.cuda`) over a GPU.
 """
 
 from __future__ import annotations
 
 import threading
-from collections.abc import Callable
-from typing import Protocol
+from typing import Any
 
 import numpy as np
 
-from .config import Config
-from .genome import decode
-from .simulate import EvaluationResult, evaluate_params, max_threads
+from ..config import Config
+from ..cpg.genome import decode
+from ..errors import ConfigError
+from .protocol import EvaluationResult, Evaluator, Progress
+from .simulate import evaluate_params, max_threads
 
-Progress = Callable[[int, int], None]
-
-
-class Evaluator(Protocol):
-    def evaluate(self, genes: np.ndarray, progress: Progress | None = None) -> EvaluationResult: ...
+BACKENDS = ("local", "ray", "cuda")
 
 
 class LocalEvaluator:
@@ -90,3 +89,40 @@ class ReusingEvaluator:
         self._previous = {key: results[key] for key in keys}
         return EvaluationResult(table[:, 0].copy(), table[:, 1].astype(bool), table[:, 2].copy(),
                                 table[:, 3].copy())
+
+
+def make_evaluator(backend: str, config: Config, threads: int | None = None,
+                   address: str | None = None) -> Evaluator:
+    """The evaluator of a backend: "local" (this machine's `threads`), "ray" (a Ray cluster at
+    `address`, or a local Ray started for it; call its `close()`), "cuda" (one GPU thread per
+    individual). Ray and CUDA are imported only when chosen."""
+    if backend == "local":
+        if address is not None:
+            raise ConfigError("--address goes with --backend ray")
+        if threads is not None and not 1 <= int(threads) <= max_threads():
+            raise ConfigError(f"threads = {threads!r} is invalid: must be in 1..{max_threads()}")
+        return LocalEvaluator(config, threads)
+    if backend == "ray":
+        from .ray import RayEvaluator
+        return RayEvaluator(config, address)
+    if backend == "cuda":
+        if address is not None:
+            raise ConfigError("--address goes with --backend ray")
+        from .cuda import CudaEvaluator
+        return CudaEvaluator(config)
+    raise ConfigError(f"backend = {backend!r} is invalid: allowed: {', '.join(BACKENDS)}")
+
+
+def evaluate(genes: Any, config: Config, threads: int | None = None, backend: str = "local",
+             address: str | None = None) -> EvaluationResult:
+    """Evaluate a population of genomes (N, n_genes) in parallel; fitness is maximised.
+
+    The results depend neither on `threads` nor on the local/ray choice (each individual is
+    simulated alone, deterministically); see `cpgwalk.evaluation.cuda` for the GPU's agreement.
+    """
+    evaluator = make_evaluator(backend, config, threads, address)
+    try:
+        return evaluator.evaluate(np.asarray(genes, dtype=np.float64))
+    finally:
+        if hasattr(evaluator, "close"):
+            evaluator.close()

@@ -31,8 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .atomicfile import atomic_write
-from .core import lanes
+from ..files import atomic_write
+from . import lanes
 
 _CORE = Path(lanes.__file__).parent
 _SOURCES = ("step.py", "trig.py", "fused.py", "lanes.py")

@@ -13,10 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from .config import Config
-from .errors import CpgwalkError
-from .evaluator import Progress
-from .simulate import EvaluationResult
+from ..config import Config
+from ..errors import CpgwalkError
+from .protocol import EvaluationResult, Progress
 
 RETRIES = 5
 
@@ -48,8 +47,9 @@ def connect(address: str | None = None, num_cpus: int | None = None) -> bool:
 
 
 def _evaluate_chunk(config: Config, genes: np.ndarray) -> tuple[np.ndarray, ...]:
-    from .simulate import evaluate
-    res = evaluate(genes, config)
+    from ..cpg.genome import decode
+    from .simulate import evaluate_params
+    res = evaluate_params(decode(genes, config), config)
     return res.fitness, res.fell, res.t_end, res.hip_y_max
 
 

@@ -18,14 +18,13 @@ import types
 
 import numpy as np
 
-from .config import Config
-from .core import rollout
-from .core.layout import N_CHANNELS
-from .errors import CpgwalkError
-from .evaluator import Progress
-from .genome import decode, template_weights
-from .model import model_arrays
-from .simulate import EvaluationResult
+from ..config import Config
+from ..core import rollout
+from ..core.layout import N_CHANNELS
+from ..cpg.genome import decode, template_weights
+from ..errors import CpgwalkError
+from .pack import model_arrays
+from .protocol import EvaluationResult, Progress
 
 THREADS_PER_BLOCK = 64
 

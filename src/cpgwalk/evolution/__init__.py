@@ -1,4 +1,4 @@
-"""Optimizers (the GA of MODEL.md §7) and the run directory."""
+"""Optimizers (the GA of docs/model.md §8) and the run directory."""
 
 from .ga import GAState, GeneticAlgorithm
 from .run import EvolutionResult, evolve, read_history

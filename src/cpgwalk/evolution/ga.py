@@ -1,4 +1,4 @@
-"""The genetic algorithm of MODEL.md §7 as an ask/tell optimizer. Fitness is MAXIMISED.
+"""The genetic algorithm of docs/model.md §8 as an ask/tell optimizer. Fitness is MAXIMISED.
 
 All random draws come from one `numpy.random.Generator` (PCG64) seeded once, so a seed
 reproduces a run exactly whatever evaluates the individuals. The whole state
@@ -27,7 +27,7 @@ class GAState:
 
 
 def tournament(fitness: np.ndarray, size: int, probability: float, rng: np.random.Generator) -> int:
-    """Index chosen by MODEL.md §7's tournament: start at random; size-1 challengers, each taken
+    """Index chosen by docs/model.md §8's tournament: start at random; size-1 challengers, each taken
     with `probability` when its fitness is >= the current one's."""
     n = fitness.shape[0]
     current = int(rng.integers(n))

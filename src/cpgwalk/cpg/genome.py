@@ -1,4 +1,4 @@
-"""Genes in [0, 1] and the CPG network they decode to (MODEL.md §5).
+"""Genes in [0, 1] and the CPG network they decode to (docs/model.md §6).
 
 The gene tables are declared once here; decoding, `best.json`, documentation and
 the CLI all read them.
@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-from .config import NEURONS, WEIGHT_NAMES, Config
-from .errors import GenomeError
+from ..config import NEURONS, WEIGHT_NAMES, Config
+from ..errors import GenomeError
 
 # The decoded parameter vector the compiled core reads, in this order.
 PARAM_NAMES = ("tau", "tau_prime", "beta", "u0", "w") + tuple(f"w{i}" for i in range(1, 9)) + ("a1", "a2")
@@ -178,7 +178,7 @@ def weight_matrix(net: Network, cfg: Config) -> np.ndarray:
 
 def save_genome(path: str | Path, genes: np.ndarray, cfg: Config, extra: dict[str, Any] | None = None) -> None:
     """Write a genome JSON: genes, gene names, decoded parameters, preset, layout, version."""
-    from . import __version__
+    from .._version import __version__
     genes = check_genes(genes, cfg)[0]
     net = Network.from_params(decode(genes, cfg)[0])
     doc = {"genes": genes.tolist(), "gene_names": gene_names(cfg.genome.layout),

@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Config
-from .core import layout as L
+from ..config import Config
+from ..core import layout as L
 
 
 @dataclass(frozen=True)

@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
-from .config import PRESETS, Config, config_to_toml, load_config
-from .errors import ConfigError, CpgwalkError
+from .._version import __version__
+from ..config import PRESETS, Config, config_to_toml, load_config
+from ..errors import ConfigError, CpgwalkError
 
 DESCRIPTION = ("Evolve Matsuoka CPG controllers for a five-link planar biped "
                "(Baydin, 'Evolution of central pattern generators ...').")
@@ -22,7 +22,7 @@ DESCRIPTION = ("Evolve Matsuoka CPG controllers for a five-link planar biped "
 def _add_config_options(p: argparse.ArgumentParser, duration: bool = True) -> None:
     p.add_argument("--preset", choices=PRESETS, default=None,
                    help="model preset: paper (multibody, default) or original (the original implementation)")
-    p.add_argument("--config", metavar="FILE.toml", help="TOML file overriding any value (sections as MODEL.md)")
+    p.add_argument("--config", metavar="FILE.toml", help="TOML file overriding any value (sections as docs/model.md)")
     p.add_argument("--set", metavar="SECTION.KEY=VALUE", action="append", default=[],
                    help="override one value, e.g. --set ground.mu=0.8 (repeatable)")
     if duration:
@@ -38,13 +38,13 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     ev = sub.add_parser("evolve", help="run the GA or CMA-ES (the paper's experiment by default)",
-                        description="Evolve CPG networks with the GA of MODEL.md §7 (or CMA-ES) on all local "
+                        description="Evolve CPG networks with the GA of docs/model.md §8 (or CMA-ES) on all local "
                                     "cores, a Ray cluster or a GPU. Fitness is maximised.")
     _add_config_options(ev)
     ev.add_argument("--seed", type=int, default=0, help="random seed (default 0); a seed reproduces a run exactly")
     ev.add_argument("--population", type=int, help="individuals per generation (ga.population, default 200)")
     ev.add_argument("--generations", type=int, help="generations (ga.generations, default 30)")
-    ev.add_argument("--optimizer", choices=("ga", "cmaes"), help="ga (MODEL.md §7, default) or cmaes (pycma)")
+    ev.add_argument("--optimizer", choices=("ga", "cmaes"), help="ga (docs/model.md §8, default) or cmaes (pycma)")
     ev.add_argument("--threads", type=int, help="evaluation threads (default: all cores)")
     ev.add_argument("--backend", choices=("local", "ray", "cuda"), default="local",
                     help="local: this machine's threads (default); ray: Ray tasks on a cluster; "
@@ -143,7 +143,7 @@ def _terrain_overrides(spec: str) -> dict[str, Any]:
             return {"terrain.slope": float(spec.split(":", 1)[1])}
         except ValueError:
             raise ConfigError(f"--terrain {spec!r} is invalid: expected slope:DEGREES, e.g. slope:-3") from None
-    from .tomlfile import read_toml
+    from ..files import read_toml
     path = Path(spec)
     if not path.exists():
         raise ConfigError(f"--terrain {spec!r} is invalid: allowed: flat, slope:DEG or an existing TOML file")
@@ -169,7 +169,7 @@ def resolve_config(args: argparse.Namespace, extra: dict[str, Any] | None = None
 
 
 def _set_dict(items: list[str]) -> dict[str, Any]:
-    from .config import parse_override
+    from ..config import parse_override
     return {f"{s}.{k}": v for s, k, v in map(parse_override, items)}
 
 
@@ -178,7 +178,7 @@ def _fmt(x: float, digits: int = 3) -> str:
 
 
 def cmd_evolve(args: argparse.Namespace) -> int:
-    from .evolve.run import check_run_dir, evolve, load_run_config, read_history
+    from ..evolution.run import check_run_dir, evolve, load_run_config, read_history
     extra: dict[str, Any] = {}
     if args.population is not None:
         extra["ga.population"] = args.population
@@ -186,9 +186,11 @@ def cmd_evolve(args: argparse.Namespace) -> int:
         extra["ga.generations"] = args.generations
     if args.optimizer is not None:
         extra["ga.optimizer"] = args.optimizer
-    from .simulate import max_threads
+    from ..evaluation.simulate import max_threads
     if args.threads is not None and not 1 <= args.threads <= max_threads():
         raise ConfigError(f"--threads {args.threads} is invalid: must be in 1..{max_threads()}")
+    if args.address and args.backend != "ray":
+        raise ConfigError("--address goes with --backend ray")
     out = Path(args.out) if args.out else Path("runs") / f"{args.preset or 'paper'}-seed{args.seed}"
     check_run_dir(out, args.resume, args.force)
     given = bool(args.config or args.set or extra or args.duration or args.dt or args.terrain or args.preset)
@@ -201,29 +203,25 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     else:
         cfg = resolve_config(args, extra)
         total_gens = cfg.ga.generations
-    evaluator = None
-    if args.backend == "ray":
-        from .ray_backend import RayEvaluator
-        evaluator = RayEvaluator(cfg or load_run_config(out), args.address)
-    elif args.backend == "cuda":
-        from .cuda_backend import CudaEvaluator
-        evaluator = CudaEvaluator(cfg or load_run_config(out))
-    if args.address and args.backend != "ray":
-        raise ConfigError("--address goes with --backend ray")
+    from ..evaluation.evaluators import make_evaluator
+    from ..evolution.budget import check_run_fits
+    run_cfg = cfg or load_run_config(out)
+    estimate = check_run_fits(run_cfg, args.threads or max_threads())  # before a cluster is started
+    evaluator = make_evaluator(args.backend, run_cfg, args.threads, args.address)
     try:
         if args.quiet:
             result = evolve(cfg, args.seed, out, resume=args.resume, force=args.force, threads=args.threads,
                             evaluator=evaluator)
             print(result.out_dir)
             return 0
-        return _evolve_live(cfg, args, out, start_gen, total_gens, evaluator)
+        return _evolve_live(cfg, run_cfg, estimate, args, out, start_gen, total_gens, evaluator)
     finally:
-        if evaluator is not None and hasattr(evaluator, "close"):
+        if hasattr(evaluator, "close"):
             evaluator.close()
 
 
-def _evolve_live(cfg: Config | None, args: argparse.Namespace, out: Path, start_gen: int, total_gens: int,
-                 evaluator=None) -> int:
+def _evolve_live(cfg: Config | None, run_cfg: Config, estimate, args: argparse.Namespace, out: Path,
+                 start_gen: int, total_gens: int, evaluator=None) -> int:
     from rich.console import Console
     from rich.progress import (
         BarColumn,
@@ -235,8 +233,15 @@ def _evolve_live(cfg: Config | None, args: argparse.Namespace, out: Path, start_
     )
     from rich.table import Table
 
-    from .evolve.run import evolve
+    from ..evaluation.simulate import prepare_kernels
+    from ..evolution.budget import describe
+    from ..evolution.run import evolve
     console = Console(stderr=True)
+    console.print(f"[dim]{describe(estimate)}[/dim]")
+    if args.backend == "local":
+        with console.status("loading the compiled kernels (the first run on a machine compiles them: about a "
+                            "minute; later runs load them in seconds)"):
+            prepare_kernels(run_cfg)
     state = {"gen": start_gen, "done_before": 0, "pop": 0}  # counts this session's evaluations
     columns = (TextColumn("[bold]gen {task.fields[gen]}/{task.fields[gens]}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("evals  best {task.fields[best]}  mean {task.fields[mean]}  fallen {task.fields[fallen]}"),
@@ -274,9 +279,9 @@ def _evolve_live(cfg: Config | None, args: argparse.Namespace, out: Path, start_
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from . import networks
-    from .genome import load_genome
-    from .simulate import simulate
+    from ..cpg import networks
+    from ..cpg.genome import load_genome
+    from ..evaluation.simulate import simulate
     cfg = resolve_config(args)
     if args.record_every < 1:
         raise ConfigError(f"--record-every {args.record_every} is invalid: must be >= 1")
@@ -302,7 +307,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print(f"hip height   max {r.hip_y_max:.4f} m  (start {r.hip_y_start:.4f} m)")
     print(f"wall time    {wall:.2f} s")
     if args.save:
-        from .core.layout import CHANNELS
+        from ..core.layout import CHANNELS
         if args.save.endswith(".npz"):
             np.savez(args.save, **r.data)
         else:
@@ -319,9 +324,9 @@ def _config_given(args: argparse.Namespace) -> bool:
 
 def resolve_subject(args: argparse.Namespace) -> tuple[Any, Config, str]:
     """(Network or genes, configuration, label) from GENOME / --network and the config options."""
-    from . import networks
-    from .evolve.run import load_run_config
-    from .genome import load_genome
+    from ..cpg import networks
+    from ..cpg.genome import load_genome
+    from ..evolution.run import load_run_config
     if args.genome and args.network:
         raise ConfigError("give either GENOME or --network, not both")
     if args.genome:
@@ -336,9 +341,9 @@ def resolve_subject(args: argparse.Namespace) -> tuple[Any, Config, str]:
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
-    from .evolve.run import read_history
-    from .viz import save_figure
-    from .viz.evolution import evolution_figure
+    from ..evolution.run import read_history
+    from ..viz import save_figure
+    from ..viz.evolution import evolution_figure
     runs = []
     for d in args.run_dirs:
         if not (Path(d) / "history.csv").exists():
@@ -351,9 +356,9 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_gait(args: argparse.Namespace) -> int:
-    from .simulate import simulate
-    from .viz import save_figure
-    from .viz.gait import gait_figure, timeseries_figure
+    from ..evaluation.simulate import simulate
+    from ..viz import save_figure
+    from ..viz.gait import gait_figure, timeseries_figure
     if not args.interval > 0:
         raise ConfigError(f"--interval {args.interval} is invalid: must be > 0")
     subject, cfg, _ = resolve_subject(args)
@@ -368,9 +373,9 @@ def cmd_gait(args: argparse.Namespace) -> int:
 
 
 def cmd_network(args: argparse.Namespace) -> int:
-    from .genome import Network, decode
-    from .viz import save_figure
-    from .viz.network import network_figure
+    from ..cpg.genome import Network, decode
+    from ..viz import save_figure
+    from ..viz.network import network_figure
     subject, cfg, _ = resolve_subject(args)
     net = subject if isinstance(subject, Network) else Network.from_params(decode(subject, cfg)[0])
     fig, _ = network_figure(net, cfg)
@@ -380,9 +385,9 @@ def cmd_network(args: argparse.Namespace) -> int:
 
 
 def cmd_animate(args: argparse.Namespace) -> int:
-    from .simulate import simulate
-    from .viz import require_matplotlib
-    from .viz.animate import write_animation
+    from ..evaluation.simulate import simulate
+    from ..viz import require_matplotlib
+    from ..viz.animate import write_animation
     if not args.out.lower().endswith((".gif", ".mp4", ".html")):
         raise ConfigError(f"--out {args.out!r} is invalid: the file must end in .gif, .mp4 or .html")
     if args.out.lower().endswith((".gif", ".mp4")):
@@ -396,11 +401,11 @@ def cmd_animate(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from .evolve.run import load_run_config, read_history
-    from .genome import Network, decode, load_genome
-    from .simulate import simulate
-    from .viz import require_matplotlib
-    from .viz.report import build_report
+    from ..cpg.genome import Network, decode, load_genome
+    from ..evaluation.simulate import simulate
+    from ..evolution.run import load_run_config, read_history
+    from ..viz import require_matplotlib
+    from ..viz.report import build_report
     require_matplotlib()
     run_dir = Path(args.run_dir)
     if not (run_dir / "history.csv").exists() or not (run_dir / "best.json").exists():
@@ -416,9 +421,9 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_slopes(args: argparse.Namespace) -> int:
-    from .stats import slope_sweep
-    from .viz import save_figure
-    from .viz.slopes import slopes_figure, slopes_table
+    from ..analysis.stats import slope_sweep
+    from ..viz import save_figure
+    from ..viz.slopes import slopes_figure, slopes_table
     if not args.slope_step > 0 or args.slope_to < args.slope_from:
         raise ConfigError(f"--from {args.slope_from} --to {args.slope_to} --step {args.slope_step} is invalid: "
                           "need step > 0 and from <= to")
@@ -433,11 +438,11 @@ def cmd_slopes(args: argparse.Namespace) -> int:
 
 
 def cmd_hardware(args: argparse.Namespace) -> int:
-    from .genome import Network, decode
-    from .hardware.calibration import load_calibration, original_calibration
-    from .hardware.host import HostCpg
-    from .hardware.protocols import PROTOCOLS
-    from .hardware.stream import DryRunSink, SerialSink, stream
+    from ..cpg.genome import Network, decode
+    from ..hardware.calibration import load_calibration, original_calibration
+    from ..hardware.host import HostCpg
+    from ..hardware.protocols import PROTOCOLS
+    from ..hardware.stream import DryRunSink, SerialSink, stream
     if not args.rate > 0 or args.rate > 1000:
         raise ConfigError(f"--rate {args.rate} is invalid: must be in (0, 1000] Hz")
     if not args.speed_scale > 0:
@@ -480,7 +485,7 @@ def cmd_hardware(args: argparse.Namespace) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import load_sweep, sweep
+    from ..evolution.sweep import load_sweep, sweep
     runs, _ = load_sweep(args.sweep_file)  # every configuration checked before anything starts
     if args.quiet:
         summary = sweep(args.sweep_file, args.address)

@@ -1,0 +1,1 @@
+"""Measurements of runs and gaits (no plotting): the paper's statistics, slope sweeps."""

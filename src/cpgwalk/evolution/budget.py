@@ -1,0 +1,88 @@
+"""What a run will cost, estimated before it starts: refuse what cannot fit, tell what will be long.
+
+The memory figure is per individual of the population, measured on this package's GA run
+(genes of the population and of the next one, decoded parameters, connection weights,
+results, the re-use table of the previous generation, the checkpoint's copy), rounded up;
+the time figure assumes every individual walks its whole evaluation (a fall ends one early,
+so real runs are faster, most of all in the first generations).
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from ..config import Config
+from ..errors import ConfigError
+
+BYTES_PER_INDIVIDUAL = 4096  # measured 1.7 kB (tracemalloc peak of a GA run, per individual), doubled for headroom
+NS_PER_INDIVIDUAL_STEP = 20.0  # the lane kernel on one thread of a 2-core AVX-512 VM (benchmarks/bench.py)
+
+
+@dataclass(frozen=True)
+class RunEstimate:
+    """Steps (individual-steps, warm-up included) and bytes of a run, and a time bound."""
+
+    steps_per_generation: float
+    generations: int
+    bytes: float
+    threads: int
+
+    @property
+    def seconds_per_generation(self) -> float:
+        """Upper bound (every individual walks the whole evaluation), seconds."""
+        return self.steps_per_generation * NS_PER_INDIVIDUAL_STEP * 1e-9 / self.threads
+
+    @property
+    def seconds(self) -> float:
+        return self.seconds_per_generation * self.generations
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation (Linux MemAvailable, else physical), or None."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def estimate_run(cfg: Config, threads: int) -> RunEstimate:
+    ev = cfg.evaluation
+    steps = cfg.ga.population * (round(cfg.cpg.warmup / ev.dt) + round(ev.duration / ev.dt))
+    return RunEstimate(float(steps), cfg.ga.generations, float(cfg.ga.population * BYTES_PER_INDIVIDUAL),
+                       max(1, int(threads)))
+
+
+def check_run_fits(cfg: Config, threads: int) -> RunEstimate:
+    """The run's estimate; ConfigError in one line when its memory exceeds what this machine has."""
+    est = estimate_run(cfg, threads)
+    free = available_memory()
+    if free is not None and est.bytes > free:
+        raise ConfigError(f"ga.population = {cfg.ga.population} needs about {est.bytes / 1e9:.3g} GB of memory "
+                          f"({BYTES_PER_INDIVIDUAL / 1e3:.1f} kB per individual); this machine has "
+                          f"{free / 1e9:.3g} GB available")
+    return est
+
+
+def describe(est: RunEstimate) -> str:
+    """One line for the user: the work and its upper time bound."""
+    return (f"{est.generations} generations of {est.steps_per_generation:.3g} individual-steps each; at most "
+            f"{_duration(est.seconds)} on {est.threads} thread{'s' if est.threads > 1 else ''} "
+            f"(~{NS_PER_INDIVIDUAL_STEP:.0f} ns per step, less when individuals fall)")
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    if seconds < 2 * 86400:
+        return f"{seconds / 3600:.1f} h"
+    return f"{seconds / 86400:.1f} days"

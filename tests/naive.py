@@ -1,0 +1,182 @@
+"""A plain NumPy implementation of one body step of each dynamics, written from docs/model.md.
+
+Slow and obvious on purpose: the inertia about C and the angular momentum of the joint
+motion are summed body by body (eqs. 2.4, 2.5), not taken from the closed forms the kernels
+use (2.7, 2.8); sines and cosines are NumPy's; nothing is fused. The tests compare the
+compiled step with this one on random states.
+
+A state is a dict: theta1, hip (R, L), knee (R, L), H (hip point), C (centre of mass),
+P (multibody: linear momentum; simplified: M v), L (multibody: angular momentum about C;
+simplified: omega of Link 1), v (simplified: hip velocity), contact (R, L), anchor (2 x 2).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def e(a: float) -> np.ndarray:
+    """Unit vector at angle a from the downward vertical (docs/model.md §1)."""
+    return np.array([math.sin(a), -math.cos(a)])
+
+
+def de(a: float) -> np.ndarray:
+    """d e(a) / da."""
+    return np.array([math.cos(a), math.sin(a)])
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> float:
+    return float(a[0] * b[1] - a[1] * b[0])
+
+
+def ground(x: float, cfg) -> float:
+    """p(x), eq. 4.1."""
+    te = cfg.terrain
+    y = x * math.tan(math.radians(te.slope))
+    for k, (a, b) in enumerate(zip(te.fourier_a, te.fourier_b, strict=True), start=1):
+        arg = 2 * math.pi * k * x / te.wavelength
+        y += a * math.cos(arg) + b * math.sin(arg)
+    for sx, sh in zip(te.step_x, te.step_height, strict=True):
+        y += sh if x >= sx else 0.0
+    return y
+
+
+def joints(state: dict, outputs: np.ndarray, cfg) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. 1.5 over one step: new hip and knee angles (R, L) and their rates (rad/s)."""
+    b, dt = cfg.body, cfg.evaluation.dt
+    speed = b.omega_max * np.clip(outputs, -1.0, 1.0)
+    old = np.array([*state["hip"], *state["knee"]])
+    lo = np.array([b.hip_range[0]] * 2 + [b.knee_range[0]] * 2)
+    hi = np.array([b.hip_range[1]] * 2 + [b.knee_range[1]] * 2)
+    new = np.clip(old + speed * dt, lo, hi)
+    rate = (new - old) / dt
+    return new[:2], new[2:], rate[:2], rate[2:]
+
+
+def bodies(theta1: float, hip: np.ndarray, knee: np.ndarray, hip_rate: np.ndarray, knee_rate: np.ndarray, cfg):
+    """The five links relative to the hip with theta1 frozen: centres r_k, joint-driven centre
+    velocities, masses, own inertias, joint-driven angular speeds; plus knees and feet (R, L)
+    and the feet's joint-driven velocities."""
+    b = cfg.body
+    r = [np.zeros(2)]
+    rd = [np.zeros(2)]
+    m = [b.m]
+    inertia = [0.0]
+    omega = [0.0]
+    knees, feet, feet_d = [], [], []
+    for s in range(2):
+        phi = theta1 + hip[s] - math.pi                    # 1.1
+        psi = phi - knee[s]                                # 1.2
+        w_t = hip_rate[s]
+        w_s = hip_rate[s] - knee_rate[s]
+        k = b.l1 * e(phi)                                  # 1.3
+        f = k + b.l2 * e(psi)
+        kd = b.l1 * w_t * de(phi)
+        fd = kd + b.l2 * w_s * de(psi)
+        r += [k / 2, (k + f) / 2]
+        rd += [kd / 2, (kd + fd) / 2]
+        m += [b.m1, b.m2]
+        inertia += [b.m1 * b.l1 ** 2 / 12, b.m2 * b.l2 ** 2 / 12]
+        omega += [w_t, w_s]
+        knees.append(k)
+        feet.append(f)
+        feet_d.append(fd)
+    return (np.array(r), np.array(rd), np.array(m), np.array(inertia), np.array(omega), np.array(knees),
+            np.array(feet), np.array(feet_d))
+
+
+def contact_force(contact: bool, anchor: np.ndarray, pos: np.ndarray, vel: np.ndarray, cfg):
+    """§4: new contact flag and anchor, and the ground force (eqs. 4.2-4.4)."""
+    g = cfg.ground
+    p = ground(pos[0], cfg)
+    anchor = anchor.copy()
+    if contact and pos[1] > p:
+        contact = False
+    elif not contact and pos[1] <= p:
+        contact = True
+        anchor = pos.copy()
+    if not contact:
+        return False, anchor, np.zeros(2)
+    fx = -g.k_x * (pos[0] - anchor[0]) - g.b_x * vel[0]
+    fy = -g.k_y * (pos[1] - anchor[1]) - g.b_y * vel[1]
+    if g.clip_normal:
+        fy = max(fy, 0.0)
+    if math.isfinite(g.mu):
+        limit = g.mu * max(fy, 0.0)
+        if abs(fx) > limit:
+            fx = math.copysign(limit, fx)
+            if g.k_x > 0:
+                anchor[0] = pos[0] + (fx + g.b_x * vel[0]) / g.k_x
+    return True, anchor, np.array([fx, fy])
+
+
+def multibody_step(state: dict, outputs: np.ndarray, cfg) -> dict:
+    """One step of docs/model.md §2 (not held), in the order of (2.11)."""
+    b, dt = cfg.body, cfg.evaluation.dt
+    hip, knee, hip_rate, knee_rate = joints(state, outputs, cfg)
+    theta1 = state["theta1"]
+    r, rd, m, inertia, omega, knees, feet, feet_d = bodies(theta1, hip, knee, hip_rate, knee_rate, cfg)
+    M = m.sum()
+    c = (m[:, None] * r).sum(0) / M                                              # 1.4
+    cd = (m[:, None] * rd).sum(0) / M
+    d = r - c
+    dd = rd - cd
+    I_C = float((m * (d ** 2).sum(1)).sum() + inertia.sum())                    # 2.4
+    h = float(sum(mk * cross(dk, ddk) for mk, dk, ddk in zip(m, d, dd, strict=True)) + (inertia * omega).sum())  # 2.5
+    C = np.array(state["C"], dtype=float)
+    P = np.array(state["P"], dtype=float)
+    L = float(state["L"])
+    H = C - c
+    theta1_rate = (L - h) / I_C                                                  # 2.6
+    hip_vel = P / M - (cd + theta1_rate * np.array([-c[1], c[0]]))               # 2.9
+    contact = list(state["contact"])
+    anchor = np.array(state["anchor"], dtype=float)
+    force = np.zeros((2, 2))
+    foot_pos = H + feet
+    for s in range(2):
+        v = hip_vel + theta1_rate * np.array([-feet[s][1], feet[s][0]]) + feet_d[s]   # 2.10
+        contact[s], anchor[s], force[s] = contact_force(contact[s], anchor[s], foot_pos[s], v, cfg)
+    torque = sum(cross(foot_pos[s] - C, force[s]) for s in range(2))             # 2.2 (old C)
+    P = P + dt * (force.sum(0) - np.array([0.0, M * b.g]))                       # 2.1
+    L = L + dt * torque
+    C = C + dt * P / M
+    theta1 = theta1 + dt * (L - h) / I_C                                         # 2.6 with the new L
+    r_new, *_ = bodies(theta1, hip, knee, hip_rate, knee_rate, cfg)
+    c_new = (m[:, None] * r_new).sum(0) / M
+    return {"theta1": theta1, "hip": hip, "knee": knee, "H": C - c_new, "C": C, "P": P, "L": L,
+            "contact": tuple(contact), "anchor": anchor}
+
+
+def simplified_step(state: dict, outputs: np.ndarray, cfg) -> dict:
+    """One step of docs/model.md §3 (not held), eqs. 3.1-3.5."""
+    b, dt = cfg.body, cfg.evaluation.dt
+    hip, knee, hip_rate, knee_rate = joints(state, outputs, cfg)
+    theta1 = state["theta1"]
+    omega_l1 = float(state["L"])
+    v_hip = np.array(state["v"], dtype=float)
+    r, _rd, m, _i, _o, knees, feet, feet_d = bodies(theta1, hip, knee, hip_rate, knee_rate, cfg)
+    M = m.sum()
+    H = np.array(state["H"], dtype=float)
+    C = H + (m[:, None] * r).sum(0) / M
+    contact = list(state["contact"])
+    anchor = np.array(state["anchor"], dtype=float)
+    force = np.zeros((2, 2))
+    foot_pos = H + feet
+    for s in range(2):
+        # the rigid body's velocity at the foot: v + omega z x r, plus the joint motion
+        vel = v_hip + omega_l1 * np.array([-feet[s][1], feet[s][0]]) + feet_d[s]
+        contact[s], anchor[s], force[s] = contact_force(contact[s], anchor[s], foot_pos[s], vel, cfg)
+    if contact[0] or contact[1]:
+        a = anchor[0] if contact[0] else anchor[1]
+        torque = sum(cross(foot_pos[s] - C, force[s]) for s in range(2))
+        omega_l1 += dt * torque / (M * float(((C - a) ** 2).sum()))             # 3.1
+    theta1 += dt * omega_l1                                                      # 3.2
+    H = H + dt * v_hip                                                           # 3.3 (old v)
+    v_hip = v_hip + dt * (force.sum(0) / M - np.array([0.0, b.g]))               # 3.4
+    damp = math.exp(-b.damping * dt)                                             # 3.5
+    v_hip = v_hip * damp
+    omega_l1 *= damp
+    return {"theta1": theta1, "hip": hip, "knee": knee, "H": H, "C": C, "P": M * v_hip, "L": omega_l1,
+            "v": v_hip, "contact": tuple(contact), "anchor": anchor}
