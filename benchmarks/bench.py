@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from cpgwalk import load_config, networks
-from cpgwalk.cpg.genome import decode, encode_network, load_genome
 from cpgwalk.core.simd import wide_vectors_in_use
+from cpgwalk.cpg.genome import decode, encode_network, load_genome
 from cpgwalk.evaluation.simulate import evaluate_params, max_threads
 
 WALKER = Path(__file__).with_name("paper-walker.json")  # cpgwalk evolve --seed 1 --generations 8 (10 s walker)

@@ -8,6 +8,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 CHECK = r"""
 import numpy as np
 from cpgwalk import evaluate, load_config
@@ -31,6 +33,7 @@ print("ok")
 """
 
 
+@pytest.mark.slow
 def test_cuda_backend_in_the_simulator_matches_the_cpu():
     env = dict(os.environ, NUMBA_ENABLE_CUDASIM="1")
     res = subprocess.run([sys.executable, "-c", CHECK], env=env, capture_output=True, text=True, timeout=600)

@@ -107,6 +107,7 @@ def _has_avx512():
     return bool(llvm.get_host_cpu_features().get("avx512f"))
 
 
+@pytest.mark.slow
 def test_vector_width_does_not_change_results(tmp_path):
     outs = []
     for width in ("256", "widest"):

@@ -15,6 +15,8 @@ from cpgwalk.evaluation.ray import RayEvaluator, connect
 from cpgwalk.evolution.run import evolve, read_history
 from cpgwalk.evolution.sweep import load_sweep, sweep
 
+pytestmark = pytest.mark.cluster
+
 
 @pytest.fixture(scope="module", autouse=True)
 def local_ray():

@@ -174,6 +174,7 @@ def _chromium(tmp_path):
     return webdriver.Chrome(service=Service(shutil.which("chromedriver") or "/usr/bin/chromedriver"), options=opts)
 
 
+@pytest.mark.browser
 def test_html_viewer_in_headless_chromium(walk, tmp_path):
     from selenium.webdriver.common.by import By
     cfg, r = walk

@@ -1,0 +1,62 @@
+"""MkDocs hook: the configuration and CLI references are generated from the code at build time,
+so they cannot fall out of step with it."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+
+
+def _value(v) -> str:
+    if isinstance(v, float):
+        if math.isinf(v):
+            return "inf"
+        return f"{v:.6g}"
+    if isinstance(v, tuple):
+        if v and isinstance(v[0], tuple):
+            return f"{len(v)} entries"
+        return "[" + ", ".join(_value(x) for x in v) + "]"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return str(v)
+
+
+def configuration_reference() -> str:
+    from cpgwalk.config import SECTIONS, load_config
+
+    presets = {name: load_config(preset=name) for name in ("paper", "original")}
+    out = []
+    for section, cls in SECTIONS.items():
+        out.append(f"## `{section}`\n\n{(cls.__doc__ or '').strip()}\n")
+        out.append("| key | meaning | unit | `paper` | `original` |")
+        out.append("|---|---|---|---|---|")
+        for f in dataclasses.fields(cls):
+            meta = f.metadata
+            doc = meta["doc"].replace("|", "\\|")
+            if meta.get("choices"):
+                doc += " (" + ", ".join(f"`{c}`" for c in meta["choices"]) + ")"
+            vals = [_value(getattr(getattr(cfg, section), f.name)).replace("|", "\\|") for cfg in presets.values()]
+            out.append(f"| `{f.name}` | {doc} | {meta['unit']} | {vals[0]} | {vals[1]} |")
+        out.append("")
+    return "\n".join(out)
+
+
+def cli_reference() -> str:
+    from cpgwalk.cli import build_parser
+
+    parser = build_parser()
+    out = ["```text", parser.format_help().rstrip(), "```", ""]
+    for action in parser._actions:  # argparse offers no public walk over subcommands
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                out += [f"## `cpgwalk {name}`", "", "```text", sub.format_help().rstrip(), "```", ""]
+    return "\n".join(out)
+
+
+def on_page_markdown(markdown: str, page, config, files) -> str:
+    if "<!-- configuration-reference -->" in markdown:
+        markdown = markdown.replace("<!-- configuration-reference -->", configuration_reference())
+    if "<!-- cli-reference -->" in markdown:
+        markdown = markdown.replace("<!-- cli-reference -->", cli_reference())
+    return markdown

@@ -1,0 +1,50 @@
+site_name: cpgwalk
+site_description: Evolve Matsuoka CPG controllers for a five-link planar biped
+repo_name: cpgwalk
+strict: true
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - content.code.copy
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [src]
+          options:
+            show_source: false
+            docstring_style: google
+            show_root_heading: true
+            members_order: source
+hooks:
+  - docs/hooks.py
+exclude_docs: |
+  hooks.py
+markdown_extensions:
+  - tables
+  - admonition
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+nav:
+  - Home: index.md
+  - Tutorial — reproduce the paper: tutorial.md
+  - The model: model.md
+  - How-to:
+      - Your own terrain: howto/terrain.md
+      - Your own body: howto/body.md
+      - Your own network template: howto/network.md
+      - Your own optimizer: howto/optimizer.md
+      - A cluster (Ray) and sweeps: howto/cluster.md
+      - A GPU: howto/gpu.md
+      - A real walker: howto/hardware.md
+  - Reference:
+      - Command line: cli.md
+      - Configuration: configuration.md
+      - Run directory: rundir.md
+      - Python API: api.md
+  - Results: results.md
+  - Performance: performance.md
+  - Architecture: architecture.md
