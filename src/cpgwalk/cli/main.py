@@ -239,8 +239,8 @@ def _evolve_live(cfg: Config | None, run_cfg: Config, estimate, args: argparse.N
     console = Console(stderr=True)
     console.print(f"[dim]{describe(estimate)}[/dim]")
     if args.backend == "local":
-        with console.status("loading the compiled kernels (the first run on a machine compiles them: about a "
-                            "minute; later runs load them in seconds)"):
+        with console.status("loading the compiled kernels (the first run on a machine compiles them: about "
+                            "20 s; later runs load them in a second)"):
             prepare_kernels(run_cfg)
     state = {"gen": start_gen, "done_before": 0, "pop": 0}  # counts this session's evaluations
     columns = (TextColumn("[bold]gen {task.fields[gen]}/{task.fields[gens]}"), BarColumn(), MofNCompleteColumn(),

@@ -6,7 +6,7 @@ read at run time, each connection becomes a short loop of its own over the lanes
 a multiply and a store of the accumulated input), three times slower. So this module writes
 the stage out for a given template, as Python source with every connection spelled out,
 and compiles it with Numba into a C-callable function that the lane kernel calls once per
-step (`cpgwalk.core.lanes.run_group`, argument `cpg`).
+step (`cpgwalk.core.lanes._run_group`, argument `cpg`).
 
 The stage is one loop over the lanes: MODEL.md §4's feedback from the lane's state, each
 neuron's input summed over its connections in template order (as `core.step.cpg_step`

@@ -24,7 +24,7 @@ the lane loop, which stop its vectorisation (measured: 86 instead of 21 ns per l
 """
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .layout import M_HIP_X0, M_SLOPE_TAN, M_U_INIT, M_WARM_STEPS, M_WAVELENGTH
 from .step import (
@@ -355,7 +355,7 @@ def _compact(s, lane_of, n_lanes, running):
     return lanes_needed(running)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b, warm, placed):
     """Lane k takes the group's next individual, or, when none is left, idles on a copy of the
     first one (lane_of[k] = -1, results ignored). Returns the new next individual."""
@@ -411,23 +411,19 @@ def stage_end(s, n_lanes, n_steps):
     return _stage_end(s, n_lanes, n_steps)
 
 
-@njit(cache=True, error_model="numpy")
-def run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-              fitness, fell, t_end, hip_y_max, done):
+@njit(cache=True, inline="always")
+def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+               fitness, fell, t_end, hip_y_max, done, multibody, plane):
     """Evaluate individuals first..last-1 (rows of params / conn_w) into the output arrays.
-    cpg: the CPG stage for the template of conn_w's columns (`cpgwalk.cpgcode.cpg_stage`)."""
-    b = body_constants(model)
-    multibody = b.multibody
+    cpg: the CPG stage for the template of conn_w's columns (`cpgwalk.core.cpgcode.cpg_stage`).
+    multibody, plane: literal flags (the dynamics; ground without Fourier terms or steps), so that
+    each of the four `run_group_*` variants compiles only the stages it runs."""
+    b = _body_constants(model)
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
-    ground_start = ground_height(model[M_HIP_X0], slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-    placed = placed_body(model, b, ground_start)
+    placed = _placed(model, b, fourier_a, fourier_b, step_x, step_height)
     theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y, com_x, com_y = placed
     if b.n_steps <= 0:  # nothing to simulate: the placed body is the result (as in run_one)
-        for i in range(first, last):
-            fitness[i], fell[i] = final_fitness(b, hip_x, hip_x, hip_y, theta1, knee_x, knee_x, foot_x, foot_x, True)
-            t_end[i] = 0.0
-            hip_y_max[i] = hip_y
-            done[i] = 1
+        _placed_results(b, placed, first, last, fitness, fell, t_end, hip_y_max, done)
         return
 
     s = np.zeros(CONN_W + conn_w.shape[1] * LANES)
@@ -441,7 +437,6 @@ def run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, con
                                       placed)
     running = int((lane_of >= 0).sum())
 
-    plane = fourier_a.shape[0] == 0 and step_x.shape[0] == 0
     n_lanes = lanes_needed(running)  # (a run-time value: a constant would compile every stage twice)
     while running > 0:
         cpg(s.ctypes, s.size, n_lanes, b.knee_other, True)
@@ -469,13 +464,7 @@ def run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, con
             if s[ENDED + k] == 0.0:
                 continue
             i = lane_of[k]
-            f, diverged = final_fitness(b, s[HIP_X + k], hip_x, s[HIP_Y + k], s[THETA1 + k], s[KNEE_RX + k],
-                                        s[KNEE_LX + k], s[FOOT_RX + k], s[FOOT_LX + k], s[DIVERGED + k] == 0.0)
-            fitness[i] = f
-            fell[i] = s[FELL + k] != 0.0 or diverged
-            t_end[i] = s[STEP + k] * b.dt
-            hip_y_max[i] = s[HIP_Y_MAX + k]
-            done[i] = 1
+            _finish_lane(s, k, i, b, hip_x, fitness, fell, t_end, hip_y_max, done)
             next_individual = _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b,
                                           warm, placed)
             if lane_of[k] < 0:
@@ -484,18 +473,81 @@ def run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, con
             n_lanes = _compact(s, lane_of, n_lanes, running)
 
 
-@njit(cache=True, parallel=True, nogil=True, error_model="numpy")
-def evaluate_population(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w,
-                        fitness, fell, t_end, hip_y_max, done, n_groups):
-    """Evaluate every row of `params` (conn_w: (N, T)), n_groups groups in parallel; cpg: the
-    CPG stage generated for the T connections (`cpgwalk.cpgcode.cpg_stage`).
+# Helpers of the group loop that run once per individual, not per step: compiled as functions of
+# their own (called, not inlined into the loop's IR), which keeps the first compilation short.
+@njit(cache=True, error_model="numpy")
+def _body_constants(model):
+    return body_constants(model)
 
-    done[i] is set to 1 when individual i is finished (read by a progress display).
-    """
-    n = params.shape[0]
-    for g in prange(n_groups):
-        first = g * n // n_groups
-        last = (g + 1) * n // n_groups
-        if last > first:
-            run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w,
-                      first, last, fitness, fell, t_end, hip_y_max, done)
+
+@njit(cache=True, error_model="numpy")
+def _placed(model, b, fourier_a, fourier_b, step_x, step_height):
+    """The placed body (`step.placed_body`) over the ground at the start."""
+    ground_start = ground_height(model[M_HIP_X0], model[M_SLOPE_TAN], fourier_a, fourier_b, model[M_WAVELENGTH],
+                                 step_x, step_height)
+    return placed_body(model, b, ground_start)
+
+
+@njit(cache=True, error_model="numpy")
+def _placed_results(b, placed, first, last, fitness, fell, t_end, hip_y_max, done):
+    """Results for an evaluation of no step: the placed body."""
+    theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y, com_x, com_y = placed
+    for i in range(first, last):
+        fitness[i], fell[i] = final_fitness(b, hip_x, hip_x, hip_y, theta1, knee_x, knee_x, foot_x, foot_x, True)
+        t_end[i] = 0.0
+        hip_y_max[i] = hip_y
+        done[i] = 1
+
+
+@njit(cache=True, error_model="numpy")
+def _finish_lane(s, k, i, b, hip_x_start, fitness, fell, t_end, hip_y_max, done):
+    """Lane k's individual i has ended: its results."""
+    f, diverged = final_fitness(b, s[HIP_X + k], hip_x_start, s[HIP_Y + k], s[THETA1 + k], s[KNEE_RX + k],
+                                s[KNEE_LX + k], s[FOOT_RX + k], s[FOOT_LX + k], s[DIVERGED + k] == 0.0)
+    fitness[i] = f
+    fell[i] = s[FELL + k] != 0.0 or diverged
+    t_end[i] = s[STEP + k] * b.dt
+    hip_y_max[i] = s[HIP_Y_MAX + k]
+    done[i] = 1
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_group_multibody_plane(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+                              fitness, fell, t_end, hip_y_max, done):
+    """`_run_group` for the multibody dynamics on ground p(x) = x tan(slope)."""
+    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+               fitness, fell, t_end, hip_y_max, done, True, True)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_group_multibody_rough(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+                              fitness, fell, t_end, hip_y_max, done):
+    """`_run_group` for the multibody dynamics on ground with Fourier terms or steps."""
+    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+               fitness, fell, t_end, hip_y_max, done, True, False)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_group_simplified_plane(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+                               fitness, fell, t_end, hip_y_max, done):
+    """`_run_group` for the simplified dynamics on ground p(x) = x tan(slope)."""
+    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+               fitness, fell, t_end, hip_y_max, done, False, True)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_group_simplified_rough(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+                               fitness, fell, t_end, hip_y_max, done):
+    """`_run_group` for the simplified dynamics on ground with Fourier terms or steps."""
+    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+               fitness, fell, t_end, hip_y_max, done, False, False)
+
+
+def group_kernel(multibody: bool, plane: bool):
+    """The group evaluator for a dynamics and ground kind (each compiles on its first use only).
+    Call it as ``kernel(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w,
+    first, last, fitness, fell, t_end, hip_y_max, done)``; it releases the GIL, so threads can
+    run several groups at once."""
+    if multibody:
+        return run_group_multibody_plane if plane else run_group_multibody_rough
+    return run_group_simplified_plane if plane else run_group_simplified_rough

@@ -32,7 +32,7 @@ _PIO2_3 = 2.02226624871116645580e-21
 _TWO_OVER_PI = 6.36619772367581382433e-01
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def sincos_kernel(r):
     """(sin r, cos r) for |r| <= pi/4 (the kernels alone, no reduction)."""
     z = r * r
@@ -45,7 +45,7 @@ def sincos_kernel(r):
     return sin_r, cos_r
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
 def sincos(x):
     """(sin x, cos x) for x in radians."""
     n = np.floor(fma(x, _TWO_OVER_PI, 0.5))  # float floor: no conversion to int (inf stays inf)

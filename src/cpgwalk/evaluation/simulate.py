@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -12,7 +13,7 @@ import numpy as np
 
 from ..config import Config
 from ..core.cpgcode import cpg_stage
-from ..core.lanes import LANES, evaluate_population
+from ..core.lanes import LANES, group_kernel
 from ..core.layout import CH, CHANNELS, N_CHANNELS
 from ..core.rollout import run_one
 from ..cpg.genome import N_PARAMS, Network, decode, template_weights
@@ -139,25 +140,31 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
         done = np.zeros(n, dtype=np.int8)
     if threads is not None and not 1 <= int(threads) <= max_threads():
         raise ConfigError(f"threads = {threads!r} is invalid: must be in 1..{max_threads()}")
-    previous = numba.get_num_threads()
-    numba.set_num_threads(int(threads) if threads else max_threads())
     n_threads = int(threads) if threads else max_threads()
-    old_chunk = numba.set_parallel_chunksize(1)  # groups differ in length: balance dynamically
-    try:
-        evaluate_population(*arrays.args(), np.ascontiguousarray(params), cpg, conn_w,
-                            fitness, fell, t_end, hip_y_max, done, _groups(n, n_threads))
-    finally:
-        numba.set_parallel_chunksize(old_chunk)
-        numba.set_num_threads(previous)
+    n_groups = _groups(n, n_threads)
+    kernel = group_kernel(config.body.dynamics == "multibody",
+                          not config.terrain.fourier_a and not config.terrain.step_x)
+    params = np.ascontiguousarray(params)
+    args = (*arrays.args(), params, cpg, conn_w)
+    outputs = (fitness, fell, t_end, hip_y_max, done)
+    bounds = [(g * n // n_groups, (g + 1) * n // n_groups) for g in range(n_groups)]
+    if n_threads == 1 or n_groups == 1:
+        for first, last in bounds:
+            kernel(*args, first, last, *outputs)
+    else:
+        # the kernel releases the GIL: groups run in parallel, each taken by the next free thread
+        with ThreadPoolExecutor(max_workers=n_threads) as pool:
+            for future in [pool.submit(kernel, *args, first, last, *outputs) for first, last in bounds]:
+                future.result()
     return EvaluationResult(fitness, fell, t_end, hip_y_max)
 
 
 def prepare_kernels(config: Config) -> None:
-    """Compile (or load from the cache) the kernels `simulate` and `evaluate_params` use under
-    `config`, by running one individual for ten steps. The first run on a machine compiles (about a
-    minute); later ones load the cached machine code in about a second."""
+    """Compile (or load from the cache) the population kernel `evaluate_params` uses under `config`,
+    by running one individual for ten steps. Only the variant for the configured dynamics and
+    ground kind is compiled: about 20 s the first time on a machine (measured on a 2-core VM);
+    later runs load the cached machine code in about a second."""
     quick = config.replace(evaluation={"duration": 10 * config.evaluation.dt}, cpg={"warmup": 0.0})
     params = np.zeros((1, N_PARAMS))
     params[0, :4] = 0.1  # tau, tau', beta, u0: any finite network
     evaluate_params(params, quick, threads=1)
-    simulate(Network.from_params(params[0]), quick)
