@@ -8,7 +8,7 @@ import pytest
 from numba import njit
 
 from cpgwalk import load_config
-from cpgwalk.core.step import body_advance, body_constants, body_prepare
+from cpgwalk.core.step import BodyState, body_advance, body_constants, body_prepare
 from cpgwalk.core.terrain import ground_height
 from cpgwalk.evaluation.pack import model_arrays
 
@@ -19,31 +19,20 @@ from cpgwalk.evaluation.pack import model_arrays
 
 @njit
 def compiled_step(model, fourier_a, fourier_b, step_x, step_height, s, outputs):
-    """One body step through the kernels' own functions, in `rollout.run_one`'s order (not held)."""
+    """One body step through the kernels' own stage functions, in `rollout.run_one`'s order (not held)."""
     b = body_constants(model)
     slope_tan, wavelength = model[30], model[31]
-    (hip_r, hip_l, knee_r, knee_l, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly,
-     com_rx, com_ry, h, inv_inertia, hip_x, hip_y, com_x, com_y, vr_x, vr_y, vl_x, vl_y) = body_prepare(
-        b, b.multibody, False, s[S_THETA1], s[S_HIP_R], s[S_HIP_L], s[S_KNEE_R], s[S_KNEE_L],
-        outputs[0], outputs[1], outputs[2], outputs[3], s[S_HIP_X], s[S_HIP_Y], s[S_COM_X], s[S_COM_Y],
-        s[S_MOM_X], s[S_MOM_Y], s[S_ANG], s[S_VEL_X], s[S_VEL_Y])
-    x_r, y_r = hip_x + foot_rx, hip_y + foot_ry
-    x_l, y_l = hip_x + foot_lx, hip_y + foot_ly
-    ground_r = ground_height(x_r, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-    ground_l = ground_height(x_l, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-    (contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly, hip_x, hip_y, com_x, com_y,
-     mom_x, mom_y, ang, vel_x, vel_y, theta1, knee_rx, knee_ry, knee_lx, knee_ly,
-     foot_rx, foot_ry, foot_lx, foot_ly) = body_advance(
-        b, b.multibody, False,
-        (s[S_CONTACT_R] != 0.0, s[S_CONTACT_L] != 0.0, s[S_ANCHOR_RX], s[S_ANCHOR_RY], s[S_ANCHOR_LX],
-         s[S_ANCHOR_LY]),
-        (x_r, y_r, x_l, y_l, vr_x, vr_y, vl_x, vl_y), ground_r, ground_l,
-        hip_x, hip_y, com_x, com_y, s[S_MOM_X], s[S_MOM_Y], s[S_ANG], s[S_VEL_X], s[S_VEL_Y], s[S_THETA1], h,
-        inv_inertia, (com_rx, com_ry, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly))
-    out = np.array([theta1, hip_r, hip_l, knee_r, knee_l, hip_x, hip_y, com_x, com_y, mom_x, mom_y, ang,
-                    vel_x, vel_y, 1.0 if contact_r else 0.0, 1.0 if contact_l else 0.0,
-                    anchor_rx, anchor_ry, anchor_lx, anchor_ly])
-    return out
+    st = BodyState(s[S_THETA1], s[S_HIP_R], s[S_HIP_L], s[S_KNEE_R], s[S_KNEE_L], s[S_HIP_X], s[S_HIP_Y],
+                   s[S_COM_X], s[S_COM_Y], s[S_MOM_X], s[S_MOM_Y], s[S_ANG], s[S_VEL_X], s[S_VEL_Y],
+                   s[S_CONTACT_R] != 0.0, s[S_CONTACT_L] != 0.0, s[S_ANCHOR_RX], s[S_ANCHOR_RY], s[S_ANCHOR_LX],
+                   s[S_ANCHOR_LY], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    st, between = body_prepare(b, b.multibody, False, st, outputs[0], outputs[1], outputs[2], outputs[3])
+    ground_r = ground_height(between.x_r, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+    ground_l = ground_height(between.x_l, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+    st = body_advance(b, b.multibody, False, st, between, ground_r, ground_l)
+    return np.array([st.theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l, st.hip_x, st.hip_y, st.com_x, st.com_y,
+                     st.mom_x, st.mom_y, st.ang, st.vel_x, st.vel_y, 1.0 if st.contact_r else 0.0,
+                     1.0 if st.contact_l else 0.0, st.anchor_rx, st.anchor_ry, st.anchor_lx, st.anchor_ly])
 
 
 def _random_state(rng, cfg):

@@ -8,7 +8,7 @@ the stage out for a given template, as Python source with every connection spell
 and compiles it with Numba into a C-callable function that the lane kernel calls once per
 step (`cpgwalk.core.lanes._run_group`, argument `cpg`).
 
-The stage is one loop over the lanes: MODEL.md §4's feedback from the lane's state, each
+The stage is one loop over the lanes: docs/model.md §5's feedback from the lane's state, each
 neuron's input summed over its connections in template order (as `core.step.cpg_step`
 does), then `core.step.neuron_update`. The same operations in the same order as the scalar
 kernel, so the two agree bit for bit.

@@ -1,6 +1,6 @@
 """The CPG and the joint-speed integration alone, for driving a real walker (no body model).
 
-Feedback follows MODEL.md §4 with what the host knows: joint angles are the commanded ones
+Feedback follows docs/model.md §5 with what the host knows: joint angles are the commanded ones
 (Link 1 taken upright, theta1 = 0) and a foot is in contact when the commanded pose puts it
 lowest (both feet within `contact_tolerance` metres of each other: both in contact).
 """
@@ -49,7 +49,7 @@ def advance_joints(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, c
 
 @njit(cache=True, error_model="numpy")
 def warm_up(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w, n_steps):
-    """The CPG alone, without feedback, for n_steps steps (MODEL.md §4's warm-up)."""
+    """The CPG alone, without feedback, for n_steps steps (docs/model.md §5's warm-up)."""
     for i in range(8):
         feedback[i] = 0.0
     for _ in range(n_steps):

@@ -32,6 +32,8 @@ from .step import (
     P_A2,
     P_BETA,
     P_U0,
+    Between,
+    BodyState,
     body_advance,
     body_constants,
     body_prepare,
@@ -39,8 +41,10 @@ from .step import (
     has_fallen,
     outputs_diverged,
     placed_body,
+    raised_peak,
     relu,
     time_constants,
+    unit_outputs,
 )
 from .terrain import fourier_term, ground_height
 
@@ -82,52 +86,77 @@ def _flag(value):
 @njit(cache=True, inline="always")
 def _outputs(s, k):
     """Lane k's four unit outputs y_F - y_E (hip right, hip left, knee right, knee left)."""
-    return (s[Y + k] - s[Y + LANES + k], s[Y + 2 * LANES + k] - s[Y + 3 * LANES + k],
-            s[Y + 4 * LANES + k] - s[Y + 5 * LANES + k], s[Y + 6 * LANES + k] - s[Y + 7 * LANES + k])
+    return unit_outputs(s[Y + k], s[Y + LANES + k], s[Y + 2 * LANES + k], s[Y + 3 * LANES + k],
+                        s[Y + 4 * LANES + k], s[Y + 5 * LANES + k], s[Y + 6 * LANES + k], s[Y + 7 * LANES + k])
 
 
 @njit(cache=True, inline="always")
-def _contacts(s, k):
-    """Lane k's contacts and anchors, as `step.body_advance` takes them."""
-    return (s[CONTACT_R + k] != 0.0, s[CONTACT_L + k] != 0.0,
-            s[ANCHOR_RX + k], s[ANCHOR_RY + k], s[ANCHOR_LX + k], s[ANCHOR_LY + k])
+def _load_body(s, k):
+    """Lane k's `step.BodyState` (contacts stored as 0.0 / 1.0)."""
+    return BodyState(
+        s[THETA1 + k], s[HIP_R + k], s[HIP_L + k], s[KNEE_R + k], s[KNEE_L + k],
+        s[HIP_X + k], s[HIP_Y + k], s[COM_X + k], s[COM_Y + k],
+        s[MOM_X + k], s[MOM_Y + k], s[ANG + k], s[VEL_X + k], s[VEL_Y + k],
+        s[CONTACT_R + k] != 0.0, s[CONTACT_L + k] != 0.0,
+        s[ANCHOR_RX + k], s[ANCHOR_RY + k], s[ANCHOR_LX + k], s[ANCHOR_LY + k],
+        s[KNEE_RX + k], s[KNEE_RY + k], s[KNEE_LX + k], s[KNEE_LY + k],
+        s[FOOT_RX + k], s[FOOT_RY + k], s[FOOT_LX + k], s[FOOT_LY + k])
 
 
 @njit(cache=True, inline="always")
-def _store_points(s, k, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly):
-    """Lane k's knees and feet relative to the hip."""
-    s[KNEE_RX + k] = knee_rx
-    s[KNEE_RY + k] = knee_ry
-    s[KNEE_LX + k] = knee_lx
-    s[KNEE_LY + k] = knee_ly
-    s[FOOT_RX + k] = foot_rx
-    s[FOOT_RY + k] = foot_ry
-    s[FOOT_LX + k] = foot_lx
-    s[FOOT_LY + k] = foot_ly
+def _store_body(s, k, st):
+    """Lane k's state from a `step.BodyState`."""
+    s[THETA1 + k] = st.theta1
+    s[HIP_R + k] = st.hip_r
+    s[HIP_L + k] = st.hip_l
+    s[KNEE_R + k] = st.knee_r
+    s[KNEE_L + k] = st.knee_l
+    s[HIP_X + k] = st.hip_x
+    s[HIP_Y + k] = st.hip_y
+    s[COM_X + k] = st.com_x
+    s[COM_Y + k] = st.com_y
+    s[MOM_X + k] = st.mom_x
+    s[MOM_Y + k] = st.mom_y
+    s[ANG + k] = st.ang
+    s[VEL_X + k] = st.vel_x
+    s[VEL_Y + k] = st.vel_y
+    s[CONTACT_R + k] = _flag(st.contact_r)
+    s[CONTACT_L + k] = _flag(st.contact_l)
+    s[ANCHOR_RX + k] = st.anchor_rx
+    s[ANCHOR_RY + k] = st.anchor_ry
+    s[ANCHOR_LX + k] = st.anchor_lx
+    s[ANCHOR_LY + k] = st.anchor_ly
+    s[KNEE_RX + k] = st.knee_rx
+    s[KNEE_RY + k] = st.knee_ry
+    s[KNEE_LX + k] = st.knee_lx
+    s[KNEE_LY + k] = st.knee_ly
+    s[FOOT_RX + k] = st.foot_rx
+    s[FOOT_RY + k] = st.foot_ry
+    s[FOOT_LX + k] = st.foot_lx
+    s[FOOT_LY + k] = st.foot_ly
 
 
 @njit(cache=True, inline="always")
-def _store_advanced(s, k, contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly, hip_x, hip_y,
-                    com_x, com_y, mom_x, mom_y, ang, vel_x, vel_y, theta1, knee_rx, knee_ry, knee_lx, knee_ly,
-                    foot_rx, foot_ry, foot_lx, foot_ly):
-    """Lane k's state after `step.body_advance` (contacts as 0.0 / 1.0)."""
-    s[CONTACT_R + k] = contact_r
-    s[CONTACT_L + k] = contact_l
-    s[ANCHOR_RX + k] = anchor_rx
-    s[ANCHOR_RY + k] = anchor_ry
-    s[ANCHOR_LX + k] = anchor_lx
-    s[ANCHOR_LY + k] = anchor_ly
-    s[HIP_X + k] = hip_x
-    s[HIP_Y + k] = hip_y
-    s[COM_X + k] = com_x
-    s[COM_Y + k] = com_y
-    s[MOM_X + k] = mom_x
-    s[MOM_Y + k] = mom_y
-    s[ANG + k] = ang
-    s[VEL_X + k] = vel_x
-    s[VEL_Y + k] = vel_y
-    s[THETA1 + k] = theta1
-    _store_points(s, k, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly)
+def _load_between(s, k):
+    """Lane k's `step.Between` record, kept from the prepare stage for the ground and advance stages."""
+    return Between(s[COM_RX + k], s[COM_RY + k], s[H + k], s[INV_INERTIA + k], s[VR_X + k], s[VR_Y + k],
+                   s[VL_X + k], s[VL_Y + k], s[X_R + k], s[Y_R + k], s[X_L + k], s[Y_L + k])
+
+
+@njit(cache=True, inline="always")
+def _store_between(s, k, between):
+    s[COM_RX + k] = between.com_rx
+    s[COM_RY + k] = between.com_ry
+    s[H + k] = between.h
+    s[INV_INERTIA + k] = between.inv_inertia
+    s[VR_X + k] = between.vr_x
+    s[VR_Y + k] = between.vr_y
+    s[VL_X + k] = between.vl_x
+    s[VL_Y + k] = between.vl_y
+    s[X_R + k] = between.x_r
+    s[Y_R + k] = between.y_r
+    s[X_L + k] = between.x_l
+    s[Y_L + k] = between.y_l
 
 
 @njit(cache=True, inline="always")
@@ -138,6 +167,9 @@ def _end_flags(step, active, fell, diverged, n_steps):
     return step, _flag(stopped), _flag(active != 0.0 and (stopped or step >= n_steps))
 
 
+# The stages of one step for the lanes, in the order `rollout.run_one` runs them: the CPG
+# (`cpgcode`), `step.body_prepare`, p(x) under the feet, `step.body_advance` (with the peak hip
+# height), p(x) under the hip, `step.has_fallen`. On plane ground they run as one loop.
 @njit(cache=True, inline="always")
 def _stage_prepare(s, n_lanes, b, multibody):
     """Unit outputs, joints, the body's points and the feet's velocities (`step.body_prepare`)."""
@@ -145,32 +177,9 @@ def _stage_prepare(s, n_lanes, b, multibody):
         held = s[STEP + k] <= b.hold_steps
         out_hr, out_hl, out_kr, out_kl = _outputs(s, k)
         s[DIVERGED + k] = _flag(outputs_diverged(out_hr, out_hl, out_kr, out_kl))
-        (hip_r, hip_l, knee_r, knee_l, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly,
-         com_rx, com_ry, h, inv_inertia, hip_x, hip_y, com_x, com_y, vr_x, vr_y, vl_x, vl_y) = body_prepare(
-            b, multibody, held, s[THETA1 + k], s[HIP_R + k], s[HIP_L + k], s[KNEE_R + k], s[KNEE_L + k],
-            out_hr, out_hl, out_kr, out_kl, s[HIP_X + k], s[HIP_Y + k], s[COM_X + k], s[COM_Y + k],
-            s[MOM_X + k], s[MOM_Y + k], s[ANG + k], s[VEL_X + k], s[VEL_Y + k])
-        s[HIP_R + k] = hip_r
-        s[HIP_L + k] = hip_l
-        s[KNEE_R + k] = knee_r
-        s[KNEE_L + k] = knee_l
-        _store_points(s, k, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly)
-        s[COM_RX + k] = com_rx
-        s[COM_RY + k] = com_ry
-        s[H + k] = h
-        s[INV_INERTIA + k] = inv_inertia
-        s[HIP_X + k] = hip_x
-        s[HIP_Y + k] = hip_y
-        s[COM_X + k] = com_x
-        s[COM_Y + k] = com_y
-        s[VR_X + k] = vr_x
-        s[VR_Y + k] = vr_y
-        s[VL_X + k] = vl_x
-        s[VL_Y + k] = vl_y
-        s[X_R + k] = hip_x + foot_rx
-        s[Y_R + k] = hip_y + foot_ry
-        s[X_L + k] = hip_x + foot_lx
-        s[Y_L + k] = hip_y + foot_ly
+        st, between = body_prepare(b, multibody, held, _load_body(s, k), out_hr, out_hl, out_kr, out_kl)
+        _store_body(s, k, st)
+        _store_between(s, k, between)
 
 
 @njit(cache=True, inline="always")
@@ -190,25 +199,13 @@ def _stage_ground(s, n_lanes, x_row, out_row, slope_tan, fourier_a, fourier_b, w
 
 @njit(cache=True, inline="always")
 def _stage_advance(s, n_lanes, b, multibody):
-    """Ground forces and the body's update (`step.body_advance`)."""
+    """Ground forces and the body's update (`step.body_advance`), and the peak hip height."""
     for k in range(n_lanes):
         held = s[STEP + k] <= b.hold_steps
-        (contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly, hip_x, hip_y, com_x, com_y,
-         mom_x, mom_y, ang, vel_x, vel_y, theta1, knee_rx, knee_ry, knee_lx, knee_ly,
-         foot_rx, foot_ry, foot_lx, foot_ly) = body_advance(
-            b, multibody, held, _contacts(s, k),
-            (s[X_R + k], s[Y_R + k], s[X_L + k], s[Y_L + k], s[VR_X + k], s[VR_Y + k], s[VL_X + k], s[VL_Y + k]),
-            s[GROUND_R + k], s[GROUND_L + k], s[HIP_X + k], s[HIP_Y + k], s[COM_X + k], s[COM_Y + k],
-            s[MOM_X + k], s[MOM_Y + k], s[ANG + k], s[VEL_X + k], s[VEL_Y + k], s[THETA1 + k],
-            s[H + k], s[INV_INERTIA + k],
-            (s[COM_RX + k], s[COM_RY + k], s[KNEE_RX + k], s[KNEE_RY + k], s[KNEE_LX + k], s[KNEE_LY + k],
-             s[FOOT_RX + k], s[FOOT_RY + k], s[FOOT_LX + k], s[FOOT_LY + k]))
-        _store_advanced(s, k, _flag(contact_r), _flag(contact_l), anchor_rx, anchor_ry, anchor_lx, anchor_ly,
-                        hip_x, hip_y, com_x, com_y, mom_x, mom_y, ang, vel_x, vel_y, theta1,
-                        knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly)
-        # a diverged step is not part of the evaluation (run_one stops before its body update)
-        if hip_y > s[HIP_Y_MAX + k] and s[DIVERGED + k] == 0.0:
-            s[HIP_Y_MAX + k] = hip_y
+        st = body_advance(b, multibody, held, _load_body(s, k), _load_between(s, k), s[GROUND_R + k],
+                          s[GROUND_L + k])
+        _store_body(s, k, st)
+        s[HIP_Y_MAX + k] = raised_peak(s[HIP_Y_MAX + k], st, s[DIVERGED + k] != 0.0)
 
 
 @njit(cache=True, inline="always")
@@ -216,8 +213,7 @@ def _stage_end(s, n_lanes, n_steps):
     """Count the step; mark the lanes whose individual ended. Returns how many ended."""
     ended_count = 0
     for k in range(n_lanes):
-        fell = has_fallen(s[HIP_X + k], s[HIP_Y + k], s[THETA1 + k], s[KNEE_RY + k], s[KNEE_LY + k],
-                          s[GROUND_HIP + k])
+        fell = has_fallen(_load_body(s, k), s[GROUND_HIP + k])
         s[STEP + k], s[FELL + k], s[ENDED + k] = _end_flags(s[STEP + k], s[ACTIVE + k], fell,
                                                             s[DIVERGED + k] != 0.0, n_steps)
         ended_count += int(s[ENDED + k])
@@ -235,31 +231,11 @@ def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps):
         out_hr, out_hl, out_kr, out_kl = _outputs(s, k)
         diverged = outputs_diverged(out_hr, out_hl, out_kr, out_kl)
         s[DIVERGED + k] = _flag(diverged)
-        (hip_r, hip_l, knee_r, knee_l, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly,
-         com_rx, com_ry, h, inv_inertia, hip_x, hip_y, com_x, com_y, vr_x, vr_y, vl_x, vl_y) = body_prepare(
-            b, multibody, held, s[THETA1 + k], s[HIP_R + k], s[HIP_L + k], s[KNEE_R + k], s[KNEE_L + k],
-            out_hr, out_hl, out_kr, out_kl, s[HIP_X + k], s[HIP_Y + k], s[COM_X + k], s[COM_Y + k],
-            s[MOM_X + k], s[MOM_Y + k], s[ANG + k], s[VEL_X + k], s[VEL_Y + k])
-        s[HIP_R + k] = hip_r
-        s[HIP_L + k] = hip_l
-        s[KNEE_R + k] = knee_r
-        s[KNEE_L + k] = knee_l
-        x_r, y_r = hip_x + foot_rx, hip_y + foot_ry
-        x_l, y_l = hip_x + foot_lx, hip_y + foot_ly
-        (contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly, hip_x, hip_y, com_x, com_y,
-         mom_x, mom_y, ang, vel_x, vel_y, theta1, knee_rx, knee_ry, knee_lx, knee_ly,
-         foot_rx, foot_ry, foot_lx, foot_ly) = body_advance(
-            b, multibody, held, _contacts(s, k),
-            (x_r, y_r, x_l, y_l, vr_x, vr_y, vl_x, vl_y), x_r * slope_tan, x_l * slope_tan,
-            hip_x, hip_y, com_x, com_y, s[MOM_X + k], s[MOM_Y + k], s[ANG + k], s[VEL_X + k], s[VEL_Y + k],
-            s[THETA1 + k], h, inv_inertia,
-            (com_rx, com_ry, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly))
-        _store_advanced(s, k, _flag(contact_r), _flag(contact_l), anchor_rx, anchor_ry, anchor_lx, anchor_ly,
-                        hip_x, hip_y, com_x, com_y, mom_x, mom_y, ang, vel_x, vel_y, theta1,
-                        knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly)
-        if hip_y > s[HIP_Y_MAX + k] and not diverged:
-            s[HIP_Y_MAX + k] = hip_y
-        fell = has_fallen(hip_x, hip_y, theta1, knee_ry, knee_ly, hip_x * slope_tan)
+        st, between = body_prepare(b, multibody, held, _load_body(s, k), out_hr, out_hl, out_kr, out_kl)
+        st = body_advance(b, multibody, held, st, between, between.x_r * slope_tan, between.x_l * slope_tan)
+        _store_body(s, k, st)
+        s[HIP_Y_MAX + k] = raised_peak(s[HIP_Y_MAX + k], st, diverged)
+        fell = has_fallen(st, st.hip_x * slope_tan)
         s[STEP + k], s[FELL + k], s[ENDED + k] = _end_flags(s[STEP + k], s[ACTIVE + k], fell, diverged, n_steps)
         ended_count += int(s[ENDED + k])
     return ended_count
@@ -308,22 +284,10 @@ def _load(s, k, model, params, conn_w, b, warm_row, placed, active):
         s[U + i * LANES + k] = warm_row[_WARM_U + i]
         s[V + i * LANES + k] = warm_row[_WARM_V + i]
         s[Y + i * LANES + k] = warm_row[_WARM_Y + i]
-    theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y, com_x, com_y = placed
-    s[THETA1 + k] = theta1
-    s[HIP_R + k] = s[HIP_L + k] = hip
-    s[KNEE_R + k] = s[KNEE_L + k] = knee
-    s[HIP_X + k] = hip_x
-    s[HIP_Y + k] = hip_y
-    s[COM_X + k] = com_x
-    s[COM_Y + k] = com_y
-    s[KNEE_RX + k] = s[KNEE_LX + k] = knee_x
-    s[KNEE_RY + k] = s[KNEE_LY + k] = knee_y
-    s[FOOT_RX + k] = s[FOOT_LX + k] = foot_x
-    s[FOOT_RY + k] = s[FOOT_LY + k] = foot_y
-    for row in (MOM_X, MOM_Y, ANG, VEL_X, VEL_Y, CONTACT_R, CONTACT_L, ANCHOR_RX, ANCHOR_RY, ANCHOR_LX, ANCHOR_LY,
-                STEP, ENDED, FELL, DIVERGED):
+    _store_body(s, k, placed)
+    for row in (STEP, ENDED, FELL, DIVERGED):
         s[row + k] = 0.0
-    s[HIP_Y_MAX + k] = hip_y
+    s[HIP_Y_MAX + k] = placed.hip_y
     s[ACTIVE + k] = active
 
 
@@ -421,7 +385,6 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
     b = _body_constants(model)
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
     placed = _placed(model, b, fourier_a, fourier_b, step_x, step_height)
-    theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y, com_x, com_y = placed
     if b.n_steps <= 0:  # nothing to simulate: the placed body is the result (as in run_one)
         _placed_results(b, placed, first, last, fitness, fell, t_end, hip_y_max, done)
         return
@@ -464,7 +427,7 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
             if s[ENDED + k] == 0.0:
                 continue
             i = lane_of[k]
-            _finish_lane(s, k, i, b, hip_x, fitness, fell, t_end, hip_y_max, done)
+            _finish_lane(s, k, i, b, placed.hip_x, fitness, fell, t_end, hip_y_max, done)
             next_individual = _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b,
                                           warm, placed)
             if lane_of[k] < 0:
@@ -491,19 +454,17 @@ def _placed(model, b, fourier_a, fourier_b, step_x, step_height):
 @njit(cache=True, error_model="numpy")
 def _placed_results(b, placed, first, last, fitness, fell, t_end, hip_y_max, done):
     """Results for an evaluation of no step: the placed body."""
-    theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y, com_x, com_y = placed
     for i in range(first, last):
-        fitness[i], fell[i] = final_fitness(b, hip_x, hip_x, hip_y, theta1, knee_x, knee_x, foot_x, foot_x, True)
+        fitness[i], fell[i] = final_fitness(b, placed, placed.hip_x, True)
         t_end[i] = 0.0
-        hip_y_max[i] = hip_y
+        hip_y_max[i] = placed.hip_y
         done[i] = 1
 
 
 @njit(cache=True, error_model="numpy")
 def _finish_lane(s, k, i, b, hip_x_start, fitness, fell, t_end, hip_y_max, done):
     """Lane k's individual i has ended: its results."""
-    f, diverged = final_fitness(b, s[HIP_X + k], hip_x_start, s[HIP_Y + k], s[THETA1 + k], s[KNEE_RX + k],
-                                s[KNEE_LX + k], s[FOOT_RX + k], s[FOOT_LX + k], s[DIVERGED + k] == 0.0)
+    f, diverged = final_fitness(b, _load_body(s, k), hip_x_start, s[DIVERGED + k] == 0.0)
     fitness[i] = f
     fell[i] = s[FELL + k] != 0.0 or diverged
     t_end[i] = s[STEP + k] * b.dt

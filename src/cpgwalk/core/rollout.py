@@ -1,4 +1,4 @@
-"""One evaluation of one network, scalar, with an optional recorded trajectory (MODEL.md §2-§6).
+"""One evaluation of one network, scalar, with an optional recorded trajectory (docs/model.md §1-§7).
 
 All state lives in local scalars of one compiled loop: no allocation and no Python per
 time step. The step's arithmetic is `cpgwalk.core.step`, shared with the population kernel
@@ -23,8 +23,10 @@ from .step import (
     has_fallen,
     outputs_diverged,
     placed_body,
+    raised_peak,
     relu,
     time_constants,
+    unit_outputs,
     write_feedback,
 )
 from .terrain import ground_height
@@ -64,27 +66,14 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
 
     # --- body placed ---
     ground_start = ground_height(model[M_HIP_X0], slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-    theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y, com_x, com_y = placed_body(model, b, ground_start)
-    hip_r = hip_l = hip
-    knee_r = knee_l = knee
-    knee_rx = knee_lx = knee_x
-    knee_ry = knee_ly = knee_y
-    foot_rx = foot_lx = foot_x
-    foot_ry = foot_ly = foot_y
-    hip_x_start = hip_x
-    contact_r = contact_l = False
-    anchor_rx = anchor_ry = anchor_lx = anchor_ly = 0.0
-    mom_x = mom_y = 0.0          # multibody: P = M dC/dt; simplified: M v
-    ang = 0.0                    # multibody: L about C; simplified: omega of Link 1
-    vel_x = vel_y = 0.0          # simplified: hip velocity
+    st = placed_body(model, b, ground_start)
+    hip_x_start = st.hip_x
     out_hr = out_hl = out_kr = out_kl = 0.0
 
-    hip_y_max = hip_y
+    hip_y_max = st.hip_y
     rows = 0
     if rec_every > 0 and rec.shape[0] > 0:
-        _record(rec, 0, 0.0, hip_x, hip_y, theta1, hip_r, hip_l, knee_r, knee_l,
-                knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly,
-                contact_r, contact_l, y, com_x, com_y, mom_x, mom_y, ang, b.multibody)
+        _record(rec, 0, 0.0, st, y, b.multibody)
         rows = 1
 
     fell = False
@@ -92,82 +81,62 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
     t_end = n_steps * b.dt
     for step in range(n_steps):
         held = step <= b.hold_steps
-        write_feedback(feedback, a1, a2, theta1, hip_r, hip_l, knee_r, knee_l,
-                       1.0 if contact_r else 0.0, 1.0 if contact_l else 0.0, b.knee_other)
+        # the stages of one step, as the lane kernel runs them (docs/model.md §7 step 3)
+        write_feedback(feedback, a1, a2, st.theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l,
+                       1.0 if st.contact_r else 0.0, 1.0 if st.contact_l else 0.0, b.knee_other)
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
-        out_hr = y[0] - y[1]
-        out_hl = y[2] - y[3]
-        out_kr = y[4] - y[5]
-        out_kl = y[6] - y[7]
+        out_hr, out_hl, out_kr, out_kl = unit_outputs(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7])
         if outputs_diverged(out_hr, out_hl, out_kr, out_kl):
             fell = True
             t_end = (step + 1) * b.dt
             break
-
-        (hip_r, hip_l, knee_r, knee_l, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly,
-         com_rx, com_ry, h, inv_inertia, hip_x, hip_y, com_x, com_y, vr_x, vr_y, vl_x, vl_y) = body_prepare(
-            b, b.multibody, held, theta1, hip_r, hip_l, knee_r, knee_l, out_hr, out_hl, out_kr, out_kl,
-            hip_x, hip_y, com_x, com_y, mom_x, mom_y, ang, vel_x, vel_y)
-        x_r, y_r = hip_x + foot_rx, hip_y + foot_ry
-        x_l, y_l = hip_x + foot_lx, hip_y + foot_ly
-        ground_r = ground_height(x_r, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-        ground_l = ground_height(x_l, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-        (contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly, hip_x, hip_y, com_x, com_y,
-         mom_x, mom_y, ang, vel_x, vel_y, theta1, knee_rx, knee_ry, knee_lx, knee_ly,
-         foot_rx, foot_ry, foot_lx, foot_ly) = body_advance(
-            b, b.multibody, held, (contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly),
-            (x_r, y_r, x_l, y_l, vr_x, vr_y, vl_x, vl_y), ground_r, ground_l,
-            hip_x, hip_y, com_x, com_y, mom_x, mom_y, ang, vel_x, vel_y, theta1, h, inv_inertia,
-            (com_rx, com_ry, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly))
-
-        if hip_y > hip_y_max:
-            hip_y_max = hip_y
+        st, between = body_prepare(b, b.multibody, held, st, out_hr, out_hl, out_kr, out_kl)
+        ground_r = ground_height(between.x_r, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+        ground_l = ground_height(between.x_l, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+        st = body_advance(b, b.multibody, held, st, between, ground_r, ground_l)
+        hip_y_max = raised_peak(hip_y_max, st, False)
 
         if rec_every > 0 and (step + 1) % rec_every == 0 and rows < rec.shape[0]:
-            _record(rec, rows, (step + 1) * b.dt, hip_x, hip_y, theta1, hip_r, hip_l, knee_r, knee_l,
-                    knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly,
-                    contact_r, contact_l, y, com_x, com_y, mom_x, mom_y, ang, b.multibody)
+            _record(rec, rows, (step + 1) * b.dt, st, y, b.multibody)
             rows += 1
 
-        ground_hip = ground_height(hip_x, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-        if has_fallen(hip_x, hip_y, theta1, knee_ry, knee_ly, ground_hip):
+        ground_hip = ground_height(st.hip_x, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+        if has_fallen(st, ground_hip):
             fell = True
             t_end = (step + 1) * b.dt
             break
 
-    fitness, diverged = final_fitness(b, hip_x, hip_x_start, hip_y, theta1, knee_rx, knee_lx, foot_rx, foot_lx,
-                                      not outputs_diverged(out_hr, out_hl, out_kr, out_kl))
+    fitness, diverged = final_fitness(b, st, hip_x_start, not outputs_diverged(out_hr, out_hl, out_kr, out_kl))
     return fitness, fell or diverged, t_end, hip_y_max, rows
 
 
 @njit(cache=True, inline="always")
-def _record(rec, row, t, hip_x, hip_y, theta1, hip_r, hip_l, knee_r, knee_l, knee_rx, knee_ry, knee_lx, knee_ly,
-            foot_rx, foot_ry, foot_lx, foot_ly, contact_r, contact_l, y, com_x, com_y, mom_x, mom_y, ang,
-            multibody):
+def _record(rec, row, t, st, y, multibody):
     """One row of the trajectory: world positions of the points, contacts, outputs, C, P, L."""
     r = rec[row]
+    hip_x, hip_y = st.hip_x, st.hip_y
     r[0] = t
     r[1] = hip_x
     r[2] = hip_y
-    r[3] = theta1
-    r[4] = hip_r
-    r[5] = hip_l
-    r[6] = knee_r
-    r[7] = knee_l
-    r[8] = hip_x + knee_rx
-    r[9] = hip_y + knee_ry
-    r[10] = hip_x + knee_lx
-    r[11] = hip_y + knee_ly
-    r[12] = hip_x + foot_rx
-    r[13] = hip_y + foot_ry
-    r[14] = hip_x + foot_lx
-    r[15] = hip_y + foot_ly
-    r[16] = 1.0 if contact_r else 0.0
-    r[17] = 1.0 if contact_l else 0.0
+    r[3] = st.theta1
+    r[4] = st.hip_r
+    r[5] = st.hip_l
+    r[6] = st.knee_r
+    r[7] = st.knee_l
+    r[8] = hip_x + st.knee_rx
+    r[9] = hip_y + st.knee_ry
+    r[10] = hip_x + st.knee_lx
+    r[11] = hip_y + st.knee_ly
+    r[12] = hip_x + st.foot_rx
+    r[13] = hip_y + st.foot_ry
+    r[14] = hip_x + st.foot_lx
+    r[15] = hip_y + st.foot_ly
+    r[16] = 1.0 if st.contact_r else 0.0
+    r[17] = 1.0 if st.contact_l else 0.0
     for i in range(8):
         r[18 + i] = y[i]
-    r[26] = com_x
-    r[27] = com_y
-    r[28] = mom_x
-    r[29] = mom_y
-    r[30] = ang if multibody else math.nan
+    r[26] = st.com_x
+    r[27] = st.com_y
+    r[28] = st.mom_x
+    r[29] = st.mom_y
+    r[30] = st.ang if multibody else math.nan

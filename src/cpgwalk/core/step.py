@@ -1,10 +1,17 @@
-"""The arithmetic of one time step (MODEL.md §2-§4), as inline functions of scalars.
+"""The arithmetic of one time step (docs/model.md §1-§7), as inline functions of scalars and records.
 
-Both evaluation kernels are built from these: `rollout.run_one` (one individual, scalar,
-recording) and `lanes` (many individuals in SIMD lanes). Same functions, same operations in
-the same order, fused multiply-adds only where written (`core.fused.fma`, never left to the
-compiler): the two give the same result bit for bit.
-"""
+Every kernel that steps the model is built from these, in the same order of stages:
+`rollout.run_one` (one individual, scalar, recording; also the GPU's device function),
+`lanes` (many individuals in SIMD lanes, one stage a loop over the lanes), `cpgcode` (the
+lanes' generated CPG stage) and `hostcpg` (the hardware host). A step is: `write_feedback`
+(eqs. 5.5, 5.6) -> `cpg_step` / `neuron_update` (5.1-5.3) -> `unit_outputs` (5.4) ->
+`body_prepare` (1.5, 1.3, 1.4, 2.7-2.10) -> p(x) under the feet -> `body_advance` (4.2-4.4,
+then 2.1, 2.2, 2.6 / 3.1-3.5) -> `raised_peak` -> `has_fallen` (§7). The body's state between
+steps is a `BodyState` record; `Between` carries what the middle of a step needs.
+
+Same functions, same operations in the same order, fused multiply-adds only where written
+(`core.fused.fma`, never left to the compiler, with the plain formula and its equation number
+beside each): the kernels give the same result bit for bit."""
 
 import math
 from collections import namedtuple
@@ -68,6 +75,24 @@ Body = namedtuple("Body", (
 ))
 
 
+# The body's state between two steps (a record, so that every kernel passes the same thing).
+# Angles in rad; positions in m; the points relative to the hip H. mom_*, ang: multibody P = M dC/dt
+# (kg m/s) and L about C (kg m^2/s); simplified M v and Link 1's omega (rad/s), with v in vel_*.
+BodyState = namedtuple("BodyState", (
+    "theta1", "hip_r", "hip_l", "knee_r", "knee_l",
+    "hip_x", "hip_y", "com_x", "com_y",
+    "mom_x", "mom_y", "ang", "vel_x", "vel_y",
+    "contact_r", "contact_l", "anchor_rx", "anchor_ry", "anchor_lx", "anchor_ly",
+    "knee_rx", "knee_ry", "knee_lx", "knee_ly", "foot_rx", "foot_ry", "foot_lx", "foot_ly",
+))
+
+# What `body_prepare` hands to the ground and to `body_advance` within one step: C relative to
+# the hip, h and 1/I_C (eqs. 2.7, 2.8; multibody), the feet's velocities (2.10) and world positions.
+Between = namedtuple("Between", (
+    "com_rx", "com_ry", "h", "inv_inertia", "vr_x", "vr_y", "vl_x", "vl_y", "x_r", "y_r", "x_l", "y_l",
+))
+
+
 @njit(cache=True, inline="always")
 def body_constants(model):
     """The model vector's constants, with the derived ones (no division left for the step).
@@ -112,7 +137,9 @@ def relu(u):
 @njit(cache=True, inline="always")
 def neuron_update(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0):
     """One explicit Euler step of one Matsuoka neuron: new (u, v)."""
-    du_dt_tau = fma(-beta, v, u0 - u + act) + feedback  # tau du/dt
+    # eq. 5.1: tau du/dt = u0 - u + sum_j W_ij y_j - beta v + f
+    du_dt_tau = fma(-beta, v, u0 - u + act) + feedback
+    # explicit Euler: u + (dt/tau) (tau du/dt);  eq. 5.2: v + (dt/tau') (y - v)
     return fma(du_dt_tau, dt_tau, u), fma(y - v, dt_tau_p, v)
 
 
@@ -126,7 +153,7 @@ def cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_f
     for i in range(8):
         act[i] = 0.0
     for t in range(conn_to.shape[0]):
-        act[conn_to[t]] = fma(conn_w[t], y[conn_from[t]], act[conn_to[t]])
+        act[conn_to[t]] = fma(conn_w[t], y[conn_from[t]], act[conn_to[t]])  # act_i += W_ij y_j (eq. 5.1)
     for i in range(8):
         u[i], v[i] = neuron_update(u[i], v[i], y[i], act[i], feedback[i], dt_tau[i], dt_tau_p[i], beta, u0)
     for i in range(8):
@@ -135,12 +162,13 @@ def cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_f
 
 @njit(cache=True, inline="always")
 def feedback_terms(a1, a2, theta1, hip_r, hip_l, knee_r, knee_l, t_r, t_l, knee_other):
-    """The feedback of MODEL.md §4 into the flexor of each unit (the extensor gets minus it):
+    """The feedback of docs/model.md §5 into the flexor of each unit (the extensor gets minus it):
     (hip right, hip left, knee right, knee left). t_r, t_l: 1.0 for a foot in contact."""
-    phi_r = theta1 + hip_r - PI
+    phi_r = theta1 + hip_r - PI      # eq. 1.1
     phi_l = theta1 + hip_l - PI
-    psi_r = phi_r - knee_r
+    psi_r = phi_r - knee_r           # eq. 1.2
     psi_l = phi_l - knee_l
+    # eqs. 5.5, 5.6
     f_hip_r = a1 * (phi_l - phi_r + t_l)
     f_hip_l = a1 * (phi_r - phi_l + t_r)
     if knee_other:
@@ -171,6 +199,12 @@ def extensor_feedback(flexor_feedback):
 
 
 @njit(cache=True, inline="always")
+def unit_outputs(y_rh_f, y_rh_e, y_lh_f, y_lh_e, y_rk_f, y_rk_e, y_lk_f, y_lk_e):
+    """The four unit outputs o = y_F - y_E (eq. 5.4): hip right, hip left, knee right, knee left."""
+    return y_rh_f - y_rh_e, y_lh_f - y_lh_e, y_rk_f - y_rk_e, y_lk_f - y_lk_e
+
+
+@njit(cache=True, inline="always")
 def outputs_diverged(out_hr, out_hl, out_kr, out_kl):
     """True when a unit output is not finite."""
     return not (abs(out_hr) + abs(out_hl) + abs(out_kr) + abs(out_kl) < 1e300)
@@ -183,7 +217,7 @@ def joint_update(angle, output, omega_dt, low, high):
         output = 1.0
     elif output < -1.0:
         output = -1.0
-    new = fma(omega_dt, output, angle)
+    new = fma(omega_dt, output, angle)  # eq. 1.5 over one step: angle + omega_max dt clip(o)
     if new < low:
         new = low
     elif new > high:
@@ -201,10 +235,11 @@ def driven_joint(b, angle, output, joint_range):
 @njit(cache=True, inline="always")
 def leg_points(l1, l2, theta1, hip, knee):
     """Knee and foot relative to the hip, with the leg's (sin, cos) of thigh and shank."""
-    phi = theta1 + hip - PI
-    psi = phi - knee
+    phi = theta1 + hip - PI          # eq. 1.1
+    psi = phi - knee                 # eq. 1.2
     s_t, c_t = sincos(phi)
     s_s, c_s = sincos(psi)
+    # eq. 1.3: K = l1 e(phi), F = K + l2 e(psi), e(a) = (sin a, -cos a)
     knee_x, knee_y = l1 * s_t, -l1 * c_t
     return knee_x, knee_y, fma(l2, s_s, knee_x), fma(-l2, c_s, knee_y), s_t, c_t, s_s, c_s
 
@@ -212,26 +247,30 @@ def leg_points(l1, l2, theta1, hip, knee):
 @njit(cache=True, inline="always")
 def com_offset(w_thigh, w_shank, knee_r, knee_l, foot_r, foot_l):
     """One coordinate of C relative to the hip (or of its velocity) from the knees' and feet's."""
+    # eq. 1.4: c = [m1 (K_R + K_L) + m2 (K_R + F_R + K_L + F_L)] / (2M) = w_thigh (...) + w_shank (...)
     return fma(w_thigh, knee_r + knee_l, w_shank * (knee_r + foot_r + knee_l + foot_l))
 
 
 @njit(cache=True, inline="always")
 def ground_torque(com_x, com_y, x_r, y_r, x_l, y_l, force_rx, force_ry, force_lx, force_ly):
     """Torque of the two ground forces about C (N m)."""
+    # eq. 2.2: (F_R - C) x f_R + (F_L - C) x f_L, (a x b) = a_x b_y - a_y b_x
     return fma(x_r - com_x, force_ry, -(y_r - com_y) * force_rx) + fma(x_l - com_x, force_ly,
                                                                      -(y_l - com_y) * force_lx)
 
 
 @njit(cache=True, inline="always")
-def body_prepare(b, multibody, held, theta1, hip_r, hip_l, knee_r, knee_l, out_hr, out_hl, out_kr, out_kl,
-                 hip_x, hip_y, com_x, com_y, mom_x, mom_y, ang, vel_x, vel_y):
-    """Joints driven by the CPG outputs, then the body's points and the feet's velocities.
+def body_prepare(b, multibody, held, st, out_hr, out_hl, out_kr, out_kl):
+    """First half of a body step (docs/model.md §2 step 1 / §3 step 1): the joints driven by the
+    unit outputs (eq. 1.5), then the body's points (1.3, 1.4), I_C and h (2.7, 2.8), the hip and
+    the feet's velocities (2.9, 2.10).
 
-    multibody: b.multibody, a separate argument so that a kernel can pass a constant.
-    Returns the new joint angles, the knees and feet relative to the hip, C relative to the
-    hip, h (angular momentum of the joint motion about C) and 1/I_C (multibody), the hip and
-    C, and the feet's velocities (m/s).
+    st: the `BodyState`; multibody: b.multibody, a separate argument so that a kernel can pass a
+    constant. Returns the state with the new joints, points, hip and C, and the `Between` record.
     """
+    theta1, hip_r, hip_l, knee_r, knee_l = st.theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l
+    hip_x, hip_y, com_x, com_y = st.hip_x, st.hip_y, st.com_x, st.com_y
+    mom_x, mom_y, ang, vel_x, vel_y = st.mom_x, st.mom_y, st.ang, st.vel_x, st.vel_y
     hip_r, rate_hr = driven_joint(b, hip_r, out_hr, b.hip_range)
     hip_l, rate_hl = driven_joint(b, hip_l, out_hl, b.hip_range)
     knee_r, rate_kr = driven_joint(b, knee_r, out_kr, b.knee_range)
@@ -245,7 +284,9 @@ def body_prepare(b, multibody, held, theta1, hip_r, hip_l, knee_r, knee_l, out_h
     com_rx = com_offset(w_thigh, w_shank, knee_rx, knee_lx, foot_rx, foot_lx)
     com_ry = com_offset(w_thigh, w_shank, knee_ry, knee_ly, foot_ry, foot_ly)
 
-    # joint-driven velocities relative to the hip (theta1 frozen)
+    # joint-driven velocities relative to the hip (theta1 frozen): thigh omega_t = hip rate, shank
+    # omega_s = hip rate - knee rate; dK/dt|0 = l1 omega_t e'(phi), dF/dt|0 = dK/dt|0 + l2 omega_s e'(psi),
+    # e'(a) = (cos a, sin a)
     w_tr, w_tl = rate_hr, rate_hl
     w_sr, w_sl = rate_hr - rate_kr, rate_hl - rate_kl
     l1_w_tr, l1_w_tl = l1 * w_tr, l1 * w_tl
@@ -260,12 +301,16 @@ def body_prepare(b, multibody, held, theta1, hip_r, hip_l, knee_r, knee_l, out_h
     if multibody:
         cd_x = com_offset(w_thigh, w_shank, kd_rx, kd_lx, fd_rx, fd_lx)
         cd_y = com_offset(w_thigh, w_shank, kd_ry, kd_ly, fd_ry, fd_ly)
+        # cos(theta_knee) = cos(phi - psi) = cos phi cos psi + sin phi sin psi
         cos_kr = fma(c_tr, c_sr, s_tr * s_sr)
         cos_kl = fma(c_tl, c_sl, s_tl * s_sl)
-        # inertia of the frozen body about C, and h: angular momentum of the joint motion
+        # eq. 2.7: I_C = inertia_rods + m2 l1 l2 (cos theta_knee,R + cos theta_knee,L) - M |c|^2
         inertia_c = fma(-b.mass, fma(com_rx, com_rx, com_ry * com_ry),
                         fma(b.leg_cross, cos_kr + cos_kl, b.inertia_rods))
         inv_inertia = 1.0 / inertia_c
+        # eq. 2.8: h = thigh_rate (omega_tR + omega_tL) + shank_rate (omega_sR + omega_sL)
+        #            + (m2 l1 l2 / 2) [cos theta_knee,R (omega_tR + omega_sR) + cos theta_knee,L (...)]
+        #            - M (c_x dc_y/dt - c_y dc_x/dt)
         h = fma(b.thigh_rate, w_tr + w_tl, b.shank_rate * (w_sr + w_sl)) \
             + fma(0.5 * b.leg_cross, fma(cos_kr, w_tr + w_sr, cos_kl * (w_tl + w_sl)),
                   -b.mass * fma(com_rx, cd_y, -com_ry * cd_x))
@@ -277,10 +322,11 @@ def body_prepare(b, multibody, held, theta1, hip_r, hip_l, knee_r, knee_l, out_h
         else:
             hip_x = com_x - com_rx
             hip_y = com_y - com_ry
-            theta1_rate = (ang - h) * inv_inertia
-            # hip velocity: dC/dt - d(c_rel)/dt
+            theta1_rate = (ang - h) * inv_inertia  # eq. 2.6: (L - h) / I_C
+            # eq. 2.9: dH/dt = P/M - (dc/dt|0 + theta1' z x c), z x (x, y) = (-y, x)
             hv_x = fma(mom_x, b.inv_mass, -fma(-theta1_rate, com_ry, cd_x))
             hv_y = fma(mom_y, b.inv_mass, -fma(theta1_rate, com_rx, cd_y))
+        # eq. 2.10: v_F = dH/dt + theta1' z x r_F + dr_F/dt|0
         vr_x = fma(-theta1_rate, foot_ry, hv_x) + fd_rx
         vr_y = fma(theta1_rate, foot_rx, hv_y) + fd_ry
         vl_x = fma(-theta1_rate, foot_ly, hv_x) + fd_lx
@@ -288,17 +334,22 @@ def body_prepare(b, multibody, held, theta1, hip_r, hip_l, knee_r, knee_l, out_h
     else:
         com_x = hip_x + com_rx
         com_y = hip_y + com_ry
+        # the rigid body's velocity at the foot: v + omega z x r_F + dr_F/dt|0
         vr_x = fma(-ang, foot_ry, vel_x) + fd_rx
         vr_y = fma(ang, foot_rx, vel_y) + fd_ry
         vl_x = fma(-ang, foot_ly, vel_x) + fd_lx
         vl_y = fma(ang, foot_lx, vel_y) + fd_ly
-    return (hip_r, hip_l, knee_r, knee_l, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly,
-            com_rx, com_ry, h, inv_inertia, hip_x, hip_y, com_x, com_y, vr_x, vr_y, vl_x, vl_y)
+    new = BodyState(theta1, hip_r, hip_l, knee_r, knee_l, hip_x, hip_y, com_x, com_y, mom_x, mom_y, ang, vel_x, vel_y,
+                    st.contact_r, st.contact_l, st.anchor_rx, st.anchor_ry, st.anchor_lx, st.anchor_ly,
+                    knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly)
+    between = Between(com_rx, com_ry, h, inv_inertia, vr_x, vr_y, vl_x, vl_y,
+                      hip_x + foot_rx, hip_y + foot_ry, hip_x + foot_lx, hip_y + foot_ly)
+    return new, between
 
 
 @njit(cache=True, inline="always")
 def ground_force(contact, anchor_x, anchor_y, x, y, vx, vy, ground_y, kx, inv_kx, ky, bx, by, mu, clip):
-    """Contact update and ground force on one foot (MODEL.md §3).
+    """Contact update and ground force on one foot (docs/model.md §4).
 
     Returns (contact, anchor_x, anchor_y, force_x, force_y); forces in newtons.
     inv_kx = 1 / kx (a multiplication is cheaper than a division in the vectorised step).
@@ -312,8 +363,8 @@ def ground_force(contact, anchor_x, anchor_y, x, y, vx, vy, ground_y, kx, inv_kx
         anchor_y = y
     if not contact:
         return False, anchor_x, anchor_y, 0.0, 0.0
-    force_x = fma(-kx, x - anchor_x, -bx * vx)
-    force_y = fma(-ky, y - anchor_y, -by * vy)
+    force_x = fma(-kx, x - anchor_x, -bx * vx)  # eq. 4.2: -k_x (x_F - A_x) - b_x dx_F/dt
+    force_y = fma(-ky, y - anchor_y, -by * vy)  # eq. 4.3: -k_y (y_F - A_y) - b_y dy_F/dt
     if clip and force_y < 0.0:
         force_y = 0.0
     if mu == np.inf:
@@ -323,31 +374,33 @@ def ground_force(contact, anchor_x, anchor_y, x, y, vx, vy, ground_y, kx, inv_kx
         # Coulomb: the anchor slides along x so that |F_x| = mu F_y
         force_x = limit if force_x > 0 else -limit
         if kx > 0.0:
-            anchor_x = fma(fma(bx, vx, force_x), inv_kx, x)
+            anchor_x = fma(fma(bx, vx, force_x), inv_kx, x)  # eq. 4.4: x_F + (F_x + b_x dx_F/dt) / k_x
     return True, anchor_x, anchor_y, force_x, force_y
 
 
 @njit(cache=True, inline="always")
 def rotate(cos_d, sin_d, x, y):
     """(x, y) rotated by the angle with this cosine and sine."""
+    # (cos d x - sin d y, sin d x + cos d y)
     return fma(cos_d, x, -sin_d * y), fma(sin_d, x, cos_d * y)
 
 
 @njit(cache=True, inline="always")
-def body_advance(b, multibody, held, contacts, feet, ground_r, ground_l, hip_x, hip_y, com_x, com_y, mom_x, mom_y, ang,
-                 vel_x, vel_y, theta1, h, inv_inertia, points):
-    """Ground forces on the feet, then the body's update (multibody: as in `body_prepare`).
-
-    contacts: (contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly); feet: their
-    world positions and velocities (x_r, y_r, x_l, y_l, vr_x, vr_y, vl_x, vl_y); points: C,
-    knees and feet relative to the hip (com_rx, com_ry, knee_rx, ..., foot_ly). (Tuples, as a
-    call of over 30 arguments is not compiled.) Returns the contacts and anchors, hip, C,
-    momenta (P, L or v, omega), theta1, and the knees and feet relative to the hip (rotated
-    with Link 1).
-    """
-    contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly = contacts
-    x_r, y_r, x_l, y_l, vr_x, vr_y, vl_x, vl_y = feet
-    com_rx, com_ry, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly = points
+def body_advance(b, multibody, held, st, between, ground_r, ground_l):
+    """Second half of a body step: contacts and ground forces on the feet (docs/model.md §4,
+    eqs. 4.2-4.4), then the body's update — multibody: eqs. 2.1, 2.2, 2.6 in the order of (2.11);
+    simplified: eqs. 3.1-3.5. ground_r, ground_l: p(x) under each foot (m). Returns the new
+    `BodyState` (the knees and feet relative to the hip rotated with Link 1)."""
+    contact_r, contact_l = st.contact_r, st.contact_l
+    anchor_rx, anchor_ry, anchor_lx, anchor_ly = st.anchor_rx, st.anchor_ry, st.anchor_lx, st.anchor_ly
+    x_r, y_r, x_l, y_l = between.x_r, between.y_r, between.x_l, between.y_l
+    vr_x, vr_y, vl_x, vl_y = between.vr_x, between.vr_y, between.vl_x, between.vl_y
+    hip_x, hip_y, com_x, com_y = st.hip_x, st.hip_y, st.com_x, st.com_y
+    mom_x, mom_y, ang, vel_x, vel_y, theta1 = st.mom_x, st.mom_y, st.ang, st.vel_x, st.vel_y, st.theta1
+    h, inv_inertia = between.h, between.inv_inertia
+    com_rx, com_ry = between.com_rx, between.com_ry
+    knee_rx, knee_ry, knee_lx, knee_ly = st.knee_rx, st.knee_ry, st.knee_lx, st.knee_ly
+    foot_rx, foot_ry, foot_lx, foot_ly = st.foot_rx, st.foot_ry, st.foot_lx, st.foot_ly
     contact_r, anchor_rx, anchor_ry, force_rx, force_ry = ground_force(
         contact_r, anchor_rx, anchor_ry, x_r, y_r, vr_x, vr_y, ground_r, b.kx, b.inv_kx, b.ky, b.bx, b.by, b.mu,
         b.clip)
@@ -357,14 +410,17 @@ def body_advance(b, multibody, held, contacts, feet, ground_r, ground_l, hip_x, 
     dt = b.dt
     if multibody:
         if not held:
-            # P' = F_R + F_L - M g ;  L' = sum (F_pos - C) x F ;  symplectic Euler
+            # symplectic Euler in the order of (2.11):
+            # eq. 2.1: P += dt (F_R + F_L - M g y)
             mom_x = fma(force_rx + force_lx, dt, mom_x)
             mom_y = fma(fma(-b.mass, b.grav, force_ry + force_ly), dt, mom_y)
+            # eq. 2.2: L += dt [(F_R - C) x f_R + (F_L - C) x f_L], about the current C
             ang = fma(ground_torque(com_x, com_y, x_r, y_r, x_l, y_l, force_rx, force_ry, force_lx, force_ly),
                       dt, ang)
+            # C += dt P / M (the new P)
             com_x = fma(mom_x * b.inv_mass, dt, com_x)
             com_y = fma(mom_y * b.inv_mass, dt, com_y)
-            delta = (ang - h) * inv_inertia * dt
+            delta = (ang - h) * inv_inertia * dt  # eq. 2.6 with the new L: dt (L - h) / I_C
             # the hip and the relative points after the rotation by delta; beyond pi/4 in one
             # step (78 500 rad/s at dt = 1e-5) the state has diverged: theta1 becomes NaN
             theta1 = theta1 + delta if abs(delta) <= QUARTER_PI else np.nan
@@ -377,57 +433,69 @@ def body_advance(b, multibody, held, contacts, feet, ground_r, ground_l, hip_x, 
             hip_x = com_x - com_rx
             hip_y = com_y - com_ry
     else:
-        # the original's rigid-body update (MODEL.md §2b), in its order
+        # the original's rigid-body update (docs/model.md §3), in its order
         if contact_r or contact_l:
             if contact_r:
                 dx, dy = com_x - anchor_rx, com_y - anchor_ry
             else:
                 dx, dy = com_x - anchor_lx, com_y - anchor_ly
             torque = ground_torque(com_x, com_y, x_r, y_r, x_l, y_l, force_rx, force_ry, force_lx, force_ly)
-            ang = fma(torque / (b.mass * fma(dx, dx, dy * dy)), dt, ang)
-        theta1 = fma(ang, dt, theta1)
+            ang = fma(torque / (b.mass * fma(dx, dx, dy * dy)), dt, ang)  # eq. 3.1: omega += dt tau / (M |C - A|^2)
+        theta1 = fma(ang, dt, theta1)  # eq. 3.2
         if not held:
-            hip_x = fma(vel_x, dt, hip_x)
+            hip_x = fma(vel_x, dt, hip_x)  # eq. 3.3: H += dt v (the old v)
             hip_y = fma(vel_y, dt, hip_y)
+        # eq. 3.4: v += dt ((F_R + F_L) / M - g y)
         vel_x = fma((force_rx + force_lx) * b.inv_mass, dt, vel_x)
         vel_y = fma(fma(force_ry + force_ly, b.inv_mass, -b.grav), dt, vel_y)
+        # eq. 3.5: damping exp(-damping dt)
         vel_x *= b.damp
         vel_y *= b.damp
         ang *= b.damp
         mom_x = b.mass * vel_x
         mom_y = b.mass * vel_y
-    return (contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly, hip_x, hip_y, com_x, com_y,
-            mom_x, mom_y, ang, vel_x, vel_y, theta1, knee_rx, knee_ry, knee_lx, knee_ly,
-            foot_rx, foot_ry, foot_lx, foot_ly)
+    return BodyState(theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l, hip_x, hip_y, com_x, com_y,
+                     mom_x, mom_y, ang, vel_x, vel_y, contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly,
+                     knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly)
 
 
 @njit(cache=True, inline="always")
-def has_fallen(hip_x, hip_y, theta1, knee_ry, knee_ly, ground_hip):
-    """The hip or a knee at or below p(x_hip), or a non-finite / diverging state."""
-    return not (hip_y > ground_hip and hip_y + knee_ry > ground_hip and hip_y + knee_ly > ground_hip
+def has_fallen(st, ground_hip):
+    """docs/model.md §7: the hip or a knee at or below p(x_hip), or a non-finite / diverging state."""
+    hip_x, hip_y, theta1 = st.hip_x, st.hip_y, st.theta1
+    return not (hip_y > ground_hip and hip_y + st.knee_ry > ground_hip and hip_y + st.knee_ly > ground_hip
                 and abs(hip_x) < DIVERGED and abs(hip_y) < DIVERGED and abs(theta1) < DIVERGED)
 
 
 @njit(cache=True, inline="always")
+def raised_peak(peak, st, diverged):
+    """The highest hip height so far, with this step's (a diverged step is not part of the evaluation)."""
+    return st.hip_y if st.hip_y > peak and not diverged else peak
+
+
+@njit(cache=True, inline="always")
 def placed_body(model, b, ground_start):
-    """The body at placing (MODEL.md §6): theta1, joints, hip, the knee and foot relative to the
-    hip (both legs alike), and C; ground_start = p(x_hip)."""
+    """The body at placing (docs/model.md §7) as a `BodyState`: theta1, both legs alike, the hip
+    at start.hip_height above ground_start = p(x_hip), at rest, no contact."""
     theta1 = model[M_THETA1]
     hip = model[M_HIP_ANGLE0]
     knee = model[M_KNEE_ANGLE0]
     hip_x = model[M_HIP_X0]
     hip_y = ground_start + model[M_HIP_HEIGHT]
     knee_x, knee_y, foot_x, foot_y, _, _, _, _ = leg_points(b.l1, b.l2, theta1, hip, knee)
-    com_x = hip_x + com_offset(b.w_thigh, b.w_shank, knee_x, knee_x, foot_x, foot_x)
+    com_x = hip_x + com_offset(b.w_thigh, b.w_shank, knee_x, knee_x, foot_x, foot_x)   # eq. 1.4
     com_y = hip_y + com_offset(b.w_thigh, b.w_shank, knee_y, knee_y, foot_y, foot_y)
-    return theta1, hip, knee, hip_x, hip_y, knee_x, knee_y, foot_x, foot_y, com_x, com_y
+    return BodyState(theta1, hip, hip, knee, knee, hip_x, hip_y, com_x, com_y, 0.0, 0.0, 0.0, 0.0, 0.0,
+                     False, False, 0.0, 0.0, 0.0, 0.0, knee_x, knee_y, knee_x, knee_y, foot_x, foot_y, foot_x, foot_y)
 
 
 @njit(cache=True, inline="always")
-def final_fitness(b, hip_x, hip_x_start, hip_y, theta1, knee_rx, knee_lx, foot_rx, foot_lx, outputs_finite):
-    """(fitness, diverged): MODEL.md §6's fitness of the final state, -inf when not finite."""
+def final_fitness(b, st, hip_x_start, outputs_finite):
+    """(fitness, diverged): the fitness of the final state (docs/model.md §7, eqs. 7.1, 7.2),
+    -inf when not finite."""
+    hip_x, hip_y, theta1 = st.hip_x, st.hip_y, st.theta1
     if b.rearmost:
-        rear = min(hip_x, hip_x + knee_rx, hip_x + knee_lx, hip_x + foot_rx, hip_x + foot_lx)
+        rear = min(hip_x, hip_x + st.knee_rx, hip_x + st.knee_lx, hip_x + st.foot_rx, hip_x + st.foot_lx)
         fitness = max(rear, 0.001)
     else:
         fitness = hip_x - hip_x_start

@@ -1,4 +1,4 @@
-"""The ground profile y = p(x): slope + Fourier series + steps (MODEL.md §3)."""
+"""The ground profile y = p(x): slope + Fourier series + steps (docs/model.md §4)."""
 
 import math
 
