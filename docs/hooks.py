@@ -39,6 +39,19 @@ def configuration_reference() -> str:
             vals = [_value(getattr(getattr(cfg, section), f.name)).replace("|", "\\|") for cfg in presets.values()]
             out.append(f"| `{f.name}` | {doc} | {meta['unit']} | {vals[0]} | {vals[1]} |")
         out.append("")
+    out.append("## Gene layouts\n\nGenes live in [0, 1]; a value gene maps linearly onto its range, a switch gene "
+               "turns its parameter on at `genome.switch_threshold` or above (docs: [the model](model.md) §6).\n")
+    from cpgwalk.config import GENE_LAYOUTS
+    for layout, genes in GENE_LAYOUTS.items():
+        cfg = presets[layout]
+        out.append(f"### `{layout}` ({len(genes)} genes)\n")
+        out.append("| gene | name | parameter | range | unit | meaning |")
+        out.append("|---|---|---|---|---|---|")
+        for i, gene in enumerate(genes):
+            rng = (f"`genome.{gene.range_key}` = {_value(getattr(cfg.genome, gene.range_key))}"
+                   if gene.kind == "value" else "switch")
+            out.append(f"| {i} | `{gene.name}` | {gene.parameter} | {rng} | {gene.unit} | {gene.doc} |")
+        out.append("")
     return "\n".join(out)
 
 

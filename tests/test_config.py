@@ -77,3 +77,26 @@ def test_replace_checks_values():
     assert cfg.replace(evaluation={"duration": 1.0}).evaluation.duration == 1.0
     with pytest.raises(ConfigError):
         cfg.replace(evaluation={"duration": -1.0})
+
+
+def test_every_field_has_a_callable_validator_unit_and_doc():
+    import dataclasses
+
+    from cpgwalk.config import SECTIONS
+    for name, cls in SECTIONS.items():
+        for f in dataclasses.fields(cls):
+            assert callable(f.metadata["check"]), f"{name}.{f.name}"
+            assert f.metadata["doc"], f"{name}.{f.name}"
+
+
+def test_config_show_lists_the_gene_table_and_reads_back():
+    import tomllib
+
+    from cpgwalk.config import GENE_LAYOUTS, config_from_dict, config_to_dict, config_to_toml
+    for preset, n in (("paper", 25), ("original", 22)):
+        cfg = load_config(preset=preset)
+        text = config_to_toml(cfg)
+        assert f"the {preset} layout's {n} genes" in text and len(GENE_LAYOUTS[preset]) == n == cfg.n_genes
+        for gene in cfg.genes:
+            assert f" {gene.name} " in text
+        assert config_to_dict(config_from_dict(tomllib.loads(text))) == config_to_dict(cfg)

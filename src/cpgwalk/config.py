@@ -11,10 +11,12 @@ import dataclasses
 import difflib
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
+
+import tomli_w
 
 from .errors import ConfigError
 
@@ -39,9 +41,190 @@ DEFAULT_TEMPLATE: tuple[tuple[str, str, str], ...] = (
 )
 
 
-def _spec(default: Any, doc: str, unit: str = "", check: str = "", choices: tuple = ()) -> Any:
-    """A dataclass field carrying its documentation, unit and validation rule."""
-    meta = {"doc": doc, "unit": unit, "check": check, "choices": choices}
+@dataclass(frozen=True)
+class Gene:
+    """One gene of a layout (genes live in [0, 1]). A value gene maps linearly onto the range
+    `genome.<range_key>` of its parameter; a switch gene turns its parameter on when it is at
+    least `genome.switch_threshold` (off: the parameter is 0)."""
+
+    name: str             # as in genome files, e.g. "w1" or "w1_on"
+    parameter: str        # the decoded parameter it sets (cpgwalk.cpg.genome.PARAM_NAMES)
+    kind: str             # "value" or "switch"
+    range_key: str = ""   # value genes: the genome section's key of its range
+    unit: str = ""
+    doc: str = ""
+
+
+def _value(parameter: str, range_key: str, doc: str, unit: str = "") -> Gene:
+    return Gene(parameter, parameter, "value", range_key, unit, doc)
+
+
+def _switch(parameter: str) -> Gene:
+    return Gene(parameter + "_on", parameter, "switch", doc=f"{parameter} on when >= the switch threshold")
+
+
+_WEIGHTS = tuple(_value(f"w{i}", "weight_range", f"inter-unit weight w{i} (docs/model.md §5)") for i in range(1, 9))
+_WEIGHT_SWITCHES = tuple(_switch(f"w{i}") for i in range(1, 9))
+_TAU = _value("tau", "tau_range", "hip time constant (knees: x cpg.knee_tau_ratio)", "s")
+_TAU_PRIME = _value("tau_prime", "tau_prime_range", "hip adaptation time constant", "s")
+_U0 = _value("u0", "u0_range", "tonic input")
+_BETA = _value("beta", "beta_range", "self-inhibition")
+_A1 = _value("a1", "feedback_range", "hip feedback gain (eq. 5.5)")
+_A2 = _value("a2", "feedback_range", "knee feedback gain (eq. 5.6)")
+
+# docs/model.md §6: the gene tables, declared once; decoding, genome files, `config show`, the
+# docs and the CLI read them.
+GENE_LAYOUTS: dict[str, tuple[Gene, ...]] = {
+    "paper": (_value("w", "w_range", "flexor-extensor weight in every unit"), _U0, _TAU, _TAU_PRIME, _BETA,
+              *_WEIGHTS, *_WEIGHT_SWITCHES, _A1, _A2, _switch("a1"), _switch("a2")),
+    "original": (*_WEIGHTS, *_WEIGHT_SWITCHES, _U0, _TAU, _TAU_PRIME, _BETA, _A1, _A2),
+}
+
+Check = Callable[[str, Any], Any]  # (key, value) -> the value converted, or ConfigError
+
+
+def _fail(key: str, value: Any, allowed: str) -> NoReturn:
+    raise ConfigError(f"{key} = {value!r} is invalid: {allowed}")
+
+
+def _number(key: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(key, value, "must be a number")
+    value = float(value)
+    if math.isnan(value):
+        _fail(key, value, "must be a number, not nan")
+    return value
+
+
+def positive(key: str, value: Any) -> float:
+    """> 0 and finite."""
+    value = _number(key, value)
+    if not (value > 0 and math.isfinite(value)):
+        _fail(key, value, "must be > 0 and finite")
+    return value
+
+
+def nonnegative(key: str, value: Any) -> float:
+    """>= 0 and finite."""
+    value = _number(key, value)
+    if not value >= 0 or math.isinf(value):
+        _fail(key, value, "must be >= 0 and finite")
+    return value
+
+
+def nonnegative_or_inf(key: str, value: Any) -> float:
+    """>= 0, inf allowed."""
+    value = _number(key, value)
+    if not value >= 0:
+        _fail(key, value, "must be >= 0 (inf allowed)")
+    return value
+
+
+def finite(key: str, value: Any) -> float:
+    value = _number(key, value)
+    if not math.isfinite(value):
+        _fail(key, value, "must be finite")
+    return value
+
+
+def unit_interval(key: str, value: Any) -> float:
+    """In [0, 1]."""
+    value = _number(key, value)
+    if not 0 <= value <= 1:
+        _fail(key, value, "must be in [0, 1]")
+    return value
+
+
+def slope_degrees(key: str, value: Any) -> float:
+    value = _number(key, value)
+    if not -45 < value < 45:
+        _fail(key, value, "must be in (-45, 45) degrees")
+    return value
+
+
+def boolean(key: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        _fail(key, value, "must be true or false")
+    return value
+
+
+def whole(low: int) -> Check:
+    """A whole number >= low."""
+    def check(key: str, value: Any) -> int:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value:
+            _fail(key, value, "must be a whole number")
+        value = int(value)
+        if value < low:
+            _fail(key, value, f"must be >= {low}")
+        return value
+    return check
+
+
+def one_of(*choices: str) -> Check:
+    def check(key: str, value: Any) -> str:
+        if value not in choices:
+            _fail(key, value, "allowed: " + ", ".join(choices))
+        return value
+    check.choices = choices  # type: ignore[attr-defined]
+    return check
+
+
+def _floats(key: str, value: Any) -> tuple[float, ...]:
+    if not isinstance(value, (list, tuple)) or any(isinstance(v, bool) or not isinstance(v, (int, float))
+                                                    for v in value):
+        _fail(key, value, "must be a list of numbers")
+    vals = tuple(float(v) for v in value)
+    if any(not math.isfinite(v) for v in vals):
+        _fail(key, value, "every number must be finite")
+    return vals
+
+
+def floats(key: str, value: Any) -> tuple[float, ...]:
+    """A list of finite numbers."""
+    return _floats(key, value)
+
+
+def eight(key: str, value: Any) -> tuple[float, ...]:
+    """Eight finite numbers, one per neuron."""
+    vals = _floats(key, value)
+    if len(vals) != 8:
+        _fail(key, value, "must be 8 numbers, one per neuron")
+    return vals
+
+
+def interval(key: str, value: Any) -> tuple[float, float]:
+    """[low, high] with low < high."""
+    vals = _floats(key, value)
+    if len(vals) != 2 or not vals[0] < vals[1]:
+        _fail(key, value, "must be [low, high] with low < high")
+    return vals  # type: ignore[return-value]
+
+
+def positive_interval(key: str, value: Any) -> tuple[float, float]:
+    """[low, high] with 0 < low < high."""
+    vals = interval(key, value)
+    if vals[0] <= 0:
+        _fail(key, value, "must be [low, high] with 0 < low < high")
+    return vals
+
+
+def connection_template(key: str, value: Any) -> tuple[tuple[str, str, str], ...]:
+    """A list of [to, from, weight] triples."""
+    if not isinstance(value, (list, tuple)):
+        _fail(key, value, "must be a list of [to, from, weight] triples")
+    out = []
+    for item in value:
+        ok = isinstance(item, (list, tuple)) and len(item) == 3
+        if not ok or item[0] not in NEURONS or item[1] not in NEURONS or item[2] not in WEIGHT_NAMES:
+            _fail(key, item, f"each entry is [to, from, weight] with neurons in {', '.join(NEURONS)} "
+                             f"and weight in {', '.join(WEIGHT_NAMES)}")
+        out.append(tuple(item))
+    return tuple(out)
+
+
+def _spec(default: Any, doc: str, unit: str = "", check: Check = finite) -> Any:
+    """A dataclass field carrying its documentation, unit and validator."""
+    meta = {"doc": doc, "unit": unit, "check": check, "choices": getattr(check, "choices", ())}
     if isinstance(default, (list, tuple)):
         return field(default=tuple(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -51,113 +234,114 @@ def _spec(default: Any, doc: str, unit: str = "", check: str = "", choices: tupl
 class Body:
     """docs/model.md §1-§3: the five-link walker and its dynamics."""
 
-    m: float = _spec(0.100, "Link 1 (point mass at the hip)", "kg", "positive")
-    m1: float = _spec(0.010, "each thigh (uniform rod)", "kg", "positive")
-    l1: float = _spec(0.09, "each thigh's length", "m", "positive")
-    m2: float = _spec(0.060, "each shank (uniform rod)", "kg", "positive")
-    l2: float = _spec(0.10, "each shank's length", "m", "positive")
-    g: float = _spec(9.81, "gravity", "m/s^2", "nonnegative")
-    omega_max: float = _spec(5.51, "largest joint speed", "rad/s", "positive")
-    hip_range: tuple = _spec((math.pi / 2, 3 * math.pi / 2), "hip angle range (pi = straight down)", "rad", "range")
-    knee_range: tuple = _spec((0.0, math.pi / 2), "knee angle range (>= 0 folds backward)", "rad", "range")
+    m: float = _spec(0.100, "Link 1 (point mass at the hip)", "kg", positive)
+    m1: float = _spec(0.010, "each thigh (uniform rod)", "kg", positive)
+    l1: float = _spec(0.09, "each thigh's length", "m", positive)
+    m2: float = _spec(0.060, "each shank (uniform rod)", "kg", positive)
+    l2: float = _spec(0.10, "each shank's length", "m", positive)
+    g: float = _spec(9.81, "gravity", "m/s^2", nonnegative)
+    omega_max: float = _spec(5.51, "largest joint speed", "rad/s", positive)
+    hip_range: tuple = _spec((math.pi / 2, 3 * math.pi / 2), "hip angle range (pi = straight down)", "rad", interval)
+    knee_range: tuple = _spec((0.0, math.pi / 2), "knee angle range (>= 0 folds backward)", "rad", interval)
     dynamics: str = _spec("multibody", "multibody (docs/model.md §2) or simplified (the original's, §3)", "",
-                          "choice", ("multibody", "simplified"))
-    damping: float = _spec(10.0, "simplified dynamics only: velocity damping rate", "1/s", "nonnegative")
+                          one_of("multibody", "simplified"))
+    damping: float = _spec(10.0, "simplified dynamics only: velocity damping rate", "1/s", nonnegative)
 
 
 @dataclass(frozen=True)
 class Ground:
     """docs/model.md §4: the spring(-damper) contact."""
 
-    k_x: float = _spec(3000.0, "horizontal ground stiffness", "N/m", "nonnegative")
-    k_y: float = _spec(30000.0, "vertical ground stiffness", "N/m", "positive")
-    b_x: float = _spec(10.0, "horizontal ground damping", "N s/m", "nonnegative")
-    b_y: float = _spec(100.0, "vertical ground damping", "N s/m", "nonnegative")
-    mu: float = _spec(1.0, "Coulomb friction coefficient (inf = no sliding)", "", "nonnegative")
-    clip_normal: bool = _spec(True, "clip the vertical ground force at >= 0", "", "bool")
+    k_x: float = _spec(3000.0, "horizontal ground stiffness", "N/m", nonnegative)
+    k_y: float = _spec(30000.0, "vertical ground stiffness", "N/m", positive)
+    b_x: float = _spec(10.0, "horizontal ground damping", "N s/m", nonnegative)
+    b_y: float = _spec(100.0, "vertical ground damping", "N s/m", nonnegative)
+    mu: float = _spec(1.0, "Coulomb friction coefficient (inf = no sliding)", "", nonnegative_or_inf)
+    clip_normal: bool = _spec(True, "clip the vertical ground force at >= 0", "", boolean)
 
 
 @dataclass(frozen=True)
 class Terrain:
     """docs/model.md §4: p(x) = x tan(slope) + Fourier series + steps."""
 
-    slope: float = _spec(0.0, "ground slope (positive = uphill ahead)", "deg", "slope")
-    fourier_a: tuple = _spec((), "cosine coefficients a_k, k = 1..K", "m", "floats")
-    fourier_b: tuple = _spec((), "sine coefficients b_k, k = 1..K", "m", "floats")
-    wavelength: float = _spec(1.0, "Fourier base wavelength lambda", "m", "positive")
-    step_x: tuple = _spec((), "positions of steps", "m", "floats")
-    step_height: tuple = _spec((), "heights of steps (rise at step_x)", "m", "floats")
+    slope: float = _spec(0.0, "ground slope (positive = uphill ahead)", "deg", slope_degrees)
+    fourier_a: tuple = _spec((), "cosine coefficients a_k, k = 1..K", "m", floats)
+    fourier_b: tuple = _spec((), "sine coefficients b_k, k = 1..K", "m", floats)
+    wavelength: float = _spec(1.0, "Fourier base wavelength lambda", "m", positive)
+    step_x: tuple = _spec((), "positions of steps", "m", floats)
+    step_height: tuple = _spec((), "heights of steps (rise at step_x)", "m", floats)
 
 
 @dataclass(frozen=True)
 class Cpg:
     """docs/model.md §5: the Matsuoka network."""
 
-    knee_tau_ratio: float = _spec(0.5, "knee units' time constants as a fraction of the hips'", "", "positive")
+    knee_tau_ratio: float = _spec(0.5, "knee units' time constants as a fraction of the hips'", "", positive)
     knee_feedback: str = _spec("other", "knee feedback from the other leg's shank (original) or its own (printed)",
-                               "", "choice", ("other", "own"))
-    warmup: float = _spec(1.0, "CPG runs alone (no feedback) before the body is placed", "s", "nonnegative")
-    u_initial: tuple = _spec((0.1, 0, 0, 0, 0, 0, 0, 0), "initial inner states u, neuron order "
-                             + ",".join(NEURONS), "", "eight")
-    template: tuple = _spec(DEFAULT_TEMPLATE, "connections [to, from, weight name]", "", "template")
+                               "", one_of("other", "own"))
+    warmup: float = _spec(1.0, "CPG runs alone (no feedback) before the body is placed", "s", nonnegative)
+    u_initial: tuple = _spec((0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), "initial inner states u, neuron order "
+                             + ",".join(NEURONS), "", eight)
+    template: tuple = _spec(DEFAULT_TEMPLATE, "connections [to, from, weight name]", "",
+                          connection_template)
 
 
 @dataclass(frozen=True)
 class Genome:
     """docs/model.md §6: gene layout and ranges (genes live in [0, 1])."""
 
-    layout: str = _spec("paper", "paper (25 genes) or original (22 genes)", "", "choice", ("paper", "original"))
-    w_range: tuple = _spec((-4.0, 0.0), "flexor-extensor weight w (paper layout)", "", "range")
-    fixed_w: float = _spec(-2.0, "w when the layout does not evolve it (original)", "", "finite")
-    u0_range: tuple = _spec((0.0, 5.0), "tonic input u0", "", "range")
-    tau_range: tuple = _spec((0.005, 0.5), "hip time constant tau", "s", "posrange")
-    tau_prime_range: tuple = _spec((0.005, 0.5), "hip adaptation time constant tau'", "s", "posrange")
-    beta_range: tuple = _spec((0.0, 5.0), "self-inhibition beta", "", "range")
-    weight_range: tuple = _spec((-2.0, 2.0), "inter-unit weights w1..w8", "", "range")
-    feedback_range: tuple = _spec((0.0, 2.0), "feedback gains a1, a2", "", "range")
-    switch_threshold: float = _spec(0.5, "a switch gene turns its parameter on when >= this", "", "unit")
+    layout: str = _spec("paper", "paper (25 genes) or original (22 genes)", "", one_of(*GENE_LAYOUTS))
+    w_range: tuple = _spec((-4.0, 0.0), "flexor-extensor weight w (paper layout)", "", interval)
+    fixed_w: float = _spec(-2.0, "w when the layout does not evolve it (original)", "", finite)
+    u0_range: tuple = _spec((0.0, 5.0), "tonic input u0", "", interval)
+    tau_range: tuple = _spec((0.005, 0.5), "hip time constant tau", "s", positive_interval)
+    tau_prime_range: tuple = _spec((0.005, 0.5), "hip adaptation time constant tau'", "s", positive_interval)
+    beta_range: tuple = _spec((0.0, 5.0), "self-inhibition beta", "", interval)
+    weight_range: tuple = _spec((-2.0, 2.0), "inter-unit weights w1..w8", "", interval)
+    feedback_range: tuple = _spec((0.0, 2.0), "feedback gains a1, a2", "", interval)
+    switch_threshold: float = _spec(0.5, "a switch gene turns its parameter on when >= this", "", unit_interval)
 
 
 @dataclass(frozen=True)
 class Start:
     """docs/model.md §7: the initial pose and the hold."""
 
-    hip_x: float = _spec(0.01, "hip x at placing", "m", "finite")
-    hip_height: float = _spec(0.21, "hip height above p(hip_x)", "m", "positive")
-    theta1: float = _spec(1.56 - math.pi / 2, "Link 1 tilt from the vertical", "rad", "finite")
-    hip_angle: float = _spec(math.pi, "both hip angles (pi = straight down)", "rad", "finite")
-    knee_angle: float = _spec(0.0, "both knee angles", "rad", "finite")
-    hold: float = _spec(0.2, "the hip (and in multibody, theta1) is held this long", "s", "nonnegative")
+    hip_x: float = _spec(0.01, "hip x at placing", "m", finite)
+    hip_height: float = _spec(0.21, "hip height above p(hip_x)", "m", positive)
+    theta1: float = _spec(1.56 - math.pi / 2, "Link 1 tilt from the vertical", "rad", finite)
+    hip_angle: float = _spec(math.pi, "both hip angles (pi = straight down)", "rad", finite)
+    knee_angle: float = _spec(0.0, "both knee angles", "rad", finite)
+    hold: float = _spec(0.2, "the hip (and in multibody, theta1) is held this long", "s", nonnegative)
 
 
 @dataclass(frozen=True)
 class Evaluation:
     """docs/model.md §7: one evaluation."""
 
-    dt: float = _spec(1e-5, "time step (body and CPG)", "s", "positive")
-    duration: float = _spec(10.0, "longest evaluation, hold included", "s", "positive")
+    dt: float = _spec(1e-5, "time step (body and CPG)", "s", positive)
+    duration: float = _spec(10.0, "longest evaluation, hold included", "s", positive)
     fitness: str = _spec("hip", "hip: hip displacement; rearmost: max(x of rearmost point, 0.001)",
-                         "", "choice", ("hip", "rearmost"))
+                         "", one_of("hip", "rearmost"))
 
 
 @dataclass(frozen=True)
 class Ga:
     """docs/model.md §8: the genetic algorithm (fitness is maximised); also the choice of optimizer."""
 
-    optimizer: str = _spec("ga", "ga (docs/model.md §8) or cmaes (pycma, same genome, bounds [0, 1])", "", "choice",
-                           ("ga", "cmaes"))
+    optimizer: str = _spec("ga", "ga (docs/model.md §8) or cmaes (pycma, same genome, bounds [0, 1])", "",
+                           one_of("ga", "cmaes"))
     cmaes_sigma: float = _spec(0.25, "CMA-ES initial step size (genes in [0, 1]); its population is ga.population",
-                               "", "positive")
-    population: int = _spec(200, "individuals per generation", "", "popsize")
-    generations: int = _spec(30, "generations", "", "posint")
-    crossover: float = _spec(0.8, "crossover probability p_c", "", "unit")
-    mutation: float = _spec(0.3, "mutation probability p_m", "", "unit")
+                               "", positive)
+    population: int = _spec(200, "individuals per generation", "", whole(2))
+    generations: int = _spec(30, "generations", "", whole(1))
+    crossover: float = _spec(0.8, "crossover probability p_c", "", unit_interval)
+    mutation: float = _spec(0.3, "mutation probability p_m", "", unit_interval)
     mutation_operator: str = _spec("one-point", "scale: every gene with p_m; one-point: one gene with p_m",
-                                   "", "choice", ("scale", "one-point"))
-    tournament_size: int = _spec(8, "tournament size", "", "posint")
+                                   "", one_of("scale", "one-point"))
+    tournament_size: int = _spec(8, "tournament size", "", whole(1))
     tournament_probability: float = _spec(0.75, "probability to take a challenger that is >= the current",
-                                          "", "unit")
-    elitism: bool = _spec(True, "slot 0 holds the best individual found so far", "", "bool")
+                                          "", unit_interval)
+    elitism: bool = _spec(True, "slot 0 holds the best individual found so far", "", boolean)
 
 
 SECTIONS: dict[str, type] = {
@@ -187,7 +371,12 @@ class Config:
     @property
     def n_genes(self) -> int:
         """Genome length of this configuration's layout."""
-        return 25 if self.genome.layout == "paper" else 22
+        return len(GENE_LAYOUTS[self.genome.layout])
+
+    @property
+    def genes(self) -> tuple[Gene, ...]:
+        """The genes of this configuration's layout, in genome order."""
+        return GENE_LAYOUTS[self.genome.layout]
 
 
 _PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
@@ -202,77 +391,6 @@ _PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
         "ga": {"crossover": 0.75, "mutation": 0.32, "mutation_operator": "scale"},
     },
 }
-
-
-def _fail(key: str, value: Any, allowed: str) -> None:
-    raise ConfigError(f"{key} = {value!r} is invalid: {allowed}")
-
-
-def _coerce(key: str, value: Any, default: Any, f: dataclasses.Field) -> Any:
-    """Convert one value to its field's type and check it; raise ConfigError in one line."""
-    check = f.metadata["check"]
-    if check == "bool":
-        if not isinstance(value, bool):
-            _fail(key, value, "must be true or false")
-        return value
-    if check == "choice":
-        choices = f.metadata["choices"]
-        if value not in choices:
-            _fail(key, value, "allowed: " + ", ".join(choices))
-        return value
-    if check in ("posint", "popsize"):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value:
-            _fail(key, value, "must be a whole number")
-        value = int(value)
-        low = 2 if check == "popsize" else 1
-        if value < low:
-            _fail(key, value, f"must be >= {low}")
-        return value
-    if check == "template":
-        if not isinstance(value, (list, tuple)):
-            _fail(key, value, "must be a list of [to, from, weight] triples")
-        out = []
-        for item in value:
-            ok = isinstance(item, (list, tuple)) and len(item) == 3
-            if not ok or item[0] not in NEURONS or item[1] not in NEURONS or item[2] not in WEIGHT_NAMES:
-                _fail(key, item, f"each entry is [to, from, weight] with neurons in {', '.join(NEURONS)} "
-                                 f"and weight in {', '.join(WEIGHT_NAMES)}")
-            out.append(tuple(item))
-        return tuple(out)
-    if check in ("range", "posrange", "floats", "eight"):
-        if not isinstance(value, (list, tuple)) or any(
-                isinstance(v, bool) or not isinstance(v, (int, float)) for v in value):
-            _fail(key, value, "must be a list of numbers")
-        vals = tuple(float(v) for v in value)
-        if any(not math.isfinite(v) for v in vals):
-            _fail(key, value, "every number must be finite")
-        if check in ("range", "posrange"):
-            if len(vals) != 2 or not vals[0] < vals[1]:
-                _fail(key, value, "must be [low, high] with low < high")
-            if check == "posrange" and vals[0] <= 0:
-                _fail(key, value, "must be [low, high] with 0 < low < high")
-        if check == "eight" and len(vals) != 8:
-            _fail(key, value, "must be 8 numbers, one per neuron")
-        return vals
-    # scalar float checks
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        _fail(key, value, "must be a number")
-    value = float(value)
-    if math.isnan(value):
-        _fail(key, value, "must be a number, not nan")
-    if check == "positive" and not (value > 0 and math.isfinite(value)):
-        _fail(key, value, "must be > 0 and finite")
-    if check == "nonnegative" and not value >= 0:
-        _fail(key, value, "must be >= 0")
-    if check == "nonnegative" and math.isinf(value) and f.name != "mu":
-        _fail(key, value, "must be finite")
-    if check == "finite" and not math.isfinite(value):
-        _fail(key, value, "must be finite")
-    if check == "unit" and not 0 <= value <= 1:
-        _fail(key, value, "must be in [0, 1]")
-    if check == "slope" and not -45 < value < 45:
-        _fail(key, value, "must be in (-45, 45) degrees")
-    return value
 
 
 def _apply(base: Config, values: Mapping[str, Any], source: str) -> Config:
@@ -296,7 +414,7 @@ def _apply(base: Config, values: Mapping[str, Any], source: str) -> Config:
                 close = difflib.get_close_matches(key, list(fields), n=1)
                 hint = f" (did you mean '{name}.{close[0]}'?)" if close else ""
                 raise ConfigError(f"unknown key '{name}.{key}' in {source}{hint}")
-            changes[key] = _coerce(f"{name}.{key}", value, getattr(current, key), fields[key])
+            changes[key] = fields[key].metadata["check"](f"{name}.{key}", value)
         sections[name] = dataclasses.replace(current, **changes)
     cfg = dataclasses.replace(base, **sections)
     _check_whole(cfg)
@@ -400,34 +518,24 @@ def _plain(v: Any) -> Any:
     return v
 
 
-def _toml_value(v: Any) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(v, list):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(type(v))
-
-
 def config_to_toml(cfg: Config, comments: bool = True) -> str:
-    """The resolved configuration as TOML text, with units and descriptions as comments."""
-    lines = [f'preset = "{cfg.preset}"', ""]
+    """The resolved configuration as TOML text (values written by tomli-w), with units and
+    descriptions as comments, and the layout's gene table as a comment after [genome]."""
+    lines = [tomli_w.dumps({"preset": cfg.preset}).rstrip(), ""]
     for name, cls in SECTIONS.items():
         lines.append(f"[{name}]")
         sec = getattr(cfg, name)
         for f in dataclasses.fields(cls):
-            text = f"{f.name} = {_toml_value(_plain(getattr(sec, f.name)))}"
-            if comments and f.name != "template":
+            if comments:
                 unit = f" [{f.metadata['unit']}]" if f.metadata["unit"] else ""
-                text += f"  # {f.metadata['doc']}{unit}"
-            lines.append(text)
+                lines.append(f"# {f.metadata['doc']}{unit}")
+            lines.append(tomli_w.dumps({f.name: _plain(getattr(sec, f.name))}).rstrip())
+        if comments and name == "genome":
+            lines.append(f"# the {cfg.genome.layout} layout's {cfg.n_genes} genes, each in [0, 1]:")
+            for i, gene in enumerate(cfg.genes):
+                how = (f"-> {gene.parameter} in genome.{gene.range_key} {list(getattr(sec, gene.range_key))}"
+                       if gene.kind == "value" else f"-> {gene.parameter} on when >= {sec.switch_threshold}")
+                lines.append(f"#   {i:2d} {gene.name:<10} {how}")
         lines.append("")
     return "\n".join(lines)
 

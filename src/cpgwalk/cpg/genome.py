@@ -1,7 +1,7 @@
 """Genes in [0, 1] and the CPG network they decode to (docs/model.md §6).
 
-The gene tables are declared once here; decoding, `best.json`, documentation and
-the CLI all read them.
+The gene tables (`cpgwalk.config.GENE_LAYOUTS`: name, parameter, kind, range, unit) are
+declared once; decoding, `best.json`, `config show`, the documentation and the CLI all read them.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import NEURONS, WEIGHT_NAMES, Config
+from ..config import GENE_LAYOUTS, NEURONS, WEIGHT_NAMES, Config
 from ..errors import GenomeError
 
 # The decoded parameter vector the compiled core reads, in this order.
@@ -24,30 +24,14 @@ P_W1 = 5  # w1..w8 at 5..12
 P_A1, P_A2 = 13, 14
 N_PARAMS = len(PARAM_NAMES)
 
-# Gene kinds: ("value", parameter, range field) or ("switch", parameter).
-PAPER_GENES: tuple[tuple[str, ...], ...] = (
-    ("value", "w", "w_range"), ("value", "u0", "u0_range"), ("value", "tau", "tau_range"),
-    ("value", "tau_prime", "tau_prime_range"), ("value", "beta", "beta_range"),
-    *(("value", f"w{i}", "weight_range") for i in range(1, 9)),
-    *(("switch", f"w{i}") for i in range(1, 9)),
-    ("value", "a1", "feedback_range"), ("value", "a2", "feedback_range"),
-    ("switch", "a1"), ("switch", "a2"),
-)
-ORIGINAL_GENES: tuple[tuple[str, ...], ...] = (
-    *(("value", f"w{i}", "weight_range") for i in range(1, 9)),
-    *(("switch", f"w{i}") for i in range(1, 9)),
-    ("value", "u0", "u0_range"), ("value", "tau", "tau_range"),
-    ("value", "tau_prime", "tau_prime_range"), ("value", "beta", "beta_range"),
-    ("value", "a1", "feedback_range"), ("value", "a2", "feedback_range"),
-)
-LAYOUTS = {"paper": PAPER_GENES, "original": ORIGINAL_GENES}
+LAYOUTS = GENE_LAYOUTS  # docs/model.md §6, declared in cpgwalk.config (name, parameter, kind, range, unit)
 
 FEEDBACK_OFF_BELOW = 1e-2  # |a| <= this counts as "feedback off" (the paper's statistic)
 
 
 def gene_names(layout: str) -> list[str]:
     """Human names of the genes of a layout, e.g. ``['w', 'u0', ..., 'w1_on', ...]``."""
-    return [g[1] if g[0] == "value" else g[1] + "_on" for g in LAYOUTS[layout]]
+    return [gene.name for gene in LAYOUTS[layout]]
 
 
 @dataclass(frozen=True)
@@ -112,11 +96,11 @@ def decode(genes: Any, cfg: Config) -> np.ndarray:
     params[:, P_W] = gc.fixed_w
     on = {name: np.ones(arr.shape[0], dtype=bool) for name in PARAM_NAMES}
     for col, gene in enumerate(table):
-        if gene[0] == "value":
-            lo, hi = getattr(gc, gene[2])
-            params[:, PARAM_NAMES.index(gene[1])] = lo + arr[:, col] * (hi - lo)
+        if gene.kind == "value":
+            lo, hi = getattr(gc, gene.range_key)
+            params[:, PARAM_NAMES.index(gene.parameter)] = lo + arr[:, col] * (hi - lo)
         else:
-            on[gene[1]] = arr[:, col] >= gc.switch_threshold
+            on[gene.parameter] = arr[:, col] >= gc.switch_threshold
     for name, mask in on.items():
         params[~mask, PARAM_NAMES.index(name)] = 0.0
     return params
@@ -128,17 +112,17 @@ def encode_network(net: Network, cfg: Config) -> np.ndarray:
     p = net.to_params()
     genes = np.zeros(len(table))
     for col, gene in enumerate(table):
-        idx = PARAM_NAMES.index(gene[1])
-        if gene[0] == "switch":
+        idx = PARAM_NAMES.index(gene.parameter)
+        if gene.kind == "switch":
             genes[col] = 1.0 if p[idx] != 0 else 0.0
             continue
-        lo, hi = getattr(cfg.genome, gene[2])
-        if p[idx] == 0 and gene[1] in PARAM_NAMES[P_W1:]:
+        lo, hi = getattr(cfg.genome, gene.range_key)
+        if p[idx] == 0 and gene.parameter in PARAM_NAMES[P_W1:]:
             genes[col] = (0 - lo) / (hi - lo) if lo <= 0 <= hi else 0.0
             continue
         x = (p[idx] - lo) / (hi - lo)
         if not -1e-12 <= x <= 1 + 1e-12:
-            raise GenomeError(f"{gene[1]} = {p[idx]} is outside {gene[2]} [{lo}, {hi}]")
+            raise GenomeError(f"{gene.parameter} = {p[idx]} is outside genome.{gene.range_key} [{lo}, {hi}]")
         genes[col] = min(max(x, 0.0), 1.0)
     if cfg.genome.layout == "original" and abs(net.w - cfg.genome.fixed_w) > 1e-12:
         raise GenomeError(f"w = {net.w} cannot be encoded: the original layout fixes w at {cfg.genome.fixed_w}")
