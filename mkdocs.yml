@@ -32,6 +32,7 @@ nav:
   - Home: index.md
   - Tutorial — reproduce the paper: tutorial.md
   - The model: model.md
+  - Gait analysis: analysis.md
   - How-to:
       - Your own terrain: howto/terrain.md
       - Your own body: howto/body.md

@@ -12,6 +12,7 @@ from .core.simd import use_wide_vectors as _use_wide_vectors
 _use_wide_vectors()
 
 from ._version import __version__  # noqa: E402
+from .analysis.gait import GaitAnalysis, analyze  # noqa: E402
 from .config import Config, load_config  # noqa: E402
 from .cpg import networks  # noqa: E402
 from .cpg.genome import Network  # noqa: E402
@@ -21,6 +22,6 @@ from .evaluation.protocol import EvaluationResult  # noqa: E402
 from .evaluation.simulate import Rollout, simulate  # noqa: E402
 from .evolution.run import EvolutionResult, evolve  # noqa: E402
 
-__all__ = ["Config", "ConfigError", "CpgwalkError", "EvaluationResult", "EvolutionResult", "GenomeError", "Network",
-           "Rollout", "RunDirError", "__version__", "evaluate", "evolve", "load_config", "make_evaluator", "networks",
-           "simulate"]
+__all__ = ["Config", "ConfigError", "CpgwalkError", "EvaluationResult", "EvolutionResult", "GaitAnalysis",
+           "GenomeError", "Network", "Rollout", "RunDirError", "__version__", "analyze", "evaluate", "evolve",
+           "load_config", "make_evaluator", "networks", "simulate"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -99,6 +100,14 @@ def build_parser() -> argparse.ArgumentParser:
     slp.add_argument("--to", dest="slope_to", type=float, default=5.0, help="last slope (deg, 5)")
     slp.add_argument("--step", dest="slope_step", type=float, default=1.0, help="slope step (deg, 1)")
     slp.add_argument("--out", metavar="STEM", default="slopes", help="figure path without extension")
+
+    an = sub.add_parser("analyze", help="measure a gait: slip, posture, clearance, periodicity, the slopes it walks",
+                        description="Record one evaluation and measure it (docs/analysis.md): distance, speed, "
+                                    "Froude number, steps, duty factor, stance slip, swing clearance, posture, the "
+                                    "return map at right touchdown, and the slopes of -5..+5 deg it walks.")
+    add_subject(an)
+    an.add_argument("--no-slopes", action="store_true", help="skip the slope runs")
+    an.add_argument("--json", action="store_true", help="print the analysis as JSON")
 
     hw = sub.add_parser("hardware", help="run a network's CPG in real time on a servo-driven walker",
                         description="Stream joint positions to a servo board over a serial port (pyserial: "
@@ -420,6 +429,21 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from ..analysis.gait import analyze
+    if args.genome and Path(args.genome).is_dir():
+        args.genome = str(Path(args.genome) / "best.json")  # a run directory: its best genome
+    subject, cfg, label = resolve_subject(args)
+    result = analyze(subject, cfg, slopes=None if args.no_slopes else tuple(range(-5, 6)))
+    if args.json:
+        print(json.dumps({"subject": label, "preset": cfg.preset, **result.to_dict()}, indent=2))
+        return 0
+    print(f"gait of {label}  (preset {cfg.preset}, {cfg.body.dynamics} dynamics)")
+    for line in result.lines():
+        print(line)
+    return 0
+
+
 def cmd_slopes(args: argparse.Namespace) -> int:
     from ..analysis.stats import slope_sweep
     from ..viz import save_figure
@@ -518,7 +542,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "evolve":
             return cmd_evolve(args)
         commands = {"simulate": cmd_simulate, "plot": cmd_plot, "gait": cmd_gait, "network": cmd_network,
-                    "animate": cmd_animate, "report": cmd_report, "slopes": cmd_slopes, "hardware": cmd_hardware,
+                    "animate": cmd_animate, "report": cmd_report, "slopes": cmd_slopes, "analyze": cmd_analyze,
+                    "hardware": cmd_hardware,
                     "sweep": cmd_sweep,
                     "config": cmd_config}
         return commands[args.command](args)

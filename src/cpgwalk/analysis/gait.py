@@ -1,0 +1,229 @@
+"""What a gait is, measured: distance, speed, steps, stance slip, clearance, posture, periodicity
+at touchdown and the slopes it walks. Every quantity is defined in docs/analysis.md.
+
+The measurements are functions of a recorded trajectory (the channels of `Rollout.data`) so
+that they can be checked on hand-made trajectories; `analyze` records one evaluation and runs
+them all.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..config import Config
+from ..evaluation.pack import ground_profile
+
+MIN_SWING = 0.15         # s: an airborne spell shorter than this is a bounce, not a swing
+TRANSIENT = 2.0          # s: touchdowns before this are the start-up, not the gait
+PERIOD_TOLERANCE = 0.05  # the return map's mismatch (norm, m and rad) below which an orbit is periodic
+MAX_PERIOD = 4           # orbits of period 1..MAX_PERIOD are looked for
+WALK_DISTANCE = 0.5      # m of hip progress in the evaluation that, with no fall, make a slope "walked"
+UPRIGHT_HIP = 0.12       # m: "upright" means the hip never lower than this above the ground...
+UPRIGHT_THETA1 = 0.6     # rad: ... and |theta1| never above this
+
+
+def stances(t: np.ndarray, contact: np.ndarray, min_swing: float = MIN_SWING) -> list[tuple[int, int]]:
+    """(first, last) sample indices of each stance of one foot: the contact spells, with spells
+    separated by less than `min_swing` seconds in the air (bounces) merged into one."""
+    c = np.asarray(contact) > 0.5
+    if not c.any():
+        return []
+    edges = np.diff(c.astype(np.int8))
+    starts = list(np.nonzero(edges == 1)[0] + 1)
+    ends = list(np.nonzero(edges == -1)[0])
+    if c[0]:
+        starts.insert(0, 0)
+    if c[-1]:
+        ends.append(len(c) - 1)
+    merged: list[list[int]] = []
+    for s, e in zip(starts, ends, strict=True):
+        if merged and t[s] - t[merged[-1][1]] < min_swing:
+            merged[-1][1] = e
+        else:
+            merged.append([s, e])
+    return [(s, e) for s, e in merged]
+
+
+def stance_slips(foot_x: np.ndarray, contact: np.ndarray, spans: Sequence[tuple[int, int]],
+                 complete_only: bool = True) -> np.ndarray:
+    """How far the loaded foot travels horizontally in each stance (m): |sum over the stance's
+    contact spells of x(spell end) - x(spell start)|. The foot's moves in the air during a bounce
+    are not counted, and the elastic back-and-forth of the ground spring cancels out. With
+    `complete_only`, stances cut by the start or the end of the record are left out."""
+    x = np.asarray(foot_x, dtype=float)
+    c = np.asarray(contact) > 0.5
+    n = len(x)
+    out = []
+    for s, e in spans:
+        if complete_only and (s == 0 or e == n - 1):
+            continue
+        inside = c[s:e + 1]
+        edges = np.diff(inside.astype(np.int8))
+        starts = np.r_[0, np.nonzero(edges == 1)[0] + 1] + s
+        ends = np.r_[np.nonzero(edges == -1)[0], e - s] + s
+        out.append(abs(float((x[ends] - x[starts]).sum())))
+    return np.array(out, dtype=float)
+
+
+def swing_clearances(foot_y_above_ground: np.ndarray, spans: Sequence[tuple[int, int]]) -> np.ndarray:
+    """Highest foot point above the ground in each swing between two stances (m)."""
+    return np.array([foot_y_above_ground[a + 1:b].max() for (_, a), (b, _) in zip(spans[:-1], spans[1:], strict=True)
+                     if b > a + 1], dtype=float)
+
+
+def return_map_mismatch(states: np.ndarray, max_period: int = MAX_PERIOD) -> list[float]:
+    """For p = 1..max_period, the median over k of |s_{k+p} - s_k| of the section states s_k (rows)."""
+    out = []
+    for p in range(1, max_period + 1):
+        if states.shape[0] <= p:
+            out.append(math.nan)
+            continue
+        out.append(float(np.median(np.linalg.norm(states[p:] - states[:-p], axis=1))))
+    return out
+
+
+def orbit_period(mismatch: Sequence[float], tolerance: float = PERIOD_TOLERANCE) -> int | None:
+    """The smallest p whose return-map mismatch is below `tolerance`, or None (no periodic orbit)."""
+    for p, d in enumerate(mismatch, start=1):
+        if d < tolerance:
+            return p
+    return None
+
+
+@dataclass
+class GaitAnalysis:
+    """The measurements of one gait (SI units; angles in rad). See docs/analysis.md."""
+
+    fell: bool
+    t_end: float                    # s simulated (the fall time when it fell)
+    distance: float                 # m of hip progress
+    mean_speed: float               # m/s
+    froude: float                   # v^2 / (g * leg length)
+    steps: int                      # swing touchdowns, alternating
+    step_period: float              # s between alternating touchdowns
+    step_length: float              # m: distance / steps
+    duty_factor: float              # fraction of the time a foot is in stance (mean of both feet)
+    slip_median: float              # m: stance slip, median over the stances of both feet
+    slip_max: float                 # m
+    clearance_median: float         # m: highest foot point above the ground in a swing, median over swings
+    clearance_min: float            # m
+    hip_height_min: float           # m above the ground
+    hip_height_mean: float          # m
+    standing_height: float          # m: l1 + l2, the hip's height on straight legs
+    theta1_min: float               # rad
+    theta1_max: float               # rad
+    knee_height_min: float          # m: the lowest knee above the ground
+    upright: bool                   # hip never below UPRIGHT_HIP and |theta1| never above UPRIGHT_THETA1
+    section_states: int             # right touchdowns after the transient (the Poincaré section)
+    return_mismatch: list[float]    # median |s_{k+p} - s_k| for p = 1..MAX_PERIOD
+    period: int | None              # orbit period in strides (None: not periodic)
+    slopes: list[dict[str, Any]] = field(default_factory=list)  # slope (deg), fell, distance (m), walked
+
+    @property
+    def slopes_walked(self) -> int:
+        return sum(1 for row in self.slopes if row["walked"])
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d["slopes_walked"] = self.slopes_walked
+        return d
+
+    def lines(self) -> list[str]:
+        """A human-readable summary, one quantity a line."""
+        def f(x: float, unit: str = "", digits: int = 3) -> str:
+            return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}f}{unit}"
+        out = [
+            f"fell            {'yes, at ' + f(self.t_end, ' s') if self.fell else 'no'}",
+            f"distance        {f(self.distance, ' m')}   mean speed {f(self.mean_speed, ' m/s')}   "
+            f"Froude {f(self.froude, '', 4)}",
+            f"steps           {self.steps}   period {f(self.step_period, ' s')}   length {f(self.step_length, ' m')}   "
+            f"duty factor {f(self.duty_factor, '', 2)}",
+            f"stance slip     median {f(self.slip_median * 100, ' cm', 2)}   max {f(self.slip_max * 100, ' cm', 2)}",
+            f"swing clearance median {f(self.clearance_median * 100, ' cm', 2)}   "
+            f"min {f(self.clearance_min * 100, ' cm', 2)}",
+            f"hip height      min {f(self.hip_height_min, ' m')}   mean {f(self.hip_height_mean, ' m')}   "
+            f"(standing {f(self.standing_height, ' m')})",
+            f"theta1          {f(self.theta1_min, '', 2)} … {f(self.theta1_max, ' rad', 2)}   "
+            f"lowest knee {f(self.knee_height_min, ' m')}   upright {'yes' if self.upright else 'no'}",
+            f"periodicity     {self.section_states} touchdown states; mismatch p=1..{len(self.return_mismatch)}: "
+            + ", ".join(f(d, '', 3) for d in self.return_mismatch)
+            + f"   period {self.period if self.period else 'none'}",
+        ]
+        if self.slopes:
+            marks = " ".join(f"{row['slope']:+g}°{'✓' if row['walked'] else '✗'}" for row in self.slopes)
+            out.append(f"slopes walked   {self.slopes_walked} of {len(self.slopes)}: {marks}")
+        return out
+
+
+def measure(data: Mapping[str, np.ndarray], config: Config, fell: bool, t_end: float) -> GaitAnalysis:
+    """All measurements but the slopes, from a recorded trajectory (`Rollout.data` channels)."""
+    b = config.body
+    t = np.asarray(data["t"])
+    ground = {name: ground_profile(config, data[f"{name}_x"]) for name in
+              ("hip", "foot_right", "foot_left", "knee_right", "knee_left")}
+    hip_h = data["hip_y"] - ground["hip"]
+    distance = float(data["hip_x"][-1] - data["hip_x"][0])
+    speed = distance / t_end if t_end > 0 else 0.0
+    leg = b.l1 + b.l2
+    spans = {side: stances(t, data[f"contact_{side}"]) for side in ("right", "left")}
+    slips = np.concatenate([stance_slips(data[f"foot_{side}_x"], data[f"contact_{side}"], spans[side])
+                            for side in spans])
+    clear = np.concatenate([swing_clearances(data[f"foot_{side}_y"] - ground[f"foot_{side}"], spans[side])
+                            for side in spans])
+    # touchdowns that end a swing, alternating sides, as Rollout.step_period counts them
+    touchdowns = []
+    for side, sp in spans.items():
+        for start, _ in sp[1:]:  # a stance after a swing (the first one is the landing)
+            touchdowns.append((float(t[start]), side, start))
+    touchdowns.sort()
+    alternating, last = [], None
+    for td in touchdowns:
+        if td[1] != last:
+            alternating.append(td)
+            last = td[1]
+    steps = len(alternating)
+    period = float(np.mean(np.diff([a[0] for a in alternating]))) if steps >= 3 else math.nan
+    duty = float(np.mean([sum(t[e] - t[s] for s, e in sp) / t[-1] if t[-1] > 0 else 0.0
+                          for sp in spans.values()]))
+    section = [i for (tt, side, i) in touchdowns if side == "right" and tt >= TRANSIENT]
+    states = np.array([[hip_h[i], data["theta1"][i], data["hip_right"][i], data["hip_left"][i],
+                        data["knee_right"][i], data["knee_left"][i]] for i in section]).reshape(len(section), 6)
+    mismatch = return_map_mismatch(states)
+    knees = np.minimum(data["knee_right_y"] - ground["knee_right"], data["knee_left_y"] - ground["knee_left"])
+    theta1 = np.asarray(data["theta1"])
+
+    def stat(values: np.ndarray, fn) -> float:
+        return float(fn(values)) if values.size else math.nan
+
+    return GaitAnalysis(
+        fell=bool(fell), t_end=float(t_end), distance=distance, mean_speed=speed,
+        froude=speed * speed / (b.g * leg) if b.g > 0 else math.nan,
+        steps=steps, step_period=period, step_length=distance / steps if steps else math.nan,
+        duty_factor=duty, slip_median=stat(slips, np.median), slip_max=stat(slips, np.max),
+        clearance_median=stat(clear, np.median), clearance_min=stat(clear, np.min),
+        hip_height_min=float(hip_h.min()), hip_height_mean=float(hip_h.mean()), standing_height=leg,
+        theta1_min=float(theta1.min()), theta1_max=float(theta1.max()), knee_height_min=float(knees.min()),
+        upright=bool(hip_h.min() >= UPRIGHT_HIP and np.abs(theta1).max() <= UPRIGHT_THETA1),
+        section_states=len(section), return_mismatch=mismatch, period=orbit_period(mismatch),
+    )
+
+
+def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple(range(-5, 6)),
+            record_every: int = 10) -> GaitAnalysis:
+    """Record one evaluation of `subject` (a `Network` or genes) under `config` and measure it;
+    `slopes` (degrees; None for none) are each simulated as well (a slope is walked with no fall and
+    at least WALK_DISTANCE m of hip progress)."""
+    from ..evaluation.simulate import simulate
+    from .stats import slope_sweep
+    r = simulate(subject, config, record_every=record_every)
+    result = measure(r.data, config, r.fell, r.t_end)
+    if slopes is not None:
+        for row in slope_sweep(subject, config, list(slopes)):
+            result.slopes.append({"slope": row["slope"], "fell": row["fell"], "distance": row["distance"],
+                                  "walked": (not row["fell"]) and row["distance"] >= WALK_DISTANCE})
+    return result

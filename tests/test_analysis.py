@@ -1,0 +1,128 @@
+"""Gait analysis: the measurements on hand-made trajectories whose answers are worked out by hand,
+and `analyze` against single `simulate` runs of the same set-ups."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from cpgwalk import analyze, load_config, networks, simulate
+from cpgwalk.analysis.gait import measure, orbit_period, return_map_mismatch, stance_slips, stances
+
+
+def _walk(slide=0.02, theta1=lambda t: 0.1 * np.sin(2 * np.pi * t), duration_ms=6000):
+    """A hand-made trajectory sampled every 1 ms: each foot alternately in stance for 0.6 s and in swing
+    for 0.4 s (right stances start at k s, left at k + 0.5 s; both feet start in the air); the right
+    foot slides forward by exactly `slide` m in each of its stances, the left stays planted; a 5 ms
+    bounce (airborne) in the middle of every left stance. Hip at 0.18 m, hips swinging with a 1 s
+    period, theta1(t) as given."""
+    i = np.arange(duration_ms + 1)
+    t = i / 1000.0
+    n = i.size
+    phase_r = (i % 1000) / 1000.0
+    phase_l = ((i - 500) % 1000) / 1000.0
+    contact_r = (phase_r < 0.6).astype(float)
+    contact_l = (phase_l < 0.6).astype(float)
+    contact_l[(phase_l >= 0.3) & (phase_l < 0.305)] = 0.0  # the bounce
+    contact_r[0] = contact_l[0] = 0.0
+    foot_rx = np.zeros(n)
+    spans = stances(t, contact_r)
+    x = 0.0
+    for k in range(1, n):
+        if contact_r[k] and contact_r[k - 1]:
+            s, e = next((s, e) for s, e in spans if s <= k <= e)
+            x += slide / (e - s)  # e - s loaded intervals in the stance: `slide` in all
+        elif not contact_r[k]:
+            x += 0.25 / 400  # swinging forward 25 cm in 0.4 s
+        foot_rx[k] = x
+    foot_lx = np.floor((i - 500) / 1000) * 0.25 + 0.125
+    swing_r = np.where(contact_r > 0, 0.0, 0.03 * np.sin(np.pi * np.clip((phase_r - 0.6) / 0.4, 0, 1)))
+    swing_l = np.where(contact_l > 0, 0.0, 0.02)
+    hip_x = 0.25 * t
+    return {
+        "t": t, "hip_x": hip_x, "hip_y": np.full(n, 0.18), "theta1": theta1(t),
+        "hip_right": np.pi + 0.2 * np.sin(2 * np.pi * t), "hip_left": np.pi - 0.2 * np.sin(2 * np.pi * t),
+        "knee_right": np.full(n, 0.3), "knee_left": np.full(n, 0.3),
+        "knee_right_x": hip_x, "knee_right_y": np.full(n, 0.09), "knee_left_x": hip_x,
+        "knee_left_y": np.full(n, 0.08),
+        "foot_right_x": foot_rx, "foot_right_y": swing_r, "foot_left_x": foot_lx, "foot_left_y": swing_l,
+        "contact_right": contact_r, "contact_left": contact_l,
+    }
+
+
+def test_a_foot_dragged_a_known_distance():
+    data = _walk(slide=0.02)
+    t = data["t"]
+    spans = stances(t, data["contact_right"])
+    slips = stance_slips(data["foot_right_x"], data["contact_right"], spans)
+    # right stances start at 1 ms (the landing) and at 1, 2, ..., 6 s; the one at 6 s is cut by the end
+    assert len(slips) == 6
+    assert np.allclose(slips, 0.02, atol=1e-12)
+    left = stances(t, data["contact_left"])
+    # the 5 ms bounce is merged into its stance: one stance a second, each 0.6 s long
+    assert [round(t[e] - t[s], 3) for s, e in left[1:-1]] == [0.599] * 5
+    assert np.allclose(stance_slips(data["foot_left_x"], data["contact_left"], left), 0.0)
+
+
+def test_measure_on_the_hand_made_walk():
+    cfg = load_config()
+    g = measure(_walk(slide=0.02), cfg, fell=False, t_end=6.0)
+    assert g.distance == pytest.approx(1.5) and g.mean_speed == pytest.approx(0.25)
+    assert g.froude == pytest.approx(0.25 ** 2 / (9.81 * 0.19))
+    # alternating touchdowns every 0.5 s: left at 0.5, 1.5, ..., 5.5 s, right at 1, ..., 6 s
+    assert g.steps == 12
+    assert g.step_period == pytest.approx(0.5)
+    assert g.step_length == pytest.approx(1.5 / 12)
+    assert g.duty_factor == pytest.approx(0.6, abs=0.02)
+    # 6 complete right stances slip 2 cm, 6 complete left ones (the landing's included) 0: median 1 cm
+    assert g.slip_max == pytest.approx(0.02) and g.slip_median == pytest.approx(0.01)
+    # 6 right swings peak at 3 cm, 6 left ones at 2 cm
+    assert g.clearance_min == pytest.approx(0.02) and g.clearance_median == pytest.approx(0.025)
+    assert g.hip_height_min == pytest.approx(0.18) and g.standing_height == pytest.approx(0.19)
+    assert g.theta1_max == pytest.approx(0.1, abs=1e-5) and g.theta1_min == pytest.approx(-0.1, abs=1e-5)
+    assert g.knee_height_min == pytest.approx(0.08)
+    assert g.upright
+    # everything repeats every stride: a period-1 orbit at right touchdown (2, 3, 4, 5, 6 s)
+    assert g.section_states == 5 and g.period == 1 and g.return_mismatch[0] < 1e-12
+
+
+def test_a_period_two_orbit_is_found_as_period_two():
+    # theta1 = 0.1 cos(pi t): +-0.1 at alternate right touchdowns; everything else repeats every stride
+    g = measure(_walk(theta1=lambda t: 0.1 * np.cos(np.pi * t)), load_config(), fell=False, t_end=6.0)
+    assert g.return_mismatch[0] == pytest.approx(0.2) and g.return_mismatch[1] < 1e-12
+    assert g.period == 2
+    assert orbit_period([0.3, 0.2, 0.1]) is None
+    states = np.array([[0.0, 1.0], [0.0, -1.0]] * 4)
+    assert return_map_mismatch(states, 3) == pytest.approx([2.0, 0.0, 2.0])
+
+
+def test_analyze_slopes_equal_single_simulate_runs():
+    cfg = load_config(preset="original", overrides={"evaluation.duration": 3.0})
+    net = networks.original_best()
+    g = analyze(net, cfg, slopes=(-3.0, 4.0))
+    assert [row["slope"] for row in g.slopes] == [-3.0, 4.0]
+    for row in g.slopes:
+        r = simulate(net, cfg.replace(terrain={"slope": row["slope"]}), record_every=1000)
+        assert row["fell"] == r.fell and row["distance"] == r.distance
+        assert row["walked"] == ((not r.fell) and r.distance >= 0.5)
+    plain = simulate(net, cfg, record_every=10)
+    assert g.distance == plain.distance and g.fell == plain.fell
+    assert math.isfinite(g.slip_median) and g.steps >= 2
+
+
+def test_analyze_command_json_and_bad_arguments(tmp_path):
+    res = subprocess.run([sys.executable, "-m", "cpgwalk", "analyze", "--preset", "original", "--network",
+                          "original-best", "--duration", "2", "--no-slopes", "--json"],
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    doc = json.loads(res.stdout)
+    for key in ("distance", "mean_speed", "froude", "step_period", "step_length", "duty_factor", "slip_median",
+                "slip_max", "clearance_median", "hip_height_min", "theta1_min", "theta1_max", "knee_height_min",
+                "return_mismatch", "period", "slopes_walked"):
+        assert key in doc, key
+    bad = subprocess.run([sys.executable, "-m", "cpgwalk", "analyze", str(tmp_path / "nope.json")],
+                         capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "nope.json" in bad.stderr
