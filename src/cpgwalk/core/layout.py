@@ -30,3 +30,18 @@ CHANNELS = (
 )
 N_CHANNELS = len(CHANNELS)
 CH = {name: i for i, name in enumerate(CHANNELS)}
+
+# a full evaluation state (`rollout.run_from`): the body (the fields of `step.BodyState`, contacts
+# as 0.0 / 1.0), the CPG's u, v, y, and the evaluation's counters
+BODY_FIELDS = (
+    "theta1", "hip_r", "hip_l", "knee_r", "knee_l", "hip_x", "hip_y", "com_x", "com_y",
+    "mom_x", "mom_y", "ang", "vel_x", "vel_y", "contact_r", "contact_l", "anchor_rx", "anchor_ry", "anchor_lx",
+    "anchor_ly", "knee_rx", "knee_ry", "knee_lx", "knee_ly", "foot_rx", "foot_ry", "foot_lx", "foot_ly",
+)
+S_BODY = 0                      # 28 values, BODY_FIELDS order
+S_U, S_V, S_Y = 28, 36, 44      # 8 values each, neuron order
+S_STEP = 52                     # body steps done since placing
+S_HIP_X_START = 53              # hip x at placing (for the fitness)
+S_HIP_Y_MAX = 54                # highest hip height so far
+S_AIR_R, S_AIR_L = 55, 56       # steps each foot has been in the air (for touchdown events)
+N_STATE = 57

@@ -9,12 +9,27 @@ import math
 
 from numba import njit
 
-from .layout import M_HIP_X0, M_SLOPE_TAN, M_U_INIT, M_WARM_STEPS, M_WAVELENGTH
+from .layout import (
+    M_HIP_X0,
+    M_SLOPE_TAN,
+    M_U_INIT,
+    M_WARM_STEPS,
+    M_WAVELENGTH,
+    S_AIR_L,
+    S_AIR_R,
+    S_HIP_X_START,
+    S_HIP_Y_MAX,
+    S_STEP,
+    S_U,
+    S_V,
+    S_Y,
+)
 from .step import (
     P_A1,
     P_A2,
     P_BETA,
     P_U0,
+    BodyState,
     body_advance,
     body_constants,
     body_prepare,
@@ -44,17 +59,31 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
     rec_every = 0 records nothing. Fitness is -inf for a non-finite or diverging state.
     """
     b = body_constants(model)
-    slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
-    beta, u0, a1, a2 = params[P_BETA], params[P_U0], params[P_A1], params[P_A2]
+    u, v, y, act, feedback, dt_tau, dt_tau_p = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], \
+        scratch[5], scratch[6]
+    st = _start(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
+                feedback, dt_tau, dt_tau_p)
+    hip_x_start = st.hip_x
 
-    # --- CPG set-up and warm-up (no feedback) ---
-    u = scratch[0]
-    v = scratch[1]
-    y = scratch[2]
-    act = scratch[3]
-    feedback = scratch[4]
-    dt_tau = scratch[5]
-    dt_tau_p = scratch[6]
+    hip_y_max = st.hip_y
+    rows = 0
+    if rec_every > 0 and rec.shape[0] > 0:
+        _record(rec, 0, 0.0, st, y, b.multibody)
+        rows = 1
+
+    st, fell, t_end, hip_y_max, rows, finite, _, _, _, _ = _advance(
+        b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
+        feedback, dt_tau, dt_tau_p, st, 0, hip_y_max, rec, rec_every, rows, -1, 0, 0, 0)
+    fitness, diverged = final_fitness(b, st, hip_x_start, finite)
+    return fitness, fell or diverged, t_end, hip_y_max, rows
+
+
+@njit(cache=True, inline="always")
+def _start(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
+           feedback, dt_tau, dt_tau_p):
+    """The CPG's set-up and 1 s warm-up without feedback (into u, v, y), then the placed body's
+    `BodyState` (docs/model.md §5, §7)."""
+    beta, u0 = params[P_BETA], params[P_U0]
     for i in range(8):
         v[i] = 0.0
         feedback[i] = 0.0
@@ -63,25 +92,45 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
         dt_tau[i], dt_tau_p[i] = time_constants(params, i, b.dt, b.knee_tau_ratio)
     for _ in range(int(model[M_WARM_STEPS])):
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
+    ground_start = ground_height(model[M_HIP_X0], model[M_SLOPE_TAN], fourier_a, fourier_b, model[M_WAVELENGTH],
+                                 step_x, step_height)
+    return placed_body(model, b, ground_start)
 
-    # --- body placed ---
-    ground_start = ground_height(model[M_HIP_X0], slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-    st = placed_body(model, b, ground_start)
-    hip_x_start = st.hip_x
+
+@njit(cache=True, error_model="numpy")
+def start_state(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch,
+                state_out):
+    """The full state (`layout.N_STATE` values) at placing, after the CPG's warm-up: where `run_one`
+    starts its time loop. For `run_from`."""
+    b = body_constants(model)
+    u, v, y = scratch[0], scratch[1], scratch[2]
+    st = _start(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y,
+                scratch[3], scratch[4], scratch[5], scratch[6])
+    _store_state(state_out, st, u, v, y, 0, st.hip_x, st.hip_y, 0, 0)
+
+
+@njit(cache=True, inline="always")
+def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
+             feedback, dt_tau, dt_tau_p, st, first_step, hip_y_max, rec, rec_every, rows, stop_side, min_air_steps,
+             air_r, air_l):
+    """The evaluation's time loop from body step `first_step` to its end (docs/model.md §7 step 3).
+
+    stop_side: 0 / 1 stops after the step in which the right / left foot touches down after at least
+    `min_air_steps` steps in the air (air_r, air_l: the steps each has been in the air so far); -1 never.
+    Returns (state, fell, t_end, hip_y_max, rows, outputs finite, stopped at the event, air_r, air_l,
+    steps done since placing).
+    """
+    slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
+    beta, u0, a1, a2 = params[P_BETA], params[P_U0], params[P_A1], params[P_A2]
     out_hr = out_hl = out_kr = out_kl = 0.0
-
-    hip_y_max = st.hip_y
-    rows = 0
-    if rec_every > 0 and rec.shape[0] > 0:
-        _record(rec, 0, 0.0, st, y, b.multibody)
-        rows = 1
-
     fell = False
+    event = False
     n_steps = b.n_steps
     t_end = n_steps * b.dt
-    for step in range(n_steps):
+    done = n_steps
+    for step in range(first_step, n_steps):
         held = step <= b.hold_steps
-        # the stages of one step, as the lane kernel runs them (docs/model.md §7 step 3)
+        # the stages of one step, as the lane kernel runs them
         write_feedback(feedback, a1, a2, st.theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l,
                        1.0 if st.contact_r else 0.0, 1.0 if st.contact_l else 0.0, b.knee_other)
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
@@ -89,6 +138,7 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
         if outputs_diverged(out_hr, out_hl, out_kr, out_kl):
             fell = True
             t_end = (step + 1) * b.dt
+            done = step + 1
             break
         st, between = body_prepare(b, b.multibody, held, st, out_hr, out_hl, out_kr, out_kl)
         ground_r = ground_height(between.x_r, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
@@ -104,10 +154,78 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
         if has_fallen(st, ground_hip):
             fell = True
             t_end = (step + 1) * b.dt
+            done = step + 1
             break
+        touched = (stop_side == 0 and st.contact_r and air_r >= min_air_steps) or \
+                  (stop_side == 1 and st.contact_l and air_l >= min_air_steps)
+        air_r = 0 if st.contact_r else air_r + 1
+        air_l = 0 if st.contact_l else air_l + 1
+        if touched:
+            event = True
+            t_end = (step + 1) * b.dt
+            done = step + 1
+            break
+    return (st, fell, t_end, hip_y_max, rows, not outputs_diverged(out_hr, out_hl, out_kr, out_kl), event,
+            air_r, air_l, done)
 
-    fitness, diverged = final_fitness(b, st, hip_x_start, not outputs_diverged(out_hr, out_hl, out_kr, out_kl))
-    return fitness, fell or diverged, t_end, hip_y_max, rows
+
+@njit(cache=True, error_model="numpy")
+def run_from(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, state,
+             rec, rec_every, stop_side, min_air_steps, state_out):
+    """Continue an evaluation from a full state (`layout.N_STATE` values: body, CPG, counters), as
+    `run_one` would have continued it, to its end or to a touchdown event (see `_advance`). The
+    state reached is written to state_out. Returns (fitness, fell, t_end, hip_y_max, rows, event)."""
+    b = body_constants(model)
+    u = scratch[0]
+    v = scratch[1]
+    y = scratch[2]
+    act = scratch[3]
+    feedback = scratch[4]
+    dt_tau = scratch[5]
+    dt_tau_p = scratch[6]
+    for i in range(8):
+        u[i] = state[S_U + i]
+        v[i] = state[S_V + i]
+        y[i] = state[S_Y + i]
+        feedback[i] = 0.0
+        dt_tau[i], dt_tau_p[i] = time_constants(params, i, b.dt, b.knee_tau_ratio)
+    st = BodyState(state[0], state[1], state[2], state[3], state[4], state[5], state[6], state[7], state[8],
+                   state[9], state[10], state[11], state[12], state[13], state[14] != 0.0, state[15] != 0.0,
+                   state[16], state[17], state[18], state[19], state[20], state[21], state[22], state[23],
+                   state[24], state[25], state[26], state[27])
+    rows = 0
+    if rec_every > 0 and rec.shape[0] > 0:
+        _record(rec, 0, state[S_STEP] * b.dt, st, y, b.multibody)
+        rows = 1
+    st, fell, t_end, hip_y_max, rows, finite, event, air_r, air_l, done = _advance(
+        b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
+        feedback, dt_tau, dt_tau_p, st, int(state[S_STEP]), state[S_HIP_Y_MAX], rec, rec_every, rows, stop_side,
+        min_air_steps, int(state[S_AIR_R]), int(state[S_AIR_L]))
+    fitness, diverged = final_fitness(b, st, state[S_HIP_X_START], finite)
+    _store_state(state_out, st, u, v, y, done, state[S_HIP_X_START], hip_y_max, air_r, air_l)
+    return fitness, fell or diverged, t_end, hip_y_max, rows, event
+
+
+@njit(cache=True, inline="always")
+def _store_state(out, st, u, v, y, step, hip_x_start, hip_y_max, air_r, air_l):
+    """A full state vector (`layout.N_STATE`) from the body record, the CPG and the counters."""
+    (out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8], out[9], out[10], out[11], out[12],
+     out[13]) = (st.theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l, st.hip_x, st.hip_y, st.com_x, st.com_y,
+                 st.mom_x, st.mom_y, st.ang, st.vel_x, st.vel_y)
+    out[14] = 1.0 if st.contact_r else 0.0
+    out[15] = 1.0 if st.contact_l else 0.0
+    (out[16], out[17], out[18], out[19], out[20], out[21], out[22], out[23], out[24], out[25], out[26],
+     out[27]) = (st.anchor_rx, st.anchor_ry, st.anchor_lx, st.anchor_ly, st.knee_rx, st.knee_ry, st.knee_lx,
+                 st.knee_ly, st.foot_rx, st.foot_ry, st.foot_lx, st.foot_ly)
+    for i in range(8):
+        out[S_U + i] = u[i]
+        out[S_V + i] = v[i]
+        out[S_Y + i] = y[i]
+    out[S_STEP] = step
+    out[S_HIP_X_START] = hip_x_start
+    out[S_HIP_Y_MAX] = hip_y_max
+    out[S_AIR_R] = air_r
+    out[S_AIR_L] = air_l
 
 
 @njit(cache=True, inline="always")

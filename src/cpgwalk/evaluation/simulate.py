@@ -14,8 +14,9 @@ import numpy as np
 from ..config import Config
 from ..core.cpgcode import cpg_stage
 from ..core.lanes import LANES, group_kernel
-from ..core.layout import CH, CHANNELS, N_CHANNELS
-from ..core.rollout import run_one
+from ..core.layout import BODY_FIELDS, CH, CHANNELS, N_CHANNELS, N_STATE, S_BODY, S_STEP, S_U, S_V, S_Y
+from ..core.rollout import run_from, run_one
+from ..core.rollout import start_state as start_state_kernel
 from ..cpg.genome import N_PARAMS, Network, decode, template_weights
 from ..errors import ConfigError
 from .pack import ground_profile, model_arrays, steps
@@ -95,15 +96,9 @@ def simulate(network_or_genes: Network | Any, config: Config, record_every: int 
     record_every: record the state every this many steps (row 0 is the placed body);
     None records nothing but the summary.
     """
-    params = _params_of(network_or_genes, config)
-    if params.shape[0] != 1:
-        raise ConfigError(f"simulate takes one network, got {params.shape[0]}")
-    arrays = model_arrays(config)
-    conn_to, conn_from, conn_w = template_weights(params, config)
+    params, arrays, (conn_to, conn_from, conn_w) = _prepared(network_or_genes, config)
     n_steps = steps(config.evaluation.duration, config.evaluation.dt)
-    if record_every is not None and (int(record_every) != record_every or record_every < 1):
-        raise ConfigError(f"record_every = {record_every!r} is invalid: must be a whole number >= 1")
-    every = int(record_every or 0)
+    every = _record_every(record_every)
     rows = n_steps // every + 1 if every else 0
     rec = np.full((rows, N_CHANNELS), np.nan)
     fitness, fell, t_end, hip_y_max, filled = run_one(*arrays.args(), params[0], conn_to, conn_from,
@@ -112,6 +107,101 @@ def simulate(network_or_genes: Network | Any, config: Config, record_every: int 
     hip_y_start = config.start.hip_height + float(ground_profile(config, np.array([config.start.hip_x]))[0])
     return Rollout(float(fitness), bool(fell), float(t_end) if fell else None, float(t_end), hip_y_start,
                    float(hip_y_max), data)
+
+
+@dataclass(frozen=True)
+class EvaluationState:
+    """A full evaluation state: the body (`cpgwalk.core.layout.BODY_FIELDS`, readable as attributes,
+    e.g. ``state.theta1``; contacts as 0.0 / 1.0), the CPG's u, v, y, and the counters (body steps
+    since placing, the start hip x, the peak hip height, the steps each foot has been in the air).
+    `continue_from` carries an evaluation on from it exactly as it would have gone on."""
+
+    values: np.ndarray  # layout.N_STATE float64
+    dt: float           # the configuration's time step (s)
+
+    def __getattr__(self, name: str) -> Any:
+        if name in BODY_FIELDS:
+            return float(object.__getattribute__(self, "values")[S_BODY + BODY_FIELDS.index(name)])
+        raise AttributeError(name)
+
+    @property
+    def step(self) -> int:
+        """Body steps since placing."""
+        return int(self.values[S_STEP])
+
+    @property
+    def t(self) -> float:
+        """Body time since placing (s)."""
+        return self.step * self.dt
+
+    @property
+    def cpg(self) -> np.ndarray:
+        """(3, 8): u, v, y of the eight neurons."""
+        return np.stack([self.values[S_U:S_U + 8], self.values[S_V:S_V + 8], self.values[S_Y:S_Y + 8]])
+
+    def pushed(self, impulse: float, config: Config) -> EvaluationState:
+        """This state after a horizontal impulse at the hip (N s, positive forward): the body's linear
+        momentum changes by it at once (multibody: P_x += J; simplified: v_x += J / M)."""
+        v = self.values.copy()
+        b = config.body
+        mass = b.m + 2.0 * (b.m1 + b.m2)
+        i_mom, i_vel = S_BODY + BODY_FIELDS.index("mom_x"), S_BODY + BODY_FIELDS.index("vel_x")
+        if b.dynamics == "multibody":
+            v[i_mom] += impulse
+        else:
+            v[i_vel] += impulse / mass
+            v[i_mom] = mass * v[i_vel]
+        return EvaluationState(v, self.dt)
+
+
+def start_state(network_or_genes: Network | Any, config: Config) -> EvaluationState:
+    """The state at placing, after the CPG's warm-up: where every evaluation starts its time loop."""
+    params, arrays, conn = _prepared(network_or_genes, config)
+    out = np.empty(N_STATE)
+    start_state_kernel(*arrays.args(), params[0], conn[0], conn[1], conn[2][0], np.empty((7, 8)), out)
+    return EvaluationState(out, config.evaluation.dt)
+
+
+def continue_from(network_or_genes: Network | Any, config: Config, state: EvaluationState,
+                  record_every: int | None = None, until: str | None = None,
+                  min_swing: float = 0.15) -> tuple[Rollout, EvaluationState, bool]:
+    """Carry an evaluation on from `state` to its end (evaluation.duration) or, with `until` =
+    "right" | "left", to the step in which that foot touches down after at least `min_swing` s in
+    the air. Returns (the rollout from `state` on, whose row 0 is `state`; the state reached; whether
+    it stopped at the touchdown). Bit for bit what the uninterrupted evaluation does."""
+    params, arrays, conn = _prepared(network_or_genes, config)
+    if until not in (None, "right", "left"):
+        raise ConfigError(f"until = {until!r} is invalid: allowed: right, left (or None)")
+    if not isinstance(state, EvaluationState) or state.values.shape != (N_STATE,):
+        raise ConfigError(f"state must be an EvaluationState of {N_STATE} values")
+    every = _record_every(record_every)
+    n_steps = steps(config.evaluation.duration, config.evaluation.dt)
+    rows = max(0, n_steps - state.step) // every + 2 if every else 0
+    rec = np.full((rows, N_CHANNELS), np.nan)
+    out = np.empty(N_STATE)
+    stop = {None: -1, "right": 0, "left": 1}[until]
+    fitness, fell, t_end, hip_y_max, filled, event = run_from(
+        *arrays.args(), params[0], conn[0], conn[1], conn[2][0], np.empty((7, 8)),
+        np.ascontiguousarray(state.values, dtype=np.float64), rec, every, stop,
+        steps(min_swing, config.evaluation.dt), out)
+    data = {name: rec[:filled, CH[name]].copy() for name in CHANNELS} if every else {}
+    hip_y_start = config.start.hip_height + float(ground_profile(config, np.array([config.start.hip_x]))[0])
+    rollout = Rollout(float(fitness), bool(fell), float(t_end) if fell else None, float(t_end), hip_y_start,
+                      float(hip_y_max), data)
+    return rollout, EvaluationState(out, config.evaluation.dt), bool(event)
+
+
+def _record_every(record_every: int | None) -> int:
+    if record_every is not None and (int(record_every) != record_every or record_every < 1):
+        raise ConfigError(f"record_every = {record_every!r} is invalid: must be a whole number >= 1")
+    return int(record_every or 0)
+
+
+def _prepared(network_or_genes: Network | Any, config: Config):
+    params = _params_of(network_or_genes, config)
+    if params.shape[0] != 1:
+        raise ConfigError(f"simulate takes one network, got {params.shape[0]}")
+    return params, model_arrays(config), template_weights(params, config)
 
 
 def max_threads() -> int:
