@@ -126,3 +126,54 @@ def test_analyze_command_json_and_bad_arguments(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "cpgwalk", "analyze", str(tmp_path / "nope.json")],
                          capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1 and "nope.json" in bad.stderr
+
+
+def test_floquet_multipliers_of_a_linear_map_are_its_eigenvalues():
+    from cpgwalk.analysis.floquet import jacobian, multipliers
+    r, angle = 0.9, 0.7
+    A = np.array([[r * np.cos(angle), -r * np.sin(angle), 0.0], [r * np.sin(angle), r * np.cos(angle), 0.0],
+                  [0.0, 0.0, 0.5]])
+    Q = np.linalg.qr(np.random.default_rng(0).normal(size=(3, 3)))[0]
+    M = Q @ A @ Q.T  # the same eigenvalues in other coordinates
+    values = multipliers(jacobian(lambda x: M @ x + 0.3, np.array([0.1, -0.2, 0.4]), 1e-4))
+    assert np.allclose(np.abs(values), [0.9, 0.9, 0.5], atol=1e-9)
+    assert np.allclose(sorted(np.angle(values[:2])), [-0.7, 0.7], atol=1e-9)
+
+
+def test_floquet_multiplier_of_a_damped_oscillator_return_map():
+    """x'' + 2 zeta w x' + w^2 x = 0, section x = 0 crossed upward, coordinate x' there: the return map
+    is linear, x'_{k+1} = exp(-zeta w T_d) x'_k with T_d = 2 pi / (w sqrt(1 - zeta^2)), in closed form."""
+    from scipy.integrate import solve_ivp
+
+    from cpgwalk.analysis.floquet import jacobian, multipliers
+    zeta, w = 0.05, 3.0
+
+    def crossing(t, y):
+        return y[0]
+    crossing.direction = 1
+    crossing.terminal = True
+
+    def return_map(v):
+        """From x = 0, x' = v > 0 to the next upward crossing of x = 0: the x' there."""
+        def rhs(t, y):
+            return [y[1], -2 * zeta * w * y[1] - w * w * y[0]]
+        half = solve_ivp(rhs, (0, 0.5), [0.0, v[0]], rtol=1e-12, atol=1e-14)  # leave the section first
+        sol = solve_ivp(rhs, (0.5, 10), half.y[:, -1], events=crossing, rtol=1e-12, atol=1e-14)
+        return np.array([sol.y_events[0][0][1]])
+    expected = math.exp(-zeta * w * 2 * math.pi / (w * math.sqrt(1 - zeta ** 2)))
+    value = multipliers(jacobian(return_map, np.array([1.0]), 1e-3))
+    assert abs(value[0]) == pytest.approx(expected, rel=1e-6)
+
+
+def test_a_push_is_survived_or_not_as_its_restart_shows():
+    from cpgwalk.analysis.floquet import section_state, survives
+    from cpgwalk.evaluation.simulate import continue_from
+    cfg = load_config(preset="original")
+    net = networks.original_best()
+    x = section_state(net, cfg)
+    assert x is not None and x.t >= 4.0 and x.contact_r == 1.0
+    horizon = cfg.replace(evaluation={"duration": x.t + 5.0})
+    for impulse in (0.0, 0.1, 3.0):
+        r, _, _ = continue_from(net, horizon, x.pushed(impulse, cfg))
+        assert survives(net, cfg, x, impulse) == (not r.fell)
+    assert survives(net, cfg, x, 0.0) and not survives(net, cfg, x, 3.0)  # 3 N s: 12.5 m/s to 0.24 kg

@@ -122,16 +122,25 @@ class GaitAnalysis:
     section_states: int             # right touchdowns after the transient (the Poincaré section)
     return_mismatch: list[float]    # median |s_{k+p} - s_k| for p = 1..MAX_PERIOD
     period: int | None              # orbit period in strides (None: not periodic)
+    contraction: float              # median of |s_{k+2} - s_{k+1}| / |s_{k+1} - s_k|: < 1 when the walk converges
     slopes: list[dict[str, Any]] = field(default_factory=list)  # slope (deg), fell, distance (m), walked
+    multipliers: list[float] | None = None     # |Floquet multipliers| of the return map, largest first
+    max_multiplier: float | None = None        # at the first finite-difference step
+    max_multiplier_check: float | None = None  # at the second step
+    multipliers_converged: bool | None = None  # the two agree within 10 %
+    stable: bool | None = None                 # max |multiplier| < 1; None (unknown) when not converged
+    push_forward: float | None = None          # N s: the largest forward push at the hip survived at every phase
+    push_backward: float | None = None         # N s: likewise backward
 
     @property
     def slopes_walked(self) -> int:
         return sum(1 for row in self.slopes if row["walked"])
 
     def to_dict(self) -> dict[str, Any]:
+        """Plain values for JSON (a non-finite number becomes None)."""
         d = asdict(self)
         d["slopes_walked"] = self.slopes_walked
-        return d
+        return _finite_or_none(d)
 
     def lines(self) -> list[str]:
         """A human-readable summary, one quantity a line."""
@@ -152,12 +161,30 @@ class GaitAnalysis:
             f"lowest knee {f(self.knee_height_min, ' m')}   upright {'yes' if self.upright else 'no'}",
             f"periodicity     {self.section_states} touchdown states; mismatch p=1..{len(self.return_mismatch)}: "
             + ", ".join(f(d, '', 3) for d in self.return_mismatch)
-            + f"   period {self.period if self.period else 'none'}",
+            + f"   period {self.period if self.period else 'none'}   contraction {f(self.contraction, '', 2)}",
         ]
+        if self.max_multiplier is not None:
+            out.append(f"Floquet         max |multiplier| {f(self.max_multiplier, '', 3)} "
+                       f"(check {f(self.max_multiplier_check, '', 3)}, "
+                       f"{'converged' if self.multipliers_converged else 'not converged'})   "
+                       f"stable {'unknown' if self.stable is None else 'yes' if self.stable else 'no'}")
+        if self.push_forward is not None:
+            out.append(f"pushes survived forward {f(self.push_forward, ' N s')}   "
+                       f"backward {f(self.push_backward, ' N s')}")
         if self.slopes:
             marks = " ".join(f"{row['slope']:+g}°{'✓' if row['walked'] else '✗'}" for row in self.slopes)
             out.append(f"slopes walked   {self.slopes_walked} of {len(self.slopes)}: {marks}")
         return out
+
+
+def _finite_or_none(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite_or_none(v) for v in value]
+    return value
 
 
 def measure(data: Mapping[str, np.ndarray], config: Config, fell: bool, t_end: float) -> GaitAnalysis:
@@ -194,6 +221,8 @@ def measure(data: Mapping[str, np.ndarray], config: Config, fell: bool, t_end: f
     states = np.array([[hip_h[i], data["theta1"][i], data["hip_right"][i], data["hip_left"][i],
                         data["knee_right"][i], data["knee_left"][i]] for i in section]).reshape(len(section), 6)
     mismatch = return_map_mismatch(states)
+    gaps = np.linalg.norm(np.diff(states, axis=0), axis=1) if len(section) > 1 else np.zeros(0)
+    ratios = gaps[1:] / gaps[:-1] if gaps.size > 1 and np.all(gaps[:-1] > 0) else np.zeros(0)
     knees = np.minimum(data["knee_right_y"] - ground["knee_right"], data["knee_left_y"] - ground["knee_left"])
     theta1 = np.asarray(data["theta1"])
 
@@ -210,15 +239,19 @@ def measure(data: Mapping[str, np.ndarray], config: Config, fell: bool, t_end: f
         theta1_min=float(theta1.min()), theta1_max=float(theta1.max()), knee_height_min=float(knees.min()),
         upright=bool(hip_h.min() >= UPRIGHT_HIP and np.abs(theta1).max() <= UPRIGHT_THETA1),
         section_states=len(section), return_mismatch=mismatch, period=orbit_period(mismatch),
+        contraction=stat(ratios, np.median),
     )
 
 
 def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple(range(-5, 6)),
-            record_every: int = 10) -> GaitAnalysis:
-    """Record one evaluation of `subject` (a `Network` or genes) under `config` and measure it;
+            record_every: int = 10, stability: bool = True, pushes: bool = True) -> GaitAnalysis:
+    """Record one evaluation of `subject` (a `Network` or genes) under `config` and measure it.
     `slopes` (degrees; None for none) are each simulated as well (a slope is walked with no fall and
-    at least WALK_DISTANCE m of hip progress)."""
+    at least WALK_DISTANCE m of hip progress); `stability`: the Floquet multipliers of the return map
+    at right touchdown; `pushes`: the largest horizontal pushes at the hip survived
+    (`cpgwalk.analysis.floquet`)."""
     from ..evaluation.simulate import simulate
+    from . import floquet as fl
     from .stats import slope_sweep
     r = simulate(subject, config, record_every=record_every)
     result = measure(r.data, config, r.fell, r.t_end)
@@ -226,4 +259,17 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
         for row in slope_sweep(subject, config, list(slopes)):
             result.slopes.append({"slope": row["slope"], "fell": row["fell"], "distance": row["distance"],
                                   "walked": (not row["fell"]) and row["distance"] >= WALK_DISTANCE})
+    if stability:
+        st = fl.floquet(subject, config, strides=result.period or 1)
+        if st is not None:
+            result.multipliers = [float(abs(v)) for v in st.multipliers]
+            result.max_multiplier = st.max_modulus
+            result.max_multiplier_check = st.max_modulus_check
+            result.multipliers_converged = st.converged
+            result.stable = (st.max_modulus < 1.0) if st.converged else None
+        else:
+            result.stable = None
+    if pushes:
+        result.push_forward = fl.largest_push(subject, config, +1.0)
+        result.push_backward = fl.largest_push(subject, config, -1.0)
     return result

@@ -107,6 +107,8 @@ def build_parser() -> argparse.ArgumentParser:
                                     "return map at right touchdown, and the slopes of -5..+5 deg it walks.")
     add_subject(an)
     an.add_argument("--no-slopes", action="store_true", help="skip the slope runs")
+    an.add_argument("--no-stability", action="store_true", help="skip the Floquet multipliers")
+    an.add_argument("--no-pushes", action="store_true", help="skip the push tests")
     an.add_argument("--json", action="store_true", help="print the analysis as JSON")
 
     hw = sub.add_parser("hardware", help="run a network's CPG in real time on a servo-driven walker",
@@ -434,9 +436,10 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     if args.genome and Path(args.genome).is_dir():
         args.genome = str(Path(args.genome) / "best.json")  # a run directory: its best genome
     subject, cfg, label = resolve_subject(args)
-    result = analyze(subject, cfg, slopes=None if args.no_slopes else tuple(range(-5, 6)))
+    result = analyze(subject, cfg, slopes=None if args.no_slopes else tuple(range(-5, 6)),
+                     stability=not args.no_stability, pushes=not args.no_pushes)
     if args.json:
-        print(json.dumps({"subject": label, "preset": cfg.preset, **result.to_dict()}, indent=2))
+        print(json.dumps({"subject": label, "preset": cfg.preset, **result.to_dict()}, indent=2, allow_nan=False))
         return 0
     print(f"gait of {label}  (preset {cfg.preset}, {cfg.body.dynamics} dynamics)")
     for line in result.lines():

@@ -1,0 +1,187 @@
+"""Floquet multipliers of a walker's return map, and the pushes a gait survives.
+
+The Poincaré section is the state right after a right-foot touchdown (`continue_from(...,
+until="right")`). The return map P takes the section state to the next one (p of them for an
+orbit of period p). Its Jacobian, by central finite differences in the continuous coordinates
+of the full state (body and CPG), has the Floquet multipliers as eigenvalues: all inside the
+unit circle = a stable limit cycle. x positions are taken relative to the right foot's anchor
+(the map does not change when the whole walk is shifted along flat or sloped ground), and the
+discrete state (which feet are in contact) is kept as it is.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import Config
+from ..core.layout import BODY_FIELDS, S_BODY, S_U, S_V, S_Y
+from ..evaluation.simulate import EvaluationState, continue_from, start_state
+
+FD_STEP = 1e-4           # central-difference step in every coordinate (rad, m, kg m/s, kg m^2/s, CPG units)
+FD_CHECK = 1e-3          # a second step: the multipliers count as converged when both agree within 10 %
+SECTION_AFTER = 4.0      # s: the section state is the first right touchdown after this time
+PUSH_PHASES = (0.0, 0.25, 0.5, 0.75)  # fractions of a stride after the right touchdown
+PUSH_MAX = 1.0           # N s: the largest impulse tried
+PUSH_ITERATIONS = 8      # bisection steps (resolution PUSH_MAX / 2**8 ~ 0.004 N s)
+PUSH_HORIZON = 5.0       # s the walker must go on without a fall after the push
+
+
+def jacobian(step: Callable[[np.ndarray], np.ndarray | None], x0: np.ndarray, h: float = FD_STEP) -> np.ndarray | None:
+    """d step / d x at x0 by central differences (None if a perturbed step fails)."""
+    x0 = np.asarray(x0, dtype=float)
+    columns = []
+    for j in range(x0.size):
+        e = np.zeros_like(x0)
+        e[j] = h
+        plus, minus = step(x0 + e), step(x0 - e)
+        if plus is None or minus is None:
+            return None
+        columns.append((plus - minus) / (2 * h))
+    return np.array(columns).T
+
+
+def multipliers(matrix: np.ndarray) -> np.ndarray:
+    """Eigenvalues, largest modulus first."""
+    values = np.linalg.eigvals(matrix)
+    return values[np.argsort(-np.abs(values), kind="stable")]
+
+
+def _coordinate_indices(config: Config, state: EvaluationState) -> list[int]:
+    """The state vector's continuous coordinates for this dynamics and contact state."""
+    names = ["theta1", "hip_r", "hip_l", "knee_r", "knee_l"]
+    if config.body.dynamics == "multibody":
+        names += ["com_x", "com_y", "mom_x", "mom_y", "ang"]  # the hip follows from C
+    else:
+        names += ["hip_x", "hip_y", "vel_x", "vel_y", "ang"]  # C follows from the hip
+    names += ["anchor_ry"]
+    if state.contact_l:
+        names += ["anchor_lx", "anchor_ly"]
+    idx = [S_BODY + BODY_FIELDS.index(n) for n in names]
+    return idx + list(range(S_U, S_U + 8)) + list(range(S_V, S_V + 8))
+
+
+def _to_coordinates(state: EvaluationState, idx: Sequence[int]) -> np.ndarray:
+    v = state.values.copy()
+    ref = v[S_BODY + BODY_FIELDS.index("anchor_rx")]
+    for name in ("hip_x", "com_x", "anchor_lx"):
+        v[S_BODY + BODY_FIELDS.index(name)] -= ref
+    return v[list(idx)]
+
+
+def _from_coordinates(template: EvaluationState, idx: Sequence[int], x: np.ndarray) -> EvaluationState:
+    v = template.values.copy()
+    ref = v[S_BODY + BODY_FIELDS.index("anchor_rx")]
+    v[list(idx)] = x
+    for name in ("hip_x", "com_x", "anchor_lx"):
+        j = S_BODY + BODY_FIELDS.index(name)
+        if j in idx:
+            v[j] += ref
+    v[S_Y:S_Y + 8] = np.maximum(v[S_U:S_U + 8], 0.0)  # the outputs follow the inner states
+    return EvaluationState(v, template.dt)
+
+
+@dataclass
+class Stability:
+    """The return map's linearisation at one section state."""
+
+    section_time: float               # s: when the section state was reached
+    strides: int                      # right touchdowns per application of the map (the orbit's period)
+    multipliers: list[complex]        # largest modulus first, at FD_STEP
+    max_modulus: float                # at FD_STEP
+    max_modulus_check: float          # at FD_CHECK (nan if that failed)
+    converged: bool                   # the two agree within 10 %
+    stable: bool                      # converged and all multipliers inside the unit circle
+
+
+def section_state(subject, config: Config, after: float = SECTION_AFTER) -> EvaluationState | None:
+    """The state right after the first right touchdown at or after `after` seconds (None: a fall first)."""
+    cfg = config.replace(evaluation={"duration": max(config.evaluation.duration, after + 2.0)})
+    early = cfg.replace(evaluation={"duration": after})
+    r, state, _ = continue_from(subject, early, start_state(subject, cfg))
+    if r.fell:
+        return None
+    r, state, event = continue_from(subject, cfg, state, until="right")
+    return state if event and not r.fell else None
+
+
+def floquet(subject, config: Config, strides: int = 1, h: float = FD_STEP,
+            h_check: float = FD_CHECK) -> Stability | None:
+    """The Floquet multipliers of the `strides`-fold return map at the section state (None when the
+    gait falls or stops touching down before or during the finite differences). The time step makes
+    the map of the simulated walker piecewise smooth only (a touchdown or a contact flag moves by a
+    whole step), so the multipliers are computed at two step sizes and called converged only when
+    their largest moduli agree within 10 %."""
+    x_state = section_state(subject, config)
+    if x_state is None:
+        return None
+    cfg = config.replace(evaluation={"duration": x_state.t + 5.0 * strides + 5.0})
+    idx = _coordinate_indices(config, x_state)
+
+    def step(x: np.ndarray) -> np.ndarray | None:
+        state = _from_coordinates(x_state, idx, x)
+        for _ in range(strides):
+            r, state, event = continue_from(subject, cfg, state, until="right")
+            if r.fell or not event or bool(state.contact_l) != bool(x_state.contact_l):
+                return None  # fell, or the contact pattern changed: no smooth map here
+        return _to_coordinates(state, idx)
+
+    x0 = _to_coordinates(x_state, idx)
+    jac = jacobian(step, x0, h)
+    if jac is None or not np.all(np.isfinite(jac)):
+        return None
+    values = multipliers(jac)
+    top = float(np.abs(values[0]))
+    check = jacobian(step, x0, h_check)
+    top_check = float(np.abs(multipliers(check)[0])) if check is not None and np.all(np.isfinite(check)) else np.nan
+    converged = bool(abs(top - top_check) <= 0.1 * max(top, top_check))
+    return Stability(x_state.t, strides, [complex(v) for v in values], top, top_check, converged,
+                     converged and top < 1.0)
+
+
+def survives(subject, config: Config, state: EvaluationState, impulse: float, horizon: float = PUSH_HORIZON) -> bool:
+    """True when the walker pushed by `impulse` (N s) in `state` goes on `horizon` s without a fall."""
+    cfg = config.replace(evaluation={"duration": state.t + horizon})
+    r, _, _ = continue_from(subject, cfg, state.pushed(impulse, config))
+    return not r.fell
+
+
+def largest_push(subject, config: Config, direction: float, phases: Sequence[float] = PUSH_PHASES,
+                 push_max: float = PUSH_MAX, iterations: int = PUSH_ITERATIONS) -> float | None:
+    """The largest impulse (N s, forward for direction +1, backward for -1) that the gait survives at
+    every phase of `phases` (fractions of a stride after the section's right touchdown), by bisection;
+    0 when even no push is survived for PUSH_HORIZON s, None when there is no section state."""
+    x_state = section_state(subject, config)
+    if x_state is None:
+        return None
+    long = config.replace(evaluation={"duration": x_state.t + 10.0})
+    _, next_state, event = continue_from(subject, long, x_state, until="right")
+    if not event:
+        return 0.0
+    stride = next_state.t - x_state.t
+    worst = push_max
+    for phase in phases:
+        at = long.replace(evaluation={"duration": x_state.t + phase * stride})
+        _, state, _ = continue_from(subject, at, x_state)
+        if not survives(subject, config, state, 0.0):
+            return 0.0
+        low, high = 0.0, push_max
+        if survives(subject, config, state, direction * high):
+            continue
+        for _ in range(iterations):
+            mid = 0.5 * (low + high)
+            low, high = (mid, high) if survives(subject, config, state, direction * mid) else (low, mid)
+        worst = min(worst, low)
+    return worst
+
+
+def complex_pairs(values: Sequence[complex]) -> list[list[float]]:
+    """[re, im] pairs, for JSON."""
+    return [[float(v.real), float(v.imag)] for v in values]
+
+
+def modulus(values: Sequence[complex]) -> list[float]:
+    return [float(abs(v)) for v in values]
+
