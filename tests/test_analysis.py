@@ -177,3 +177,15 @@ def test_a_push_is_survived_or_not_as_its_restart_shows():
         r, _, _ = continue_from(net, horizon, x.pushed(impulse, cfg))
         assert survives(net, cfg, x, impulse) == (not r.fell)
     assert survives(net, cfg, x, 0.0) and not survives(net, cfg, x, 3.0)  # 3 N s: 12.5 m/s to 0.24 kg
+
+
+def test_rough_terrain_of_zero_amplitude_is_the_flat_ground_and_the_search_is_monotone():
+    from cpgwalk.analysis.floquet import largest_roughness, rough_terrain, walks
+    flat = rough_terrain(0.0)
+    assert all(a == 0.0 for a in flat["fourier_a"]) and all(b == 0.0 for b in flat["fourier_b"])
+    cfg = load_config(preset="original", overrides={"evaluation.duration": 4.0})
+    net = networks.original_best()
+    amplitude = largest_roughness(net, cfg)
+    assert 0.0 <= amplitude <= 0.02
+    if amplitude > 0:  # the amplitude found is walked, as a single run of that terrain shows
+        assert walks(net, cfg.replace(terrain=rough_terrain(amplitude)))

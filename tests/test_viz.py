@@ -136,11 +136,12 @@ def test_report(runs, capsys):
     out = runs[0] / "report"
     page = (out / "report.html").read_text()
     md = (out / "report.md").read_text()
-    assert page.count("data:image/png;base64,") == 4 and page.count("data:image/gif;base64,") == 1
+    assert page.count("data:image/png;base64,") == 5 and page.count("data:image/gif;base64,") == 1
     assert "http://" not in page and "https://" not in page and "src=\"/" not in page
-    for text in ("Table 2", "step period", "human size", "plateau", "feedback paths off", "τ"):
+    for text in ("Table 2", "step period", "human size", "plateau", "feedback paths off", "τ", "Gait analysis",
+                 "stance slip", "slopes walked"):
         assert text in page and text in md
-    for name in ("evolution.png", "gait.png", "network.png", "timeseries.png", "walk.gif"):
+    for name in ("evolution.png", "gait.png", "network.png", "timeseries.png", "walk.gif", "analysis.png"):
         assert (out / name).exists() and name in md
 
 

@@ -27,6 +27,10 @@ PUSH_PHASES = (0.0, 0.25, 0.5, 0.75)  # fractions of a stride after the right to
 PUSH_MAX = 1.0           # N s: the largest impulse tried
 PUSH_ITERATIONS = 8      # bisection steps (resolution PUSH_MAX / 2**8 ~ 0.004 N s)
 PUSH_HORIZON = 5.0       # s the walker must go on without a fall after the push
+ROUGH_WAVELENGTH = 0.5   # m: the rough test terrain's base wavelength...
+ROUGH_TERMS = 6          # ... its Fourier terms, amplitude ~ 1/k, phases fixed (seed 0)
+ROUGH_MAX = 0.02         # m: the largest amplitude tried
+ROUGH_ITERATIONS = 7     # bisection steps (resolution ~0.16 mm)
 
 
 def jacobian(step: Callable[[np.ndarray], np.ndarray | None], x0: np.ndarray, h: float = FD_STEP) -> np.ndarray | None:
@@ -185,3 +189,35 @@ def complex_pairs(values: Sequence[complex]) -> list[list[float]]:
 def modulus(values: Sequence[complex]) -> list[float]:
     return [float(abs(v)) for v in values]
 
+
+
+def rough_terrain(amplitude: float, terms: int = ROUGH_TERMS, wavelength: float = ROUGH_WAVELENGTH) -> dict:
+    """The rough test terrain of a given amplitude (m): Fourier terms k = 1..terms with amplitudes
+    amplitude / k and phases drawn once from seed 0, so every gait meets the same ground."""
+    phases = np.random.default_rng(0).uniform(0, 2 * np.pi, terms)
+    k = np.arange(1, terms + 1)
+    return {"fourier_a": tuple(float(a) for a in amplitude / k * np.cos(phases)),
+            "fourier_b": tuple(float(b) for b in amplitude / k * np.sin(phases)), "wavelength": wavelength}
+
+
+def walks(subject, config: Config, min_distance: float = 0.5) -> bool:
+    """No fall in the evaluation and at least `min_distance` m of hip progress."""
+    from ..evaluation.simulate import simulate
+    r = simulate(subject, config, record_every=1000)
+    return (not r.fell) and r.distance >= min_distance
+
+
+def largest_roughness(subject, config: Config, amplitude_max: float = ROUGH_MAX,
+                      iterations: int = ROUGH_ITERATIONS) -> float:
+    """The largest amplitude (m) of `rough_terrain` (in place of any Fourier terms of the configured
+    ground; its slope and steps stay) that the gait walks (no fall, >= 0.5 m), by bisection; 0 when
+    it walks none of the amplitudes tried."""
+    def ok(amplitude: float) -> bool:
+        return walks(subject, config.replace(terrain=rough_terrain(amplitude)))
+    if ok(amplitude_max):
+        return amplitude_max
+    low, high = 0.0, amplitude_max
+    for _ in range(iterations):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if ok(mid) else (low, mid)
+    return low

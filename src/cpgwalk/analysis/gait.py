@@ -124,13 +124,15 @@ class GaitAnalysis:
     period: int | None              # orbit period in strides (None: not periodic)
     contraction: float              # median of |s_{k+2} - s_{k+1}| / |s_{k+1} - s_k|: < 1 when the walk converges
     slopes: list[dict[str, Any]] = field(default_factory=list)  # slope (deg), fell, distance (m), walked
-    multipliers: list[float] | None = None     # |Floquet multipliers| of the return map, largest first
+    section: list[list[float]] = field(default_factory=list)  # the section states (hip height, theta1, joints)
+    multipliers: list[list[float]] | None = None  # Floquet multipliers [re, im] of the return map, largest first
     max_multiplier: float | None = None        # at the first finite-difference step
     max_multiplier_check: float | None = None  # at the second step
     multipliers_converged: bool | None = None  # the two agree within 10 %
     stable: bool | None = None                 # max |multiplier| < 1; None (unknown) when not converged
     push_forward: float | None = None          # N s: the largest forward push at the hip survived at every phase
     push_backward: float | None = None         # N s: likewise backward
+    roughness: float | None = None             # m: the largest rough-terrain amplitude walked
 
     @property
     def slopes_walked(self) -> int:
@@ -171,6 +173,8 @@ class GaitAnalysis:
         if self.push_forward is not None:
             out.append(f"pushes survived forward {f(self.push_forward, ' N s')}   "
                        f"backward {f(self.push_backward, ' N s')}")
+        if self.roughness is not None:
+            out.append(f"rough terrain   largest amplitude walked {f(self.roughness * 1000, ' mm', 1)}")
         if self.slopes:
             marks = " ".join(f"{row['slope']:+g}°{'✓' if row['walked'] else '✗'}" for row in self.slopes)
             out.append(f"slopes walked   {self.slopes_walked} of {len(self.slopes)}: {marks}")
@@ -239,17 +243,18 @@ def measure(data: Mapping[str, np.ndarray], config: Config, fell: bool, t_end: f
         theta1_min=float(theta1.min()), theta1_max=float(theta1.max()), knee_height_min=float(knees.min()),
         upright=bool(hip_h.min() >= UPRIGHT_HIP and np.abs(theta1).max() <= UPRIGHT_THETA1),
         section_states=len(section), return_mismatch=mismatch, period=orbit_period(mismatch),
-        contraction=stat(ratios, np.median),
+        contraction=stat(ratios, np.median), section=states.tolist(),
     )
 
 
 def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple(range(-5, 6)),
-            record_every: int = 10, stability: bool = True, pushes: bool = True) -> GaitAnalysis:
+            record_every: int = 10, stability: bool = True, pushes: bool = True,
+            roughness: bool = True) -> GaitAnalysis:
     """Record one evaluation of `subject` (a `Network` or genes) under `config` and measure it.
     `slopes` (degrees; None for none) are each simulated as well (a slope is walked with no fall and
     at least WALK_DISTANCE m of hip progress); `stability`: the Floquet multipliers of the return map
-    at right touchdown; `pushes`: the largest horizontal pushes at the hip survived
-    (`cpgwalk.analysis.floquet`)."""
+    at right touchdown; `pushes`: the largest horizontal pushes at the hip survived; `roughness`: the
+    largest rough-terrain amplitude walked (`cpgwalk.analysis.floquet`)."""
     from ..evaluation.simulate import simulate
     from . import floquet as fl
     from .stats import slope_sweep
@@ -262,7 +267,7 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
     if stability:
         st = fl.floquet(subject, config, strides=result.period or 1)
         if st is not None:
-            result.multipliers = [float(abs(v)) for v in st.multipliers]
+            result.multipliers = [[float(v.real), float(v.imag)] for v in st.multipliers]
             result.max_multiplier = st.max_modulus
             result.max_multiplier_check = st.max_modulus_check
             result.multipliers_converged = st.converged
@@ -272,4 +277,6 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
     if pushes:
         result.push_forward = fl.largest_push(subject, config, +1.0)
         result.push_backward = fl.largest_push(subject, config, -1.0)
+    if roughness:
+        result.roughness = fl.largest_roughness(subject, config)
     return result

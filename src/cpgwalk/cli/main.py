@@ -109,6 +109,9 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument("--no-slopes", action="store_true", help="skip the slope runs")
     an.add_argument("--no-stability", action="store_true", help="skip the Floquet multipliers")
     an.add_argument("--no-pushes", action="store_true", help="skip the push tests")
+    an.add_argument("--no-roughness", action="store_true", help="skip the rough-terrain test")
+    an.add_argument("--out", metavar="STEM", help="also draw the analysis figure (return map, multipliers, "
+                    "robustness) as STEM.png and STEM.pdf (needs the viz extra)")
     an.add_argument("--json", action="store_true", help="print the analysis as JSON")
 
     hw = sub.add_parser("hardware", help="run a network's CPG in real time on a servo-driven walker",
@@ -425,7 +428,9 @@ def cmd_report(args: argparse.Namespace) -> int:
     genes = load_genome(run_dir / "best.json", cfg)
     rollout = simulate(genes, cfg, record_every=10)
     net = Network.from_params(decode(genes, cfg)[0])
-    html_path, md_path = build_report(run_dir, cfg, read_history(run_dir), genes, rollout, net)
+    from ..analysis.gait import analyze
+    analysis = analyze(genes, cfg)
+    html_path, md_path = build_report(run_dir, cfg, read_history(run_dir), genes, rollout, net, analysis)
     print(html_path)
     print(md_path)
     return 0
@@ -437,7 +442,13 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         args.genome = str(Path(args.genome) / "best.json")  # a run directory: its best genome
     subject, cfg, label = resolve_subject(args)
     result = analyze(subject, cfg, slopes=None if args.no_slopes else tuple(range(-5, 6)),
-                     stability=not args.no_stability, pushes=not args.no_pushes)
+                     stability=not args.no_stability, pushes=not args.no_pushes,
+                     roughness=not args.no_roughness)
+    if args.out:
+        from ..viz import save_figure
+        from ..viz.analysis import analysis_figure
+        for path in save_figure(analysis_figure(result), args.out):
+            print(path, file=sys.stderr)
     if args.json:
         print(json.dumps({"subject": label, "preset": cfg.preset, **result.to_dict()}, indent=2, allow_nan=False))
         return 0

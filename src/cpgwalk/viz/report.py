@@ -8,10 +8,12 @@ import math
 from pathlib import Path
 from typing import Any
 
+from ..analysis.gait import GaitAnalysis
 from ..analysis.stats import HUMAN_SCALE, gait_statistics, run_statistics
 from ..config import Config, config_to_toml
 from ..cpg.genome import Network
 from . import save_figure
+from .analysis import analysis_figure
 from .animate import write_gif
 from .evolution import evolution_figure
 from .gait import gait_figure, timeseries_figure
@@ -56,8 +58,9 @@ def statistics_rows(run: dict[str, Any], gait: dict[str, Any]) -> list[tuple[str
 
 
 def build_report(run_dir: Path, cfg: Config, history: list[dict[str, float]], genes, rollout,
-                 net: Network) -> tuple[Path, Path]:
-    """Write RUN_DIR/report/{report.html, report.md} and their figures; returns both paths."""
+                 net: Network, analysis: GaitAnalysis | None = None) -> tuple[Path, Path]:
+    """Write RUN_DIR/report/{report.html, report.md} and their figures; returns both paths. With
+    `analysis` (`cpgwalk.analyze` of the best genome) the report has a gait-analysis section."""
     out = run_dir / "report"
     out.mkdir(parents=True, exist_ok=True)
     images = {}
@@ -70,6 +73,12 @@ def build_report(run_dir: Path, cfg: Config, history: list[dict[str, float]], ge
     gif = out / "walk.gif"
     write_gif(rollout, cfg, gif)
     images["animation"] = gif
+    sections = [("Evolution", "evolution"), ("Best gait", "gait"), ("Time series", "timeseries"),
+                ("Network", "network"), ("Animation", "animation")]
+    if analysis is not None:
+        images["analysis"] = save_figure(analysis_figure(analysis), out / "analysis")[0]
+        sections.append(("Gait analysis", "analysis"))
+    analysis_lines = analysis.lines() if analysis is not None else []
     run = run_statistics(history)
     gait = gait_statistics(rollout)
     stats = statistics_rows(run, gait)
@@ -81,9 +90,10 @@ def build_report(run_dir: Path, cfg: Config, history: list[dict[str, float]], ge
     md += [f"| {k} | {v} |" for k, v in stats]
     md += ["", "## Best network (the paper's Table 2 layout)", "", "| parameter | value |", "|---|---|"]
     md += [f"| {k} | {v} |" for k, v in table]
-    for title, key in (("Evolution", "evolution"), ("Best gait", "gait"), ("Time series", "timeseries"),
-                       ("Network", "network"), ("Animation", "animation")):
+    for title, key in sections:
         md += ["", f"## {title}", "", f"![{title}]({images[key].name})"]
+        if key == "analysis":
+            md += ["", "```text", *analysis_lines, "```"]
     md += ["", "## Configuration", "", "```toml", toml.rstrip(), "```", ""]
     md_path = out / "report.md"
     md_path.write_text("\n".join(md))
@@ -96,6 +106,8 @@ def build_report(run_dir: Path, cfg: Config, history: list[dict[str, float]], ge
     def rows_html(rows: list[tuple[str, str]]) -> str:
         return "".join(f"<tr><td>{html.escape(k)}</td><td>{html.escape(v)}</td></tr>" for k, v in rows)
 
+    analysis_html = "" if analysis is None else (
+        "<h2>Gait analysis</h2>" + img("analysis") + "<pre>" + html.escape("\n".join(analysis_lines)) + "</pre>")
     page = f"""<!doctype html><html lang="en"><head><meta charset="utf-8">
 <title>cpgwalk report — {html.escape(run_dir.name)}</title>
 <style>body{{font:14px system-ui,sans-serif;max-width:1100px;margin:24px auto;color:#222}}
@@ -111,6 +123,7 @@ pre{{background:#f6f6f6;padding:8px}}</style>
 <h2>Time series</h2>{img("timeseries")}
 <h2>Network</h2>{img("network")}
 <h2>Animation</h2>{img("animation")}
+{analysis_html}
 <h2>Configuration</h2><pre>{html.escape(toml)}</pre>
 </body></html>
 """
