@@ -12,6 +12,7 @@ discrete state (which feet are in contact) is kept as it is.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,18 +34,30 @@ ROUGH_MAX = 0.02         # m: the largest amplitude tried
 ROUGH_ITERATIONS = 7     # bisection steps (resolution ~0.16 mm)
 
 
+def parallel_map(fn: Callable, items: Sequence) -> list:
+    """[fn(item) for item in items], on this machine's threads (the kernels release the GIL; each
+    call is independent, so the results do not depend on the thread count)."""
+    from ..evaluation.simulate import max_threads
+    items = list(items)
+    if max_threads() == 1 or len(items) < 2:
+        return [fn(item) for item in items]
+    with ThreadPoolExecutor(max_workers=max_threads()) as pool:
+        return list(pool.map(fn, items))
+
+
 def jacobian(step: Callable[[np.ndarray], np.ndarray | None], x0: np.ndarray, h: float = FD_STEP) -> np.ndarray | None:
-    """d step / d x at x0 by central differences (None if a perturbed step fails)."""
+    """d step / d x at x0 by central differences (None if a perturbed step fails); the 2n perturbed
+    steps run in parallel."""
     x0 = np.asarray(x0, dtype=float)
-    columns = []
+    points = []
     for j in range(x0.size):
         e = np.zeros_like(x0)
         e[j] = h
-        plus, minus = step(x0 + e), step(x0 - e)
-        if plus is None or minus is None:
-            return None
-        columns.append((plus - minus) / (2 * h))
-    return np.array(columns).T
+        points += [x0 + e, x0 - e]
+    images = parallel_map(step, points)
+    if any(image is None for image in images):
+        return None
+    return np.array([(images[2 * j] - images[2 * j + 1]) / (2 * h) for j in range(x0.size)]).T
 
 
 def multipliers(matrix: np.ndarray) -> np.ndarray:
@@ -165,20 +178,21 @@ def largest_push(subject, config: Config, direction: float, phases: Sequence[flo
     if not event:
         return 0.0
     stride = next_state.t - x_state.t
-    worst = push_max
-    for phase in phases:
+
+    def largest_at(phase: float) -> float:
         at = long.replace(evaluation={"duration": x_state.t + phase * stride})
         _, state, _ = continue_from(subject, at, x_state)
         if not survives(subject, config, state, 0.0):
             return 0.0
+        if survives(subject, config, state, direction * push_max):
+            return push_max
         low, high = 0.0, push_max
-        if survives(subject, config, state, direction * high):
-            continue
         for _ in range(iterations):
             mid = 0.5 * (low + high)
             low, high = (mid, high) if survives(subject, config, state, direction * mid) else (low, mid)
-        worst = min(worst, low)
-    return worst
+        return low
+
+    return min(parallel_map(largest_at, phases))
 
 
 def complex_pairs(values: Sequence[complex]) -> list[list[float]]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 HUMAN_SCALE = 168.0 / 20.0  # the paper: average human height 168 cm over the walker's 20 cm
@@ -54,11 +55,16 @@ def gait_statistics(rollout) -> dict[str, float]:
 
 
 def slope_sweep(subject, cfg, slopes: Sequence[float], record_every: int = 1000) -> list[dict[str, Any]]:
-    """Distance (hip displacement, m), fitness and fall of `subject` (Network or genes) per slope (deg)."""
-    from ..evaluation.simulate import simulate
-    rows = []
-    for slope in slopes:
+    """Distance (hip displacement, m), fitness and fall of `subject` (Network or genes) per slope (deg),
+    the slopes simulated in parallel on this machine's threads."""
+    from ..evaluation.simulate import max_threads, simulate
+
+    def run(slope: float) -> dict[str, Any]:
         r = simulate(subject, cfg.replace(terrain={"slope": float(slope)}), record_every=record_every)
-        rows.append({"slope": float(slope), "distance": r.distance, "fitness": r.fitness, "fell": r.fell,
-                     "t_fall": r.t_fall, "t_end": r.t_end})
-    return rows
+        return {"slope": float(slope), "distance": r.distance, "fitness": r.fitness, "fell": r.fell,
+                "t_fall": r.t_fall, "t_end": r.t_end}
+    slopes = list(slopes)
+    if max_threads() == 1 or len(slopes) < 2:
+        return [run(s) for s in slopes]
+    with ThreadPoolExecutor(max_workers=max_threads()) as pool:
+        return list(pool.map(run, slopes))

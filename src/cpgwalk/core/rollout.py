@@ -47,7 +47,7 @@ from .step import (
 from .terrain import ground_height
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, rec,
             rec_every):
     """Simulate one network. Returns (fitness, fell, t_end, hip_y_max, rows_recorded).
@@ -169,7 +169,7 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
             air_r, air_l, done)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def run_from(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, state,
              rec, rec_every, stop_side, min_air_steps, state_out):
     """Continue an evaluation from a full state (`layout.N_STATE` values: body, CPG, counters), as
