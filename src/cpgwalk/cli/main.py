@@ -101,6 +101,17 @@ def build_parser() -> argparse.ArgumentParser:
     slp.add_argument("--step", dest="slope_step", type=float, default=1.0, help="slope step (deg, 1)")
     slp.add_argument("--out", metavar="STEM", default="slopes", help="figure path without extension")
 
+    rp = sub.add_parser("reproduce", help="regenerate the paper's results beside the paper's numbers (one report)",
+                        description="Run the paper's experiments — the stored network's gait and slopes, the "
+                                    "evolution experiment on several seeds of the original and paper presets, Table 2, "
+                                    "the hardware stream — and write DIR/index.html and DIR/report.md with every "
+                                    "number beside the paper's. About 3-5 minutes on 2 cores; --quick under 1 minute.")
+    rp.add_argument("--out", metavar="DIR", default="reproduce", help="report folder (default ./reproduce)")
+    rp.add_argument("--seeds", type=int, help="seeds per preset (default 3; --quick: 1)")
+    rp.add_argument("--quick", action="store_true", help="a first look: 1 seed, population 60, 8 generations")
+    rp.add_argument("--force", action="store_true", help="write into a non-empty --out folder")
+    rp.add_argument("--quiet", action="store_true", help="no progress display")
+
     an = sub.add_parser("analyze", help="measure a gait: slip, posture, clearance, periodicity, the slopes it walks",
                         description="Record one evaluation and measure it (docs/analysis.md): distance, speed, "
                                     "Froude number, steps, duty factor, stance slip, swing clearance, posture, the "
@@ -436,6 +447,30 @@ def cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from .. import reproduce
+    from ..viz import require_matplotlib
+    require_matplotlib()
+    budget = reproduce.budget_for(args.seeds, args.quick)
+    out = reproduce.check_out_dir(args.out, args.force)
+    if args.quiet:
+        rep = reproduce.run(budget)
+    else:
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+        console = Console(stderr=True)
+        with Progress(TextColumn("[bold]{task.description}"), BarColumn(), TimeElapsedColumn(),
+                      console=console) as bar:
+            task = bar.add_task("starting (the first run on a machine compiles the kernels)", total=1.0)
+            rep = reproduce.run(budget, lambda stage, done: bar.update(task, description=stage, completed=done))
+    html_path, md_path = reproduce.write_report(rep, out)
+    for row in reproduce.comparison_rows(rep)[:5]:
+        print(f"{row[0]:<42} paper {row[2]:>6}   cpgwalk {row[3]}")
+    print(html_path)
+    print(md_path)
+    return 0
+
+
 def cmd_analyze(args: argparse.Namespace) -> int:
     from ..analysis.gait import analyze
     if args.genome and Path(args.genome).is_dir():
@@ -557,6 +592,7 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_evolve(args)
         commands = {"simulate": cmd_simulate, "plot": cmd_plot, "gait": cmd_gait, "network": cmd_network,
                     "animate": cmd_animate, "report": cmd_report, "slopes": cmd_slopes, "analyze": cmd_analyze,
+                    "reproduce": cmd_reproduce,
                     "hardware": cmd_hardware,
                     "sweep": cmd_sweep,
                     "config": cmd_config}
