@@ -31,6 +31,7 @@ markdown_extensions:
 nav:
   - Home: index.md
   - Tutorial — reproduce the paper: tutorial.md
+  - The paper, reproduced: reproduce/report.md
   - The model: model.md
   - Gait analysis: analysis.md
   - How-to:
