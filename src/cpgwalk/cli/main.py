@@ -148,7 +148,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sw = sub.add_parser("sweep", help="many independent runs from a sweep file, as Ray tasks (resumable)",
                         description="Seeds x presets x grid values, each run in its own directory; finished "
-                                    "runs are skipped, interrupted ones resumed. See cpgwalk.sweep for the file.")
+                                    "runs are skipped, interrupted ones resumed (file format: docs/howto/cluster.md).")
     sw.add_argument("sweep_file", metavar="SWEEP.toml")
     sw.add_argument("--address", help="Ray cluster: auto or ray://host:port (default: start a local Ray)")
     sw.add_argument("--quiet", action="store_true", help="no progress display")

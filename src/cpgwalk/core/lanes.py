@@ -14,7 +14,7 @@ in proportion to their number, not a full round.
 Every stage calls the scalar arithmetic of `cpgwalk.core.step` element by element, so an
 individual's result does not depend on its lane, its group or the thread count, and equals
 `cpgwalk.core.rollout.run_one`'s bit for bit. The CPG stage (feedback, connections, neurons)
-is generated for the configured connection template by `cpgwalk.cpgcode` and passed in as a
+is generated for the configured connection template by `cpgwalk.core.cpgcode` and passed in as a
 compiled function: with the connections as constants it is three times faster.
 
 The stages share straight-line helpers for their loads and stores, but keep the branching

@@ -1,6 +1,6 @@
 """Index names for the flat arrays the compiled core reads and writes.
 
-`model` is one float64 vector of constants (built by `cpgwalk.model.model_vector`);
+`model` is one float64 vector of constants (built by `cpgwalk.evaluation.pack.model_arrays`);
 recorded trajectories are (rows, N_CHANNELS) arrays with the channels below.
 """
 

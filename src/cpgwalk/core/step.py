@@ -57,7 +57,7 @@ from .layout import (
 )
 from .trig import sincos, sincos_kernel
 
-# parameter vector indices (cpgwalk.genome.PARAM_NAMES)
+# parameter vector indices (cpgwalk.cpg.genome.PARAM_NAMES)
 P_TAU, P_TAU_P, P_BETA, P_U0, P_A1, P_A2 = 0, 1, 2, 3, 13, 14
 
 # |state| beyond this is a diverging state: the evaluation ends as a fall

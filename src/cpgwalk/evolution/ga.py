@@ -117,7 +117,7 @@ class GeneticAlgorithm:
         """Reasons to stop (empty dict: keep going)."""
         return {"generations": True} if self.state.generation >= self.settings.generations else {}
 
-    # --- the optimizer protocol shared with CmaEs (see cpgwalk.evolve.optimizers) ---
+    # --- the optimizer protocol shared with CmaEs (see docs/howto/optimizer.md) ---
     name = "ga"
 
     @property

@@ -12,7 +12,7 @@ from ..evaluation.pack import steps
 
 
 class HostCpg:
-    """CPG + joint speeds of one network (parameter vector of `cpgwalk.genome.PARAM_NAMES`)."""
+    """CPG + joint speeds of one network (parameter vector of `cpgwalk.cpg.genome.PARAM_NAMES`)."""
 
     CONTACT_TOLERANCE = 0.005  # m: feet this close in height both count as on the ground
 
