@@ -344,9 +344,29 @@ class Ga:
     elitism: bool = _spec(True, "slot 0 holds the best individual found so far", "", boolean)
 
 
+def slopes_list(key: str, value: Any) -> tuple[float, ...]:
+    """A list of slopes, each in (-45, 45) degrees."""
+    vals = _floats(key, value)
+    for v in vals:
+        slope_degrees(key, v)
+    return vals
+
+
+@dataclass(frozen=True)
+class Objective:
+    """What a genome is scored on (docs/howto/objective.md). Off by default: the configured terrain alone."""
+
+    slopes: tuple = _spec((), "score each genome on each of these slopes instead of terrain.slope "
+                          "(the rest of the terrain as configured); empty: the configured terrain alone",
+                          "deg", slopes_list)
+    aggregate: str = _spec("min", "how the terrains' fitness values combine: min, mean, or lexicographic "
+                           "(terrains walked without a fall first, then the mean fitness)", "",
+                           one_of("min", "mean", "lexicographic"))
+
+
 SECTIONS: dict[str, type] = {
     "body": Body, "ground": Ground, "terrain": Terrain, "cpg": Cpg,
-    "genome": Genome, "start": Start, "evaluation": Evaluation, "ga": Ga,
+    "genome": Genome, "start": Start, "evaluation": Evaluation, "ga": Ga, "objective": Objective,
 }
 
 
@@ -363,6 +383,7 @@ class Config:
     start: Start = field(default_factory=Start)
     evaluation: Evaluation = field(default_factory=Evaluation)
     ga: Ga = field(default_factory=Ga)
+    objective: Objective = field(default_factory=Objective)
 
     def replace(self, **sections: Mapping[str, Any]) -> Config:
         """A copy with some values changed, e.g. ``cfg.replace(evaluation={"duration": 1.0})``."""

@@ -95,7 +95,15 @@ def make_evaluator(backend: str, config: Config, threads: int | None = None,
                    address: str | None = None) -> Evaluator:
     """The evaluator of a backend: "local" (this machine's `threads`), "ray" (a Ray cluster at
     `address`, or a local Ray started for it; call its `close()`), "cuda" (one GPU thread per
-    individual). Ray and CUDA are imported only when chosen."""
+    individual). Ray and CUDA are imported only when chosen. With `objective.slopes` the evaluator
+    scores each genome on every terrain and combines them (`cpgwalk.evaluation.objective`)."""
+    if config.objective.slopes:
+        if backend == "ray":
+            raise ConfigError("objective.slopes goes with --backend local or cuda (one Ray evaluator a terrain "
+                              "is not supported yet)")
+        from .objective import ObjectiveEvaluator
+        # terrain_configs clears objective.slopes, so the inner evaluators are plain ones
+        return ObjectiveEvaluator(config, lambda terrain: make_evaluator(backend, terrain, threads, address))
     if backend == "local":
         if address is not None:
             raise ConfigError("--address goes with --backend ray")

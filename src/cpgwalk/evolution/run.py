@@ -24,7 +24,7 @@ from .._version import __version__
 from ..config import Config, config_from_dict, config_to_dict, config_to_toml
 from ..cpg.genome import FEEDBACK_OFF_BELOW, P_A1, P_A2, Network, decode, save_genome
 from ..errors import ConfigError, RunDirError
-from ..evaluation.evaluators import LocalEvaluator, ReusingEvaluator
+from ..evaluation.evaluators import ReusingEvaluator, make_evaluator
 from ..evaluation.protocol import Evaluator, Progress
 from ..evaluation.simulate import max_threads
 from ..files import atomic_write
@@ -203,7 +203,7 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
                                                   "preset": config.preset}, indent=2) + "\n")
         history = []
         optimizer = make_optimizer(config, int(seed))
-    evaluator = ReusingEvaluator(evaluator or LocalEvaluator(config, threads))
+    evaluator = ReusingEvaluator(evaluator or make_evaluator("local", config, threads))
     evaluations = int(history[-1]["evaluations"]) if history else 0
     while not optimizer.stop():
         started = time.perf_counter()

@@ -1,0 +1,64 @@
+"""Scoring a genome on several terrains (`objective.slopes`), each through the population kernel.
+
+The population is evaluated once per terrain (every terrain a whole population's run in the SIMD
+lanes), then each genome's results are combined: fitness by `objective.aggregate`, fell if it fell
+on any terrain, t_end the shortest, hip_y_max the highest.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import Config
+from .protocol import EvaluationResult, Evaluator, Progress
+
+LEXICOGRAPHIC_WEIGHT = 1000.0  # m: one more terrain walked outweighs any distance difference
+
+
+def terrain_configs(config: Config) -> list[Config]:
+    """One configuration per terrain of the objective (the configuration itself when it has none)."""
+    if not config.objective.slopes:
+        return [config]
+    return [config.replace(terrain={"slope": float(s)}, objective={"slopes": ()}) for s in config.objective.slopes]
+
+
+def aggregate(results: list[EvaluationResult], how: str) -> EvaluationResult:
+    """Combine per-terrain results of the same population (see the module's docstring).
+
+    min: the worst terrain's fitness; mean: the mean fitness; lexicographic: LEXICOGRAPHIC_WEIGHT x the
+    number of terrains walked without a fall, plus the mean fitness. A non-finite fitness (a diverged
+    state) on any terrain stays the worst (-inf)."""
+    fitness = np.stack([r.fitness for r in results])
+    fell = np.stack([r.fell for r in results])
+    if how == "min":
+        combined = fitness.min(axis=0)
+    elif how == "mean":
+        combined = fitness.mean(axis=0)
+    elif how == "lexicographic":
+        combined = LEXICOGRAPHIC_WEIGHT * (~fell).sum(axis=0) + fitness.mean(axis=0)
+    else:
+        raise ValueError(how)
+    combined = np.where(np.isfinite(fitness).all(axis=0), combined, -np.inf)
+    return EvaluationResult(combined, fell.any(axis=0), np.stack([r.t_end for r in results]).min(axis=0),
+                            np.stack([r.hip_y_max for r in results]).max(axis=0))
+
+
+class ObjectiveEvaluator:
+    """Evaluates on every terrain of the objective with one inner evaluator per terrain and combines."""
+
+    def __init__(self, config: Config, inner_for):
+        self.config = config
+        self.inners: list[Evaluator] = [inner_for(c) for c in terrain_configs(config)]
+
+    def evaluate(self, genes: np.ndarray, progress: Progress | None = None) -> EvaluationResult:
+        n, k = len(genes), len(self.inners)
+        results = []
+        for i, inner in enumerate(self.inners):
+            step = None if progress is None else (lambda done, _total, i=i: progress(i * n + done, k * n))
+            results.append(inner.evaluate(genes, step))
+        return aggregate(results, self.config.objective.aggregate)
+
+    def close(self) -> None:
+        for inner in self.inners:
+            if hasattr(inner, "close"):
+                inner.close()
