@@ -124,14 +124,14 @@ def section_state(subject, config: Config, after: float = SECTION_AFTER) -> Eval
     return state if event and not r.fell else None
 
 
-def floquet(subject, config: Config, strides: int = 1, h: float = FD_STEP,
-            h_check: float = FD_CHECK) -> Stability | None:
+def floquet(subject, config: Config, strides: int = 1, h: float = FD_STEP, h_check: float = FD_CHECK,
+            section: EvaluationState | None = None) -> Stability | None:
     """The Floquet multipliers of the `strides`-fold return map at the section state (None when the
     gait falls or stops touching down before or during the finite differences). The time step makes
     the map of the simulated walker piecewise smooth only (a touchdown or a contact flag moves by a
     whole step), so the multipliers are computed at two step sizes and called converged only when
-    their largest moduli agree within 10 %."""
-    x_state = section_state(subject, config)
+    their largest moduli agree within 10 %. `section`: the section state, if already known."""
+    x_state = section if section is not None else section_state(subject, config)
     if x_state is None:
         return None
     cfg = config.replace(evaluation={"duration": x_state.t + 5.0 * strides + 5.0})
@@ -166,11 +166,13 @@ def survives(subject, config: Config, state: EvaluationState, impulse: float, ho
 
 
 def largest_push(subject, config: Config, direction: float, phases: Sequence[float] = PUSH_PHASES,
-                 push_max: float = PUSH_MAX, iterations: int = PUSH_ITERATIONS) -> float | None:
+                 push_max: float = PUSH_MAX, iterations: int = PUSH_ITERATIONS,
+                 section: EvaluationState | None = None) -> float | None:
     """The largest impulse (N s, forward for direction +1, backward for -1) that the gait survives at
     every phase of `phases` (fractions of a stride after the section's right touchdown), by bisection;
-    0 when even no push is survived for PUSH_HORIZON s, None when there is no section state."""
-    x_state = section_state(subject, config)
+    0 when even no push is survived for PUSH_HORIZON s, None when there is no section state.
+    `section`: the section state, if already known."""
+    x_state = section if section is not None else section_state(subject, config)
     if x_state is None:
         return None
     long = config.replace(evaluation={"duration": x_state.t + 10.0})

@@ -264,19 +264,18 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
         for row in slope_sweep(subject, config, list(slopes)):
             result.slopes.append({"slope": row["slope"], "fell": row["fell"], "distance": row["distance"],
                                   "walked": (not row["fell"]) and row["distance"] >= WALK_DISTANCE})
-    if stability:
-        st = fl.floquet(subject, config, strides=result.period or 1)
+    section = fl.section_state(subject, config) if stability or pushes else None
+    if stability and section is not None:
+        st = fl.floquet(subject, config, strides=result.period or 1, section=section)
         if st is not None:
             result.multipliers = [[float(v.real), float(v.imag)] for v in st.multipliers]
             result.max_multiplier = st.max_modulus
             result.max_multiplier_check = st.max_modulus_check
             result.multipliers_converged = st.converged
             result.stable = (st.max_modulus < 1.0) if st.converged else None
-        else:
-            result.stable = None
-    if pushes:
-        result.push_forward = fl.largest_push(subject, config, +1.0)
-        result.push_backward = fl.largest_push(subject, config, -1.0)
+    if pushes and section is not None:
+        result.push_forward = fl.largest_push(subject, config, +1.0, section=section)
+        result.push_backward = fl.largest_push(subject, config, -1.0, section=section)
     if roughness:
         result.roughness = fl.largest_roughness(subject, config)
     return result
