@@ -88,7 +88,7 @@ def bodies(theta1: float, hip: np.ndarray, knee: np.ndarray, hip_rate: np.ndarra
 
 
 def contact_force(contact: bool, anchor: np.ndarray, pos: np.ndarray, vel: np.ndarray, cfg):
-    """§4: new contact flag and anchor, and the ground force (eqs. 4.2-4.4)."""
+    """§4: new contact flag and anchor, the ground force (eqs. 4.2-4.4), and how far the anchor slid."""
     g = cfg.ground
     p = ground(pos[0], cfg)
     anchor = anchor.copy()
@@ -98,18 +98,21 @@ def contact_force(contact: bool, anchor: np.ndarray, pos: np.ndarray, vel: np.nd
         contact = True
         anchor = pos.copy()
     if not contact:
-        return False, anchor, np.zeros(2)
+        return False, anchor, np.zeros(2), 0.0
     fx = -g.k_x * (pos[0] - anchor[0]) - g.b_x * vel[0]
     fy = -g.k_y * (pos[1] - anchor[1]) - g.b_y * vel[1]
     if g.clip_normal:
         fy = max(fy, 0.0)
+    slide = 0.0
     if math.isfinite(g.mu):
         limit = g.mu * max(fy, 0.0)
         if abs(fx) > limit:
             fx = math.copysign(limit, fx)
             if g.k_x > 0:
-                anchor[0] = pos[0] + (fx + g.b_x * vel[0]) / g.k_x
-    return True, anchor, np.array([fx, fy])
+                new_x = pos[0] + (fx + g.b_x * vel[0]) / g.k_x
+                slide = abs(new_x - anchor[0])
+                anchor[0] = new_x
+    return True, anchor, np.array([fx, fy]), slide
 
 
 def multibody_step(state: dict, outputs: np.ndarray, cfg) -> dict:
@@ -135,9 +138,11 @@ def multibody_step(state: dict, outputs: np.ndarray, cfg) -> dict:
     anchor = np.array(state["anchor"], dtype=float)
     force = np.zeros((2, 2))
     foot_pos = H + feet
+    slip = 0.0
     for s in range(2):
         v = hip_vel + theta1_rate * np.array([-feet[s][1], feet[s][0]]) + feet_d[s]   # 2.10
-        contact[s], anchor[s], force[s] = contact_force(contact[s], anchor[s], foot_pos[s], v, cfg)
+        contact[s], anchor[s], force[s], slide = contact_force(contact[s], anchor[s], foot_pos[s], v, cfg)
+        slip += slide
     torque = sum(cross(foot_pos[s] - C, force[s]) for s in range(2))             # 2.2 (old C)
     P = P + dt * (force.sum(0) - np.array([0.0, M * b.g]))                       # 2.1
     L = L + dt * torque
@@ -146,7 +151,7 @@ def multibody_step(state: dict, outputs: np.ndarray, cfg) -> dict:
     r_new, *_ = bodies(theta1, hip, knee, hip_rate, knee_rate, cfg)
     c_new = (m[:, None] * r_new).sum(0) / M
     return {"theta1": theta1, "hip": hip, "knee": knee, "H": C - c_new, "C": C, "P": P, "L": L,
-            "contact": tuple(contact), "anchor": anchor}
+            "contact": tuple(contact), "anchor": anchor, "slip": slip}
 
 
 def simplified_step(state: dict, outputs: np.ndarray, cfg) -> dict:
@@ -164,10 +169,12 @@ def simplified_step(state: dict, outputs: np.ndarray, cfg) -> dict:
     anchor = np.array(state["anchor"], dtype=float)
     force = np.zeros((2, 2))
     foot_pos = H + feet
+    slip = 0.0
     for s in range(2):
         # the rigid body's velocity at the foot: v + omega z x r, plus the joint motion
         vel = v_hip + omega_l1 * np.array([-feet[s][1], feet[s][0]]) + feet_d[s]
-        contact[s], anchor[s], force[s] = contact_force(contact[s], anchor[s], foot_pos[s], vel, cfg)
+        contact[s], anchor[s], force[s], slide = contact_force(contact[s], anchor[s], foot_pos[s], vel, cfg)
+        slip += slide
     if contact[0] or contact[1]:
         a = anchor[0] if contact[0] else anchor[1]
         torque = sum(cross(foot_pos[s] - C, force[s]) for s in range(2))
@@ -179,4 +186,4 @@ def simplified_step(state: dict, outputs: np.ndarray, cfg) -> dict:
     v_hip = v_hip * damp
     omega_l1 *= damp
     return {"theta1": theta1, "hip": hip, "knee": knee, "H": H, "C": C, "P": M * v_hip, "L": omega_l1,
-            "v": v_hip, "contact": tuple(contact), "anchor": anchor}
+            "v": v_hip, "contact": tuple(contact), "anchor": anchor, "slip": slip}

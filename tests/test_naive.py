@@ -25,14 +25,14 @@ def compiled_step(model, fourier_a, fourier_b, step_x, step_height, s, outputs):
     st = BodyState(s[S_THETA1], s[S_HIP_R], s[S_HIP_L], s[S_KNEE_R], s[S_KNEE_L], s[S_HIP_X], s[S_HIP_Y],
                    s[S_COM_X], s[S_COM_Y], s[S_MOM_X], s[S_MOM_Y], s[S_ANG], s[S_VEL_X], s[S_VEL_Y],
                    s[S_CONTACT_R] != 0.0, s[S_CONTACT_L] != 0.0, s[S_ANCHOR_RX], s[S_ANCHOR_RY], s[S_ANCHOR_LX],
-                   s[S_ANCHOR_LY], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                   s[S_ANCHOR_LY], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     st, between = body_prepare(b, b.multibody, False, st, outputs[0], outputs[1], outputs[2], outputs[3])
     ground_r = ground_height(between.x_r, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
     ground_l = ground_height(between.x_l, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
     st = body_advance(b, b.multibody, False, st, between, ground_r, ground_l)
     return np.array([st.theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l, st.hip_x, st.hip_y, st.com_x, st.com_y,
                      st.mom_x, st.mom_y, st.ang, st.vel_x, st.vel_y, 1.0 if st.contact_r else 0.0,
-                     1.0 if st.contact_l else 0.0, st.anchor_rx, st.anchor_ry, st.anchor_lx, st.anchor_ly])
+                     1.0 if st.contact_l else 0.0, st.anchor_rx, st.anchor_ry, st.anchor_lx, st.anchor_ly, st.slip])
 
 
 def _random_state(rng, cfg):
@@ -118,6 +118,7 @@ def test_compiled_step_matches_the_naive_step(case):
             "momentum": (got[[S_MOM_X, S_MOM_Y]], want["P"]),
             "angular": (got[S_ANG], want["L"]),
             "anchor": (got[[S_ANCHOR_RX, S_ANCHOR_RY, S_ANCHOR_LX, S_ANCHOR_LY]], want["anchor"].ravel()),
+            "slip": (got[20], want["slip"]),
         }
         for name, (a, b) in compare.items():
             err = float(np.max(np.abs(np.asarray(a) - np.asarray(b)) / (1.0 + np.abs(np.asarray(b)))))

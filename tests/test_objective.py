@@ -45,3 +45,49 @@ def test_evolution_on_several_slopes(tmp_path):
     again = evaluate(result.best_genes[None, :], cfg)
     assert again.fitness[0] == result.best_fitness
     assert (tmp_path / "run" / "config.toml").read_text().count("slopes = [") == 1
+
+
+def test_posture_constraints_end_the_evaluation_where_the_trajectory_crosses_them():
+    from cpgwalk import networks, simulate
+    from cpgwalk.evaluation.pack import ground_profile
+    base = load_config(preset="original", overrides={"evaluation.duration": 6.0})
+    net = networks.original_best()
+    free = simulate(net, base, record_every=1)
+    height = free.hip_y - ground_profile(base, free.hip_x)
+    dt = base.evaluation.dt
+    for key, limit, crossed in (("objective.min_hip_height", 0.18, height <= 0.18),
+                                ("objective.max_tilt", 0.5, np.abs(free.theta1) > 0.5)):
+        r = simulate(net, base.replace(objective={key.split(".")[1]: limit}), record_every=1)
+        first = int(np.argmax(crossed[1:])) + 1  # row i is the state after step i
+        assert crossed.any() and r.fell and r.t_fall == pytest.approx(first * dt, abs=dt / 2), key
+        assert np.array_equal(r.hip_x, free.hip_x[:first + 1])  # the same walk up to there
+    # a limit the walk never reaches changes nothing
+    loose = simulate(net, base.replace(objective={"min_hip_height": 0.1, "max_tilt": 1.5}))
+    assert (loose.fitness, loose.fell) == (free.fitness, free.fell)
+
+
+def test_slip_penalty_is_linear_in_its_weight_and_zero_without_friction_limit():
+    genes = np.random.default_rng(9).random((24, 25))
+    cfg = load_config(overrides={"evaluation.duration": 2.0})
+    plain = evaluate(genes, cfg)
+    w1 = evaluate(genes, cfg.replace(objective={"slip_weight": 1.0}))
+    w3 = evaluate(genes, cfg.replace(objective={"slip_weight": 3.0}))
+    ok = np.isfinite(plain.fitness)
+    slip = plain.fitness[ok] - w1.fitness[ok]
+    assert (slip >= 0).all() and slip.max() > 0.01  # some genomes skate
+    assert np.allclose(plain.fitness[ok] - w3.fitness[ok], 3 * slip, rtol=1e-9, atol=1e-12)
+    assert np.array_equal(plain.fell, w1.fell)
+    sticky = cfg.replace(ground={"mu": float("inf")})
+    assert np.array_equal(evaluate(genes, sticky).fitness, evaluate(genes, sticky.replace(
+        objective={"slip_weight": 5.0})).fitness)
+
+
+def test_lane_kernel_equals_scalar_with_the_objective_options_on():
+    from cpgwalk import simulate
+    cfg = load_config(overrides={"evaluation.duration": 2.0, "objective.min_hip_height": 0.08,
+                                 "objective.max_tilt": 0.9, "objective.slip_weight": 2.0})
+    genes = np.random.default_rng(2).random((40, 25))
+    lanes = evaluate(genes, cfg, threads=2)
+    for i in range(40):
+        r = simulate(genes[i], cfg)
+        assert (lanes.fitness[i], lanes.fell[i], lanes.t_end[i]) == (r.fitness, r.fell, r.t_end), i

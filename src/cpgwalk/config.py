@@ -120,6 +120,14 @@ def nonnegative_or_inf(key: str, value: Any) -> float:
     return value
 
 
+def positive_or_inf(key: str, value: Any) -> float:
+    """> 0, inf allowed."""
+    value = _number(key, value)
+    if not value > 0:
+        _fail(key, value, "must be > 0 (inf allowed)")
+    return value
+
+
 def finite(key: str, value: Any) -> float:
     value = _number(key, value)
     if not math.isfinite(value):
@@ -362,6 +370,12 @@ class Objective:
     aggregate: str = _spec("min", "how the terrains' fitness values combine: min, mean, or lexicographic "
                            "(terrains walked without a fall first, then the mean fitness)", "",
                            one_of("min", "mean", "lexicographic"))
+    min_hip_height: float = _spec(0.0, "the evaluation ends as a fall when the hip comes this close to the "
+                                  "ground under it (0: only at the ground)", "m", nonnegative)
+    max_tilt: float = _spec(math.inf, "the evaluation ends as a fall when |theta1| exceeds this (inf: never)",
+                            "rad", positive_or_inf)
+    slip_weight: float = _spec(0.0, "fitness minus this times the distance the feet's anchors slid under "
+                               "friction (m per m of slip; 0: no penalty)", "", nonnegative)
 
 
 SECTIONS: dict[str, type] = {

@@ -55,7 +55,7 @@ _ROWS = (
     "theta1", "hip_r", "hip_l", "knee_r", "knee_l", "hip_x", "hip_y", "com_x", "com_y",
     "mom_x", "mom_y", "ang", "vel_x", "vel_y", "contact_r", "contact_l",
     "anchor_rx", "anchor_ry", "anchor_lx", "anchor_ly",
-    "knee_rx", "knee_ry", "knee_lx", "knee_ly", "foot_rx", "foot_ry", "foot_lx", "foot_ly",
+    "knee_rx", "knee_ry", "knee_lx", "knee_ly", "foot_rx", "foot_ry", "foot_lx", "foot_ly", "slip",
     "hip_y_max", "step", "active", "ended", "fell", "diverged",
     # between the stages of one step
     "com_rx", "com_ry", "h", "inv_inertia", "vr_x", "vr_y", "vl_x", "vl_y",
@@ -65,7 +65,7 @@ _ROWS = (
 )
 (THETA1, HIP_R, HIP_L, KNEE_R, KNEE_L, HIP_X, HIP_Y, COM_X, COM_Y, MOM_X, MOM_Y, ANG, VEL_X, VEL_Y,
  CONTACT_R, CONTACT_L, ANCHOR_RX, ANCHOR_RY, ANCHOR_LX, ANCHOR_LY,
- KNEE_RX, KNEE_RY, KNEE_LX, KNEE_LY, FOOT_RX, FOOT_RY, FOOT_LX, FOOT_LY,
+ KNEE_RX, KNEE_RY, KNEE_LX, KNEE_LY, FOOT_RX, FOOT_RY, FOOT_LX, FOOT_LY, SLIP,
  HIP_Y_MAX, STEP, ACTIVE, ENDED, FELL, DIVERGED,
  COM_RX, COM_RY, H, INV_INERTIA, VR_X, VR_Y, VL_X, VL_Y, X_R, Y_R, X_L, Y_L, GROUND_R, GROUND_L, GROUND_HIP,
  BETA, U0, A1, A2, DT_TAU_HIP, DT_TAU_KNEE, DT_TAU_P_HIP, DT_TAU_P_KNEE) = (i * LANES for i in range(len(_ROWS)))
@@ -100,7 +100,7 @@ def _load_body(s, k):
         s[CONTACT_R + k] != 0.0, s[CONTACT_L + k] != 0.0,
         s[ANCHOR_RX + k], s[ANCHOR_RY + k], s[ANCHOR_LX + k], s[ANCHOR_LY + k],
         s[KNEE_RX + k], s[KNEE_RY + k], s[KNEE_LX + k], s[KNEE_LY + k],
-        s[FOOT_RX + k], s[FOOT_RY + k], s[FOOT_LX + k], s[FOOT_LY + k])
+        s[FOOT_RX + k], s[FOOT_RY + k], s[FOOT_LX + k], s[FOOT_LY + k], s[SLIP + k])
 
 
 @njit(cache=True, inline="always")
@@ -134,6 +134,7 @@ def _store_body(s, k, st):
     s[FOOT_RY + k] = st.foot_ry
     s[FOOT_LX + k] = st.foot_lx
     s[FOOT_LY + k] = st.foot_ly
+    s[SLIP + k] = st.slip
 
 
 @njit(cache=True, inline="always")
@@ -209,13 +210,13 @@ def _stage_advance(s, n_lanes, b, multibody):
 
 
 @njit(cache=True, inline="always")
-def _stage_end(s, n_lanes, n_steps):
+def _stage_end(s, n_lanes, b):
     """Count the step; mark the lanes whose individual ended. Returns how many ended."""
     ended_count = 0
     for k in range(n_lanes):
-        fell = has_fallen(_load_body(s, k), s[GROUND_HIP + k])
+        fell = has_fallen(_load_body(s, k), s[GROUND_HIP + k], b.limits)
         s[STEP + k], s[FELL + k], s[ENDED + k] = _end_flags(s[STEP + k], s[ACTIVE + k], fell,
-                                                            s[DIVERGED + k] != 0.0, n_steps)
+                                                            s[DIVERGED + k] != 0.0, b.n_steps)
         ended_count += int(s[ENDED + k])
     return ended_count
 
@@ -235,7 +236,7 @@ def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps):
         st = body_advance(b, multibody, held, st, between, between.x_r * slope_tan, between.x_l * slope_tan)
         _store_body(s, k, st)
         s[HIP_Y_MAX + k] = raised_peak(s[HIP_Y_MAX + k], st, diverged)
-        fell = has_fallen(st, st.hip_x * slope_tan)
+        fell = has_fallen(st, st.hip_x * slope_tan, b.limits)
         s[STEP + k], s[FELL + k], s[ENDED + k] = _end_flags(s[STEP + k], s[ACTIVE + k], fell, diverged, n_steps)
         ended_count += int(s[ENDED + k])
     return ended_count
@@ -371,8 +372,8 @@ def stage_ground(s, n_lanes, x_row, out_row, slope_tan, fourier_a, fourier_b, wa
 
 
 @njit(cache=True, error_model="numpy")
-def stage_end(s, n_lanes, n_steps):
-    return _stage_end(s, n_lanes, n_steps)
+def stage_end(s, n_lanes, b):
+    return _stage_end(s, n_lanes, b)
 
 
 @njit(cache=True, inline="always")
@@ -420,7 +421,7 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
                 stage_advance_simplified(s, n_lanes, b)
             stage_ground(s, n_lanes, HIP_X, GROUND_HIP, slope_tan, fourier_a, fourier_b, wavelength, step_x,
                          step_height)
-            ended = stage_end(s, n_lanes, b.n_steps)
+            ended = stage_end(s, n_lanes, b)
         if ended == 0:
             continue
         for k in range(n_lanes):

@@ -13,7 +13,8 @@ M_DT, M_NSTEPS, M_HOLD_STEPS, M_WARM_STEPS = 19, 20, 21, 22
 M_HIP_X0, M_HIP_HEIGHT, M_THETA1, M_HIP_ANGLE0, M_KNEE_ANGLE0 = 23, 24, 25, 26, 27
 M_FITNESS, M_KNEE_FB, M_SLOPE_TAN, M_WAVELENGTH, M_KNEE_TAU_RATIO = 28, 29, 30, 31, 32
 M_U_INIT = 33                           # 8 values: 33..40
-N_MODEL = 41
+M_MIN_HIP, M_MAX_TILT, M_SLIP_WEIGHT = 41, 42, 43  # the objective's constraints and slip penalty
+N_MODEL = 44
 
 DYN_MULTIBODY, DYN_SIMPLIFIED = 0, 1
 FIT_HIP, FIT_REARMOST = 0, 1
@@ -36,12 +37,12 @@ CH = {name: i for i, name in enumerate(CHANNELS)}
 BODY_FIELDS = (
     "theta1", "hip_r", "hip_l", "knee_r", "knee_l", "hip_x", "hip_y", "com_x", "com_y",
     "mom_x", "mom_y", "ang", "vel_x", "vel_y", "contact_r", "contact_l", "anchor_rx", "anchor_ry", "anchor_lx",
-    "anchor_ly", "knee_rx", "knee_ry", "knee_lx", "knee_ly", "foot_rx", "foot_ry", "foot_lx", "foot_ly",
+    "anchor_ly", "knee_rx", "knee_ry", "knee_lx", "knee_ly", "foot_rx", "foot_ry", "foot_lx", "foot_ly", "slip",
 )
-S_BODY = 0                      # 28 values, BODY_FIELDS order
-S_U, S_V, S_Y = 28, 36, 44      # 8 values each, neuron order
-S_STEP = 52                     # body steps done since placing
-S_HIP_X_START = 53              # hip x at placing (for the fitness)
-S_HIP_Y_MAX = 54                # highest hip height so far
-S_AIR_R, S_AIR_L = 55, 56       # steps each foot has been in the air (for touchdown events)
-N_STATE = 57
+S_BODY = 0                      # 29 values, BODY_FIELDS order
+S_U, S_V, S_Y = 29, 37, 45      # 8 values each, neuron order
+S_STEP = 53                     # body steps done since placing
+S_HIP_X_START = 54              # hip x at placing (for the fitness)
+S_HIP_Y_MAX = 55                # highest hip height so far
+S_AIR_R, S_AIR_L = 56, 57       # steps each foot has been in the air (for touchdown events)
+N_STATE = 58

@@ -151,7 +151,7 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
             rows += 1
 
         ground_hip = ground_height(st.hip_x, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-        if has_fallen(st, ground_hip):
+        if has_fallen(st, ground_hip, b.limits):
             fell = True
             t_end = (step + 1) * b.dt
             done = step + 1
@@ -192,7 +192,7 @@ def run_from(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, 
     st = BodyState(state[0], state[1], state[2], state[3], state[4], state[5], state[6], state[7], state[8],
                    state[9], state[10], state[11], state[12], state[13], state[14] != 0.0, state[15] != 0.0,
                    state[16], state[17], state[18], state[19], state[20], state[21], state[22], state[23],
-                   state[24], state[25], state[26], state[27])
+                   state[24], state[25], state[26], state[27], state[28])
     rows = 0
     if rec_every > 0 and rec.shape[0] > 0:
         _record(rec, 0, state[S_STEP] * b.dt, st, y, b.multibody)
@@ -217,6 +217,7 @@ def _store_state(out, st, u, v, y, step, hip_x_start, hip_y_max, air_r, air_l):
     (out[16], out[17], out[18], out[19], out[20], out[21], out[22], out[23], out[24], out[25], out[26],
      out[27]) = (st.anchor_rx, st.anchor_ry, st.anchor_lx, st.anchor_ly, st.knee_rx, st.knee_ry, st.knee_lx,
                  st.knee_ly, st.foot_rx, st.foot_ry, st.foot_lx, st.foot_ly)
+    out[28] = st.slip
     for i in range(8):
         out[S_U + i] = u[i]
         out[S_V + i] = v[i]

@@ -50,9 +50,12 @@ from .layout import (
     M_M,
     M_M1,
     M_M2,
+    M_MAX_TILT,
+    M_MIN_HIP,
     M_MU,
     M_NSTEPS,
     M_OMEGA,
+    M_SLIP_WEIGHT,
     M_THETA1,
 )
 from .trig import sincos, sincos_kernel
@@ -70,8 +73,9 @@ Body = namedtuple("Body", (
     "l1", "l2", "mass", "inv_mass", "grav", "dt", "inv_dt", "omega_dt",
     "hip_range", "knee_range", "w_thigh", "w_shank",
     "inertia_rods", "leg_cross", "thigh_rate", "shank_rate", "damp",
-    "kx", "inv_kx", "ky", "bx", "by", "mu", "clip", "multibody", "knee_other", "rearmost",
-    "n_steps", "hold_steps", "knee_tau_ratio",
+    "ground",  # (k_x, 1/k_x, k_y, b_x, b_y, mu, clip)
+    "multibody", "knee_other", "rearmost", "n_steps", "hold_steps", "knee_tau_ratio",
+    "limits",  # the objective's (min_hip_height, max_tilt, slip_weight)
 ))
 
 
@@ -84,6 +88,7 @@ BodyState = namedtuple("BodyState", (
     "mom_x", "mom_y", "ang", "vel_x", "vel_y",
     "contact_r", "contact_l", "anchor_rx", "anchor_ry", "anchor_lx", "anchor_ly",
     "knee_rx", "knee_ry", "knee_lx", "knee_ly", "foot_rx", "foot_ry", "foot_lx", "foot_ly",
+    "slip",  # m: how far the anchors have slid under Coulomb friction so far, both feet
 ))
 
 # What `body_prepare` hands to the ground and to `body_advance` within one step: C relative to
@@ -113,11 +118,12 @@ def body_constants(model):
         2.0 * (leg_const + inertia1 + inertia2), m2 * l1 * l2,
         m1 * l1 * l1 / 4.0 + m2 * l1 * l1 + inertia1, m2 * l2 * l2 / 4.0 + inertia2,
         math.exp(-model[M_DAMPING] * dt),
-        model[M_KX], 1.0 / model[M_KX] if model[M_KX] > 0.0 else 0.0, model[M_KY], model[M_BX], model[M_BY],
-        model[M_MU], model[M_CLIP] != 0.0,
+        (model[M_KX], 1.0 / model[M_KX] if model[M_KX] > 0.0 else 0.0, model[M_KY], model[M_BX], model[M_BY],
+         model[M_MU], model[M_CLIP] != 0.0),
         int(model[M_DYNAMICS]) == DYN_MULTIBODY, int(model[M_KNEE_FB]) == KNEE_FB_OTHER,
         int(model[M_FITNESS]) == FIT_REARMOST,
         int(model[M_NSTEPS]), int(model[M_HOLD_STEPS]), model[M_KNEE_TAU_RATIO],
+        (model[M_MIN_HIP], model[M_MAX_TILT], model[M_SLIP_WEIGHT]),
     )
 
 
@@ -341,7 +347,7 @@ def body_prepare(b, multibody, held, st, out_hr, out_hl, out_kr, out_kl):
         vl_y = fma(ang, foot_lx, vel_y) + fd_ly
     new = BodyState(theta1, hip_r, hip_l, knee_r, knee_l, hip_x, hip_y, com_x, com_y, mom_x, mom_y, ang, vel_x, vel_y,
                     st.contact_r, st.contact_l, st.anchor_rx, st.anchor_ry, st.anchor_lx, st.anchor_ly,
-                    knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly)
+                    knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly, st.slip)
     between = Between(com_rx, com_ry, h, inv_inertia, vr_x, vr_y, vl_x, vl_y,
                       hip_x + foot_rx, hip_y + foot_ry, hip_x + foot_lx, hip_y + foot_ly)
     return new, between
@@ -351,7 +357,8 @@ def body_prepare(b, multibody, held, st, out_hr, out_hl, out_kr, out_kl):
 def ground_force(contact, anchor_x, anchor_y, x, y, vx, vy, ground_y, kx, inv_kx, ky, bx, by, mu, clip):
     """Contact update and ground force on one foot (docs/model.md §4).
 
-    Returns (contact, anchor_x, anchor_y, force_x, force_y); forces in newtons.
+    Returns (contact, anchor_x, anchor_y, force_x, force_y, slide); forces in newtons, slide the
+    distance (m) the anchor slid under friction in this step.
     inv_kx = 1 / kx (a multiplication is cheaper than a division in the vectorised step).
     """
     if contact:
@@ -362,20 +369,22 @@ def ground_force(contact, anchor_x, anchor_y, x, y, vx, vy, ground_y, kx, inv_kx
         anchor_x = x
         anchor_y = y
     if not contact:
-        return False, anchor_x, anchor_y, 0.0, 0.0
+        return False, anchor_x, anchor_y, 0.0, 0.0, 0.0
     force_x = fma(-kx, x - anchor_x, -bx * vx)  # eq. 4.2: -k_x (x_F - A_x) - b_x dx_F/dt
     force_y = fma(-ky, y - anchor_y, -by * vy)  # eq. 4.3: -k_y (y_F - A_y) - b_y dy_F/dt
     if clip and force_y < 0.0:
         force_y = 0.0
     if mu == np.inf:
-        return True, anchor_x, anchor_y, force_x, force_y
+        return True, anchor_x, anchor_y, force_x, force_y, 0.0
     limit = mu * force_y if force_y > 0.0 else 0.0
     if abs(force_x) > limit:
         # Coulomb: the anchor slides along x so that |F_x| = mu F_y
         force_x = limit if force_x > 0 else -limit
         if kx > 0.0:
+            slid_from = anchor_x
             anchor_x = fma(fma(bx, vx, force_x), inv_kx, x)  # eq. 4.4: x_F + (F_x + b_x dx_F/dt) / k_x
-    return True, anchor_x, anchor_y, force_x, force_y
+            return True, anchor_x, anchor_y, force_x, force_y, abs(anchor_x - slid_from)
+    return True, anchor_x, anchor_y, force_x, force_y, 0.0
 
 
 @njit(cache=True, inline="always")
@@ -401,12 +410,11 @@ def body_advance(b, multibody, held, st, between, ground_r, ground_l):
     com_rx, com_ry = between.com_rx, between.com_ry
     knee_rx, knee_ry, knee_lx, knee_ly = st.knee_rx, st.knee_ry, st.knee_lx, st.knee_ly
     foot_rx, foot_ry, foot_lx, foot_ly = st.foot_rx, st.foot_ry, st.foot_lx, st.foot_ly
-    contact_r, anchor_rx, anchor_ry, force_rx, force_ry = ground_force(
-        contact_r, anchor_rx, anchor_ry, x_r, y_r, vr_x, vr_y, ground_r, b.kx, b.inv_kx, b.ky, b.bx, b.by, b.mu,
-        b.clip)
-    contact_l, anchor_lx, anchor_ly, force_lx, force_ly = ground_force(
-        contact_l, anchor_lx, anchor_ly, x_l, y_l, vl_x, vl_y, ground_l, b.kx, b.inv_kx, b.ky, b.bx, b.by, b.mu,
-        b.clip)
+    kx, inv_kx, ky, bx, by, mu, clip = b.ground
+    contact_r, anchor_rx, anchor_ry, force_rx, force_ry, slide_r = ground_force(
+        contact_r, anchor_rx, anchor_ry, x_r, y_r, vr_x, vr_y, ground_r, kx, inv_kx, ky, bx, by, mu, clip)
+    contact_l, anchor_lx, anchor_ly, force_lx, force_ly, slide_l = ground_force(
+        contact_l, anchor_lx, anchor_ly, x_l, y_l, vl_x, vl_y, ground_l, kx, inv_kx, ky, bx, by, mu, clip)
     dt = b.dt
     if multibody:
         if not held:
@@ -456,14 +464,18 @@ def body_advance(b, multibody, held, st, between, ground_r, ground_l):
         mom_y = b.mass * vel_y
     return BodyState(theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l, hip_x, hip_y, com_x, com_y,
                      mom_x, mom_y, ang, vel_x, vel_y, contact_r, contact_l, anchor_rx, anchor_ry, anchor_lx, anchor_ly,
-                     knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly)
+                     knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx, foot_ly,
+                     st.slip + (slide_r + slide_l))
 
 
 @njit(cache=True, inline="always")
-def has_fallen(st, ground_hip):
-    """docs/model.md §7: the hip or a knee at or below p(x_hip), or a non-finite / diverging state."""
+def has_fallen(st, ground_hip, limits):
+    """docs/model.md §7: the hip or a knee at or below p(x_hip), or a non-finite / diverging state;
+    with the objective's constraints (limits = (min_hip_height, max_tilt, slip_weight)) also the
+    hip within min_hip_height of p(x_hip), or |theta1| beyond max_tilt (off: 0 and inf)."""
     hip_x, hip_y, theta1 = st.hip_x, st.hip_y, st.theta1
-    return not (hip_y > ground_hip and hip_y + st.knee_ry > ground_hip and hip_y + st.knee_ly > ground_hip
+    return not (hip_y > ground_hip + limits[0] and hip_y + st.knee_ry > ground_hip
+                and hip_y + st.knee_ly > ground_hip and abs(theta1) <= limits[1]
                 and abs(hip_x) < DIVERGED and abs(hip_y) < DIVERGED and abs(theta1) < DIVERGED)
 
 
@@ -486,7 +498,8 @@ def placed_body(model, b, ground_start):
     com_x = hip_x + com_offset(b.w_thigh, b.w_shank, knee_x, knee_x, foot_x, foot_x)   # eq. 1.4
     com_y = hip_y + com_offset(b.w_thigh, b.w_shank, knee_y, knee_y, foot_y, foot_y)
     return BodyState(theta1, hip, hip, knee, knee, hip_x, hip_y, com_x, com_y, 0.0, 0.0, 0.0, 0.0, 0.0,
-                     False, False, 0.0, 0.0, 0.0, 0.0, knee_x, knee_y, knee_x, knee_y, foot_x, foot_y, foot_x, foot_y)
+                     False, False, 0.0, 0.0, 0.0, 0.0, knee_x, knee_y, knee_x, knee_y, foot_x, foot_y, foot_x, foot_y,
+                     0.0)
 
 
 @njit(cache=True, inline="always")
@@ -499,6 +512,7 @@ def final_fitness(b, st, hip_x_start, outputs_finite):
         fitness = max(rear, 0.001)
     else:
         fitness = hip_x - hip_x_start
+    fitness -= b.limits[2] * st.slip  # the objective's slip penalty (off: 0)
     finite = abs(hip_x) < DIVERGED and abs(hip_y) < DIVERGED and abs(theta1) < DIVERGED and outputs_finite
     if not finite or not (abs(fitness) < DIVERGED):
         return -np.inf, True

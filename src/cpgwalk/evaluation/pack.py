@@ -56,6 +56,8 @@ def model_arrays(cfg: Config) -> ModelArrays:
     vec[L.M_WAVELENGTH] = te.wavelength
     vec[L.M_KNEE_TAU_RATIO] = cpg.knee_tau_ratio
     vec[L.M_U_INIT:L.M_U_INIT + 8] = cpg.u_initial
+    ob = cfg.objective
+    vec[L.M_MIN_HIP], vec[L.M_MAX_TILT], vec[L.M_SLIP_WEIGHT] = ob.min_hip_height, ob.max_tilt, ob.slip_weight
     return ModelArrays(vec, np.array(te.fourier_a, dtype=np.float64), np.array(te.fourier_b, dtype=np.float64),
                        np.array(te.step_x, dtype=np.float64), np.array(te.step_height, dtype=np.float64))
 
