@@ -115,6 +115,18 @@ def contact_force(contact: bool, anchor: np.ndarray, pos: np.ndarray, vel: np.nd
     return True, anchor, np.array([fx, fy]), slide
 
 
+def both_feet(state: dict, foot_pos: np.ndarray, foot_vel: list, cfg):
+    """`contact_force` for both feet: contacts, anchors (2 x 2), forces (2 x 2) and the slip of the step."""
+    contact = list(state["contact"])
+    anchor = np.array(state["anchor"], dtype=float)
+    force = np.zeros((2, 2))
+    slip = 0.0
+    for s in range(2):
+        contact[s], anchor[s], force[s], slide = contact_force(contact[s], anchor[s], foot_pos[s], foot_vel[s], cfg)
+        slip += slide
+    return contact, anchor, force, slip
+
+
 def multibody_step(state: dict, outputs: np.ndarray, cfg) -> dict:
     """One step of docs/model.md §2 (not held), in the order of (2.11)."""
     b, dt = cfg.body, cfg.evaluation.dt
@@ -134,15 +146,10 @@ def multibody_step(state: dict, outputs: np.ndarray, cfg) -> dict:
     H = C - c
     theta1_rate = (L - h) / I_C                                                  # 2.6
     hip_vel = P / M - (cd + theta1_rate * np.array([-c[1], c[0]]))               # 2.9
-    contact = list(state["contact"])
-    anchor = np.array(state["anchor"], dtype=float)
-    force = np.zeros((2, 2))
     foot_pos = H + feet
-    slip = 0.0
-    for s in range(2):
-        v = hip_vel + theta1_rate * np.array([-feet[s][1], feet[s][0]]) + feet_d[s]   # 2.10
-        contact[s], anchor[s], force[s], slide = contact_force(contact[s], anchor[s], foot_pos[s], v, cfg)
-        slip += slide
+    # 2.10: v_F = dH/dt + theta1' z x r_F + dr_F/dt|0
+    contact, anchor, force, slip = both_feet(state, foot_pos, [hip_vel + theta1_rate * np.array([-f[1], f[0]]) + fd
+                                                               for f, fd in zip(feet, feet_d, strict=True)], cfg)
     torque = sum(cross(foot_pos[s] - C, force[s]) for s in range(2))             # 2.2 (old C)
     P = P + dt * (force.sum(0) - np.array([0.0, M * b.g]))                       # 2.1
     L = L + dt * torque
@@ -165,16 +172,10 @@ def simplified_step(state: dict, outputs: np.ndarray, cfg) -> dict:
     M = m.sum()
     H = np.array(state["H"], dtype=float)
     C = H + (m[:, None] * r).sum(0) / M
-    contact = list(state["contact"])
-    anchor = np.array(state["anchor"], dtype=float)
-    force = np.zeros((2, 2))
     foot_pos = H + feet
-    slip = 0.0
-    for s in range(2):
-        # the rigid body's velocity at the foot: v + omega z x r, plus the joint motion
-        vel = v_hip + omega_l1 * np.array([-feet[s][1], feet[s][0]]) + feet_d[s]
-        contact[s], anchor[s], force[s], slide = contact_force(contact[s], anchor[s], foot_pos[s], vel, cfg)
-        slip += slide
+    # the rigid body's velocity at the foot: v + omega z x r, plus the joint motion
+    contact, anchor, force, slip = both_feet(state, foot_pos, [v_hip + omega_l1 * np.array([-f[1], f[0]]) + fd
+                                                               for f, fd in zip(feet, feet_d, strict=True)], cfg)
     if contact[0] or contact[1]:
         a = anchor[0] if contact[0] else anchor[1]
         torque = sum(cross(foot_pos[s] - C, force[s]) for s in range(2))
