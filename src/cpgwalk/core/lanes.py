@@ -26,23 +26,24 @@ the lane loop, which stop its vectorisation (measured: 86 instead of 21 ns per l
 import numpy as np
 from numba import njit
 
-from .layout import M_HIP_X0, M_SLOPE_TAN, M_U_INIT, M_WARM_STEPS, M_WAVELENGTH
+from .layout import BODY_FIELDS, M_HIP_X0, M_SLOPE_TAN, M_U_INIT, M_WARM_STEPS, M_WAVELENGTH
 from .step import (
     P_A1,
     P_A2,
     P_BETA,
     P_U0,
     Between,
-    BodyState,
     body_advance,
     body_constants,
     body_prepare,
     final_fitness,
     has_fallen,
+    load_body,
     outputs_diverged,
     placed_body,
     raised_peak,
     relu,
+    store_body,
     time_constants,
     unit_outputs,
 )
@@ -63,6 +64,8 @@ _ROWS = (
     # per-individual constants
     "beta", "u0", "a1", "a2", "dt_tau_hip", "dt_tau_knee", "dt_tau_p_hip", "dt_tau_p_knee",
 )
+# the body's rows come first, in BodyState order (step.load_body / store_body read them so)
+assert _ROWS[:len(BODY_FIELDS)] == BODY_FIELDS
 (THETA1, HIP_R, HIP_L, KNEE_R, KNEE_L, HIP_X, HIP_Y, COM_X, COM_Y, MOM_X, MOM_Y, ANG, VEL_X, VEL_Y,
  CONTACT_R, CONTACT_L, ANCHOR_RX, ANCHOR_RY, ANCHOR_LX, ANCHOR_LY,
  KNEE_RX, KNEE_RY, KNEE_LX, KNEE_LY, FOOT_RX, FOOT_RY, FOOT_LX, FOOT_LY, SLIP,
@@ -92,49 +95,14 @@ def _outputs(s, k):
 
 @njit(cache=True, inline="always")
 def _load_body(s, k):
-    """Lane k's `step.BodyState` (contacts stored as 0.0 / 1.0)."""
-    return BodyState(
-        s[THETA1 + k], s[HIP_R + k], s[HIP_L + k], s[KNEE_R + k], s[KNEE_L + k],
-        s[HIP_X + k], s[HIP_Y + k], s[COM_X + k], s[COM_Y + k],
-        s[MOM_X + k], s[MOM_Y + k], s[ANG + k], s[VEL_X + k], s[VEL_Y + k],
-        s[CONTACT_R + k] != 0.0, s[CONTACT_L + k] != 0.0,
-        s[ANCHOR_RX + k], s[ANCHOR_RY + k], s[ANCHOR_LX + k], s[ANCHOR_LY + k],
-        s[KNEE_RX + k], s[KNEE_RY + k], s[KNEE_LX + k], s[KNEE_LY + k],
-        s[FOOT_RX + k], s[FOOT_RY + k], s[FOOT_LX + k], s[FOOT_LY + k], s[SLIP + k])
+    """Lane k's `step.BodyState` (its rows are the first, in BodyState order)."""
+    return load_body(s, k, LANES)
 
 
 @njit(cache=True, inline="always")
 def _store_body(s, k, st):
     """Lane k's state from a `step.BodyState`."""
-    s[THETA1 + k] = st.theta1
-    s[HIP_R + k] = st.hip_r
-    s[HIP_L + k] = st.hip_l
-    s[KNEE_R + k] = st.knee_r
-    s[KNEE_L + k] = st.knee_l
-    s[HIP_X + k] = st.hip_x
-    s[HIP_Y + k] = st.hip_y
-    s[COM_X + k] = st.com_x
-    s[COM_Y + k] = st.com_y
-    s[MOM_X + k] = st.mom_x
-    s[MOM_Y + k] = st.mom_y
-    s[ANG + k] = st.ang
-    s[VEL_X + k] = st.vel_x
-    s[VEL_Y + k] = st.vel_y
-    s[CONTACT_R + k] = _flag(st.contact_r)
-    s[CONTACT_L + k] = _flag(st.contact_l)
-    s[ANCHOR_RX + k] = st.anchor_rx
-    s[ANCHOR_RY + k] = st.anchor_ry
-    s[ANCHOR_LX + k] = st.anchor_lx
-    s[ANCHOR_LY + k] = st.anchor_ly
-    s[KNEE_RX + k] = st.knee_rx
-    s[KNEE_RY + k] = st.knee_ry
-    s[KNEE_LX + k] = st.knee_lx
-    s[KNEE_LY + k] = st.knee_ly
-    s[FOOT_RX + k] = st.foot_rx
-    s[FOOT_RY + k] = st.foot_ry
-    s[FOOT_LX + k] = st.foot_lx
-    s[FOOT_LY + k] = st.foot_ly
-    s[SLIP + k] = st.slip
+    store_body(s, k, LANES, st)
 
 
 @njit(cache=True, inline="always")

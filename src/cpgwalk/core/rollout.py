@@ -17,6 +17,7 @@ from .layout import (
     M_WAVELENGTH,
     S_AIR_L,
     S_AIR_R,
+    S_BODY,
     S_HIP_X_START,
     S_HIP_Y_MAX,
     S_STEP,
@@ -29,17 +30,18 @@ from .step import (
     P_A2,
     P_BETA,
     P_U0,
-    BodyState,
     body_advance,
     body_constants,
     body_prepare,
     cpg_step,
     final_fitness,
     has_fallen,
+    load_body,
     outputs_diverged,
     placed_body,
     raised_peak,
     relu,
+    store_body,
     time_constants,
     unit_outputs,
     write_feedback,
@@ -189,10 +191,7 @@ def run_from(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, 
         y[i] = state[S_Y + i]
         feedback[i] = 0.0
         dt_tau[i], dt_tau_p[i] = time_constants(params, i, b.dt, b.knee_tau_ratio)
-    st = BodyState(state[0], state[1], state[2], state[3], state[4], state[5], state[6], state[7], state[8],
-                   state[9], state[10], state[11], state[12], state[13], state[14] != 0.0, state[15] != 0.0,
-                   state[16], state[17], state[18], state[19], state[20], state[21], state[22], state[23],
-                   state[24], state[25], state[26], state[27], state[28])
+    st = load_body(state, S_BODY, 1)
     rows = 0
     if rec_every > 0 and rec.shape[0] > 0:
         _record(rec, 0, state[S_STEP] * b.dt, st, y, b.multibody)
@@ -209,15 +208,7 @@ def run_from(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, 
 @njit(cache=True, inline="always")
 def _store_state(out, st, u, v, y, step, hip_x_start, hip_y_max, air_r, air_l):
     """A full state vector (`layout.N_STATE`) from the body record, the CPG and the counters."""
-    (out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8], out[9], out[10], out[11], out[12],
-     out[13]) = (st.theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l, st.hip_x, st.hip_y, st.com_x, st.com_y,
-                 st.mom_x, st.mom_y, st.ang, st.vel_x, st.vel_y)
-    out[14] = 1.0 if st.contact_r else 0.0
-    out[15] = 1.0 if st.contact_l else 0.0
-    (out[16], out[17], out[18], out[19], out[20], out[21], out[22], out[23], out[24], out[25], out[26],
-     out[27]) = (st.anchor_rx, st.anchor_ry, st.anchor_lx, st.anchor_ly, st.knee_rx, st.knee_ry, st.knee_lx,
-                 st.knee_ly, st.foot_rx, st.foot_ry, st.foot_lx, st.foot_ly)
-    out[28] = st.slip
+    store_body(out, S_BODY, 1, st)
     for i in range(8):
         out[S_U + i] = u[i]
         out[S_V + i] = v[i]

@@ -99,6 +99,56 @@ Between = namedtuple("Between", (
 
 
 @njit(cache=True, inline="always")
+def load_body(buf, base, stride):
+    """The `BodyState` whose fields lie in buf at base, base + stride, ... in BodyState order
+    (contacts as 0.0 / 1.0): a lane of the lane kernel's rows (stride LANES) or a full-state vector
+    (stride 1). Straight-line loads, so that a lane loop stays vectorisable."""
+    return BodyState(
+        buf[base], buf[base + 1 * stride], buf[base + 2 * stride], buf[base + 3 * stride], buf[base + 4 * stride],
+        buf[base + 5 * stride], buf[base + 6 * stride], buf[base + 7 * stride], buf[base + 8 * stride],
+        buf[base + 9 * stride], buf[base + 10 * stride], buf[base + 11 * stride], buf[base + 12 * stride],
+        buf[base + 13 * stride], buf[base + 14 * stride] != 0.0, buf[base + 15 * stride] != 0.0,
+        buf[base + 16 * stride], buf[base + 17 * stride], buf[base + 18 * stride], buf[base + 19 * stride],
+        buf[base + 20 * stride], buf[base + 21 * stride], buf[base + 22 * stride], buf[base + 23 * stride],
+        buf[base + 24 * stride], buf[base + 25 * stride], buf[base + 26 * stride], buf[base + 27 * stride],
+        buf[base + 28 * stride])
+
+
+@njit(cache=True, inline="always")
+def store_body(buf, base, stride, st):
+    """`load_body`'s inverse."""
+    buf[base] = st.theta1
+    buf[base + 1 * stride] = st.hip_r
+    buf[base + 2 * stride] = st.hip_l
+    buf[base + 3 * stride] = st.knee_r
+    buf[base + 4 * stride] = st.knee_l
+    buf[base + 5 * stride] = st.hip_x
+    buf[base + 6 * stride] = st.hip_y
+    buf[base + 7 * stride] = st.com_x
+    buf[base + 8 * stride] = st.com_y
+    buf[base + 9 * stride] = st.mom_x
+    buf[base + 10 * stride] = st.mom_y
+    buf[base + 11 * stride] = st.ang
+    buf[base + 12 * stride] = st.vel_x
+    buf[base + 13 * stride] = st.vel_y
+    buf[base + 14 * stride] = 1.0 if st.contact_r else 0.0
+    buf[base + 15 * stride] = 1.0 if st.contact_l else 0.0
+    buf[base + 16 * stride] = st.anchor_rx
+    buf[base + 17 * stride] = st.anchor_ry
+    buf[base + 18 * stride] = st.anchor_lx
+    buf[base + 19 * stride] = st.anchor_ly
+    buf[base + 20 * stride] = st.knee_rx
+    buf[base + 21 * stride] = st.knee_ry
+    buf[base + 22 * stride] = st.knee_lx
+    buf[base + 23 * stride] = st.knee_ly
+    buf[base + 24 * stride] = st.foot_rx
+    buf[base + 25 * stride] = st.foot_ry
+    buf[base + 26 * stride] = st.foot_lx
+    buf[base + 27 * stride] = st.foot_ly
+    buf[base + 28 * stride] = st.slip
+
+
+@njit(cache=True, inline="always")
 def body_constants(model):
     """The model vector's constants, with the derived ones (no division left for the step).
     At most 30 fields: a call of more arguments compiles to a form Numba cannot inline."""
