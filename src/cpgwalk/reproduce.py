@@ -18,8 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .analysis.gait import WALK_DISTANCE
-from .analysis.stats import HUMAN_SCALE, run_statistics, slope_sweep
+from .analysis.stats import gait_statistics, run_statistics, slope_sweep
 from .config import Config, load_config
 from .cpg import networks
 from .cpg.genome import Network, decode
@@ -94,15 +93,17 @@ class Reproduction:
 
 def _gait(net_or_genes, cfg: Config) -> dict[str, Any]:
     r = simulate(net_or_genes, cfg, record_every=10)
-    return {"fitness": r.fitness, "distance": r.distance, "speed": r.mean_speed, "step_period": r.step_period,
-            "human_speed": r.mean_speed * HUMAN_SCALE, "fell": r.fell, "t_fall": r.t_fall, "rollout": r}
+    return {**gait_statistics(r), "rollout": r}
 
 
 def _slopes_walked(subject, cfg: Config) -> tuple[list[dict[str, Any]], int]:
     rows = slope_sweep(subject, cfg, [float(s) for s in range(-5, 6)])
-    for row in rows:
-        row["walked"] = (not row["fell"]) and row["distance"] >= WALK_DISTANCE
     return rows, sum(row["walked"] for row in rows)
+
+
+def _connections(net: Network) -> int:
+    """Connections in use of the 16 (each evolved weight is used twice, by symmetry)."""
+    return 2 * sum(w != 0 for w in net.weights)
 
 
 def table2_rows(net: Network, cfg: Config) -> list[tuple[str, str, str]]:
@@ -122,7 +123,7 @@ def table2_rows(net: Network, cfg: Config) -> list[tuple[str, str, str]]:
         ("u0", f"{paper.u0:.3f}", f"{net.u0:.3f}"),
         ("w1, …, w8", weights(paper), weights(net)),
         ("a1, a2", f"{paper.a1:.3f}, {paper.a2:.3f}", f"{net.a1:.3f}, {net.a2:.3f}"),
-        ("connections used (of 16)", str(PAPER["connections"][0]), str(2 * sum(w != 0 for w in net.weights))),
+        ("connections used (of 16)", str(PAPER["connections"][0]), str(_connections(net))),
     ]
 
 
@@ -168,8 +169,7 @@ def run(budget: Budget = DEFAULT, progress: Callable[[str, float], None] | None 
             best = _gait(result.best_genes, cfg)
             _, stats["slopes_walked"] = _slopes_walked(result.best_genes, cfg)
             stats.update({f"best_{k}": v for k, v in best.items() if k != "rollout"})
-            stats["best_connections"] = 2 * sum(w != 0 for w in Network.from_params(
-                decode(result.best_genes, cfg)[0]).weights)
+            stats["best_connections"] = _connections(Network.from_params(decode(result.best_genes, cfg)[0]))
             per_preset[preset].append(stats)
             rep.histories.setdefault(preset, []).append((f"seed {seed}", result.history))
             previous = rep.best_rollouts.get(preset)

@@ -12,14 +12,14 @@ discrete state (which feet are in contact) is kept as it is.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..config import Config
 from ..core.layout import BODY_FIELDS, S_BODY, S_U, S_V, S_Y
-from ..evaluation.simulate import EvaluationState, continue_from, start_state
+from ..evaluation.simulate import EvaluationState, continue_from, parallel_map, start_state
+from .stats import walked
 
 FD_STEP = 1e-4           # central-difference step in every coordinate (rad, m, kg m/s, kg m^2/s, CPG units)
 FD_CHECK = 1e-3          # a second step: the multipliers count as converged when both agree within 10 %
@@ -32,17 +32,6 @@ ROUGH_WAVELENGTH = 0.5   # m: the rough test terrain's base wavelength...
 ROUGH_TERMS = 6          # ... its Fourier terms, amplitude ~ 1/k, phases fixed (seed 0)
 ROUGH_MAX = 0.02         # m: the largest amplitude tried
 ROUGH_ITERATIONS = 7     # bisection steps (resolution ~0.16 mm)
-
-
-def parallel_map(fn: Callable, items: Sequence) -> list:
-    """[fn(item) for item in items], on this machine's threads (the kernels release the GIL; each
-    call is independent, so the results do not depend on the thread count)."""
-    from ..evaluation.simulate import max_threads
-    items = list(items)
-    if max_threads() == 1 or len(items) < 2:
-        return [fn(item) for item in items]
-    with ThreadPoolExecutor(max_workers=max_threads()) as pool:
-        return list(pool.map(fn, items))
 
 
 def jacobian(step: Callable[[np.ndarray], np.ndarray | None], x0: np.ndarray, h: float = FD_STEP) -> np.ndarray | None:
@@ -197,16 +186,6 @@ def largest_push(subject, config: Config, direction: float, phases: Sequence[flo
     return min(parallel_map(largest_at, phases))
 
 
-def complex_pairs(values: Sequence[complex]) -> list[list[float]]:
-    """[re, im] pairs, for JSON."""
-    return [[float(v.real), float(v.imag)] for v in values]
-
-
-def modulus(values: Sequence[complex]) -> list[float]:
-    return [float(abs(v)) for v in values]
-
-
-
 def rough_terrain(amplitude: float, terms: int = ROUGH_TERMS, wavelength: float = ROUGH_WAVELENGTH) -> dict:
     """The rough test terrain of a given amplitude (m): Fourier terms k = 1..terms with amplitudes
     amplitude / k and phases drawn once from seed 0, so every gait meets the same ground."""
@@ -216,11 +195,11 @@ def rough_terrain(amplitude: float, terms: int = ROUGH_TERMS, wavelength: float 
             "fourier_b": tuple(float(b) for b in amplitude / k * np.sin(phases)), "wavelength": wavelength}
 
 
-def walks(subject, config: Config, min_distance: float = 0.5) -> bool:
-    """No fall in the evaluation and at least `min_distance` m of hip progress."""
+def walks(subject, config: Config) -> bool:
+    """`stats.walked`: no fall in the evaluation and at least WALK_DISTANCE m of hip progress."""
     from ..evaluation.simulate import simulate
     r = simulate(subject, config, record_every=1000)
-    return (not r.fell) and r.distance >= min_distance
+    return walked(r.fell, r.distance)
 
 
 def largest_roughness(subject, config: Config, amplitude_max: float = ROUGH_MAX,

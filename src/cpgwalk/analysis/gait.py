@@ -22,7 +22,6 @@ MIN_SWING = 0.15         # s: an airborne spell shorter than this is a bounce, n
 TRANSIENT = 2.0          # s: touchdowns before this are the start-up, not the gait
 PERIOD_TOLERANCE = 0.05  # the return map's mismatch (norm, m and rad) below which an orbit is periodic
 MAX_PERIOD = 4           # orbits of period 1..MAX_PERIOD are looked for
-WALK_DISTANCE = 0.5      # m of hip progress in the evaluation that, with no fall, make a slope "walked"
 UPRIGHT_HIP = 0.12       # m: "upright" means the hip never lower than this above the ground...
 UPRIGHT_THETA1 = 0.6     # rad: ... and |theta1| never above this
 
@@ -249,21 +248,21 @@ def measure(data: Mapping[str, np.ndarray], config: Config, fell: bool, t_end: f
 
 def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple(range(-5, 6)),
             record_every: int = 10, stability: bool = True, pushes: bool = True,
-            roughness: bool = True) -> GaitAnalysis:
+            roughness: bool = True, rollout=None) -> GaitAnalysis:
     """Record one evaluation of `subject` (a `Network` or genes) under `config` and measure it.
     `slopes` (degrees; None for none) are each simulated as well (a slope is walked with no fall and
-    at least WALK_DISTANCE m of hip progress); `stability`: the Floquet multipliers of the return map
+    at least `stats.WALK_DISTANCE` m of hip progress); `stability`: the Floquet multipliers of the return map
     at right touchdown; `pushes`: the largest horizontal pushes at the hip survived; `roughness`: the
-    largest rough-terrain amplitude walked (`cpgwalk.analysis.floquet`)."""
+    largest rough-terrain amplitude walked (`cpgwalk.analysis.floquet`). `rollout`: the recorded
+    evaluation of `subject` under `config`, if the caller has it already (it is not simulated again)."""
     from ..evaluation.simulate import simulate
     from . import floquet as fl
     from .stats import slope_sweep
-    r = simulate(subject, config, record_every=record_every)
+    r = rollout if rollout is not None else simulate(subject, config, record_every=record_every)
     result = measure(r.data, config, r.fell, r.t_end)
     if slopes is not None:
-        for row in slope_sweep(subject, config, list(slopes)):
-            result.slopes.append({"slope": row["slope"], "fell": row["fell"], "distance": row["distance"],
-                                  "walked": (not row["fell"]) and row["distance"] >= WALK_DISTANCE})
+        result.slopes = [{key: row[key] for key in ("slope", "fell", "distance", "walked")}
+                         for row in slope_sweep(subject, config, list(slopes))]
     section = fl.section_state(subject, config) if stability or pushes else None
     if stability and section is not None:
         st = fl.floquet(subject, config, strides=result.period or 1, section=section)

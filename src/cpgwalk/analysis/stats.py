@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 HUMAN_SCALE = 168.0 / 20.0  # the paper: average human height 168 cm over the walker's 20 cm
 PLATEAU_FRACTION = 0.05     # the best "plateaus" once it is within 5 % of its final value
+WALK_DISTANCE = 0.5         # m of hip progress that, with no fall, make a terrain "walked"
 
 
 def first_walker_generation(history: Sequence[dict[str, float]], min_distance: float | None = None) -> int | None:
@@ -54,17 +54,18 @@ def gait_statistics(rollout) -> dict[str, float]:
             "fitness": rollout.fitness}
 
 
+def walked(fell: bool, distance: float) -> bool:
+    """A terrain is walked with no fall and at least WALK_DISTANCE m of hip progress in the evaluation."""
+    return (not fell) and distance >= WALK_DISTANCE
+
+
 def slope_sweep(subject, cfg, slopes: Sequence[float], record_every: int = 1000) -> list[dict[str, Any]]:
-    """Distance (hip displacement, m), fitness and fall of `subject` (Network or genes) per slope (deg),
-    the slopes simulated in parallel on this machine's threads."""
-    from ..evaluation.simulate import max_threads, simulate
+    """Distance (hip displacement, m), fitness, fall and whether it was `walked`, of `subject` (Network
+    or genes) per slope (deg), the slopes simulated in parallel on this machine's threads."""
+    from ..evaluation.simulate import parallel_map, simulate
 
     def run(slope: float) -> dict[str, Any]:
         r = simulate(subject, cfg.replace(terrain={"slope": float(slope)}), record_every=record_every)
         return {"slope": float(slope), "distance": r.distance, "fitness": r.fitness, "fell": r.fell,
-                "t_fall": r.t_fall, "t_end": r.t_end}
-    slopes = list(slopes)
-    if max_threads() == 1 or len(slopes) < 2:
-        return [run(s) for s in slopes]
-    with ThreadPoolExecutor(max_workers=max_threads()) as pool:
-        return list(pool.map(run, slopes))
+                "t_fall": r.t_fall, "t_end": r.t_end, "walked": walked(r.fell, r.distance)}
+    return parallel_map(run, slopes)

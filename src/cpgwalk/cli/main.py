@@ -214,8 +214,6 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     from ..evaluation.simulate import max_threads
     if args.threads is not None and not 1 <= args.threads <= max_threads():
         raise ConfigError(f"--threads {args.threads} is invalid: must be in 1..{max_threads()}")
-    if args.address and args.backend != "ray":
-        raise ConfigError("--address goes with --backend ray")
     out = Path(args.out) if args.out else Path("runs") / f"{args.preset or 'paper'}-seed{args.seed}"
     check_run_dir(out, args.resume, args.force)
     given = bool(args.config or args.set or extra or args.duration or args.dt or args.terrain or args.preset)
@@ -440,7 +438,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     rollout = simulate(genes, cfg, record_every=10)
     net = Network.from_params(decode(genes, cfg)[0])
     from ..analysis.gait import analyze
-    analysis = analyze(genes, cfg)
+    analysis = analyze(genes, cfg, rollout=rollout)
     html_path, md_path = build_report(run_dir, cfg, read_history(run_dir), genes, rollout, net, analysis)
     print(html_path)
     print(md_path)

@@ -18,7 +18,7 @@ from ..config import Config
 from ..cpg.genome import decode
 from ..errors import ConfigError
 from .protocol import EvaluationResult, Evaluator, Progress
-from .simulate import evaluate_params, max_threads
+from .simulate import check_threads, evaluate_params, max_threads
 
 BACKENDS = ("local", "ray", "cuda")
 
@@ -97,6 +97,10 @@ def make_evaluator(backend: str, config: Config, threads: int | None = None,
     `address`, or a local Ray started for it; call its `close()`), "cuda" (one GPU thread per
     individual). Ray and CUDA are imported only when chosen. With `objective.slopes` the evaluator
     scores each genome on every terrain and combines them (`cpgwalk.evaluation.objective`)."""
+    if backend not in BACKENDS:
+        raise ConfigError(f"backend = {backend!r} is invalid: allowed: {', '.join(BACKENDS)}")
+    if address is not None and backend != "ray":
+        raise ConfigError("--address goes with --backend ray")
     if config.objective.slopes:
         if backend == "ray":
             raise ConfigError("objective.slopes goes with --backend local or cuda (one Ray evaluator a terrain "
@@ -105,20 +109,13 @@ def make_evaluator(backend: str, config: Config, threads: int | None = None,
         # terrain_configs clears objective.slopes, so the inner evaluators are plain ones
         return ObjectiveEvaluator(config, lambda terrain: make_evaluator(backend, terrain, threads, address))
     if backend == "local":
-        if address is not None:
-            raise ConfigError("--address goes with --backend ray")
-        if threads is not None and not 1 <= int(threads) <= max_threads():
-            raise ConfigError(f"threads = {threads!r} is invalid: must be in 1..{max_threads()}")
+        check_threads(threads)
         return LocalEvaluator(config, threads)
     if backend == "ray":
         from .ray import RayEvaluator
         return RayEvaluator(config, address)
-    if backend == "cuda":
-        if address is not None:
-            raise ConfigError("--address goes with --backend ray")
-        from .cuda import CudaEvaluator
-        return CudaEvaluator(config)
-    raise ConfigError(f"backend = {backend!r} is invalid: allowed: {', '.join(BACKENDS)}")
+    from .cuda import CudaEvaluator
+    return CudaEvaluator(config)
 
 
 def evaluate(genes: Any, config: Config, threads: int | None = None, backend: str = "local",

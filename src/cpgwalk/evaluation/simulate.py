@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
@@ -103,10 +104,7 @@ def simulate(network_or_genes: Network | Any, config: Config, record_every: int 
     rec = np.full((rows, N_CHANNELS), np.nan)
     fitness, fell, t_end, hip_y_max, filled = run_one(*arrays.args(), params[0], conn_to, conn_from,
                                                       conn_w[0], np.empty((7, 8)), rec, every)
-    data = {name: rec[:filled, CH[name]].copy() for name in CHANNELS} if every else {}
-    hip_y_start = config.start.hip_height + float(ground_profile(config, np.array([config.start.hip_x]))[0])
-    return Rollout(float(fitness), bool(fell), float(t_end) if fell else None, float(t_end), hip_y_start,
-                   float(hip_y_max), data)
+    return _rollout(config, fitness, fell, t_end, hip_y_max, rec, filled, every)
 
 
 @dataclass(frozen=True)
@@ -184,11 +182,17 @@ def continue_from(network_or_genes: Network | Any, config: Config, state: Evalua
         *arrays.args(), params[0], conn[0], conn[1], conn[2][0], np.empty((7, 8)),
         np.ascontiguousarray(state.values, dtype=np.float64), rec, every, stop,
         steps(min_swing, config.evaluation.dt), out)
+    rollout = _rollout(config, fitness, fell, t_end, hip_y_max, rec, filled, every)
+    return rollout, EvaluationState(out, config.evaluation.dt), bool(event)
+
+
+def _rollout(config: Config, fitness: float, fell: bool, t_end: float, hip_y_max: float, rec: np.ndarray,
+             filled: int, every: int) -> Rollout:
+    """A `Rollout` from a kernel's results and its recorded rows."""
     data = {name: rec[:filled, CH[name]].copy() for name in CHANNELS} if every else {}
     hip_y_start = config.start.hip_height + float(ground_profile(config, np.array([config.start.hip_x]))[0])
-    rollout = Rollout(float(fitness), bool(fell), float(t_end) if fell else None, float(t_end), hip_y_start,
-                      float(hip_y_max), data)
-    return rollout, EvaluationState(out, config.evaluation.dt), bool(event)
+    return Rollout(float(fitness), bool(fell), float(t_end) if fell else None, float(t_end), hip_y_start,
+                   float(hip_y_max), data)
 
 
 def _record_every(record_every: int | None) -> int:
@@ -207,6 +211,23 @@ def _prepared(network_or_genes: Network | Any, config: Config):
 def max_threads() -> int:
     """Threads available to the compiled evaluator (numba.config.NUMBA_NUM_THREADS)."""
     return int(numba.config.NUMBA_NUM_THREADS)
+
+
+def check_threads(threads: int | None) -> None:
+    """ConfigError unless threads is None (all) or in 1..max_threads()."""
+    if threads is not None and not 1 <= int(threads) <= max_threads():
+        raise ConfigError(f"threads = {threads!r} is invalid: must be in 1..{max_threads()}")
+
+
+def parallel_map(fn: Callable[[Any], Any], items: Sequence[Any], threads: int | None = None) -> list[Any]:
+    """[fn(item) for item in items] on `threads` threads (default: all): the compiled kernels release
+    the GIL, each call is independent, so the results do not depend on the thread count."""
+    items = list(items)
+    n_threads = int(threads) if threads else max_threads()
+    if n_threads == 1 or len(items) < 2:
+        return [fn(item) for item in items]
+    with ThreadPoolExecutor(max_workers=n_threads) as pool:  # each item to the next free thread
+        return list(pool.map(fn, items))
 
 
 def _groups(n: int, threads: int) -> int:
@@ -228,8 +249,7 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
     hip_y_max = np.empty(n)
     if done is None:
         done = np.zeros(n, dtype=np.int8)
-    if threads is not None and not 1 <= int(threads) <= max_threads():
-        raise ConfigError(f"threads = {threads!r} is invalid: must be in 1..{max_threads()}")
+    check_threads(threads)
     n_threads = int(threads) if threads else max_threads()
     n_groups = _groups(n, n_threads)
     kernel = group_kernel(config.body.dynamics == "multibody",
@@ -238,14 +258,7 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
     args = (*arrays.args(), params, cpg, conn_w)
     outputs = (fitness, fell, t_end, hip_y_max, done)
     bounds = [(g * n // n_groups, (g + 1) * n // n_groups) for g in range(n_groups)]
-    if n_threads == 1 or n_groups == 1:
-        for first, last in bounds:
-            kernel(*args, first, last, *outputs)
-    else:
-        # the kernel releases the GIL: groups run in parallel, each taken by the next free thread
-        with ThreadPoolExecutor(max_workers=n_threads) as pool:
-            for future in [pool.submit(kernel, *args, first, last, *outputs) for first, last in bounds]:
-                future.result()
+    parallel_map(lambda group: kernel(*args, *group, *outputs), bounds, n_threads)
     return EvaluationResult(fitness, fell, t_end, hip_y_max)
 
 
