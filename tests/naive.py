@@ -63,7 +63,7 @@ def bodies(theta1: float, hip: np.ndarray, knee: np.ndarray, hip_rate: np.ndarra
     r = [np.zeros(2)]
     rd = [np.zeros(2)]
     m = [b.m]
-    inertia = [0.0]
+    inertia = [b.link1_inertia]  # Link 1: a point mass at H unless body.link1_inertia is set
     omega = [0.0]
     knees, feet, feet_d = [], [], []
     for s in range(2):

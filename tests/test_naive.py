@@ -86,6 +86,7 @@ CASES = {
                             "terrain.wavelength": 0.3}, "paper"),
     "paper, mu = 0.4": ({"ground.mu": 0.4}, "paper"),
     "paper, mu = inf": ({"ground.mu": math.inf}, "paper"),
+    "paper, Link 1 inertia": ({"body.link1_inertia": 2e-3}, "paper"),
     "original": ({}, "original"),
 }
 

@@ -254,6 +254,8 @@ class Body:
     dynamics: str = _spec("multibody", "multibody (docs/model.md §2) or simplified (the original's, §3)", "",
                           one_of("multibody", "simplified"))
     damping: float = _spec(10.0, "simplified dynamics only: velocity damping rate", "1/s", nonnegative)
+    link1_inertia: float = _spec(0.0, "multibody only: Link 1's moment of inertia about the hip (0: a point "
+                                 "mass, the paper's)", "kg m^2", nonnegative)
 
 
 @dataclass(frozen=True)

@@ -125,6 +125,26 @@ def build_parser() -> argparse.ArgumentParser:
                     "robustness) as STEM.png and STEM.pdf (needs the viz extra)")
     an.add_argument("--json", action="store_true", help="print the analysis as JSON")
 
+    exp = sub.add_parser("export", help="the configured walker as a model file for another engine",
+                         description="Write the configured body, servos and ground as a model file.")
+    exp_sub = exp.add_subparsers(dest="format", required=True, metavar="FORMAT")
+    mjcf = exp_sub.add_parser("mjcf", help="MuJoCo's MJCF (XML); docs/howto/mujoco.md",
+                              description="The configured walker as MJCF: planar base (slide x, slide y, hinge "
+                                          "theta1), the four joints with their ranges, the masses and inertias, "
+                                          "speed servos (omega_max), the ground plane at terrain.slope, friction mu.")
+    _add_config_options(mjcf, duration=False)
+    mjcf.add_argument("--out", metavar="FILE.xml", default="walker.xml", help="output file (walker.xml)")
+    mjcf.add_argument("--timestep", type=float, default=1e-4, help="MuJoCo's time step in s (1e-4)")
+
+    mj = sub.add_parser("mujoco", help="run a genome's CPG in closed loop with MuJoCo as the body and ground",
+                        description="The CPG, warm-up, start and hold of simulate, the body and contacts simulated "
+                                    "by MuJoCo (extra: mujoco); prints what simulate prints and the gait analysis.")
+    add_subject(mj)
+    mj.add_argument("--timestep", type=float, default=1e-4,
+                    help="MuJoCo's time step in s, a whole multiple of evaluation.dt (1e-4)")
+    mj.add_argument("--save", metavar="FILE.csv|FILE.npz", help="save the trajectory")
+    mj.add_argument("--video", metavar="WALK.mp4", help="an offscreen video of the side camera (EGL or OSMesa, ffmpeg)")
+
     hw = sub.add_parser("hardware", help="run a network's CPG in real time on a servo-driven walker",
                         description="Stream joint positions to a servo board over a serial port (pyserial: "
                                     "device paths and URLs such as loop:// or socket://host:port).")
@@ -315,8 +335,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         name = args.network or "original-best"
         subject = networks.by_name(name)
         label = name
-    if args.save and not args.save.endswith((".csv", ".npz")):
-        raise ConfigError(f"--save {args.save!r} is invalid: the file must end in .csv or .npz")
+    _check_save(args.save)
     started = time.perf_counter()
     r = simulate(subject, cfg, record_every=args.record_every)
     wall = time.perf_counter() - started
@@ -330,14 +349,23 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     print(f"hip height   max {r.hip_y_max:.4f} m  (start {r.hip_y_start:.4f} m)")
     print(f"wall time    {wall:.2f} s")
     if args.save:
-        from ..core.layout import CHANNELS
-        if args.save.endswith(".npz"):
-            np.savez(args.save, **r.data)
-        else:
-            np.savetxt(args.save, np.column_stack([r.data[c] for c in CHANNELS]), delimiter=",",
-                       header=",".join(CHANNELS), comments="", fmt="%.10g")
+        _save_rollout(r, args.save)
         print(f"saved        {args.save}")
     return 0
+
+
+def _check_save(save: str | None) -> None:
+    if save and not save.endswith((".csv", ".npz")):
+        raise ConfigError(f"--save {save!r} is invalid: the file must end in .csv or .npz")
+
+
+def _save_rollout(r: Any, path: str) -> None:
+    from ..core.layout import CHANNELS
+    if path.endswith(".npz"):
+        np.savez(path, **r.data)
+    else:
+        np.savetxt(path, np.column_stack([r.data[c] for c in CHANNELS]), delimiter=",",
+                   header=",".join(CHANNELS), comments="", fmt="%.10g")
 
 
 def _config_given(args: argparse.Namespace) -> bool:
@@ -491,6 +519,55 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    from ..mujoco.mjcf import to_mjcf
+    cfg = resolve_config(args)
+    if not (args.timestep > 0 and math.isfinite(args.timestep)):
+        raise ConfigError(f"--timestep {args.timestep!r} is invalid: must be > 0 s")
+    text = to_mjcf(cfg, timestep=args.timestep)
+    Path(args.out).write_text(text)
+    print(args.out)
+    return 0
+
+
+def cmd_mujoco(args: argparse.Namespace) -> int:
+    from ..analysis.gait import measure
+    from ..evaluation.simulate import simulate
+    from ..mujoco.replay import run
+    if args.genome and Path(args.genome).is_dir():
+        args.genome = str(Path(args.genome) / "best.json")  # a run directory: its best genome
+    subject, cfg, label = resolve_subject(args)
+    _check_save(args.save)
+    if args.video and not args.video.endswith(".mp4"):
+        raise ConfigError(f"--video {args.video!r} is invalid: the file must end in .mp4")
+    started = time.perf_counter()
+    if args.video:
+        from ..mujoco.video import run_with_video
+        r, frames = run_with_video(subject, cfg, args.video, timestep=args.timestep)
+    else:
+        r = run(subject, cfg, timestep=args.timestep, record_every=max(1, round(1e-3 / args.timestep)))
+    wall = time.perf_counter() - started
+    own = simulate(subject, cfg)
+    print(f"network      {label}  (preset {cfg.preset}; body and ground by MuJoCo, timestep {args.timestep:g} s)")
+    print(f"fitness      {r.fitness:.4f} m  ({cfg.evaluation.fitness}; cpgwalk's own model: {own.fitness:.4f} m)")
+    print(f"distance     {r.distance:.4f} m  (hip displacement)")
+    print(f"mean speed   {r.mean_speed:.4f} m/s")
+    fell = f"yes, at t = {r.t_fall:.3f} s" if r.fell else "no"
+    own_fell = f"yes, at t = {own.t_fall:.3f} s" if own.fell else "no"
+    print(f"fell         {fell}  (simulated {r.t_end:.3f} s; cpgwalk's own model: {own_fell})")
+    print(f"step period  {_fmt(r.step_period)} s  (mean time between alternating touchdowns)")
+    print(f"hip height   max {r.hip_y_max:.4f} m  (start {r.hip_y_start:.4f} m)")
+    print(f"wall time    {wall:.2f} s")
+    for line in measure(r.data, cfg, r.fell, r.t_end).lines():
+        print(line)
+    if args.video:
+        print(f"video        {args.video}  ({frames} frames)")
+    if args.save:
+        _save_rollout(r, args.save)
+        print(f"saved        {args.save}")
+    return 0
+
+
 def cmd_slopes(args: argparse.Namespace) -> int:
     from ..analysis.stats import slope_sweep
     from ..viz import save_figure
@@ -590,7 +667,7 @@ def main(argv: list[str] | None = None) -> int:
             return cmd_evolve(args)
         commands = {"simulate": cmd_simulate, "plot": cmd_plot, "gait": cmd_gait, "network": cmd_network,
                     "animate": cmd_animate, "report": cmd_report, "slopes": cmd_slopes, "analyze": cmd_analyze,
-                    "reproduce": cmd_reproduce,
+                    "reproduce": cmd_reproduce, "export": cmd_export, "mujoco": cmd_mujoco,
                     "hardware": cmd_hardware,
                     "sweep": cmd_sweep,
                     "config": cmd_config}

@@ -47,6 +47,7 @@ from .layout import (
     M_KY,
     M_L1,
     M_L2,
+    M_LINK1_INERTIA,
     M_M,
     M_M1,
     M_M2,
@@ -164,8 +165,9 @@ def body_constants(model):
         (model[M_HIP_LO], model[M_HIP_HI]), (model[M_KNEE_LO], model[M_KNEE_HI]),
         # C relative to the hip = w_thigh (K_R + K_L) + w_shank (K_R + F_R + K_L + F_L)
         0.5 * m1 * inv_mass, 0.5 * m2 * inv_mass,
-        # constant part of the body's inertia about the hip, and the knee cross term
-        2.0 * (leg_const + inertia1 + inertia2), m2 * l1 * l2,
+        # constant part of the body's inertia about the hip (eq. 2.7 with Link 1's own I_1, which
+        # adds nothing to h: Link 1 does not turn with theta1 frozen), and the knee cross term
+        2.0 * (leg_const + inertia1 + inertia2) + model[M_LINK1_INERTIA], m2 * l1 * l2,
         m1 * l1 * l1 / 4.0 + m2 * l1 * l1 + inertia1, m2 * l2 * l2 / 4.0 + inertia2,
         math.exp(-model[M_DAMPING] * dt),
         (model[M_KX], 1.0 / model[M_KX] if model[M_KX] > 0.0 else 0.0, model[M_KY], model[M_BX], model[M_BY],

@@ -40,6 +40,7 @@ def model_arrays(cfg: Config) -> ModelArrays:
     vec[L.M_KNEE_LO], vec[L.M_KNEE_HI] = b.knee_range
     vec[L.M_DYNAMICS] = L.DYN_MULTIBODY if b.dynamics == "multibody" else L.DYN_SIMPLIFIED
     vec[L.M_DAMPING] = b.damping
+    vec[L.M_LINK1_INERTIA] = b.link1_inertia
     vec[L.M_KX], vec[L.M_KY], vec[L.M_BX], vec[L.M_BY] = gr.k_x, gr.k_y, gr.b_x, gr.b_y
     vec[L.M_MU] = gr.mu
     vec[L.M_CLIP] = 1.0 if gr.clip_normal else 0.0

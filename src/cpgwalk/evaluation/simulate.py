@@ -97,14 +97,14 @@ def simulate(network_or_genes: Network | Any, config: Config, record_every: int 
     record_every: record the state every this many steps (row 0 is the placed body);
     None records nothing but the summary.
     """
-    params, arrays, (conn_to, conn_from, conn_w) = _prepared(network_or_genes, config)
+    params, arrays, (conn_to, conn_from, conn_w) = prepared(network_or_genes, config)
     n_steps = steps(config.evaluation.duration, config.evaluation.dt)
-    every = _record_every(record_every)
+    every = checked_record_every(record_every)
     rows = n_steps // every + 1 if every else 0
     rec = np.full((rows, N_CHANNELS), np.nan)
     fitness, fell, t_end, hip_y_max, filled = run_one(*arrays.args(), params[0], conn_to, conn_from,
                                                       conn_w[0], np.empty((7, 8)), rec, every)
-    return _rollout(config, fitness, fell, t_end, hip_y_max, rec, filled, every)
+    return rollout_from_rows(config, fitness, fell, t_end, hip_y_max, rec, filled, every)
 
 
 @dataclass(frozen=True)
@@ -154,7 +154,7 @@ class EvaluationState:
 
 def start_state(network_or_genes: Network | Any, config: Config) -> EvaluationState:
     """The state at placing, after the CPG's warm-up: where every evaluation starts its time loop."""
-    params, arrays, conn = _prepared(network_or_genes, config)
+    params, arrays, conn = prepared(network_or_genes, config)
     out = np.empty(N_STATE)
     start_state_kernel(*arrays.args(), params[0], conn[0], conn[1], conn[2][0], np.empty((7, 8)), out)
     return EvaluationState(out, config.evaluation.dt)
@@ -167,12 +167,12 @@ def continue_from(network_or_genes: Network | Any, config: Config, state: Evalua
     "right" | "left", to the step in which that foot touches down after at least `min_swing` s in
     the air. Returns (the rollout from `state` on, whose row 0 is `state`; the state reached; whether
     it stopped at the touchdown). Bit for bit what the uninterrupted evaluation does."""
-    params, arrays, conn = _prepared(network_or_genes, config)
+    params, arrays, conn = prepared(network_or_genes, config)
     if until not in (None, "right", "left"):
         raise ConfigError(f"until = {until!r} is invalid: allowed: right, left (or None)")
     if not isinstance(state, EvaluationState) or state.values.shape != (N_STATE,):
         raise ConfigError(f"state must be an EvaluationState of {N_STATE} values")
-    every = _record_every(record_every)
+    every = checked_record_every(record_every)
     n_steps = steps(config.evaluation.duration, config.evaluation.dt)
     rows = max(0, n_steps - state.step) // every + 2 if every else 0
     rec = np.full((rows, N_CHANNELS), np.nan)
@@ -182,12 +182,12 @@ def continue_from(network_or_genes: Network | Any, config: Config, state: Evalua
         *arrays.args(), params[0], conn[0], conn[1], conn[2][0], np.empty((7, 8)),
         np.ascontiguousarray(state.values, dtype=np.float64), rec, every, stop,
         steps(min_swing, config.evaluation.dt), out)
-    rollout = _rollout(config, fitness, fell, t_end, hip_y_max, rec, filled, every)
+    rollout = rollout_from_rows(config, fitness, fell, t_end, hip_y_max, rec, filled, every)
     return rollout, EvaluationState(out, config.evaluation.dt), bool(event)
 
 
-def _rollout(config: Config, fitness: float, fell: bool, t_end: float, hip_y_max: float, rec: np.ndarray,
-             filled: int, every: int) -> Rollout:
+def rollout_from_rows(config: Config, fitness: float, fell: bool, t_end: float, hip_y_max: float,
+                      rec: np.ndarray, filled: int, every: int) -> Rollout:
     """A `Rollout` from a kernel's results and its recorded rows."""
     data = {name: rec[:filled, CH[name]].copy() for name in CHANNELS} if every else {}
     hip_y_start = config.start.hip_height + float(ground_profile(config, np.array([config.start.hip_x]))[0])
@@ -195,13 +195,15 @@ def _rollout(config: Config, fitness: float, fell: bool, t_end: float, hip_y_max
                    float(hip_y_max), data)
 
 
-def _record_every(record_every: int | None) -> int:
+def checked_record_every(record_every: int | None) -> int:
+    """record_every checked (None: 0, record nothing)."""
     if record_every is not None and (int(record_every) != record_every or record_every < 1):
         raise ConfigError(f"record_every = {record_every!r} is invalid: must be a whole number >= 1")
     return int(record_every or 0)
 
 
-def _prepared(network_or_genes: Network | Any, config: Config):
+def prepared(network_or_genes: Network | Any, config: Config):
+    """One network's (parameters (1, 15), packed model, CPG connections), checked."""
     params = _params_of(network_or_genes, config)
     if params.shape[0] != 1:
         raise ConfigError(f"simulate takes one network, got {params.shape[0]}")

@@ -1,0 +1,135 @@
+"""The robust-walking study: evolve each candidate on several seeds, analyse every best genome.
+
+    python benchmarks/robust_study.py CANDIDATE [CANDIDATE ...] [--seeds 0-9] [--threads 1]
+        [--out docs/study]
+
+A candidate is a name from CANDIDATES below: the overrides evolution runs with, and the
+overrides the best genome is then analysed under (the `paper` body and physics with the
+candidate's body options, the objective off). For each seed the script writes one JSON line to
+OUT/CANDIDATE.jsonl (resumable: seeds already there are skipped) and at the end prints the
+study's table row per candidate: seeds whose best walks all 11 slopes of -5..+5 deg, seeds that
+meet the whole target of the robust-walking issue, median stance slip, lowest hip, theta1
+range, stable, smallest push survived, wall time per run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+from cpgwalk import analyze, load_config
+from cpgwalk.evolution.run import evolve
+
+# name: (evolution overrides, analysis overrides); both on top of the `paper` preset
+POSTURE = {"objective.min_hip_height": 0.12, "objective.max_tilt": 0.6}
+CANDIDATES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
+    "paper": ({}, {}),
+    "mu2": ({"ground.mu": 2.0}, {}),
+    "mu-inf+posture": ({"ground.mu": float("inf"), **POSTURE}, {}),
+    "mu2+posture": ({"ground.mu": 2.0, **POSTURE}, {}),
+    "posture": (dict(POSTURE), {}),
+    "posture+slip2": ({**POSTURE, "objective.slip_weight": 2.0}, {}),
+    "inertia": ({"body.link1_inertia": 1e-3}, {"body.link1_inertia": 1e-3}),
+    "inertia+posture": ({"body.link1_inertia": 1e-3, **POSTURE}, {"body.link1_inertia": 1e-3}),
+    "inertia+posture+slip2": ({"body.link1_inertia": 1e-3, **POSTURE, "objective.slip_weight": 2.0},
+                              {"body.link1_inertia": 1e-3}),
+    "inertia3+posture": ({"body.link1_inertia": 3e-3, **POSTURE}, {"body.link1_inertia": 3e-3}),
+    "inertia+posture+mean3": ({"body.link1_inertia": 1e-3, **POSTURE, "objective.slopes": [-4.0, 0.0, 4.0],
+                               "objective.aggregate": "mean"}, {"body.link1_inertia": 1e-3}),
+    "inertia+posture+min3": ({"body.link1_inertia": 1e-3, **POSTURE, "objective.slopes": [-3.0, 0.0, 3.0],
+                              "objective.aggregate": "min"}, {"body.link1_inertia": 1e-3}),
+}
+
+# the issue's target for one seed
+TARGET = {"distance": 1.0, "slip": 0.01, "hip": 0.12, "tilt": 0.6, "push": 0.05}
+
+
+def meets_target(row: dict[str, Any]) -> bool:
+    return (not row["fell"] and row["distance"] >= TARGET["distance"] and row["slopes_walked"] == 11
+            and row["slip_median"] is not None and row["slip_median"] < TARGET["slip"]
+            and row["hip_height_min"] >= TARGET["hip"]
+            and max(abs(row["theta1_min"]), abs(row["theta1_max"])) <= TARGET["tilt"]
+            and row["stable"] is True and min(row["push_forward"] or 0, row["push_backward"] or 0) >= TARGET["push"])
+
+
+def run_seed(name: str, seed: int, threads: int, generations: int, population: int) -> dict[str, Any]:
+    evolve_over, analyse_over = CANDIDATES[name]
+    cfg = load_config(overrides={**evolve_over, "ga.generations": generations, "ga.population": population})
+    started = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        result = evolve(cfg, seed=seed, out_dir=Path(tmp) / "run", threads=threads)
+    wall = time.perf_counter() - started
+    a = analyze(result.best_genes, load_config(overrides=analyse_over), roughness=False)
+    d = a.to_dict()
+    row = {"candidate": name, "seed": seed, "wall_s": round(wall, 1), "best_fitness": result.best_fitness,
+           **{k: d[k] for k in ("fell", "t_end", "distance", "slopes_walked", "slip_median", "hip_height_min",
+                                "theta1_min", "theta1_max", "stable", "max_multiplier", "contraction",
+                                "push_forward", "push_backward", "steps", "period")},
+           "genes": [float(g) for g in result.best_genes]}
+    row["target"] = meets_target(row)
+    return row
+
+
+def summary(name: str, rows: list[dict[str, Any]]) -> str:
+    def med(key: str) -> float:
+        vals = [r[key] for r in rows if r[key] is not None]
+        return statistics.median(vals) if vals else float("nan")
+    tilt = [max(abs(r["theta1_min"]), abs(r["theta1_max"])) for r in rows]
+    pushes = [min(r["push_forward"] or 0, r["push_backward"] or 0) for r in rows]
+    return (f"| {name} | {len(rows)} | {sum(r['slopes_walked'] == 11 for r in rows)} | "
+            f"{sum(r['target'] for r in rows)} | {statistics.median(r['slopes_walked'] for r in rows):g} | "
+            f"{med('distance'):.2f} | {sum(r['fell'] for r in rows)} | {100 * med('slip_median'):.1f} | "
+            f"{min(r['hip_height_min'] for r in rows):.3f} | {min(tilt):.2f}–{max(tilt):.2f} | "
+            f"{sum(r['stable'] is True for r in rows)}/{sum(r['stable'] is False for r in rows)} | "
+            f"{statistics.median(pushes):.3f} | {statistics.median(r['wall_s'] for r in rows):.0f} |")
+
+
+HEADER = ("| candidate | seeds | all 11 slopes | target met | median slopes walked | median flat distance (m) | "
+          "fell on flat | median stance slip (cm) | lowest hip (m) | max abs theta1 (rad) | stable yes/no | "
+          "median push (N s) | wall per run (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("candidates", nargs="+", choices=sorted(CANDIDATES))
+    ap.add_argument("--seeds", default="0-9", help="A-B or a comma list")
+    ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--generations", type=int, default=30)
+    ap.add_argument("--population", type=int, default=200)
+    ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study"))
+    args = ap.parse_args()
+    if "-" in args.seeds:
+        lo, hi = args.seeds.split("-")
+        seeds = list(range(int(lo), int(hi) + 1))
+    else:
+        seeds = [int(s) for s in args.seeds.split(",")]
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    lines = []
+    for name in args.candidates:
+        path = out / f"{name}.jsonl"
+        rows = [json.loads(x) for x in path.read_text().splitlines()] if path.exists() else []
+        done = {r["seed"] for r in rows}
+        for seed in seeds:
+            if seed in done:
+                continue
+            row = run_seed(name, seed, args.threads, args.generations, args.population)
+            rows.append(row)
+            with open(path, "a") as fh:
+                fh.write(json.dumps(row) + "\n")
+            print(f"{name} seed {seed}: {row['distance']:.2f} m, fell {row['fell']}, "
+                  f"{row['slopes_walked']}/11 slopes, slip {row['slip_median']}, hip {row['hip_height_min']:.3f}, "
+                  f"theta1 {row['theta1_min']:.2f}..{row['theta1_max']:.2f}, stable {row['stable']}, "
+                  f"target {row['target']} ({row['wall_s']} s)", flush=True)
+        lines.append(summary(name, [r for r in rows if r["seed"] in seeds]))
+    print(HEADER)
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()

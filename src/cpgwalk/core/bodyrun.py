@@ -1,0 +1,95 @@
+"""The body alone, driven by given unit outputs (an environment's actions): the steps of
+`rollout._advance` without the CPG, on full state vectors (`layout.N_STATE`; the CPG part is
+left as it is). One call advances one walker, or many (one row each), by whole control intervals:
+no Python per physics step.
+"""
+
+from numba import njit
+
+from .layout import M_HIP_X0, M_SLOPE_TAN, M_WAVELENGTH, S_AIR_L, S_AIR_R, S_BODY, S_HIP_X_START, S_HIP_Y_MAX, S_STEP
+from .step import (
+    body_advance,
+    body_constants,
+    body_prepare,
+    final_fitness,
+    has_fallen,
+    load_body,
+    placed_body,
+    raised_peak,
+    store_body,
+)
+from .terrain import ground_height
+
+
+@njit(cache=True, error_model="numpy")
+def body_start(model, fourier_a, fourier_b, step_x, step_height, state_out):
+    """The placed body (docs/model.md §7) into the body part and counters of state_out."""
+    b = body_constants(model)
+    ground_start = ground_height(model[M_HIP_X0], model[M_SLOPE_TAN], fourier_a, fourier_b, model[M_WAVELENGTH],
+                                 step_x, step_height)
+    st = placed_body(model, b, ground_start)
+    store_body(state_out, S_BODY, 1, st)
+    state_out[S_STEP] = 0
+    state_out[S_HIP_X_START] = st.hip_x
+    state_out[S_HIP_Y_MAX] = st.hip_y
+    state_out[S_AIR_R] = 0
+    state_out[S_AIR_L] = 0
+
+
+@njit(cache=True, error_model="numpy", nogil=True, inline="always")
+def _body_run(b, model, fourier_a, fourier_b, step_x, step_height, state, out_hr, out_hl, out_kr, out_kl, n_steps):
+    slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
+    st = load_body(state, S_BODY, 1)
+    first = int(state[S_STEP])
+    hip_y_max = state[S_HIP_Y_MAX]
+    air_r, air_l = int(state[S_AIR_R]), int(state[S_AIR_L])
+    fell = False
+    done = first
+    outputs_finite = not (out_hr != out_hr or out_hl != out_hl or out_kr != out_kr or out_kl != out_kl)
+    if not outputs_finite:
+        fell = True
+    else:
+        for step in range(first, min(first + n_steps, b.n_steps)):
+            held = step <= b.hold_steps
+            st, between = body_prepare(b, b.multibody, held, st, out_hr, out_hl, out_kr, out_kl)
+            ground_r = ground_height(between.x_r, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+            ground_l = ground_height(between.x_l, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+            st = body_advance(b, b.multibody, held, st, between, ground_r, ground_l)
+            hip_y_max = raised_peak(hip_y_max, st, False)
+            done = step + 1
+            air_r = 0 if st.contact_r else air_r + 1
+            air_l = 0 if st.contact_l else air_l + 1
+            ground_hip = ground_height(st.hip_x, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+            if has_fallen(st, ground_hip, b.limits):
+                fell = True
+                break
+    fitness, diverged = final_fitness(b, st, state[S_HIP_X_START], outputs_finite)
+    store_body(state, S_BODY, 1, st)
+    state[S_STEP] = done
+    state[S_HIP_Y_MAX] = hip_y_max
+    state[S_AIR_R] = air_r
+    state[S_AIR_L] = air_l
+    return fell or diverged, fitness, done >= b.n_steps
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def body_run(model, fourier_a, fourier_b, step_x, step_height, state, outputs, n_steps):
+    """Advance the walker of `state` (updated in place) by up to n_steps body steps with the unit
+    outputs [hip_r, hip_l, knee_r, knee_l] held (eq. 1.5 clips them), stopping at a fall or at the
+    evaluation's end. Returns (fell, fitness of the state reached (eqs. 7.1/7.2), reached the end)."""
+    b = body_constants(model)
+    return _body_run(b, model, fourier_a, fourier_b, step_x, step_height, state, outputs[0], outputs[1],
+                     outputs[2], outputs[3], n_steps)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def body_run_many(model, fourier_a, fourier_b, step_x, step_height, states, outputs, n_steps, active, fell,
+                  fitness, ended):
+    """`body_run` for the walkers i with active[i] (rows of states and outputs); results into
+    fell[i], fitness[i], ended[i]."""
+    b = body_constants(model)
+    for i in range(states.shape[0]):
+        if active[i]:
+            f, fit, end = _body_run(b, model, fourier_a, fourier_b, step_x, step_height, states[i], outputs[i, 0],
+                                    outputs[i, 1], outputs[i, 2], outputs[i, 3], n_steps)
+            fell[i], fitness[i], ended[i] = f, fit, end

@@ -1,0 +1,137 @@
+"""The configured walker as an MJCF model (MuJoCo's XML), written from the configuration.
+
+Conventions (docs/howto/mujoco.md): cpgwalk's plane (x forward, y up) is MuJoCo's x–z plane.
+Link 1 is the root body with a slide in x, a slide in z and a hinge (axis −y, so that a positive
+angle is counter-clockwise as θ₁ is); the hips turn about −y as well (q = θ_hip − π, 0 = straight
+down), the knees about +y (q = θ_knee, folding backward). Only the feet (small spheres whose
+centre is the model's foot point) touch the ground.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from xml.sax.saxutils import quoteattr
+
+from ..config import Config
+from ..errors import ConfigError
+
+FOOT_RADIUS = 0.002      # m: the foot spheres (the model's feet are points)
+TINY_INERTIA = 1e-9      # kg m^2: MuJoCo needs positive inertias where the model has none
+LARGE_FRICTION = 100.0   # stands for mu = inf (MuJoCo needs a finite coefficient)
+
+
+@dataclass(frozen=True)
+class Servo:
+    """The servo actuators: a velocity actuator (gain kv, N m s/rad, control = the commanded joint
+    speed, clipped to ±ω_max) and a position actuator (gain kp, N m/rad, control = the angle the
+    servo's speed integration has reached, within the joint range), summed on each joint."""
+
+    kp: float = 50.0
+    kv: float = 1.0
+
+
+DEFAULT_SERVO = Servo()
+
+
+def _f(x: float) -> str:
+    return repr(float(x))
+
+
+def contact_solref(config: Config) -> tuple[float, float]:
+    """MuJoCo's direct (negative) solref (−stiffness, −damping) for the configured vertical spring and
+    damper: MuJoCo's constraint acceleration per metre and per m/s, so k_y and b_y divided by the
+    mass the foot carries — the whole body's (a foot carrying the body in single stance)."""
+    b, g = config.body, config.ground
+    mass = b.m + 2 * (b.m1 + b.m2)
+    return -g.k_y / mass, -g.b_y / mass
+
+
+def check_exportable(config: Config) -> None:
+    """The MJCF export covers a plane at terrain.slope (Fourier terms and steps are not exported).
+    Either dynamics exports the same body: MuJoCo simulates the body itself (the `simplified`
+    dynamics and its damping are the original's approximation of it)."""
+    te = config.terrain
+    if any(te.fourier_a) or any(te.fourier_b) or te.step_x:
+        raise ConfigError("terrain with Fourier terms or steps cannot be exported to MuJoCo yet: only "
+                          "terrain.slope (a plane)")
+
+
+def to_mjcf(config: Config, timestep: float = 1e-4, servo: Servo = DEFAULT_SERVO) -> str:
+    """The MJCF text of the configured walker, its servos, the ground (a plane at terrain.slope) and
+    its friction. `timestep`: MuJoCo's step (s)."""
+    check_exportable(config)
+    b, g, te = config.body, config.ground, config.terrain
+    mu = g.mu if math.isfinite(g.mu) else LARGE_FRICTION
+    k, d = contact_solref(config)
+    link1_inertia = max(b.link1_inertia, TINY_INERTIA)
+    thigh = b.m1 * b.l1 ** 2 / 12
+    shank = b.m2 * b.l2 ** 2 / 12
+    hip_lo, hip_hi = (a - math.pi for a in b.hip_range)
+    knee_lo, knee_hi = b.knee_range
+    slope = math.radians(te.slope)
+    contact = f'condim="3" friction="{_f(mu)} 0 0" solref="{_f(k)} {_f(d)}" solimp="0.99 0.99 0.001 0.5 2"'
+
+    def leg(side: str, rgba: str) -> str:
+        return f"""
+      <body name="thigh_{side}">
+        <joint name="hip_{side}" type="hinge" axis="0 -1 0" range="{_f(hip_lo)} {_f(hip_hi)}"/>
+        <inertial pos="0 0 {_f(-b.l1 / 2)}" mass="{_f(b.m1)}" diaginertia="{_f(thigh)} {_f(thigh)} {TINY_INERTIA}"/>
+        <geom type="capsule" fromto="0 0 0 0 0 {_f(-b.l1)}" size="0.004" rgba="{rgba}"/>
+        <body name="shank_{side}" pos="0 0 {_f(-b.l1)}">
+          <joint name="knee_{side}" type="hinge" axis="0 1 0" range="{_f(knee_lo)} {_f(knee_hi)}"/>
+          <inertial pos="0 0 {_f(-b.l2 / 2)}" mass="{_f(b.m2)}" diaginertia="{_f(shank)} {_f(shank)} {TINY_INERTIA}"/>
+          <geom type="capsule" fromto="0 0 0 0 0 {_f(-b.l2)}" size="0.004" rgba="{rgba}"/>
+          <site name="knee_{side}" pos="0 0 0"/>
+          <site name="foot_{side}" pos="0 0 {_f(-b.l2)}"/>
+          <geom name="foot_{side}" type="sphere" pos="0 0 {_f(-b.l2)}" size="{FOOT_RADIUS}" rgba="{rgba}"
+                contype="1" conaffinity="0" {contact}/>
+        </body>
+      </body>"""
+
+    actuators = []
+    for joint in ("hip_r", "hip_l", "knee_r", "knee_l"):
+        actuators.append(f'    <velocity name="{joint}_speed" joint="{joint}" kv="{_f(servo.kv)}" '
+                         f'ctrlrange="{_f(-b.omega_max)} {_f(b.omega_max)}"/>')
+    for joint in ("hip_r", "hip_l", "knee_r", "knee_l"):
+        lo, hi = (hip_lo, hip_hi) if joint.startswith("hip") else (knee_lo, knee_hi)
+        actuators.append(f'    <position name="{joint}_angle" joint="{joint}" kp="{_f(servo.kp)}" '
+                         f'ctrlrange="{_f(lo)} {_f(hi)}"/>')
+    name = quoteattr(f"cpgwalk five-link walker ({config.preset} preset)")
+    return f"""<mujoco model={name}>
+  <!-- written by cpgwalk export mjcf: the configured body, its servos, a plane at terrain.slope
+       = {te.slope} deg, friction mu = {g.mu}; contact stiffness k_y = {g.k_y} N/m and damping
+       b_y = {g.b_y} N s/m as MuJoCo's direct solref per kg of the body (docs/howto/mujoco.md) -->
+  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
+  <option timestep="{_f(timestep)}" gravity="0 0 {_f(-b.g)}" integrator="implicitfast" cone="elliptic"/>
+  <default>
+    <geom contype="0" conaffinity="0"/>
+    <joint limited="true" armature="0" damping="0"/>
+  </default>
+  <worldbody>
+    <light pos="0 -1 1" dir="0 1 -1"/>
+    <geom name="ground" type="plane" size="0 0 0.05" euler="0 {_f(-slope)} 0" rgba="0.8 0.8 0.75 1"
+          contype="0" conaffinity="1" {contact}/>
+    <body name="link1" pos="0 0 0">
+      <camera name="side" mode="trackcom" pos="0 -0.55 -0.08" xyaxes="1 0 0 0 0 1"/>
+      <joint name="x" type="slide" axis="1 0 0" limited="false"/>
+      <joint name="y" type="slide" axis="0 0 1" limited="false"/>
+      <joint name="theta1" type="hinge" axis="0 -1 0" limited="false"/>
+      <inertial pos="0 0 0" mass="{_f(b.m)}" diaginertia="{_f(link1_inertia)} {_f(link1_inertia)} {_f(link1_inertia)}"/>
+      <geom type="sphere" size="0.008" rgba="0.2 0.2 0.2 1"/>
+      <site name="hip" pos="0 0 0"/>{leg("r", "0.85 0.2 0.2 1")}{leg("l", "0.2 0.3 0.85 1")}
+    </body>
+  </worldbody>
+  <actuator>
+{chr(10).join(actuators)}
+  </actuator>
+</mujoco>
+"""
+
+
+def start_qpos(config: Config) -> list[float]:
+    """qpos at placing (docs/model.md §7): hip x, hip height above the slope, θ₁, hips, knees."""
+    st, te = config.start, config.terrain
+    hip_y = st.hip_x * math.tan(math.radians(te.slope)) + st.hip_height
+    hip = st.hip_angle - math.pi
+    return [st.hip_x, hip_y, st.theta1, hip, st.knee_angle, hip, st.knee_angle]

@@ -1,0 +1,227 @@
+"""A genome's CPG in closed loop with MuJoCo: the same CPG, warm-up, start and hold as `simulate`,
+the body and ground simulated by MuJoCo from `to_mjcf`.
+
+Each MuJoCo step of `timestep` s: the feedback of docs/model.md §5 from MuJoCo's θ₁, joint angles
+and foot contacts; timestep / evaluation.dt CPG steps (the compiled `advance_sensed`) that also
+advance the servo's commanded angles by eq. 1.5; the velocity actuators get the commanded speed
+over the step and the position actuators the commanded angle; one `mujoco.mj_step`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..config import Config
+from ..core.hostcpg import advance_sensed, warm_up
+from ..core.layout import CH, N_CHANNELS
+from ..cpg.genome import P_A1, P_A2, P_BETA, P_TAU, P_TAU_PRIME, P_U0
+from ..errors import ConfigError, CpgwalkError
+from ..evaluation.pack import steps
+from ..evaluation.simulate import Rollout, prepared, rollout_from_rows
+from .mjcf import DEFAULT_SERVO, Servo, start_qpos, to_mjcf
+
+JOINTS = ("hip_r", "hip_l", "knee_r", "knee_l")  # the CPG units' order
+QPOS = {"x": 0, "y": 1, "theta1": 2, "hip_r": 3, "knee_r": 4, "hip_l": 5, "knee_l": 6}  # = dof indices
+
+
+def _mujoco() -> Any:
+    os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering (video) without a display
+    try:
+        import mujoco
+    except ImportError:
+        raise CpgwalkError("MuJoCo is not installed: pip install 'cpgwalk[mujoco]'") from None
+    return mujoco
+
+
+@dataclass
+class Engine:
+    """A loaded MuJoCo model of the configured walker (`mujoco.MjModel`, `MjData`) and its ids."""
+
+    model: Any
+    data: Any
+    foot_geoms: tuple[int, int]
+    sites: dict[str, int]
+
+
+def load(config: Config, timestep: float = 1e-4, servo: Servo = DEFAULT_SERVO, gravity: bool = True,
+         ground: bool = True) -> Engine:
+    """MuJoCo's model of `config` at placing (qpos of `start_qpos`, at rest). gravity / ground False:
+    none (ground False also turns every contact off)."""
+    mujoco = _mujoco()
+    model = mujoco.MjModel.from_xml_string(to_mjcf(config, timestep, servo))
+    if not gravity:
+        model.opt.gravity[:] = 0.0
+    if not ground:
+        model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    data = mujoco.MjData(model)
+    data.qpos[:] = start_qpos(config)
+    mujoco.mj_forward(model, data)
+    feet = (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "foot_r"),
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "foot_l"))
+    sites = {name: mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, name)
+             for name in ("hip", "knee_r", "knee_l", "foot_r", "foot_l")}
+    return Engine(model, data, feet, sites)
+
+
+def momentum(engine: Engine) -> np.ndarray:
+    """(P_x, P_y, L) of the whole walker in cpgwalk's plane: linear momentum (kg m/s) and angular
+    momentum about its centre of mass (kg m^2/s, counter-clockwise positive)."""
+    mujoco = _mujoco()
+    m, d = engine.model, engine.data
+    mujoco.mj_subtreeVel(m, d)
+    mass = float(m.body_subtreemass[1])
+    v = d.subtree_linvel[1]
+    return np.array([mass * v[0], mass * v[2], -d.subtree_angmom[1][1]])
+
+
+def release_at_rest(engine: Engine) -> None:
+    """Set the root's velocities so that P = 0 and L = 0 with the joints' current speeds: the body
+    leaves the hold from rest, as in cpgwalk (docs/model.md §2, the hold)."""
+    mujoco = _mujoco()
+    m, d = engine.model, engine.data
+    d.qvel[0:3] = 0.0
+    mujoco.mj_forward(m, d)
+    base = momentum(engine)
+    columns = []
+    for i in range(3):
+        d.qvel[0:3] = 0.0
+        d.qvel[i] = 1.0
+        mujoco.mj_forward(m, d)
+        columns.append(momentum(engine) - base)
+    d.qvel[0:3] = np.linalg.solve(np.array(columns).T, -base)
+    mujoco.mj_forward(m, d)
+
+
+def _contacts(engine: Engine) -> tuple[float, float]:
+    d = engine.data
+    right = left = 0.0
+    for i in range(d.ncon):
+        c = d.contact[i]
+        for geom in (c.geom1, c.geom2):
+            if geom == engine.foot_geoms[0]:
+                right = 1.0
+            elif geom == engine.foot_geoms[1]:
+                left = 1.0
+    return right, left
+
+
+def run(subject: Any, config: Config, duration: float | None = None, timestep: float = 1e-4,
+        record_every: int = 10, servo: Servo = DEFAULT_SERVO, gravity: bool = True, ground: bool = True,
+        hold: bool = True, frames: Any = None) -> Rollout:
+    """Run a `Network` or gene vector under `config` with MuJoCo as the body and ground; returns the
+    `Rollout` channels of `simulate` (recorded every `record_every` MuJoCo steps; `t` from placing).
+    timestep: MuJoCo's step (s), a whole multiple of evaluation.dt (the CPG's step).
+    frames(engine, t): called every recorded row (for video)."""
+    mujoco = _mujoco()
+    dt = config.evaluation.dt
+    n_sub = round(timestep / dt)
+    if n_sub < 1 or abs(n_sub * dt - timestep) > 1e-9 * timestep:
+        raise ConfigError(f"timestep = {timestep!r} is invalid: must be a whole multiple of evaluation.dt = {dt}")
+    if int(record_every) != record_every or record_every < 1:
+        raise ConfigError(f"record_every = {record_every!r} is invalid: must be a whole number >= 1")
+    duration = config.evaluation.duration if duration is None else duration
+    if not duration > 0:
+        raise ConfigError(f"duration = {duration!r} is invalid: must be > 0 s")
+    params, _, (conn_to, conn_from, conn_w) = prepared(subject, config)
+    p, w = params[0], conn_w[0]
+    engine = load(config, timestep, servo, gravity, ground)
+    m, d = engine.model, engine.data
+
+    # the CPG and its warm-up, as in every evaluation (docs/model.md §5)
+    ratio = np.where(np.arange(8) < 4, 1.0, config.cpg.knee_tau_ratio)
+    dt_tau, dt_tau_p = dt / (p[P_TAU] * ratio), dt / (p[P_TAU_PRIME] * ratio)
+    u = np.array(config.cpg.u_initial, dtype=np.float64)
+    v, act, fb = np.zeros(8), np.zeros(8), np.zeros(8)
+    y = np.maximum(u, 0.0)
+    warm_up(u, v, y, act, fb, dt_tau, dt_tau_p, p[P_BETA], p[P_U0], conn_to, conn_from, w,
+            steps(config.cpg.warmup, dt))
+
+    b, st = config.body, config.start
+    limits = np.array([*b.hip_range, *b.knee_range])
+    commanded = np.array([st.hip_angle, st.hip_angle, st.knee_angle, st.knee_angle])
+    sensed = np.zeros(5)
+    knee_other = config.cpg.knee_feedback == "other"
+    slope_tan = math.tan(math.radians(config.terrain.slope))
+    hold_steps = steps(st.hold, timestep) if (hold and st.hold > 0) else -1
+    n_steps = steps(duration, timestep)
+    pinned = d.qpos[0:3].copy()
+    hip_x_start = float(d.qpos[0])
+    rows = n_steps // record_every + 1
+    rec = np.full((rows, N_CHANNELS), np.nan)
+    filled = _record(rec, 0, 0.0, engine, y)
+    if frames is not None:
+        frames(engine, 0.0)
+    fell, t_end, hip_y_max = False, n_steps * timestep, float(d.qpos[1])
+    q = QPOS
+    for k in range(n_steps):
+        held = k <= hold_steps
+        sensed[:] = (d.qpos[q["theta1"]], d.qpos[q["hip_r"]] + math.pi, d.qpos[q["hip_l"]] + math.pi,
+                     d.qpos[q["knee_r"]], d.qpos[q["knee_l"]])
+        t_r, t_l = _contacts(engine)
+        before = commanded.copy()
+        if not advance_sensed(u, v, y, act, fb, dt_tau, dt_tau_p, p[P_BETA], p[P_U0], p[P_A1], p[P_A2],
+                              conn_to, conn_from, w, sensed, t_r, t_l, knee_other, commanded, limits,
+                              b.omega_max * dt, n_sub):
+            fell, t_end = True, (k + 1) * timestep
+            break
+        d.ctrl[0:4] = (commanded - before) / timestep
+        d.ctrl[4:6] = commanded[0:2] - math.pi
+        d.ctrl[6:8] = commanded[2:4]
+        mujoco.mj_step(m, d)
+        if held:
+            d.qpos[0:3] = pinned
+            d.qvel[0:3] = 0.0
+            if k == hold_steps:
+                release_at_rest(engine)
+        hip_x, hip_y = float(d.qpos[q["x"]]), float(d.qpos[q["y"]])
+        hip_y_max = max(hip_y_max, hip_y)
+        if (k + 1) % record_every == 0 and filled < rows:
+            filled = _record(rec, filled, (k + 1) * timestep, engine, y)
+            if frames is not None:
+                frames(engine, (k + 1) * timestep)
+        ground_hip = hip_x * slope_tan
+        knee_r, knee_l = d.site_xpos[engine.sites["knee_r"]][2], d.site_xpos[engine.sites["knee_l"]][2]
+        if not (hip_y > ground_hip and knee_r > ground_hip and knee_l > ground_hip
+                and np.all(np.isfinite(d.qpos)) and abs(hip_x) < 1e6 and abs(d.qpos[2]) < 1e6):
+            fell, t_end = True, (k + 1) * timestep
+            break
+    if fell and filled < rows:
+        filled = _record(rec, filled, t_end, engine, y)
+    fitness = _fitness(config, engine, hip_x_start)
+    return rollout_from_rows(config, fitness, fell, t_end, hip_y_max, rec, filled, record_every)
+
+
+def _fitness(config: Config, engine: Engine, hip_x_start: float) -> float:
+    """docs/model.md §7: the hip's progress (7.1), or the rearmost point's x (7.2)."""
+    d, s = engine.data, engine.sites
+    if not np.all(np.isfinite(d.qpos)):
+        return -math.inf
+    if config.evaluation.fitness == "hip":
+        return float(d.qpos[0]) - hip_x_start
+    xs = [d.site_xpos[s[name]][0] for name in ("hip", "knee_r", "knee_l", "foot_r", "foot_l")]
+    return max(float(min(xs)), 0.001)
+
+
+def _record(rec: np.ndarray, row: int, t: float, engine: Engine, y: np.ndarray) -> int:
+    """One row of `simulate`'s channels (cpgwalk's plane: MuJoCo's z is y). Returns row + 1."""
+    d, s = engine.data, engine.sites
+    r = rec[row]
+    r[CH["t"]] = t
+    r[CH["hip_x"]], r[CH["hip_y"]], r[CH["theta1"]] = d.qpos[0], d.qpos[1], d.qpos[2]
+    r[CH["hip_right"]], r[CH["hip_left"]] = d.qpos[QPOS["hip_r"]] + math.pi, d.qpos[QPOS["hip_l"]] + math.pi
+    r[CH["knee_right"]], r[CH["knee_left"]] = d.qpos[QPOS["knee_r"]], d.qpos[QPOS["knee_l"]]
+    for name, site in (("knee_right", "knee_r"), ("knee_left", "knee_l"), ("foot_right", "foot_r"),
+                       ("foot_left", "foot_l")):
+        pos = d.site_xpos[s[site]]
+        r[CH[f"{name}_x"]], r[CH[f"{name}_y"]] = pos[0], pos[2]
+    r[CH["contact_right"]], r[CH["contact_left"]] = _contacts(engine)
+    r[CH["y_RH_F"]:CH["y_LK_E"] + 1] = y
+    com = d.subtree_com[1]
+    r[CH["com_x"]], r[CH["com_y"]] = com[0], com[2]
+    r[CH["momentum_x"]], r[CH["momentum_y"]], r[CH["angular_momentum"]] = momentum(engine)
+    return row + 1
