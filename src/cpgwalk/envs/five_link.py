@@ -76,8 +76,8 @@ class _Walkers:
                               "with the perturbed joints)")
         b = cfg.body
         # finite bounds: a state beyond 1e6 in |x|, |y| or |theta1| ends the evaluation as a diverged fall
-        lo = np.array([-BOUND, 0, 0, 0, 0, -RATE_BOUND, 0, 0, 0, 0, -BOUND, -RATE_BOUND, -RATE_BOUND, 0, 0], dtype=float)
         hi = np.array([BOUND, 0, 0, 0, 0, RATE_BOUND, 0, 0, 0, 0, BOUND, RATE_BOUND, RATE_BOUND, 0, 0], dtype=float)
+        lo = -hi
         lo[1:3], hi[1:3] = b.hip_range
         lo[3:5], hi[3:5] = b.knee_range
         lo[6:10], hi[6:10] = -b.omega_max, b.omega_max
