@@ -55,19 +55,20 @@ def test_export_cli_writes_the_file_and_refuses_terrain_it_cannot_export(tmp_pat
     assert not (tmp_path / "x.xml").exists()
 
 
-def _free_space(duration: float):
+def _free_space(duration: float, link1_inertia: float = 0.0):
     return load_config(overrides={"body.g": 0.0, "start.hold": 0.0, "start.hip_height": 100.0,
-                                  "evaluation.duration": duration})
+                                  "evaluation.duration": duration, "body.link1_inertia": link1_inertia})
 
 
-def test_without_gravity_and_ground_mujoco_and_cpgwalk_turn_link1_alike():
-    cfg = _free_space(2.0)
+@pytest.mark.parametrize("link1_inertia", [0.0, 2e-3])
+def test_without_gravity_and_ground_mujoco_and_cpgwalk_turn_link1_alike(link1_inertia):
+    cfg = _free_space(2.0, link1_inertia)
     net = networks.original_best()
     ours = simulate(net, cfg, record_every=10)
     theirs = cm.run(net, cfg, timestep=1e-4, record_every=1, gravity=False, ground=False)
     assert not ours.fell and not theirs.fell
     np.testing.assert_allclose(theirs.t, ours.t, atol=1e-9)
-    assert np.ptp(ours.theta1) > 0.1  # the legs' swing does turn Link 1
+    assert np.ptp(ours.theta1) > 0.03  # the legs' swing does turn Link 1 (less with its own inertia)
     assert np.abs(theirs.theta1 - ours.theta1).max() < 1e-3
     # the servos follow the commanded joints closely (transients where a command jumps)
     for joint in ("hip_right", "hip_left", "knee_right", "knee_left"):

@@ -71,6 +71,7 @@ _U0 = _value("u0", "u0_range", "tonic input")
 _BETA = _value("beta", "beta_range", "self-inhibition")
 _A1 = _value("a1", "feedback_range", "hip feedback gain (eq. 5.5)")
 _A2 = _value("a2", "feedback_range", "knee feedback gain (eq. 5.6)")
+_A3 = _value("a3", "tilt_feedback_range", "Link 1 tilt feedback gain into both hips (eq. 5.7)")
 
 # docs/model.md §6: the gene tables, declared once; decoding, genome files, `config show`, the
 # docs and the CLI read them.
@@ -78,6 +79,9 @@ GENE_LAYOUTS: dict[str, tuple[Gene, ...]] = {
     "paper": (_value("w", "w_range", "flexor-extensor weight in every unit"), _U0, _TAU, _TAU_PRIME, _BETA,
               *_WEIGHTS, *_WEIGHT_SWITCHES, _A1, _A2, _switch("a1"), _switch("a2")),
     "original": (*_WEIGHTS, *_WEIGHT_SWITCHES, _U0, _TAU, _TAU_PRIME, _BETA, _A1, _A2),
+    # the paper's genes and a vestibular path: Link 1's tilt fed to both hip units (eq. 5.7)
+    "tilt": (_value("w", "w_range", "flexor-extensor weight in every unit"), _U0, _TAU, _TAU_PRIME, _BETA,
+             *_WEIGHTS, *_WEIGHT_SWITCHES, _A1, _A2, _switch("a1"), _switch("a2"), _A3, _switch("a3")),
 }
 
 Check = Callable[[str, Any], Any]  # (key, value) -> the value converted, or ConfigError
@@ -300,7 +304,8 @@ class Cpg:
 class Genome:
     """docs/model.md §6: gene layout and ranges (genes live in [0, 1])."""
 
-    layout: str = _spec("paper", "paper (25 genes) or original (22 genes)", "", one_of(*GENE_LAYOUTS))
+    layout: str = _spec("paper", "paper (25 genes), original (22 genes) or tilt (27: paper + the tilt feedback a3)",
+                        "", one_of(*GENE_LAYOUTS))
     w_range: tuple = _spec((-4.0, 0.0), "flexor-extensor weight w (paper layout)", "", interval)
     fixed_w: float = _spec(-2.0, "w when the layout does not evolve it (original)", "", finite)
     u0_range: tuple = _spec((0.0, 5.0), "tonic input u0", "", interval)
@@ -309,6 +314,7 @@ class Genome:
     beta_range: tuple = _spec((0.0, 5.0), "self-inhibition beta", "", interval)
     weight_range: tuple = _spec((-2.0, 2.0), "inter-unit weights w1..w8", "", interval)
     feedback_range: tuple = _spec((0.0, 2.0), "feedback gains a1, a2", "", interval)
+    tilt_feedback_range: tuple = _spec((-2.0, 2.0), "tilt feedback gain a3 (tilt layout)", "1/rad", interval)
     switch_threshold: float = _spec(0.5, "a switch gene turns its parameter on when >= this", "", unit_interval)
 
 

@@ -47,7 +47,7 @@ connections (to, from), summed into each neuron in this order:
 
 from numba import carray, cfunc, types
 
-from cpgwalk.core.lanes import (A1, A2, BETA, CONN_W, CONTACT_L, CONTACT_R, DT_TAU_HIP, DT_TAU_KNEE,
+from cpgwalk.core.lanes import (A1, A2, A3, BETA, CONN_W, CONTACT_L, CONTACT_R, DT_TAU_HIP, DT_TAU_KNEE,
                                 DT_TAU_P_HIP, DT_TAU_P_KNEE, HIP_L, HIP_R, KNEE_L, KNEE_R, LANES, THETA1,
                                 U, U0, V, Y)
 from cpgwalk.core.fused import fma
@@ -64,8 +64,8 @@ def cpg_stage(state, size, n_lanes, knee_other, with_feedback):
     for k in range(n_lanes):
         if with_feedback:
             f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(
-                s[A1 + k], s[A2 + k], s[THETA1 + k], s[HIP_R + k], s[HIP_L + k], s[KNEE_R + k], s[KNEE_L + k],
-                s[CONTACT_R + k], s[CONTACT_L + k], knee_other)
+                s[A1 + k], s[A2 + k], s[A3 + k], s[THETA1 + k], s[HIP_R + k], s[HIP_L + k], s[KNEE_R + k],
+                s[KNEE_L + k], s[CONTACT_R + k], s[CONTACT_L + k], knee_other)
         else:
             f_hip_r = f_hip_l = f_knee_r = f_knee_l = 0.0
         beta = s[BETA + k]

@@ -32,9 +32,9 @@ def advance_joints(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, c
             foot_l = -l1 * math.cos(phi_l) - l2 * math.cos(psi_l)
             t_r = 1.0 if foot_r <= foot_l + contact_tolerance else 0.0
             t_l = 1.0 if foot_l <= foot_r + contact_tolerance else 0.0
-            write_feedback(feedback, a1, a2, 0.0, joints[0], joints[1], joints[2], joints[3], t_r, t_l, knee_other)
+            write_feedback(feedback, a1, a2, 0.0, 0.0, joints[0], joints[1], joints[2], joints[3], t_r, t_l, knee_other)
         else:
-            write_feedback(feedback, 0.0, 0.0, 0.0, joints[0], joints[1], joints[2], joints[3], 0.0, 0.0,
+            write_feedback(feedback, 0.0, 0.0, 0.0, 0.0, joints[0], joints[1], joints[2], joints[3], 0.0, 0.0,
                            knee_other)
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
         outputs = (y[0] - y[1], y[2] - y[3], y[4] - y[5], y[6] - y[7])
@@ -57,14 +57,14 @@ def warm_up(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_fr
 
 
 @njit(cache=True, error_model="numpy")
-def advance_sensed(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, conn_to, conn_from, conn_w,
+def advance_sensed(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, a3, conn_to, conn_from, conn_w,
                    sensed, t_r, t_l, knee_other, commanded, limits, omega_dt, n_steps):
     """n_steps CPG steps with the feedback of docs/model.md §5 from a sensed body, held over them:
     sensed = [theta1, hip_r, hip_l, knee_r, knee_l] (rad), t_r, t_l = 1.0 for a foot in contact
     (a physics engine's, or an environment's observation). The commanded joint angles
     [hip_r, hip_l, knee_r, knee_l] advance with the outputs as in eq. 1.5 (an empty array: none).
     Returns False if the CPG outputs stopped being finite (a fall)."""
-    write_feedback(feedback, a1, a2, sensed[0], sensed[1], sensed[2], sensed[3], sensed[4], t_r, t_l, knee_other)
+    write_feedback(feedback, a1, a2, a3, sensed[0], sensed[1], sensed[2], sensed[3], sensed[4], t_r, t_l, knee_other)
     for _ in range(n_steps):
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
         outputs = (y[0] - y[1], y[2] - y[3], y[4] - y[5], y[6] - y[7])

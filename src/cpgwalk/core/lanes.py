@@ -30,6 +30,7 @@ from .layout import BODY_FIELDS, M_HIP_X0, M_SLOPE_TAN, M_U_INIT, M_WARM_STEPS, 
 from .step import (
     P_A1,
     P_A2,
+    P_A3,
     P_BETA,
     P_U0,
     Between,
@@ -62,7 +63,7 @@ _ROWS = (
     "com_rx", "com_ry", "h", "inv_inertia", "vr_x", "vr_y", "vl_x", "vl_y",
     "x_r", "y_r", "x_l", "y_l", "ground_r", "ground_l", "ground_hip",
     # per-individual constants
-    "beta", "u0", "a1", "a2", "dt_tau_hip", "dt_tau_knee", "dt_tau_p_hip", "dt_tau_p_knee",
+    "beta", "u0", "a1", "a2", "a3", "dt_tau_hip", "dt_tau_knee", "dt_tau_p_hip", "dt_tau_p_knee",
 )
 # the body's rows come first, in BodyState order (step.load_body / store_body read them so)
 assert _ROWS[:len(BODY_FIELDS)] == BODY_FIELDS
@@ -71,7 +72,7 @@ assert _ROWS[:len(BODY_FIELDS)] == BODY_FIELDS
  KNEE_RX, KNEE_RY, KNEE_LX, KNEE_LY, FOOT_RX, FOOT_RY, FOOT_LX, FOOT_LY, SLIP,
  HIP_Y_MAX, STEP, ACTIVE, ENDED, FELL, DIVERGED,
  COM_RX, COM_RY, H, INV_INERTIA, VR_X, VR_Y, VL_X, VL_Y, X_R, Y_R, X_L, Y_L, GROUND_R, GROUND_L, GROUND_HIP,
- BETA, U0, A1, A2, DT_TAU_HIP, DT_TAU_KNEE, DT_TAU_P_HIP, DT_TAU_P_KNEE) = (i * LANES for i in range(len(_ROWS)))
+ BETA, U0, A1, A2, A3, DT_TAU_HIP, DT_TAU_KNEE, DT_TAU_P_HIP, DT_TAU_P_KNEE) = (i * LANES for i in range(len(_ROWS)))
 # CPG: eight rows each (neuron i at +i*LANES); then the T connection weights (T rows)
 U = len(_ROWS) * LANES
 V = U + 8 * LANES
@@ -226,6 +227,7 @@ def _load_cpg(s, k, model, params, conn_w, b):
     s[U0 + k] = params[P_U0]
     s[A1 + k] = params[P_A1]
     s[A2 + k] = params[P_A2]
+    s[A3 + k] = params[P_A3]
 
 
 @njit(cache=True, error_model="numpy")

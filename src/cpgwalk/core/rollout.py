@@ -28,6 +28,7 @@ from .layout import (
 from .step import (
     P_A1,
     P_A2,
+    P_A3,
     P_BETA,
     P_U0,
     body_advance,
@@ -123,7 +124,7 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
     steps done since placing).
     """
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
-    beta, u0, a1, a2 = params[P_BETA], params[P_U0], params[P_A1], params[P_A2]
+    beta, u0, a1, a2, a3 = params[P_BETA], params[P_U0], params[P_A1], params[P_A2], params[P_A3]
     out_hr = out_hl = out_kr = out_kl = 0.0
     fell = False
     event = False
@@ -133,7 +134,7 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
     for step in range(first_step, n_steps):
         held = step <= b.hold_steps
         # the stages of one step, as the lane kernel runs them
-        write_feedback(feedback, a1, a2, st.theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l,
+        write_feedback(feedback, a1, a2, a3, st.theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l,
                        1.0 if st.contact_r else 0.0, 1.0 if st.contact_l else 0.0, b.knee_other)
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
         out_hr, out_hl, out_kr, out_kl = unit_outputs(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7])

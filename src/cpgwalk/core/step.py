@@ -62,7 +62,7 @@ from .layout import (
 from .trig import sincos, sincos_kernel
 
 # parameter vector indices (cpgwalk.cpg.genome.PARAM_NAMES)
-P_TAU, P_TAU_P, P_BETA, P_U0, P_A1, P_A2 = 0, 1, 2, 3, 13, 14
+P_TAU, P_TAU_P, P_BETA, P_U0, P_A1, P_A2, P_A3 = 0, 1, 2, 3, 13, 14, 15
 
 # |state| beyond this is a diverging state: the evaluation ends as a fall
 DIVERGED = 1e6
@@ -219,25 +219,28 @@ def cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_f
 
 
 @njit(cache=True, inline="always")
-def feedback_terms(a1, a2, theta1, hip_r, hip_l, knee_r, knee_l, t_r, t_l, knee_other):
+def feedback_terms(a1, a2, a3, theta1, hip_r, hip_l, knee_r, knee_l, t_r, t_l, knee_other):
     """The feedback of docs/model.md §5 into the flexor of each unit (the extensor gets minus it):
-    (hip right, hip left, knee right, knee left). t_r, t_l: 1.0 for a foot in contact."""
+    (hip right, hip left, knee right, knee left). t_r, t_l: 1.0 for a foot in contact; a3: the
+    tilt feedback gain (eq. 5.7; 0 in the paper's and the original's layouts)."""
     phi_r = theta1 + hip_r - PI      # eq. 1.1
     phi_l = theta1 + hip_l - PI
     psi_r = phi_r - knee_r           # eq. 1.2
     psi_l = phi_l - knee_l
     # eqs. 5.5, 5.6
-    f_hip_r = a1 * (phi_l - phi_r + t_l)
-    f_hip_l = a1 * (phi_r - phi_l + t_r)
+    # eq. 5.7 adds a3 theta1 to both (a3 = 0: exactly eq. 5.5)
+    tilt = a3 * theta1
+    f_hip_r = a1 * (phi_l - phi_r + t_l) + tilt
+    f_hip_l = a1 * (phi_r - phi_l + t_r) + tilt
     if knee_other:
         return f_hip_r, f_hip_l, a2 * t_l * psi_l, a2 * t_r * psi_r
     return f_hip_r, f_hip_l, a2 * t_l * psi_r, a2 * t_r * psi_l
 
 
 @njit(cache=True, inline="always")
-def write_feedback(feedback, a1, a2, theta1, hip_r, hip_l, knee_r, knee_l, t_r, t_l, knee_other):
+def write_feedback(feedback, a1, a2, a3, theta1, hip_r, hip_l, knee_r, knee_l, t_r, t_l, knee_other):
     """`feedback_terms` into the eight neurons (f_E = -f_F in every unit)."""
-    f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, theta1, hip_r, hip_l, knee_r, knee_l,
+    f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, a3, theta1, hip_r, hip_l, knee_r, knee_l,
                                                           t_r, t_l, knee_other)
     feedback[0] = f_hip_r
     feedback[1] = extensor_feedback(f_hip_r)

@@ -19,7 +19,7 @@ from ..core.bodyrun import body_run, body_run_many, body_start
 from ..core.hostcpg import advance_sensed, warm_up
 from ..core.layout import BODY_FIELDS, N_STATE, S_BODY, S_STEP
 from ..core.terrain import ground_height
-from ..cpg.genome import P_A1, P_A2, P_BETA, P_TAU, P_TAU_PRIME, P_U0, Network, decode, template_weights
+from ..cpg.genome import P_A1, P_A2, P_A3, P_BETA, P_TAU, P_TAU_PRIME, P_U0, Network, decode, template_weights
 from ..errors import ConfigError
 from ..evaluation.pack import model_arrays, steps
 
@@ -271,7 +271,8 @@ class CpgPolicy:
     def __call__(self, observation: np.ndarray) -> np.ndarray:
         p = self.p
         ok = advance_sensed(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA],
-                            p[P_U0], p[P_A1], p[P_A2], *self.connections, np.ascontiguousarray(observation[0:5]),
+                            p[P_U0], p[P_A1], p[P_A2], p[P_A3], *self.connections,
+                            np.ascontiguousarray(observation[0:5]),
                             float(observation[13]), float(observation[14]), self.knee_other, np.zeros(0),
                             np.zeros(4), 0.0, self.substeps)
         if not ok:

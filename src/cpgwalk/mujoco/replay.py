@@ -19,7 +19,7 @@ import numpy as np
 from ..config import Config
 from ..core.hostcpg import advance_sensed, warm_up
 from ..core.layout import CH, N_CHANNELS
-from ..cpg.genome import P_A1, P_A2, P_BETA, P_TAU, P_TAU_PRIME, P_U0
+from ..cpg.genome import P_A1, P_A2, P_A3, P_BETA, P_TAU, P_TAU_PRIME, P_U0
 from ..errors import ConfigError, CpgwalkError
 from ..evaluation.pack import steps
 from ..evaluation.simulate import Rollout, prepared, rollout_from_rows
@@ -164,7 +164,7 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
                      d.qpos[q["knee_r"]], d.qpos[q["knee_l"]])
         t_r, t_l = _contacts(engine)
         before = commanded.copy()
-        if not advance_sensed(u, v, y, act, fb, dt_tau, dt_tau_p, p[P_BETA], p[P_U0], p[P_A1], p[P_A2],
+        if not advance_sensed(u, v, y, act, fb, dt_tau, dt_tau_p, p[P_BETA], p[P_U0], p[P_A1], p[P_A2], p[P_A3],
                               conn_to, conn_from, w, sensed, t_r, t_l, knee_other, commanded, limits,
                               b.omega_max * dt, n_sub):
             fell, t_end = True, (k + 1) * timestep
