@@ -43,6 +43,8 @@ nav:
       - A cluster (Ray) and sweeps: howto/cluster.md
       - A GPU: howto/gpu.md
       - A real walker: howto/hardware.md
+      - MuJoCo: howto/mujoco.md
+      - Gymnasium and RL: howto/gym.md
   - Reference:
       - Command line: cli.md
       - Configuration: configuration.md

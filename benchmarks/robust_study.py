@@ -27,6 +27,9 @@ from cpgwalk.evolution.run import evolve
 
 # name: (evolution overrides, analysis overrides); both on top of the `paper` preset
 POSTURE = {"objective.min_hip_height": 0.12, "objective.max_tilt": 0.6}
+TILT = {"genome.layout": "tilt"}
+SPLIT = {"start.hip_split": 0.4}
+MEAN5 = {"objective.slopes": [-4.0, -2.0, 0.0, 2.0, 4.0], "objective.aggregate": "mean"}
 CANDIDATES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "paper": ({}, {}),
     "mu2": ({"ground.mu": 2.0}, {}),
@@ -43,6 +46,28 @@ CANDIDATES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
                                "objective.aggregate": "mean"}, {"body.link1_inertia": 1e-3}),
     "inertia+posture+min3": ({"body.link1_inertia": 1e-3, **POSTURE, "objective.slopes": [-3.0, 0.0, 3.0],
                               "objective.aggregate": "min"}, {"body.link1_inertia": 1e-3}),
+    "survival": ({"objective.survival": True}, {}),
+    "survival+posture": ({"objective.survival": True, **POSTURE}, {}),
+    "survival+inertia+posture": ({"objective.survival": True, "body.link1_inertia": 1e-3, **POSTURE},
+                                 {"body.link1_inertia": 1e-3}),
+    "tilt+inertia+posture": ({**TILT, "body.link1_inertia": 1e-3, **POSTURE}, {**TILT, "body.link1_inertia": 1e-3}),
+    "tilt+survival+inertia+posture": ({**TILT, "objective.survival": True, "body.link1_inertia": 1e-3, **POSTURE},
+                                      {**TILT, "body.link1_inertia": 1e-3}),
+    "tilt+survival+posture": ({**TILT, "objective.survival": True, **POSTURE}, dict(TILT)),
+    "survival+posture+mean5": ({"objective.survival": True, **POSTURE, "objective.slopes": [-4.0, -2.0, 0.0, 2.0, 4.0],
+                                "objective.aggregate": "mean"}, {}),
+    "survival+posture+min3": ({"objective.survival": True, **POSTURE, "objective.slopes": [-4.0, 0.0, 4.0],
+                               "objective.aggregate": "min"}, {}),
+    "survival+inertia+posture+mean5": ({"objective.survival": True, "body.link1_inertia": 1e-3, **POSTURE,
+                                        "objective.slopes": [-4.0, -2.0, 0.0, 2.0, 4.0], "objective.aggregate": "mean"},
+                                       {"body.link1_inertia": 1e-3}),
+    "tilt+survival+posture+mean5": ({**TILT, "objective.survival": True, **POSTURE,
+                                     "objective.slopes": [-4.0, -2.0, 0.0, 2.0, 4.0], "objective.aggregate": "mean"},
+                                    dict(TILT)),
+    "split": (dict(SPLIT), dict(SPLIT)),
+    "split+survival+posture": ({**SPLIT, "objective.survival": True, **POSTURE}, dict(SPLIT)),
+    "split+survival+posture+mean5": ({**SPLIT, "objective.survival": True, **POSTURE, **MEAN5}, dict(SPLIT)),
+    "split+survival+mean5": ({**SPLIT, "objective.survival": True, **MEAN5}, dict(SPLIT)),
 }
 
 # the target for one seed

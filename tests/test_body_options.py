@@ -100,3 +100,40 @@ def test_bad_option_values_are_one_line_errors():
         load_config(overrides={"genome.tilt_feedback_range": [1.0, -1.0]})
     with pytest.raises(ConfigError, match="genome.layout"):
         load_config(overrides={"genome.layout": "tilted"})
+
+
+def test_a_split_start_places_the_legs_apart_as_geometry_and_mujoco_say():
+    import math
+
+    import mujoco
+
+    from cpgwalk import mujoco as cm
+    from cpgwalk.core.bodyrun import body_start
+    from cpgwalk.core.layout import BODY_FIELDS, N_STATE
+    from cpgwalk.evaluation.pack import model_arrays
+    cfg = load_config(overrides={"start.hip_split": 0.4})
+    state = np.zeros(N_STATE)
+    body_start(*model_arrays(cfg).args(), state)
+    f = {name: state[i] for i, name in enumerate(BODY_FIELDS)}
+    b, st = cfg.body, cfg.start
+    assert (f["hip_r"], f["hip_l"]) == pytest.approx((math.pi + 0.2, math.pi - 0.2))
+    for side, sign in (("r", 1), ("l", -1)):
+        phi = st.theta1 + sign * 0.2  # eq. 1.1, straight knees
+        assert f[f"foot_{side}x"] == pytest.approx((b.l1 + b.l2) * math.sin(phi), abs=1e-15)
+        assert f[f"foot_{side}y"] == pytest.approx(-(b.l1 + b.l2) * math.cos(phi), abs=1e-15)
+    # MuJoCo's kinematics of the exported start pose put the feet at the same points
+    engine = cm.load(cfg)
+    for side in ("r", "l"):
+        pos = engine.data.site_xpos[mujoco.mj_name2id(engine.model, mujoco.mjtObj.mjOBJ_SITE, f"foot_{side}")]
+        assert pos[0] == pytest.approx(f["hip_x"] + f[f"foot_{side}x"], abs=1e-12)
+        assert pos[2] == pytest.approx(f["hip_y"] + f[f"foot_{side}y"], abs=1e-12)
+
+
+def test_lane_kernel_equals_scalar_from_a_split_start():
+    cfg = load_config(overrides={"start.hip_split": 0.4, "evaluation.duration": 1.5})
+    genes = np.random.default_rng(9).random((20, 25))
+    lanes = evaluate(genes, cfg, threads=2)
+    assert not np.array_equal(lanes.fitness, evaluate(genes, cfg.replace(start={"hip_split": 0.0})).fitness)
+    for i in range(20):
+        r = simulate(genes[i], cfg)
+        assert (lanes.fitness[i], lanes.fell[i], lanes.t_end[i]) == (r.fitness, r.fell, r.t_end), i

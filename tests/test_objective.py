@@ -91,3 +91,23 @@ def test_lane_kernel_equals_scalar_with_the_objective_options_on():
     for i in range(40):
         r = simulate(genes[i], cfg)
         assert (lanes.fitness[i], lanes.fell[i], lanes.t_end[i]) == (r.fitness, r.fell, r.t_end), i
+
+
+def test_survival_scales_a_falls_fitness_by_the_time_survived():
+    from cpgwalk import simulate
+    cfg = load_config(overrides={"evaluation.duration": 2.0})
+    genes = np.random.default_rng(12).random((24, 25))
+    scaled = evaluate(genes, cfg.replace(objective={"survival": True}), threads=2)
+    falls = 0
+    for i in range(24):
+        r = simulate(genes[i], cfg)  # the plain evaluation, one genome at a time
+        expected = r.fitness * r.t_end / 2.0 if (r.fell and r.fitness > 0) else r.fitness
+        assert scaled.fitness[i] == expected and scaled.fell[i] == r.fell
+        falls += r.fell and r.fitness > 0
+    assert falls > 0  # the scaling was exercised
+    # with slopes too: each terrain scaled, then combined
+    both = cfg.replace(objective={"survival": True, "slopes": [-2.0, 2.0], "aggregate": "mean"})
+    per_slope = [evaluate(genes, cfg.replace(terrain={"slope": s}, objective={"survival": True}), threads=2)
+                 for s in (-2.0, 2.0)]
+    np.testing.assert_array_equal(evaluate(genes, both, threads=2).fitness,
+                                  (per_slope[0].fitness + per_slope[1].fitness) / 2)

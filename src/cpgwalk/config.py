@@ -326,6 +326,8 @@ class Start:
     hip_height: float = _spec(0.21, "hip height above p(hip_x)", "m", positive)
     theta1: float = _spec(1.56 - math.pi / 2, "Link 1 tilt from the vertical", "rad", finite)
     hip_angle: float = _spec(math.pi, "both hip angles (pi = straight down)", "rad", finite)
+    hip_split: float = _spec(0.0, "the right hip this far ahead of the left (hips at hip_angle +- split/2; "
+                             "0: legs together, the paper's)", "rad", finite)
     knee_angle: float = _spec(0.0, "both knee angles", "rad", finite)
     hold: float = _spec(0.2, "the hip (and in multibody, theta1) is held this long", "s", nonnegative)
 
@@ -384,6 +386,8 @@ class Objective:
                             "rad", positive_or_inf)
     slip_weight: float = _spec(0.0, "fitness minus this times the distance the feet's anchors slid under "
                                "friction (m per m of slip; 0: no penalty)", "", nonnegative)
+    survival: bool = _spec(False, "a fall scales a positive fitness by the fraction of evaluation.duration "
+                           "survived (fitness x t_fall / duration): a lunge no longer pays", "", boolean)
 
 
 SECTIONS: dict[str, type] = {
@@ -410,6 +414,12 @@ class Config:
     def replace(self, **sections: Mapping[str, Any]) -> Config:
         """A copy with some values changed, e.g. ``cfg.replace(evaluation={"duration": 1.0})``."""
         return _apply(self, {s: dict(v) for s, v in sections.items()}, "replace")
+
+    def without_objective(self) -> Config:
+        """This configuration with the objective's options off (the body, ground and terrain as they
+        are): how a gait evolved under an objective is measured."""
+        return _apply(self, {"objective": {name: f.default for name, f in Objective.__dataclass_fields__.items()}},
+                      "replace")
 
     @property
     def n_genes(self) -> int:

@@ -55,6 +55,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
     ev.add_argument("--force", action="store_true", help="overwrite an existing run directory")
     ev.add_argument("--quiet", action="store_true", help="no live display; print only the run directory")
+    ev.add_argument("--no-analysis", action="store_true",
+                    help="skip the analysis of the best genome at the end (slopes, slip, stability, pushes)")
 
     sim = sub.add_parser("simulate", help="simulate one network and print its gait statistics",
                          description="Simulate one network (a named one or a genome file).")
@@ -255,6 +257,8 @@ def cmd_evolve(args: argparse.Namespace) -> int:
         if args.quiet:
             result = evolve(cfg, args.seed, out, resume=args.resume, force=args.force, threads=args.threads,
                             evaluator=evaluator)
+            if not args.no_analysis:
+                _analyse_best(result.best_genes, run_cfg, result.out_dir)
             print(result.out_dir)
             return 0
         return _evolve_live(cfg, run_cfg, estimate, args, out, start_gen, total_gens, evaluator)
@@ -317,8 +321,27 @@ def _evolve_live(cfg: Config | None, run_cfg: Config, estimate, args: argparse.N
                       str(int(row["feedback_off_walkers"])), _fmt(row["wall_seconds"], 1))
     console.print(table)
     console.print(f"best fitness {result.best_fitness:.4f} m — best genome: {result.out_dir / 'best.json'}")
+    if not args.no_analysis:
+        with console.status("analysing the best genome (slopes, stability, pushes; --no-analysis skips it)"):
+            lines = _analyse_best(result.best_genes, run_cfg, result.out_dir)
+        console.print(f"[bold]the best genome's gait[/bold] (objective off; also in "
+                      f"{result.out_dir / 'analysis.json'})")
+        for line in lines:
+            console.print(line, highlight=False)
     print(result.out_dir)
     return 0
+
+
+def _analyse_best(genes: np.ndarray, cfg: Config, out: Path) -> list[str]:
+    """`analyze` of the best genome on the run's body and terrain without the objective, written to
+    out/analysis.json; returns its summary lines."""
+    from ..analysis.gait import analyze
+    from ..files import atomic_write
+    plain = cfg.without_objective()
+    result = analyze(genes, plain, roughness=False)
+    text = json.dumps(result.to_dict(), indent=2, allow_nan=False) + "\n"
+    atomic_write(out / "analysis.json", lambda p: Path(p).write_text(text))
+    return result.lines()
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:

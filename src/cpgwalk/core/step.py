@@ -36,6 +36,7 @@ from .layout import (
     M_HIP_HEIGHT,
     M_HIP_HI,
     M_HIP_LO,
+    M_HIP_SPLIT,
     M_HIP_X0,
     M_HOLD_STEPS,
     M_KNEE_ANGLE0,
@@ -542,19 +543,22 @@ def raised_peak(peak, st, diverged):
 
 @njit(cache=True, inline="always")
 def placed_body(model, b, ground_start):
-    """The body at placing (docs/model.md §7) as a `BodyState`: theta1, both legs alike, the hip
-    at start.hip_height above ground_start = p(x_hip), at rest, no contact."""
+    """The body at placing (docs/model.md §7) as a `BodyState`: theta1, the hips at start.hip_angle
+    ± start.hip_split / 2 (right ahead; 0: both legs alike), the hip at start.hip_height above
+    ground_start = p(x_hip), at rest, no contact."""
     theta1 = model[M_THETA1]
-    hip = model[M_HIP_ANGLE0]
+    hip_r = model[M_HIP_ANGLE0] + 0.5 * model[M_HIP_SPLIT]
+    hip_l = model[M_HIP_ANGLE0] - 0.5 * model[M_HIP_SPLIT]
     knee = model[M_KNEE_ANGLE0]
     hip_x = model[M_HIP_X0]
     hip_y = ground_start + model[M_HIP_HEIGHT]
-    knee_x, knee_y, foot_x, foot_y, _, _, _, _ = leg_points(b.l1, b.l2, theta1, hip, knee)
-    com_x = hip_x + com_offset(b.w_thigh, b.w_shank, knee_x, knee_x, foot_x, foot_x)   # eq. 1.4
-    com_y = hip_y + com_offset(b.w_thigh, b.w_shank, knee_y, knee_y, foot_y, foot_y)
-    return BodyState(theta1, hip, hip, knee, knee, hip_x, hip_y, com_x, com_y, 0.0, 0.0, 0.0, 0.0, 0.0,
-                     False, False, 0.0, 0.0, 0.0, 0.0, knee_x, knee_y, knee_x, knee_y, foot_x, foot_y, foot_x, foot_y,
-                     0.0)
+    knee_rx, knee_ry, foot_rx, foot_ry, _, _, _, _ = leg_points(b.l1, b.l2, theta1, hip_r, knee)
+    knee_lx, knee_ly, foot_lx, foot_ly, _, _, _, _ = leg_points(b.l1, b.l2, theta1, hip_l, knee)
+    com_x = hip_x + com_offset(b.w_thigh, b.w_shank, knee_rx, knee_lx, foot_rx, foot_lx)   # eq. 1.4
+    com_y = hip_y + com_offset(b.w_thigh, b.w_shank, knee_ry, knee_ly, foot_ry, foot_ly)
+    return BodyState(theta1, hip_r, hip_l, knee, knee, hip_x, hip_y, com_x, com_y, 0.0, 0.0, 0.0, 0.0, 0.0,
+                     False, False, 0.0, 0.0, 0.0, 0.0, knee_rx, knee_ry, knee_lx, knee_ly, foot_rx, foot_ry, foot_lx,
+                     foot_ly, 0.0)
 
 
 @njit(cache=True, inline="always")

@@ -101,12 +101,12 @@ def make_evaluator(backend: str, config: Config, threads: int | None = None,
         raise ConfigError(f"backend = {backend!r} is invalid: allowed: {', '.join(BACKENDS)}")
     if address is not None and backend != "ray":
         raise ConfigError("--address goes with --backend ray")
-    if config.objective.slopes:
-        if backend == "ray":
+    if config.objective.slopes or config.objective.survival:
+        if backend == "ray" and config.objective.slopes:
             raise ConfigError("objective.slopes goes with --backend local or cuda (one Ray evaluator a terrain "
                               "is not supported yet)")
         from .objective import ObjectiveEvaluator
-        # terrain_configs clears objective.slopes, so the inner evaluators are plain ones
+        # terrain_configs clears objective.slopes and .survival, so the inner evaluators are plain ones
         return ObjectiveEvaluator(config, lambda terrain: make_evaluator(backend, terrain, threads, address))
     if backend == "local":
         check_threads(threads)

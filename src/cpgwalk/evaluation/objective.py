@@ -1,8 +1,10 @@
-"""Scoring a genome on several terrains (`objective.slopes`), each through the population kernel.
+"""Scoring a genome on several terrains (`objective.slopes`), each through the population kernel,
+and the survival scaling of a fall's fitness (`objective.survival`).
 
 The population is evaluated once per terrain (every terrain a whole population's run in the SIMD
 lanes), then each genome's results are combined: fitness by `objective.aggregate`, fell if it fell
-on any terrain, t_end the shortest, hip_y_max the highest.
+on any terrain, t_end the shortest, hip_y_max the highest. With `objective.survival`, each terrain's
+positive fitness is first multiplied by the fraction of the evaluation survived.
 """
 
 from __future__ import annotations
@@ -17,9 +19,17 @@ LEXICOGRAPHIC_WEIGHT = 1000.0  # m: one more terrain walked outweighs any distan
 
 def terrain_configs(config: Config) -> list[Config]:
     """One configuration per terrain of the objective (the configuration itself when it has none)."""
+    plain = {"slopes": (), "survival": False}
     if not config.objective.slopes:
-        return [config]
-    return [config.replace(terrain={"slope": float(s)}, objective={"slopes": ()}) for s in config.objective.slopes]
+        return [config.replace(objective=plain)]
+    return [config.replace(terrain={"slope": float(s)}, objective=plain) for s in config.objective.slopes]
+
+
+def survival_scaled(result: EvaluationResult, duration: float) -> EvaluationResult:
+    """A fall's positive fitness times t_end / duration (the fraction of the evaluation survived)."""
+    fraction = np.where(result.fell, np.minimum(result.t_end / duration, 1.0), 1.0)
+    fitness = np.where(result.fitness > 0, result.fitness * fraction, result.fitness)
+    return EvaluationResult(fitness, result.fell, result.t_end, result.hip_y_max)
 
 
 def aggregate(results: list[EvaluationResult], how: str) -> EvaluationResult:
@@ -55,7 +65,12 @@ class ObjectiveEvaluator:
         results = []
         for i, inner in enumerate(self.inners):
             step = None if progress is None else (lambda done, _total, i=i: progress(i * n + done, k * n))
-            results.append(inner.evaluate(genes, step))
+            result = inner.evaluate(genes, step)
+            if self.config.objective.survival:
+                result = survival_scaled(result, self.config.evaluation.duration)
+            results.append(result)
+        if not self.config.objective.slopes:
+            return results[0]
         return aggregate(results, self.config.objective.aggregate)
 
     def close(self) -> None:

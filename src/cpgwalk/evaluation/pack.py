@@ -51,6 +51,7 @@ def model_arrays(cfg: Config) -> ModelArrays:
     vec[L.M_WARM_STEPS] = steps(cpg.warmup, ev.dt)
     vec[L.M_HIP_X0], vec[L.M_HIP_HEIGHT], vec[L.M_THETA1] = st.hip_x, st.hip_height, st.theta1
     vec[L.M_HIP_ANGLE0], vec[L.M_KNEE_ANGLE0] = st.hip_angle, st.knee_angle
+    vec[L.M_HIP_SPLIT] = st.hip_split
     vec[L.M_FITNESS] = L.FIT_HIP if ev.fitness == "hip" else L.FIT_REARMOST
     vec[L.M_KNEE_FB] = L.KNEE_FB_OTHER if cpg.knee_feedback == "other" else L.KNEE_FB_OWN
     vec[L.M_SLOPE_TAN] = math.tan(math.radians(te.slope))

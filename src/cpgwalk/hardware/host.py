@@ -36,7 +36,8 @@ class HostCpg:
         b = cfg.body
         self.limits = np.array([*b.hip_range, *b.knee_range])
         st = cfg.start
-        self.joints = np.array([st.hip_angle, st.hip_angle, st.knee_angle, st.knee_angle])
+        self.joints = np.array([st.hip_angle + 0.5 * st.hip_split, st.hip_angle - 0.5 * st.hip_split,
+                                st.knee_angle, st.knee_angle])
         self.t = 0.0
         # the CPG settles alone first, as in every evaluation (docs/model.md §5)
         warm_up(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA], p[P_U0],

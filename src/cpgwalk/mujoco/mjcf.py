@@ -134,4 +134,4 @@ def start_qpos(config: Config) -> list[float]:
     st, te = config.start, config.terrain
     hip_y = st.hip_x * math.tan(math.radians(te.slope)) + st.hip_height
     hip = st.hip_angle - math.pi
-    return [st.hip_x, hip_y, st.theta1, hip, st.knee_angle, hip, st.knee_angle]
+    return [st.hip_x, hip_y, st.theta1, hip + st.hip_split / 2, st.knee_angle, hip - st.hip_split / 2, st.knee_angle]

@@ -143,7 +143,8 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
 
     b, st = config.body, config.start
     limits = np.array([*b.hip_range, *b.knee_range])
-    commanded = np.array([st.hip_angle, st.hip_angle, st.knee_angle, st.knee_angle])
+    commanded = np.array([st.hip_angle + 0.5 * st.hip_split, st.hip_angle - 0.5 * st.hip_split, st.knee_angle,
+                          st.knee_angle])
     sensed = np.zeros(5)
     knee_other = config.cpg.knee_feedback == "other"
     slope_tan = math.tan(math.radians(config.terrain.slope))
