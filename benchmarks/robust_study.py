@@ -82,6 +82,13 @@ def meets_target(row: dict[str, Any]) -> bool:
             and row["stable"] is True and min(row["push_forward"] or 0, row["push_backward"] or 0) >= TARGET["push"])
 
 
+def upright_walker(row: dict[str, Any]) -> bool:
+    """The target on flat ground alone: >= 1 m without a fall, planted, high and upright."""
+    return (not row["fell"] and row["distance"] >= TARGET["distance"] and row["slip_median"] is not None
+            and row["slip_median"] < TARGET["slip"] and row["hip_height_min"] >= TARGET["hip"]
+            and max(abs(row["theta1_min"]), abs(row["theta1_max"])) <= TARGET["tilt"])
+
+
 def run_seed(name: str, seed: int, threads: int, generations: int, population: int) -> dict[str, Any]:
     evolve_over, analyse_over = CANDIDATES[name]
     cfg = load_config(overrides={**evolve_over, "ga.generations": generations, "ga.population": population})
@@ -107,27 +114,33 @@ def summary(name: str, rows: list[dict[str, Any]]) -> str:
     tilt = [max(abs(r["theta1_min"]), abs(r["theta1_max"])) for r in rows]
     pushes = [min(r["push_forward"] or 0, r["push_backward"] or 0) for r in rows]
     return (f"| {name} | {len(rows)} | {sum(r['slopes_walked'] == 11 for r in rows)} | "
-            f"{sum(r['target'] for r in rows)} | {statistics.median(r['slopes_walked'] for r in rows):g} | "
+            f"{sum(r['target'] for r in rows)} | {sum(upright_walker(r) for r in rows)} | "
+            f"{statistics.median(r['slopes_walked'] for r in rows):g} | "
             f"{med('distance'):.2f} | {sum(r['fell'] for r in rows)} | {100 * med('slip_median'):.1f} | "
             f"{min(r['hip_height_min'] for r in rows):.3f} | {min(tilt):.2f}–{max(tilt):.2f} | "
             f"{sum(r['stable'] is True for r in rows)}/{sum(r['stable'] is False for r in rows)} | "
             f"{statistics.median(pushes):.3f} | {statistics.median(r['wall_s'] for r in rows):.0f} |")
 
 
-HEADER = ("| candidate | seeds | all 11 slopes | target met | median slopes walked | median flat distance (m) | "
+HEADER = ("| candidate | seeds | all 11 slopes | target met | upright walker on flat | median slopes walked | "
+          "median flat distance (m) | "
           "fell on flat | median stance slip (cm) | lowest hip (m) | max abs theta1 (rad) | stable yes/no | "
-          "median push (N s) | wall per run (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "median push (N s) | wall per run (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("candidates", nargs="+", choices=sorted(CANDIDATES))
+    ap.add_argument("candidates", nargs="*", help="names of CANDIDATES to run (none: only print the table of "
+                    "those measured in --out)")
     ap.add_argument("--seeds", default="0-9", help="A-B or a comma list")
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--generations", type=int, default=30)
     ap.add_argument("--population", type=int, default=200)
     ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study"))
     args = ap.parse_args()
+    unknown = [c for c in args.candidates if c not in CANDIDATES]
+    if unknown:
+        ap.error(f"unknown candidate {unknown[0]!r}: choose from {', '.join(CANDIDATES)}")
     if "-" in args.seeds:
         lo, hi = args.seeds.split("-")
         seeds = list(range(int(lo), int(hi) + 1))
@@ -136,6 +149,12 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     lines = []
+    if not args.candidates:  # the table of every candidate measured so far
+        for name in CANDIDATES:
+            path = out / f"{name}.jsonl"
+            if path.exists():
+                rows = [json.loads(x) for x in path.read_text().splitlines()]
+                lines.append(summary(name, [r for r in rows if r["seed"] in seeds]))
     for name in args.candidates:
         path = out / f"{name}.jsonl"
         rows = [json.loads(x) for x in path.read_text().splitlines()] if path.exists() else []

@@ -98,6 +98,8 @@ def test_bad_option_values_are_one_line_errors():
         load_config(overrides={"body.link1_inertia": -1e-3})
     with pytest.raises(ConfigError, match="genome.tilt_feedback_range"):
         load_config(overrides={"genome.tilt_feedback_range": [1.0, -1.0]})
+    with pytest.raises(ConfigError, match="start.hip_split"):
+        load_config(overrides={"start.hip_split": 4.0})
     with pytest.raises(ConfigError, match="genome.layout"):
         load_config(overrides={"genome.layout": "tilted"})
 

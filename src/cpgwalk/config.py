@@ -498,6 +498,10 @@ def _check_whole(cfg: Config) -> None:
     if not lo <= cfg.start.hip_angle <= hi:
         raise ConfigError(f"start.hip_angle = {cfg.start.hip_angle!r} is invalid: must lie in body.hip_range "
                           f"[{lo}, {hi}]")
+    split = cfg.start.hip_split
+    if not (lo <= cfg.start.hip_angle - abs(split) / 2 and cfg.start.hip_angle + abs(split) / 2 <= hi):
+        raise ConfigError(f"start.hip_split = {split!r} is invalid: both hips (start.hip_angle +- split/2) must lie "
+                          f"in body.hip_range [{lo}, {hi}]")
     lo, hi = cfg.body.knee_range
     if not lo <= cfg.start.knee_angle <= hi:
         raise ConfigError(f"start.knee_angle = {cfg.start.knee_angle!r} is invalid: must lie in "

@@ -348,9 +348,11 @@ def stage_end(s, n_lanes, b):
 
 @njit(cache=True, inline="always")
 def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, done, multibody, plane):
+               fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready, multibody, plane):
     """Evaluate individuals first..last-1 (rows of params / conn_w) into the output arrays.
     cpg: the CPG stage for the template of conn_w's columns (`cpgwalk.core.cpgcode.cpg_stage`).
+    warm_all: (N, WARM_SIZE) the CPG states after the warm-up, rows first..last-1 filled here
+    unless warm_ready (`warm_group` filled them: one warm-up serves a genome's every terrain).
     multibody, plane: literal flags (the dynamics; ground without Fourier terms or steps), so that
     each of the four `run_group_*` variants compiles only the stages it runs."""
     b = _body_constants(model)
@@ -361,8 +363,9 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
         return
 
     s = np.zeros(CONN_W + conn_w.shape[1] * LANES)
-    warm = np.empty((last - first, _WARM_SIZE))
-    _warm_up(s, cpg, model, params, conn_w, first, last, b, warm)
+    warm = warm_all[first:last]
+    if not warm_ready:
+        _warm_up(s, cpg, model, params, conn_w, first, last, b, warm)
 
     lane_of = np.full(LANES, -1)
     next_individual = first
@@ -445,34 +448,46 @@ def _finish_lane(s, k, i, b, hip_x_start, fitness, fell, t_end, hip_y_max, done)
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_group_multibody_plane(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-                              fitness, fell, t_end, hip_y_max, done):
+                              fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready):
     """`_run_group` for the multibody dynamics on ground p(x) = x tan(slope)."""
     _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, done, True, True)
+               fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready, True, True)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_group_multibody_rough(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-                              fitness, fell, t_end, hip_y_max, done):
+                              fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready):
     """`_run_group` for the multibody dynamics on ground with Fourier terms or steps."""
     _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, done, True, False)
+               fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready, True, False)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_group_simplified_plane(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-                               fitness, fell, t_end, hip_y_max, done):
+                               fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready):
     """`_run_group` for the simplified dynamics on ground p(x) = x tan(slope)."""
     _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, done, False, True)
+               fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready, False, True)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_group_simplified_rough(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-                               fitness, fell, t_end, hip_y_max, done):
+                               fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready):
     """`_run_group` for the simplified dynamics on ground with Fourier terms or steps."""
     _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, done, False, False)
+               fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready, False, False)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def warm_group(model, params, cpg, conn_w, first, last, warm_all):
+    """The CPG warm-up (docs/model.md §5) of individuals first..last-1 into rows first..last-1 of
+    warm_all (N, WARM_SIZE), as `_run_group` does it: it depends on no terrain."""
+    b = _body_constants(model)
+    s = np.zeros(CONN_W + conn_w.shape[1] * LANES)
+    _warm_up(s, cpg, model, params, conn_w, first, last, b, warm_all[first:last])
+
+
+WARM_SIZE = _WARM_SIZE
 
 
 def group_kernel(multibody: bool, plane: bool):

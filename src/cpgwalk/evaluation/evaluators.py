@@ -26,21 +26,25 @@ BACKENDS = ("local", "ray", "cuda")
 class LocalEvaluator:
     """The compiled evaluator on local threads (default: all cores)."""
 
+    accepts_warm = True  # evaluate(..., warm=) takes precomputed CPG warm-ups
+
     def __init__(self, config: Config, threads: int | None = None, poll_seconds: float = 0.25):
         self.config = config
         self.threads = threads or max_threads()
         self.poll_seconds = poll_seconds
 
-    def evaluate(self, genes: np.ndarray, progress: Progress | None = None) -> EvaluationResult:
+    def evaluate(self, genes: np.ndarray, progress: Progress | None = None,
+                 warm: np.ndarray | None = None) -> EvaluationResult:
+        """warm: the genomes' `simulate.warm_states` (None: computed here)."""
         params = decode(genes, self.config)
         if progress is None:
-            return evaluate_params(params, self.config, self.threads)
+            return evaluate_params(params, self.config, self.threads, warm=warm)
         done = np.zeros(params.shape[0], dtype=np.int8)
         box: dict[str, object] = {}
 
         def work() -> None:
             try:
-                box["result"] = evaluate_params(params, self.config, self.threads, done)
+                box["result"] = evaluate_params(params, self.config, self.threads, done, warm)
             except BaseException as exc:  # re-raised in the caller's thread
                 box["error"] = exc
 

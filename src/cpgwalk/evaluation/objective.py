@@ -12,7 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import Config
+from ..cpg.genome import decode
 from .protocol import EvaluationResult, Evaluator, Progress
+from .simulate import warm_states
 
 LEXICOGRAPHIC_WEIGHT = 1000.0  # m: one more terrain walked outweighs any distance difference
 
@@ -63,9 +65,13 @@ class ObjectiveEvaluator:
     def evaluate(self, genes: np.ndarray, progress: Progress | None = None) -> EvaluationResult:
         n, k = len(genes), len(self.inners)
         results = []
+        warm = None
+        if k > 1 and all(getattr(inner, "accepts_warm", False) for inner in self.inners):
+            # one CPG warm-up for all terrains: it depends on no terrain (only the slope differs)
+            warm = warm_states(decode(genes, self.config), self.config, getattr(self.inners[0], "threads", None))
         for i, inner in enumerate(self.inners):
             step = None if progress is None else (lambda done, _total, i=i: progress(i * n + done, k * n))
-            result = inner.evaluate(genes, step)
+            result = inner.evaluate(genes, step, warm=warm) if warm is not None else inner.evaluate(genes, step)
             if self.config.objective.survival:
                 result = survival_scaled(result, self.config.evaluation.duration)
             results.append(result)

@@ -14,7 +14,7 @@ import numpy as np
 
 from ..config import Config
 from ..core.cpgcode import cpg_stage
-from ..core.lanes import LANES, group_kernel
+from ..core.lanes import LANES, WARM_SIZE, group_kernel, warm_group
 from ..core.layout import BODY_FIELDS, CH, CHANNELS, N_CHANNELS, N_STATE, S_BODY, S_STEP, S_U, S_V, S_Y
 from ..core.rollout import run_from, run_one
 from ..core.rollout import start_state as start_state_kernel
@@ -238,9 +238,27 @@ def _groups(n: int, threads: int) -> int:
     return max(1, min(n // (4 * LANES), 4 * threads)) if n >= 4 * LANES * threads else max(1, min(threads, n))
 
 
+def warm_states(params: np.ndarray, config: Config, threads: int | None = None) -> np.ndarray:
+    """The CPG states after the warm-up (N, lanes.WARM_SIZE) of parameter rows (N, 16) under `config`:
+    they depend on the CPG settings alone, so one array serves every terrain (`evaluate_params`' warm)."""
+    n = params.shape[0]
+    conn_to, conn_from, conn_w = template_weights(params, config)
+    cpg = cpg_stage(conn_to, conn_from)
+    warm = np.empty((n, WARM_SIZE))
+    n_threads = int(threads) if threads else max_threads()
+    n_groups = _groups(n, n_threads)
+    model = model_arrays(config).model
+    params = np.ascontiguousarray(params)
+    bounds = [(g * n // n_groups, (g + 1) * n // n_groups) for g in range(n_groups)]
+    parallel_map(lambda group: warm_group(model, params, cpg, conn_w, *group, warm), bounds, n_threads)
+    return warm
+
+
 def evaluate_params(params: np.ndarray, config: Config, threads: int | None = None,
-                    done: np.ndarray | None = None) -> EvaluationResult:
-    """`evaluate` for already decoded parameter rows (N, 15); `done` (N int8) marks finished rows."""
+                    done: np.ndarray | None = None, warm: np.ndarray | None = None) -> EvaluationResult:
+    """`evaluate` for already decoded parameter rows (N, 16); `done` (N int8) marks finished rows;
+    `warm`: the rows' `warm_states` under a configuration with the same CPG settings (None: the
+    warm-up runs here)."""
     n = params.shape[0]
     arrays = model_arrays(config)
     conn_to, conn_from, conn_w = template_weights(params, config)
@@ -258,7 +276,12 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
                           not config.terrain.fourier_a and not config.terrain.step_x)
     params = np.ascontiguousarray(params)
     args = (*arrays.args(), params, cpg, conn_w)
-    outputs = (fitness, fell, t_end, hip_y_max, done)
+    warm_ready = warm is not None
+    if warm is None:
+        warm = np.empty((n, WARM_SIZE))
+    elif warm.shape != (n, WARM_SIZE):
+        raise ValueError(f"warm has shape {warm.shape}, expected {(n, WARM_SIZE)}")
+    outputs = (fitness, fell, t_end, hip_y_max, done, warm, warm_ready)
     bounds = [(g * n // n_groups, (g + 1) * n // n_groups) for g in range(n_groups)]
     parallel_map(lambda group: kernel(*args, *group, *outputs), bounds, n_threads)
     return EvaluationResult(fitness, fell, t_end, hip_y_max)
