@@ -30,6 +30,7 @@ POSTURE = {"objective.min_hip_height": 0.12, "objective.max_tilt": 0.6}
 TILT = {"genome.layout": "tilt"}
 SPLIT = {"start.hip_split": 0.4}
 MEAN5 = {"objective.slopes": [-4.0, -2.0, 0.0, 2.0, 4.0], "objective.aggregate": "mean"}
+WIDE5 = {"objective.slopes": [-5.0, -2.5, 0.0, 2.5, 5.0], "objective.aggregate": "mean"}
 CANDIDATES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "paper": ({}, {}),
     "mu2": ({"ground.mu": 2.0}, {}),
@@ -68,6 +69,13 @@ CANDIDATES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "split+survival+posture": ({**SPLIT, "objective.survival": True, **POSTURE}, dict(SPLIT)),
     "split+survival+posture+mean5": ({**SPLIT, "objective.survival": True, **POSTURE, **MEAN5}, dict(SPLIT)),
     "split+survival+mean5": ({**SPLIT, "objective.survival": True, **MEAN5}, dict(SPLIT)),
+    "split+survival+posture+min5": ({**SPLIT, "objective.survival": True, **POSTURE, **MEAN5,
+                                     "objective.aggregate": "min"}, dict(SPLIT)),
+    "split+survival+posture+wide5": ({**SPLIT, "objective.survival": True, **POSTURE, **WIDE5}, dict(SPLIT)),
+    "split+inertia+survival+posture+mean5": ({**SPLIT, "body.link1_inertia": 1e-3, "objective.survival": True,
+                                              **POSTURE, **MEAN5}, {**SPLIT, "body.link1_inertia": 1e-3}),
+    "split+tilt+survival+posture+mean5": ({**SPLIT, **TILT, "objective.survival": True, **POSTURE, **MEAN5},
+                                          {**SPLIT, **TILT}),
 }
 
 # the target for one seed

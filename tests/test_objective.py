@@ -111,3 +111,47 @@ def test_survival_scales_a_falls_fitness_by_the_time_survived():
                  for s in (-2.0, 2.0)]
     np.testing.assert_array_equal(evaluate(genes, both, threads=2).fitness,
                                   (per_slope[0].fitness + per_slope[1].fitness) / 2)
+
+
+@pytest.mark.parametrize("preset", ["paper", "original"])
+def test_a_push_during_the_evaluation_equals_a_restart_with_the_pushed_state(preset):
+    from cpgwalk import simulate
+    from cpgwalk.cpg import networks
+    from cpgwalk.evaluation.simulate import continue_from, start_state
+    net = networks.original_best()
+    plain = load_config(preset=preset, overrides={"evaluation.duration": 4.0})
+    pushed_cfg = plain.replace(objective={"push_impulse": 0.04, "push_time": 1.5})
+    with_push = simulate(net, pushed_cfg)
+    # the same evaluation, stopped where the push lands, pushed by hand, carried on
+    _, at_push, _ = continue_from(net, plain.replace(evaluation={"duration": 1.5}), start_state(net, plain))
+    assert at_push.step == 150_000
+    rest, _, _ = continue_from(net, plain, at_push.pushed(0.04, plain))
+    assert (with_push.fitness, with_push.fell, with_push.t_end) == (rest.fitness, rest.fell, rest.t_end)
+    assert with_push.fitness != simulate(net, plain).fitness  # the push changed the gait
+    # the lane kernel too
+    genes = np.random.default_rng(4).random((16, pushed_cfg.n_genes))
+    lanes = evaluate(genes, pushed_cfg, threads=2)
+    for i in range(16):
+        r = simulate(genes[i], pushed_cfg)
+        assert (lanes.fitness[i], lanes.fell[i], lanes.t_end[i]) == (r.fitness, r.fell, r.t_end), i
+
+
+def test_a_push_at_the_hip_turns_the_body_about_its_centre_of_mass():
+    from cpgwalk.cpg import networks
+    from cpgwalk.evaluation.simulate import continue_from, start_state
+    cfg = load_config(overrides={"evaluation.duration": 1.0})
+    net = networks.original_best()
+    _, s, _ = continue_from(net, cfg, start_state(net, cfg))
+    p = s.pushed(0.05, cfg)
+    # (H - C) x (J, 0) = -(y_H - y_C) J: the hip above C, a forward push turns the body forward
+    assert p.mom_x - s.mom_x == pytest.approx(0.05, rel=1e-12)
+    assert p.ang - s.ang == pytest.approx(-(s.hip_y - s.com_y) * 0.05, rel=1e-12)
+    assert p.hip_y > p.com_y and p.ang < s.ang
+
+
+def test_a_push_outside_the_evaluation_is_refused():
+    from cpgwalk.errors import ConfigError
+    with pytest.raises(ConfigError, match="objective.push_time"):
+        load_config(overrides={"objective.push_impulse": 0.05, "objective.push_time": 0.1})  # in the hold
+    with pytest.raises(ConfigError, match="objective.push_time"):
+        load_config(overrides={"objective.push_impulse": 0.05, "objective.push_time": 12.0})

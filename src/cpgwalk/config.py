@@ -386,6 +386,9 @@ class Objective:
                             "rad", positive_or_inf)
     slip_weight: float = _spec(0.0, "fitness minus this times the distance the feet's anchors slid under "
                                "friction (m per m of slip; 0: no penalty)", "", nonnegative)
+    push_impulse: float = _spec(0.0, "a horizontal push at the hip during every evaluation (positive forward; "
+                                "0: none)", "N s", finite)
+    push_time: float = _spec(2.0, "when the push lands, after placing (after start.hold)", "s", positive)
     survival: bool = _spec(False, "a fall scales a positive fitness by the fraction of evaluation.duration "
                            "survived (fitness x t_fall / duration): a lunge no longer pays", "", boolean)
 
@@ -498,6 +501,10 @@ def _check_whole(cfg: Config) -> None:
     if not lo <= cfg.start.hip_angle <= hi:
         raise ConfigError(f"start.hip_angle = {cfg.start.hip_angle!r} is invalid: must lie in body.hip_range "
                           f"[{lo}, {hi}]")
+    ob = cfg.objective
+    if ob.push_impulse != 0.0 and not cfg.start.hold < ob.push_time < ev.duration:
+        raise ConfigError(f"objective.push_time = {ob.push_time!r} is invalid: the push must land after start.hold "
+                          f"({cfg.start.hold} s) and before evaluation.duration ({ev.duration} s)")
     split = cfg.start.hip_split
     if not (lo <= cfg.start.hip_angle - abs(split) / 2 and cfg.start.hip_angle + abs(split) / 2 <= hi):
         raise ConfigError(f"start.hip_split = {split!r} is invalid: both hips (start.hip_angle +- split/2) must lie "

@@ -15,6 +15,7 @@ from .step import (
     has_fallen,
     load_body,
     placed_body,
+    pushed_body,
     raised_peak,
     store_body,
 )
@@ -54,7 +55,8 @@ def _body_run(b, model, fourier_a, fourier_b, step_x, step_height, state, out_hr
             st, between = body_prepare(b, b.multibody, held, st, out_hr, out_hl, out_kr, out_kl)
             ground_r = ground_height(between.x_r, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
             ground_l = ground_height(between.x_l, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-            st = body_advance(b, b.multibody, held, st, between, ground_r, ground_l)
+            st = pushed_body(b, b.multibody, body_advance(b, b.multibody, held, st, between, ground_r, ground_l),
+                             step + 1)
             hip_y_max = raised_peak(hip_y_max, st, False)
             done = step + 1
             air_r = 0 if st.contact_r else air_r + 1

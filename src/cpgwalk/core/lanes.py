@@ -42,6 +42,7 @@ from .step import (
     load_body,
     outputs_diverged,
     placed_body,
+    pushed_body,
     raised_peak,
     relu,
     store_body,
@@ -174,6 +175,7 @@ def _stage_advance(s, n_lanes, b, multibody):
         held = s[STEP + k] <= b.hold_steps
         st = body_advance(b, multibody, held, _load_body(s, k), _load_between(s, k), s[GROUND_R + k],
                           s[GROUND_L + k])
+        st = pushed_body(b, multibody, st, int(s[STEP + k]) + 1)
         _store_body(s, k, st)
         s[HIP_Y_MAX + k] = raised_peak(s[HIP_Y_MAX + k], st, s[DIVERGED + k] != 0.0)
 
@@ -203,6 +205,7 @@ def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps):
         s[DIVERGED + k] = _flag(diverged)
         st, between = body_prepare(b, multibody, held, _load_body(s, k), out_hr, out_hl, out_kr, out_kl)
         st = body_advance(b, multibody, held, st, between, between.x_r * slope_tan, between.x_l * slope_tan)
+        st = pushed_body(b, multibody, st, int(s[STEP + k]) + 1)
         _store_body(s, k, st)
         s[HIP_Y_MAX + k] = raised_peak(s[HIP_Y_MAX + k], st, diverged)
         fell = has_fallen(st, st.hip_x * slope_tan, b.limits)

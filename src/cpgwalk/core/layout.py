@@ -16,7 +16,8 @@ M_U_INIT = 33                           # 8 values: 33..40
 M_MIN_HIP, M_MAX_TILT, M_SLIP_WEIGHT = 41, 42, 43  # the objective's constraints and slip penalty
 M_LINK1_INERTIA = 44                    # body option: Link 1's inertia about the hip (kg m^2)
 M_HIP_SPLIT = 45                        # start option: right hip ahead of the left by this (rad)
-N_MODEL = 46
+M_PUSH_STEP, M_PUSH_IMPULSE = 46, 47          # objective option: a push at the hip after this many steps (N s)
+N_MODEL = 48
 
 DYN_MULTIBODY, DYN_SIMPLIFIED = 0, 1
 FIT_HIP, FIT_REARMOST = 0, 1

@@ -40,6 +40,7 @@ from .step import (
     load_body,
     outputs_diverged,
     placed_body,
+    pushed_body,
     raised_peak,
     relu,
     store_body,
@@ -146,7 +147,8 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
         st, between = body_prepare(b, b.multibody, held, st, out_hr, out_hl, out_kr, out_kl)
         ground_r = ground_height(between.x_r, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
         ground_l = ground_height(between.x_l, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-        st = body_advance(b, b.multibody, held, st, between, ground_r, ground_l)
+        st = pushed_body(b, b.multibody, body_advance(b, b.multibody, held, st, between, ground_r, ground_l),
+                         step + 1)
         hip_y_max = raised_peak(hip_y_max, st, False)
 
         if rec_every > 0 and (step + 1) % rec_every == 0 and rows < rec.shape[0]:

@@ -57,6 +57,8 @@ from .layout import (
     M_MU,
     M_NSTEPS,
     M_OMEGA,
+    M_PUSH_IMPULSE,
+    M_PUSH_STEP,
     M_SLIP_WEIGHT,
     M_THETA1,
 )
@@ -78,6 +80,7 @@ Body = namedtuple("Body", (
     "ground",  # (k_x, 1/k_x, k_y, b_x, b_y, mu, clip)
     "multibody", "knee_other", "rearmost", "n_steps", "hold_steps", "knee_tau_ratio",
     "limits",  # the objective's (min_hip_height, max_tilt, slip_weight)
+    "push",    # the objective's push: (body steps after which it lands, -1: none; impulse N s)
 ))
 
 
@@ -177,6 +180,7 @@ def body_constants(model):
         int(model[M_FITNESS]) == FIT_REARMOST,
         int(model[M_NSTEPS]), int(model[M_HOLD_STEPS]), model[M_KNEE_TAU_RATIO],
         (model[M_MIN_HIP], model[M_MAX_TILT], model[M_SLIP_WEIGHT]),
+        (int(model[M_PUSH_STEP]), model[M_PUSH_IMPULSE]),
     )
 
 
@@ -533,6 +537,28 @@ def has_fallen(st, ground_hip, limits):
     return not (hip_y > ground_hip + limits[0] and hip_y + st.knee_ry > ground_hip
                 and hip_y + st.knee_ly > ground_hip and abs(theta1) <= limits[1]
                 and abs(hip_x) < DIVERGED and abs(hip_y) < DIVERGED and abs(theta1) < DIVERGED)
+
+
+@njit(cache=True, inline="always")
+def pushed_body(b, multibody, st, steps_done):
+    """The objective's push (b.push) if it lands now, after `steps_done` body steps: a horizontal
+    impulse J at the hip. Multibody: P_x += J and, about C, L += (H - C) x (J, 0) = -(y_H - y_C) J;
+    simplified: v_x += J / M (its momentum row follows)."""
+    if steps_done != b.push[0]:
+        return st
+    impulse = b.push[1]
+    mom_x, ang, vel_x = st.mom_x, st.ang, st.vel_x
+    if multibody:
+        mom_x = mom_x + impulse
+        ang = ang - (st.hip_y - st.com_y) * impulse
+    else:
+        vel_x = vel_x + impulse * b.inv_mass
+        mom_x = b.mass * vel_x
+    return BodyState(
+        st.theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l, st.hip_x, st.hip_y, st.com_x, st.com_y,
+        mom_x, st.mom_y, ang, vel_x, st.vel_y, st.contact_r, st.contact_l,
+        st.anchor_rx, st.anchor_ry, st.anchor_lx, st.anchor_ly, st.knee_rx, st.knee_ry, st.knee_lx, st.knee_ly,
+        st.foot_rx, st.foot_ry, st.foot_lx, st.foot_ly, st.slip)
 
 
 @njit(cache=True, inline="always")

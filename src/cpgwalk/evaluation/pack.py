@@ -60,6 +60,9 @@ def model_arrays(cfg: Config) -> ModelArrays:
     vec[L.M_U_INIT:L.M_U_INIT + 8] = cpg.u_initial
     ob = cfg.objective
     vec[L.M_MIN_HIP], vec[L.M_MAX_TILT], vec[L.M_SLIP_WEIGHT] = ob.min_hip_height, ob.max_tilt, ob.slip_weight
+    # the push lands after the body step that reaches push_time (-1: none)
+    vec[L.M_PUSH_STEP] = steps(ob.push_time, ev.dt) if ob.push_impulse != 0.0 else -1
+    vec[L.M_PUSH_IMPULSE] = ob.push_impulse
     return ModelArrays(vec, np.array(te.fourier_a, dtype=np.float64), np.array(te.fourier_b, dtype=np.float64),
                        np.array(te.step_x, dtype=np.float64), np.array(te.step_height, dtype=np.float64))
 

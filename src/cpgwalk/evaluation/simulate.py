@@ -138,17 +138,20 @@ class EvaluationState:
         return np.stack([self.values[S_U:S_U + 8], self.values[S_V:S_V + 8], self.values[S_Y:S_Y + 8]])
 
     def pushed(self, impulse: float, config: Config) -> EvaluationState:
-        """This state after a horizontal impulse at the hip (N s, positive forward): the body's linear
-        momentum changes by it at once (multibody: P_x += J; simplified: v_x += J / M)."""
+        """This state after a horizontal impulse J at the hip (N s, positive forward), as
+        `objective.push_impulse` applies it in the kernels (`core.step.pushed_body`). Multibody: the
+        linear momentum P_x += J and the angular momentum about C L += (H - C) x (J, 0) =
+        -(y_H - y_C) J; simplified: v_x += J / M."""
         v = self.values.copy()
         b = config.body
         mass = b.m + 2.0 * (b.m1 + b.m2)
-        i_mom, i_vel = S_BODY + BODY_FIELDS.index("mom_x"), S_BODY + BODY_FIELDS.index("vel_x")
+        i = {name: S_BODY + BODY_FIELDS.index(name) for name in ("mom_x", "vel_x", "ang", "hip_y", "com_y")}
         if b.dynamics == "multibody":
-            v[i_mom] += impulse
+            v[i["mom_x"]] = v[i["mom_x"]] + impulse
+            v[i["ang"]] = v[i["ang"]] - (v[i["hip_y"]] - v[i["com_y"]]) * impulse
         else:
-            v[i_vel] += impulse / mass
-            v[i_mom] = mass * v[i_vel]
+            v[i["vel_x"]] = v[i["vel_x"]] + impulse * (1.0 / mass)
+            v[i["mom_x"]] = mass * v[i["vel_x"]]
         return EvaluationState(v, self.dt)
 
 
