@@ -22,6 +22,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from cpgwalk import analyze, load_config
 from cpgwalk.evolution.run import evolve
 
@@ -76,6 +78,12 @@ CANDIDATES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
                                               **POSTURE, **MEAN5}, {**SPLIT, "body.link1_inertia": 1e-3}),
     "split+tilt+survival+posture+mean5": ({**SPLIT, **TILT, "objective.survival": True, **POSTURE, **MEAN5},
                                           {**SPLIT, **TILT}),
+    "split+survival+posture+mean5+slip2": ({**SPLIT, "objective.survival": True, **POSTURE, **MEAN5,
+                                            "objective.slip_weight": 2.0}, dict(SPLIT)),
+    "split+survival+posture+mean5 x60": ({**SPLIT, "objective.survival": True, **POSTURE, **MEAN5,
+                                          "ga.generations": 60}, dict(SPLIT)),
+    "split+survival+posture+mean5 cmaes": ({**SPLIT, "objective.survival": True, **POSTURE, **MEAN5,
+                                           "ga.optimizer": "cmaes"}, dict(SPLIT)),
 }
 
 # the issue's target for one seed
@@ -99,7 +107,7 @@ def upright_walker(row: dict[str, Any]) -> bool:
 
 def run_seed(name: str, seed: int, threads: int, generations: int, population: int) -> dict[str, Any]:
     evolve_over, analyse_over = CANDIDATES[name]
-    cfg = load_config(overrides={**evolve_over, "ga.generations": generations, "ga.population": population})
+    cfg = load_config(overrides={"ga.generations": generations, "ga.population": population, **evolve_over})
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         result = evolve(cfg, seed=seed, out_dir=Path(tmp) / "run", threads=threads)
@@ -113,6 +121,25 @@ def run_seed(name: str, seed: int, threads: int, generations: int, population: i
            "genes": [float(g) for g in result.best_genes]}
     row["target"] = meets_target(row)
     return row
+
+
+def remeasure_pushes(out: Path) -> None:
+    """push_forward / push_backward (and the target) of every stored row again, with the current code."""
+    from cpgwalk.analysis import floquet as fl
+    for path in sorted(out.glob("*.jsonl")):
+        name = path.stem
+        if name not in CANDIDATES:
+            continue
+        rows = [json.loads(x) for x in path.read_text().splitlines()]
+        cfg = load_config(overrides=CANDIDATES[name][1])
+        for row in rows:
+            genes = np.array(row["genes"])
+            section = fl.section_state(genes, cfg) if not row["fell"] else None
+            row["push_forward"] = fl.largest_push(genes, cfg, +1.0, section=section) if section else None
+            row["push_backward"] = fl.largest_push(genes, cfg, -1.0, section=section) if section else None
+            row["target"] = meets_target(row)
+        path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+        print(f"{name}: pushes measured again", flush=True)
 
 
 def summary(name: str, rows: list[dict[str, Any]]) -> str:
@@ -145,6 +172,10 @@ def main() -> None:
     ap.add_argument("--generations", type=int, default=30)
     ap.add_argument("--population", type=int, default=200)
     ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study"))
+    ap.add_argument("--figure", metavar="STEM", help="also draw slopes walked and flat distance per seed and "
+                    "candidate as STEM.png / STEM.pdf (viz extra)")
+    ap.add_argument("--remeasure-pushes", action="store_true",
+                    help="measure the pushes of every stored best genome again (after a change of the push test)")
     args = ap.parse_args()
     unknown = [c for c in args.candidates if c not in CANDIDATES]
     if unknown:
@@ -156,6 +187,8 @@ def main() -> None:
         seeds = [int(s) for s in args.seeds.split(",")]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.remeasure_pushes:
+        remeasure_pushes(out)
     lines = []
     if not args.candidates:  # the table of every candidate measured so far
         for name in CANDIDATES:
@@ -181,6 +214,35 @@ def main() -> None:
         lines.append(summary(name, [r for r in rows if r["seed"] in seeds]))
     print(HEADER)
     print("\n".join(lines))
+    if args.figure:
+        figure(out, seeds, args.figure)
+
+
+def figure(out: Path, seeds: list[int], stem: str) -> None:
+    """Slopes walked (of 11) and flat-ground distance of each seed's best, one row per candidate."""
+    from cpgwalk.viz import new_figure, save_figure
+    names = [n for n in CANDIDATES if (out / f"{n}.jsonl").exists()]
+    fig = new_figure(9, 0.32 * len(names) + 1.2)
+    ax_s, ax_d = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    for y, name in enumerate(names):
+        rows = [json.loads(x) for x in (out / f"{name}.jsonl").read_text().splitlines()]
+        rows = [r for r in rows if r["seed"] in seeds]
+        jitter = np.linspace(-0.25, 0.25, max(len(rows), 1))
+        for j, r in zip(jitter, rows, strict=False):
+            colour = "tab:red" if r["fell"] else "black"
+            ax_s.plot(r["slopes_walked"], y + j, "o", ms=3, color=colour)
+            ax_d.plot(r["distance"], y + j, "o", ms=3, color=colour)
+    for ax in (ax_s, ax_d):
+        ax.set_yticks(range(len(names)))
+        ax.set_yticklabels(names if ax is ax_s else [], fontsize=7)
+        ax.invert_yaxis()
+        ax.grid(axis="x", alpha=0.3)
+    ax_s.set_xlim(-0.5, 11.5)
+    ax_s.set_xlabel("slopes walked, of -5..+5 deg")
+    ax_d.set_xlabel("flat: hip progress in 10 s (m); red: fell")
+    fig.tight_layout()
+    for path in save_figure(fig, stem):
+        print(path)
 
 
 if __name__ == "__main__":

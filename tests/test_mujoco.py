@@ -117,3 +117,15 @@ def test_mujoco_cli_prints_both_models_and_writes_a_video(tmp_path):
     probe = subprocess.run(["ffmpeg", "-v", "error", "-i", str(video), "-f", "null", "-"], capture_output=True)
     assert probe.returncode == 0
     assert (tmp_path / "walk.csv").read_text().startswith("t,hip_x")
+
+
+def test_an_unusable_renderer_setting_is_one_line_and_writes_nothing(tmp_path):
+    import os
+    video = tmp_path / "walk.mp4"
+    proc = subprocess.run([sys.executable, "-m", "cpgwalk", "mujoco", "--network", "original-best", "--duration",
+                           "0.2", "--video", str(video)], capture_output=True, text=True, timeout=300,
+                          env={**os.environ, "MUJOCO_GL": "nonsense"})
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "MUJOCO_GL" in lines[0]
+    assert not video.exists()

@@ -20,7 +20,7 @@ import tomli_w
 
 from .errors import ConfigError
 
-PRESETS = ("paper", "original")
+PRESETS = ("paper", "original", "robust")
 
 # one evaluation (CPG warm-up + body) may take at most this many steps: ~20 s of one core at ~20 ns
 MAX_STEPS_PER_EVALUATION = 10**9
@@ -445,6 +445,14 @@ _PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
         # the original's form starts the hips at 3.14 rad in its own convention (2 pi - hip angle here)
         "start": {"hip_angle": 2 * math.pi - 3.14},
         "ga": {"crossover": 0.75, "mutation": 0.32, "mutation_operator": "scale"},
+    },
+    # the robust-walking study's best candidate (docs/howto/objective.md): the paper's body and
+    # physics, legs apart at placing, scored on five slopes with survival scaling and posture
+    # constraints. It does not reach the study's target; see the docs for what it does reach.
+    "robust": {
+        "start": {"hip_split": 0.4},
+        "objective": {"slopes": (-4.0, -2.0, 0.0, 2.0, 4.0), "aggregate": "mean", "survival": True,
+                      "min_hip_height": 0.12, "max_tilt": 0.6},
     },
 }
 

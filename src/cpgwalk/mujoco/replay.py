@@ -35,6 +35,9 @@ def _mujoco() -> Any:
         import mujoco
     except ImportError:
         raise CpgwalkError("MuJoCo is not installed: pip install 'cpgwalk[mujoco]'") from None
+    except RuntimeError as exc:  # MuJoCo refuses an unknown MUJOCO_GL at import
+        raise CpgwalkError(f"MUJOCO_GL = {os.environ.get('MUJOCO_GL')!r} is invalid: egl, osmesa or glfw "
+                           f"({exc})") from None
     return mujoco
 
 
