@@ -23,27 +23,27 @@ def _value(v) -> str:
 
 
 def configuration_reference() -> str:
-    from cpgwalk.config import SECTIONS, load_config
+    from cpgwalk.config import PRESETS, SECTIONS, load_config
 
-    presets = {name: load_config(preset=name) for name in ("paper", "original")}
+    presets = {name: load_config(preset=name) for name in PRESETS}
     out = []
     for section, cls in SECTIONS.items():
         out.append(f"## `{section}`\n\n{(cls.__doc__ or '').strip()}\n")
-        out.append("| key | meaning | unit | `paper` | `original` |")
-        out.append("|---|---|---|---|---|")
+        out.append("| key | meaning | unit | " + " | ".join(f"`{name}`" for name in presets) + " |")
+        out.append("|---|---|---|" + "---|" * len(presets))
         for f in dataclasses.fields(cls):
             meta = f.metadata
             doc = meta["doc"].replace("|", "\\|")
             if meta.get("choices"):
                 doc += " (" + ", ".join(f"`{c}`" for c in meta["choices"]) + ")"
             vals = [_value(getattr(getattr(cfg, section), f.name)).replace("|", "\\|") for cfg in presets.values()]
-            out.append(f"| `{f.name}` | {doc} | {meta['unit']} | {vals[0]} | {vals[1]} |")
+            out.append(f"| `{f.name}` | {doc} | {meta['unit']} | " + " | ".join(vals) + " |")
         out.append("")
     out.append("## Gene layouts\n\nGenes live in [0, 1]; a value gene maps linearly onto its range, a switch gene "
                "turns its parameter on at `genome.switch_threshold` or above (docs: [the model](model.md) §6).\n")
     from cpgwalk.config import GENE_LAYOUTS
     for layout, genes in GENE_LAYOUTS.items():
-        cfg = presets[layout]
+        cfg = presets.get(layout, presets["paper"])
         out.append(f"### `{layout}` ({len(genes)} genes)\n")
         out.append("| gene | name | parameter | range | unit | meaning |")
         out.append("|---|---|---|---|---|---|")
@@ -60,10 +60,15 @@ def cli_reference() -> str:
 
     parser = build_parser()
     out = ["```text", parser.format_help().rstrip(), "```", ""]
-    for action in parser._actions:  # argparse offers no public walk over subcommands
-        if isinstance(action, argparse._SubParsersAction):
-            for name, sub in action.choices.items():
-                out += [f"## `cpgwalk {name}`", "", "```text", sub.format_help().rstrip(), "```", ""]
+
+    def walk(p: argparse.ArgumentParser, prefix: str) -> None:
+        for action in p._actions:  # argparse offers no public walk over subcommands
+            if isinstance(action, argparse._SubParsersAction):
+                for name, sub in action.choices.items():
+                    out.extend([f"## `{prefix} {name}`", "", "```text", sub.format_help().rstrip(), "```", ""])
+                    walk(sub, f"{prefix} {name}")
+
+    walk(parser, "cpgwalk")
     return "\n".join(out)
 
 
