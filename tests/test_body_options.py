@@ -6,8 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from kernels import assert_lanes_equal_scalar
 
-from cpgwalk import evaluate, load_config, simulate
+from cpgwalk import evaluate, load_config
 from cpgwalk.config import GENE_LAYOUTS
 from cpgwalk.core.hostcpg import advance_sensed
 from cpgwalk.cpg.genome import decode
@@ -42,12 +43,9 @@ def test_lane_kernel_equals_scalar_with_tilt_feedback_and_link1_inertia():
     cfg = load_config(overrides={**TILT, "evaluation.duration": 1.5, "body.link1_inertia": 2e-3})
     genes = np.random.default_rng(8).random((30, 27))
     genes[:, 26] = 1.0  # a3 on
-    lanes = evaluate(genes, cfg, threads=2)
     off = evaluate(np.hstack([genes[:, :26], np.zeros((30, 1))]), cfg, threads=2)
-    assert not np.array_equal(lanes.fitness, off.fitness)  # the tilt path changes gaits
-    for i in range(30):
-        r = simulate(genes[i], cfg)
-        assert (lanes.fitness[i], lanes.fell[i], lanes.t_end[i]) == (r.fitness, r.fell, r.t_end), i
+    assert not np.array_equal(evaluate(genes, cfg, threads=2).fitness, off.fitness)  # the tilt path changes gaits
+    assert_lanes_equal_scalar(genes, cfg)
 
 
 def test_tilt_feedback_drives_the_hips_as_eq_5_7_says():
@@ -134,8 +132,6 @@ def test_a_split_start_places_the_legs_apart_as_geometry_and_mujoco_say():
 def test_lane_kernel_equals_scalar_from_a_split_start():
     cfg = load_config(overrides={"start.hip_split": 0.4, "evaluation.duration": 1.5})
     genes = np.random.default_rng(9).random((20, 25))
-    lanes = evaluate(genes, cfg, threads=2)
-    assert not np.array_equal(lanes.fitness, evaluate(genes, cfg.replace(start={"hip_split": 0.0})).fitness)
-    for i in range(20):
-        r = simulate(genes[i], cfg)
-        assert (lanes.fitness[i], lanes.fell[i], lanes.t_end[i]) == (r.fitness, r.fell, r.t_end), i
+    assert not np.array_equal(evaluate(genes, cfg).fitness,
+                              evaluate(genes, cfg.replace(start={"hip_split": 0.0})).fitness)
+    assert_lanes_equal_scalar(genes, cfg)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from kernels import assert_lanes_equal_scalar
 
 from cpgwalk import ConfigError, evaluate, evolve, load_config
 from cpgwalk.evaluation.objective import LEXICOGRAPHIC_WEIGHT
@@ -83,14 +84,9 @@ def test_slip_penalty_is_linear_in_its_weight_and_zero_without_friction_limit():
 
 
 def test_lane_kernel_equals_scalar_with_the_objective_options_on():
-    from cpgwalk import simulate
     cfg = load_config(overrides={"evaluation.duration": 2.0, "objective.min_hip_height": 0.08,
                                  "objective.max_tilt": 0.9, "objective.slip_weight": 2.0})
-    genes = np.random.default_rng(2).random((40, 25))
-    lanes = evaluate(genes, cfg, threads=2)
-    for i in range(40):
-        r = simulate(genes[i], cfg)
-        assert (lanes.fitness[i], lanes.fell[i], lanes.t_end[i]) == (r.fitness, r.fell, r.t_end), i
+    assert_lanes_equal_scalar(np.random.default_rng(2).random((40, 25)), cfg)
 
 
 def test_survival_scales_a_falls_fitness_by_the_time_survived():
@@ -129,11 +125,7 @@ def test_a_push_during_the_evaluation_equals_a_restart_with_the_pushed_state(pre
     assert (with_push.fitness, with_push.fell, with_push.t_end) == (rest.fitness, rest.fell, rest.t_end)
     assert with_push.fitness != simulate(net, plain).fitness  # the push changed the gait
     # the lane kernel too
-    genes = np.random.default_rng(4).random((16, pushed_cfg.n_genes))
-    lanes = evaluate(genes, pushed_cfg, threads=2)
-    for i in range(16):
-        r = simulate(genes[i], pushed_cfg)
-        assert (lanes.fitness[i], lanes.fell[i], lanes.t_end[i]) == (r.fitness, r.fell, r.t_end), i
+    assert_lanes_equal_scalar(np.random.default_rng(4).random((16, pushed_cfg.n_genes)), pushed_cfg)
 
 
 def test_a_push_at_the_hip_turns_the_body_about_its_centre_of_mass():

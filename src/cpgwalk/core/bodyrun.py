@@ -7,18 +7,8 @@ no Python per physics step.
 from numba import njit
 
 from .layout import M_HIP_X0, M_SLOPE_TAN, M_WAVELENGTH, S_AIR_L, S_AIR_R, S_BODY, S_HIP_X_START, S_HIP_Y_MAX, S_STEP
-from .step import (
-    body_advance,
-    body_constants,
-    body_prepare,
-    final_fitness,
-    has_fallen,
-    load_body,
-    placed_body,
-    pushed_body,
-    raised_peak,
-    store_body,
-)
+from .rollout import body_step
+from .step import body_constants, final_fitness, has_fallen, load_body, placed_body, raised_peak, store_body
 from .terrain import ground_height
 
 
@@ -52,11 +42,8 @@ def _body_run(b, model, fourier_a, fourier_b, step_x, step_height, state, out_hr
     else:
         for step in range(first, min(first + n_steps, b.n_steps)):
             held = step <= b.hold_steps
-            st, between = body_prepare(b, b.multibody, held, st, out_hr, out_hl, out_kr, out_kl)
-            ground_r = ground_height(between.x_r, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-            ground_l = ground_height(between.x_l, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-            st = pushed_body(b, b.multibody, body_advance(b, b.multibody, held, st, between, ground_r, ground_l),
-                             step + 1)
+            st = body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, step + 1, slope_tan, fourier_a, fourier_b,
+                           wavelength, step_x, step_height)
             hip_y_max = raised_peak(hip_y_max, st, False)
             done = step + 1
             air_r = 0 if st.contact_r else air_r + 1

@@ -144,11 +144,8 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
             t_end = (step + 1) * b.dt
             done = step + 1
             break
-        st, between = body_prepare(b, b.multibody, held, st, out_hr, out_hl, out_kr, out_kl)
-        ground_r = ground_height(between.x_r, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-        ground_l = ground_height(between.x_l, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-        st = pushed_body(b, b.multibody, body_advance(b, b.multibody, held, st, between, ground_r, ground_l),
-                         step + 1)
+        st = body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, step + 1, slope_tan, fourier_a, fourier_b,
+                       wavelength, step_x, step_height)
         hip_y_max = raised_peak(hip_y_max, st, False)
 
         if rec_every > 0 and (step + 1) % rec_every == 0 and rows < rec.shape[0]:
@@ -172,6 +169,18 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
             break
     return (st, fell, t_end, hip_y_max, rows, not outputs_diverged(out_hr, out_hl, out_kr, out_kl), event,
             air_r, air_l, done)
+
+
+@njit(cache=True, inline="always")
+def body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, steps_done, slope_tan, fourier_a, fourier_b, wavelength,
+              step_x, step_height):
+    """The body's part of one step after the CPG (docs/model.md §7 step 3): `body_prepare`, p(x) under
+    the feet, `body_advance`, and the objective's push if it lands after `steps_done` steps."""
+    st, between = body_prepare(b, b.multibody, held, st, out_hr, out_hl, out_kr, out_kl)
+    ground_r = ground_height(between.x_r, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+    ground_l = ground_height(between.x_l, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+    return pushed_body(b, b.multibody, body_advance(b, b.multibody, held, st, between, ground_r, ground_l),
+                       steps_done)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
