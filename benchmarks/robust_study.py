@@ -86,6 +86,8 @@ CANDIDATES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
                                            "ga.optimizer": "cmaes"}, dict(SPLIT)),
 }
 
+MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shuffles or slides
+
 # the issue's target for one seed
 TARGET = {"distance": 1.0, "slip": 0.01, "hip": 0.12, "tilt": 0.6, "push": 0.05}
 
@@ -99,8 +101,10 @@ def meets_target(row: dict[str, Any]) -> bool:
 
 
 def upright_walker(row: dict[str, Any]) -> bool:
-    """The target on flat ground alone: >= 1 m without a fall, planted, high and upright."""
-    return (not row["fell"] and row["distance"] >= TARGET["distance"] and row["slip_median"] is not None
+    """The target on flat ground alone: >= 1 m without a fall, stepping (>= MIN_STEPS swing touchdowns:
+    not a shuffle), planted, high and upright."""
+    return (not row["fell"] and row["distance"] >= TARGET["distance"] and row["steps"] >= MIN_STEPS
+            and row["slip_median"] is not None
             and row["slip_median"] < TARGET["slip"] and row["hip_height_min"] >= TARGET["hip"]
             and max(abs(row["theta1_min"]), abs(row["theta1_max"])) <= TARGET["tilt"])
 
@@ -150,7 +154,8 @@ def summary(name: str, rows: list[dict[str, Any]]) -> str:
     pushes = [min(r["push_forward"] or 0, r["push_backward"] or 0) for r in rows]
     return (f"| {name} | {len(rows)} | {sum(r['slopes_walked'] == 11 for r in rows)} | "
             f"{sum(r['target'] for r in rows)} | {sum(upright_walker(r) for r in rows)} | "
-            f"{statistics.median(r['slopes_walked'] for r in rows):g} | "
+            f"{statistics.median(r['slopes_walked'] for r in rows):g} | {max(r['slopes_walked'] for r in rows)} | "
+            f"{statistics.median(r['steps'] for r in rows):g} | "
             f"{med('distance'):.2f} | {sum(r['fell'] for r in rows)} | {100 * med('slip_median'):.1f} | "
             f"{min(r['hip_height_min'] for r in rows):.3f} | {min(tilt):.2f}–{max(tilt):.2f} | "
             f"{sum(r['stable'] is True for r in rows)}/{sum(r['stable'] is False for r in rows)} | "
@@ -158,9 +163,10 @@ def summary(name: str, rows: list[dict[str, Any]]) -> str:
 
 
 HEADER = ("| candidate | seeds | all 11 slopes | target met | upright walker on flat | median slopes walked | "
+          "most slopes walked | median steps on flat | "
           "median flat distance (m) | "
-          "fell on flat | median stance slip (cm) | lowest hip (m) | max abs theta1 (rad) | stable yes/no | "
-          "median push (N s) | wall per run (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "fell on flat | median stance slip (cm) | lowest hip, any seed (m) | max abs theta1 (rad) | stable yes/no | "
+          "median push (N s) | wall per run (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main() -> None:

@@ -447,9 +447,11 @@ _PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
         "ga": {"crossover": 0.75, "mutation": 0.32, "mutation_operator": "scale"},
     },
     # the robust-walking study's best candidate (docs/howto/objective.md): the paper's body and
-    # physics, legs apart at placing, scored on five slopes with survival scaling and posture
-    # constraints. It does not reach the study's target; see the docs for what it does reach.
+    # physics, the tilt feedback a3 (gene layout "tilt"), legs apart at placing, scored on five
+    # slopes with survival scaling and posture constraints. It does not reach the study's target;
+    # see the docs for what it does reach.
     "robust": {
+        "genome": {"layout": "tilt"},
         "start": {"hip_split": 0.4},
         "objective": {"slopes": (-4.0, -2.0, 0.0, 2.0, 4.0), "aggregate": "mean", "survival": True,
                       "min_hip_height": 0.12, "max_tilt": 0.6},

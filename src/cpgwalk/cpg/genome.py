@@ -189,7 +189,7 @@ def load_genome(path: str | Path, cfg: Config) -> np.ndarray:
     layout = doc.get("layout") if isinstance(doc, dict) else None
     if layout is not None and layout != cfg.genome.layout:
         raise GenomeError(f"genome file {str(p)!r} has layout {layout!r} but the configuration uses "
-                          f"{cfg.genome.layout!r} (try --preset {layout})")
+                          f"{cfg.genome.layout!r} (try --set genome.layout={layout}, or the run's config.toml)")
     try:
         return check_genes(genes, cfg)[0]
     except GenomeError as exc:
