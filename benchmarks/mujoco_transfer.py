@@ -58,7 +58,8 @@ def main() -> None:
     rows = [json.loads(x) for x in out.read_text().splitlines()] if out.exists() else []
     done = {(r["preset"], r["subject"]) for r in rows}
     for preset in args.presets:
-        cfg = load_config(preset=preset)
+        evolve_cfg = load_config(preset=preset)
+        cfg = evolve_cfg.without_objective()  # the gait is measured without the objective's constraints
         stored = {}
         if args.genes and (Path(args.genes) / f"{preset}.jsonl").exists():
             for line in (Path(args.genes) / f"{preset}.jsonl").read_text().splitlines():
@@ -74,7 +75,8 @@ def main() -> None:
                     subject = stored[subject]
                 else:
                     with tempfile.TemporaryDirectory() as tmp:
-                        subject = evolve(cfg, seed=subject, out_dir=Path(tmp) / "run", threads=args.threads).best_genes
+                        subject = evolve(evolve_cfg, seed=subject, out_dir=Path(tmp) / "run",
+                                         threads=args.threads).best_genes
             row = {"preset": preset, "subject": name, **measure(subject, cfg),
                    "wall_s": round(time.perf_counter() - started, 1)}
             rows.append(row)

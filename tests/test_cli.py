@@ -22,6 +22,12 @@ def test_evolve_simulate_config(tmp_path, capsys):
     assert len((out / "history.csv").read_text().splitlines()) == 3
     best = json.loads((out / "best.json").read_text())
     assert best["preset"] == "paper" and len(best["genes"]) == 25 and "cpgwalk_version" in best
+    # it ends with the best genome's analysis, printed and in analysis.json, equal to `cpgwalk analyze`'s
+    assert "slopes walked" in captured.err and "stance slip" in captured.err
+    from cpgwalk import analyze, load_config
+    stored = json.loads((out / "analysis.json").read_text())
+    again = analyze(np.array(best["genes"]), load_config(overrides={"evaluation.duration": 0.5}), roughness=False)
+    assert stored["slopes_walked"] == again.slopes_walked and stored["distance"] == again.distance
     # an existing run directory is never overwritten silently
     assert main(["evolve", *TINY, "--out", str(out)]) == 2
     assert "already exists" in capsys.readouterr().err
