@@ -71,6 +71,15 @@ class Network:
         return {"values": d, "units": {"tau": "s", "tau_prime": "s", "knee time constants": "tau * knee_tau_ratio"}}
 
 
+def _layout_hint(layout: str) -> str:
+    """The option that selects a gene layout: its preset where one has it by default."""
+    from ..config import PRESETS, load_config
+    for preset in PRESETS:
+        if load_config(preset=preset).genome.layout == layout:
+            return f"--preset {preset}"
+    return f"--set genome.layout={layout}"
+
+
 def check_genes(genes: Any, cfg: Config) -> np.ndarray:
     """Validate a genome array: 1-D or 2-D, the layout's length, finite, within [0, 1]."""
     arr = np.asarray(genes, dtype=np.float64)
@@ -189,7 +198,7 @@ def load_genome(path: str | Path, cfg: Config) -> np.ndarray:
     layout = doc.get("layout") if isinstance(doc, dict) else None
     if layout is not None and layout != cfg.genome.layout:
         raise GenomeError(f"genome file {str(p)!r} has layout {layout!r} but the configuration uses "
-                          f"{cfg.genome.layout!r} (try --set genome.layout={layout}, or the run's config.toml)")
+                          f"{cfg.genome.layout!r} (try {_layout_hint(layout)}, or the run's config.toml)")
     try:
         return check_genes(genes, cfg)[0]
     except GenomeError as exc:
