@@ -80,9 +80,9 @@ CANDIDATES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
                                           {**SPLIT, **TILT}),
     "split+survival+posture+mean5+slip2": ({**SPLIT, "objective.survival": True, **POSTURE, **MEAN5,
                                             "objective.slip_weight": 2.0}, dict(SPLIT)),
-    "split+survival+posture+mean5 x60": ({**SPLIT, "objective.survival": True, **POSTURE, **MEAN5,
+    "split+survival+posture+mean5+x60": ({**SPLIT, "objective.survival": True, **POSTURE, **MEAN5,
                                           "ga.generations": 60}, dict(SPLIT)),
-    "split+survival+posture+mean5 cmaes": ({**SPLIT, "objective.survival": True, **POSTURE, **MEAN5,
+    "split+survival+posture+mean5+cmaes": ({**SPLIT, "objective.survival": True, **POSTURE, **MEAN5,
                                            "ga.optimizer": "cmaes"}, dict(SPLIT)),
 }
 
