@@ -75,13 +75,13 @@ _A3 = _value("a3", "tilt_feedback_range", "Link 1 tilt feedback gain into both h
 
 # docs/model.md §6: the gene tables, declared once; decoding, genome files, `config show`, the
 # docs and the CLI read them.
+_PAPER_GENES = (_value("w", "w_range", "flexor-extensor weight in every unit"), _U0, _TAU, _TAU_PRIME, _BETA,
+                *_WEIGHTS, *_WEIGHT_SWITCHES, _A1, _A2, _switch("a1"), _switch("a2"))
 GENE_LAYOUTS: dict[str, tuple[Gene, ...]] = {
-    "paper": (_value("w", "w_range", "flexor-extensor weight in every unit"), _U0, _TAU, _TAU_PRIME, _BETA,
-              *_WEIGHTS, *_WEIGHT_SWITCHES, _A1, _A2, _switch("a1"), _switch("a2")),
+    "paper": _PAPER_GENES,
     "original": (*_WEIGHTS, *_WEIGHT_SWITCHES, _U0, _TAU, _TAU_PRIME, _BETA, _A1, _A2),
     # the paper's genes and a vestibular path: Link 1's tilt fed to both hip units (eq. 5.7)
-    "tilt": (_value("w", "w_range", "flexor-extensor weight in every unit"), _U0, _TAU, _TAU_PRIME, _BETA,
-             *_WEIGHTS, *_WEIGHT_SWITCHES, _A1, _A2, _switch("a1"), _switch("a2"), _A3, _switch("a3")),
+    "tilt": (*_PAPER_GENES, _A3, _switch("a3")),
 }
 
 Check = Callable[[str, Any], Any]  # (key, value) -> the value converted, or ConfigError

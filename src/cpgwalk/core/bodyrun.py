@@ -8,7 +8,16 @@ from numba import njit
 
 from .layout import M_HIP_X0, M_SLOPE_TAN, M_WAVELENGTH, S_AIR_L, S_AIR_R, S_BODY, S_HIP_X_START, S_HIP_Y_MAX, S_STEP
 from .rollout import body_step
-from .step import body_constants, final_fitness, has_fallen, load_body, placed_body, raised_peak, store_body
+from .step import (
+    body_constants,
+    final_fitness,
+    has_fallen,
+    load_body,
+    outputs_diverged,
+    placed_body,
+    raised_peak,
+    store_body,
+)
 from .terrain import ground_height
 
 
@@ -36,7 +45,7 @@ def _body_run(b, model, fourier_a, fourier_b, step_x, step_height, state, out_hr
     air_r, air_l = int(state[S_AIR_R]), int(state[S_AIR_L])
     fell = False
     done = first
-    outputs_finite = not (out_hr != out_hr or out_hl != out_hl or out_kr != out_kr or out_kl != out_kl)
+    outputs_finite = not outputs_diverged(out_hr, out_hl, out_kr, out_kl)  # as in every evaluation
     if not outputs_finite:
         fell = True
     else:

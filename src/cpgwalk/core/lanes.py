@@ -80,7 +80,7 @@ V = U + 8 * LANES
 Y = V + 8 * LANES
 CONN_W = Y + 8 * LANES  # + t * LANES: weight of connection t
 # per individual after the warm-up: u, v, y of the eight neurons
-_WARM_U, _WARM_V, _WARM_Y, _WARM_SIZE = 0, 8, 16, 24
+_WARM_U, _WARM_V, _WARM_Y, WARM_SIZE = 0, 8, 16, 24
 
 
 @njit(cache=True, inline="always")
@@ -489,8 +489,6 @@ def warm_group(model, params, cpg, conn_w, first, last, warm_all):
     s = np.zeros(CONN_W + conn_w.shape[1] * LANES)
     _warm_up(s, cpg, model, params, conn_w, first, last, b, warm_all[first:last])
 
-
-WARM_SIZE = _WARM_SIZE
 
 
 def group_kernel(multibody: bool, plane: bool):

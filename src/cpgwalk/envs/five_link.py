@@ -16,12 +16,12 @@ from gymnasium.vector.utils import batch_space
 
 from ..config import Config, load_config
 from ..core.bodyrun import body_run, body_run_many, body_start
-from ..core.hostcpg import advance_sensed, warm_up
 from ..core.layout import BODY_FIELDS, N_STATE, S_BODY, S_STEP
 from ..core.terrain import ground_height
-from ..cpg.genome import P_A1, P_A2, P_A3, P_BETA, P_TAU, P_TAU_PRIME, P_U0, Network, decode, template_weights
 from ..errors import ConfigError
-from ..evaluation.pack import model_arrays, steps
+from ..evaluation.hostcpg import WarmCpg
+from ..evaluation.pack import model_arrays
+from ..evaluation.simulate import prepared
 
 BOUND = 1e6        # rad, m: |theta1|, the hip height
 RATE_BOUND = 1e8   # rad/s, m/s: rates over a control interval (a diverging step turns Link 1 by < pi/4)
@@ -244,39 +244,17 @@ class CpgPolicy:
     subject: a `Network` or a gene vector of `config`'s layout. Call `reset()` with the env's."""
 
     def __init__(self, subject: Any, config: Config, control_hz: float = 100.0):
-        if isinstance(subject, Network):
-            params = subject.to_params()[None, :]
-        else:
-            params = decode(subject, config)
-        self.p = params[0]
-        conn_to, conn_from, w = template_weights(params, config)
-        self.connections = (conn_to, conn_from, w[0])
-        self.config = config
-        dt = config.evaluation.dt
-        self.substeps = max(1, round(1.0 / (control_hz * dt)))
-        ratio = np.where(np.arange(8) < 4, 1.0, config.cpg.knee_tau_ratio)
-        self.dt_tau = dt / (self.p[P_TAU] * ratio)
-        self.dt_tau_p = dt / (self.p[P_TAU_PRIME] * ratio)
-        self.knee_other = config.cpg.knee_feedback == "other"
-        self.reset()
+        self.cpg = WarmCpg(prepared(subject, config)[0][0], config)
+        self.substeps = max(1, round(1.0 / (control_hz * config.evaluation.dt)))
+        self._no_joints = np.zeros(0)
+        self._no_limits = np.zeros(4)
 
     def reset(self) -> None:
         """The CPG at its start, after the warm-up without feedback."""
-        self.u = np.array(self.config.cpg.u_initial, dtype=np.float64)
-        self.v, self.act, self.fb = np.zeros(8), np.zeros(8), np.zeros(8)
-        self.y = np.maximum(self.u, 0.0)
-        warm_up(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, self.p[P_BETA],
-                self.p[P_U0], *self.connections, steps(self.config.cpg.warmup, self.config.evaluation.dt))
+        self.cpg.reset()
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
-        p = self.p
-        ok = advance_sensed(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA],
-                            p[P_U0], p[P_A1], p[P_A2], p[P_A3], *self.connections,
-                            np.ascontiguousarray(observation[0:5]),
-                            float(observation[13]), float(observation[14]), self.knee_other, np.zeros(0),
-                            np.zeros(4), 0.0, self.substeps)
-        if not ok:
+        if not self.cpg.advance_sensed(observation[0:5], float(observation[13]), float(observation[14]),
+                                       self._no_joints, self._no_limits, 0.0, self.substeps):
             return np.full(4, np.nan)  # a diverged CPG: the environment ends the episode as a fall
-        y = self.y
-        return np.clip(np.array([y[0] - y[1], y[2] - y[3], y[4] - y[5], y[6] - y[7]]), -1.0, 1.0)
-
+        return np.clip(self.cpg.outputs(), -1.0, 1.0)

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import Config
-from ..core.hostcpg import advance_joints, warm_up
-from ..cpg.genome import P_A1, P_A2, P_BETA, P_TAU, P_TAU_PRIME, P_U0, template_weights
+from ..core.hostcpg import advance_joints
+from ..cpg.genome import P_A1, P_A2, P_BETA, P_U0
 from ..errors import CpgwalkError
+from ..evaluation.hostcpg import WarmCpg
 from ..evaluation.pack import steps
 
 
@@ -18,30 +19,16 @@ class HostCpg:
 
     def __init__(self, params: np.ndarray, cfg: Config, speed_scale: float = 1.0, feedback: bool = True):
         self.cfg = cfg
-        p = np.asarray(params, dtype=np.float64)
-        self.p = p
         self.speed_scale = float(speed_scale)
         self.feedback = bool(feedback)
-        conn_to, conn_from, weights = template_weights(p, cfg)
-        self.connections = (conn_to, conn_from, weights[0])
-        dt = cfg.evaluation.dt
-        ratio = np.where(np.arange(8) < 4, 1.0, cfg.cpg.knee_tau_ratio)
-        self.dt_tau = dt / (p[P_TAU] * ratio)
-        self.dt_tau_p = dt / (p[P_TAU_PRIME] * ratio)
-        self.u = np.array(cfg.cpg.u_initial, dtype=np.float64)
-        self.v = np.zeros(8)
-        self.y = np.maximum(self.u, 0.0)
-        self.act = np.zeros(8)
-        self.fb = np.zeros(8)
+        # the CPG settles alone first, as in every evaluation (docs/model.md §5)
+        self.cpg = WarmCpg(params, cfg)
         b = cfg.body
         self.limits = np.array([*b.hip_range, *b.knee_range])
         st = cfg.start
         self.joints = np.array([st.hip_angle + 0.5 * st.hip_split, st.hip_angle - 0.5 * st.hip_split,
                                 st.knee_angle, st.knee_angle])
         self.t = 0.0
-        # the CPG settles alone first, as in every evaluation (docs/model.md §5)
-        warm_up(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA], p[P_U0],
-                *self.connections, steps(cfg.cpg.warmup, dt))
         self.advance(0.0)  # compile before any deadline: the first frame must not wait for the JIT
 
     def initial_pose(self) -> np.ndarray:
@@ -50,9 +37,10 @@ class HostCpg:
     def advance(self, seconds: float) -> np.ndarray:
         """Integrate `seconds` of CPG time (whole steps of evaluation.dt); returns the joint angles."""
         n = steps(seconds, self.cfg.evaluation.dt)
-        p, b = self.p, self.cfg.body
-        ok = advance_joints(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA],
-                            p[P_U0], p[P_A1], p[P_A2], *self.connections, self.joints, self.limits,
+        c, b = self.cpg, self.cfg.body
+        p = c.p
+        ok = advance_joints(c.u, c.v, c.y, c.act, c.fb, c.dt_tau, c.dt_tau_p, p[P_BETA],
+                            p[P_U0], p[P_A1], p[P_A2], *c.connections, self.joints, self.limits,
                             b.omega_max * self.cfg.evaluation.dt,
                             b.l1, b.l2, n, self.speed_scale, self.feedback, self.cfg.cpg.knee_feedback == "other",
                             self.CONTACT_TOLERANCE)

@@ -17,10 +17,9 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
-from ..core.hostcpg import advance_sensed, warm_up
 from ..core.layout import CH, N_CHANNELS
-from ..cpg.genome import P_A1, P_A2, P_A3, P_BETA, P_TAU, P_TAU_PRIME, P_U0
 from ..errors import ConfigError, CpgwalkError
+from ..evaluation.hostcpg import WarmCpg
 from ..evaluation.pack import steps
 from ..evaluation.simulate import Rollout, prepared, rollout_from_rows
 from .mjcf import DEFAULT_SERVO, Servo, start_qpos, to_mjcf
@@ -130,26 +129,15 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
     duration = config.evaluation.duration if duration is None else duration
     if not duration > 0:
         raise ConfigError(f"duration = {duration!r} is invalid: must be > 0 s")
-    params, _, (conn_to, conn_from, conn_w) = prepared(subject, config)
-    p, w = params[0], conn_w[0]
+    cpg = WarmCpg(prepared(subject, config)[0][0], config)  # after its warm-up, as in every evaluation
     engine = load(config, timestep, servo, gravity, ground)
     m, d = engine.model, engine.data
-
-    # the CPG and its warm-up, as in every evaluation (docs/model.md §5)
-    ratio = np.where(np.arange(8) < 4, 1.0, config.cpg.knee_tau_ratio)
-    dt_tau, dt_tau_p = dt / (p[P_TAU] * ratio), dt / (p[P_TAU_PRIME] * ratio)
-    u = np.array(config.cpg.u_initial, dtype=np.float64)
-    v, act, fb = np.zeros(8), np.zeros(8), np.zeros(8)
-    y = np.maximum(u, 0.0)
-    warm_up(u, v, y, act, fb, dt_tau, dt_tau_p, p[P_BETA], p[P_U0], conn_to, conn_from, w,
-            steps(config.cpg.warmup, dt))
 
     b, st = config.body, config.start
     limits = np.array([*b.hip_range, *b.knee_range])
     commanded = np.array([st.hip_angle + 0.5 * st.hip_split, st.hip_angle - 0.5 * st.hip_split, st.knee_angle,
                           st.knee_angle])
     sensed = np.zeros(5)
-    knee_other = config.cpg.knee_feedback == "other"
     slope_tan = math.tan(math.radians(config.terrain.slope))
     hold_steps = steps(st.hold, timestep) if (hold and st.hold > 0) else -1
     n_steps = steps(duration, timestep)
@@ -157,7 +145,7 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
     hip_x_start = float(d.qpos[0])
     rows = n_steps // record_every + 1
     rec = np.full((rows, N_CHANNELS), np.nan)
-    filled = _record(rec, 0, 0.0, engine, y)
+    filled = _record(rec, 0, 0.0, engine, cpg.y)
     if frames is not None:
         frames(engine, 0.0)
     fell, t_end, hip_y_max = False, n_steps * timestep, float(d.qpos[1])
@@ -168,9 +156,7 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
                      d.qpos[q["knee_r"]], d.qpos[q["knee_l"]])
         t_r, t_l = _contacts(engine)
         before = commanded.copy()
-        if not advance_sensed(u, v, y, act, fb, dt_tau, dt_tau_p, p[P_BETA], p[P_U0], p[P_A1], p[P_A2], p[P_A3],
-                              conn_to, conn_from, w, sensed, t_r, t_l, knee_other, commanded, limits,
-                              b.omega_max * dt, n_sub):
+        if not cpg.advance_sensed(sensed, t_r, t_l, commanded, limits, b.omega_max * dt, n_sub):
             fell, t_end = True, (k + 1) * timestep
             break
         d.ctrl[0:4] = (commanded - before) / timestep
@@ -185,7 +171,7 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
         hip_x, hip_y = float(d.qpos[q["x"]]), float(d.qpos[q["y"]])
         hip_y_max = max(hip_y_max, hip_y)
         if (k + 1) % record_every == 0 and filled < rows:
-            filled = _record(rec, filled, (k + 1) * timestep, engine, y)
+            filled = _record(rec, filled, (k + 1) * timestep, engine, cpg.y)
             if frames is not None:
                 frames(engine, (k + 1) * timestep)
         ground_hip = hip_x * slope_tan
@@ -195,7 +181,7 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
             fell, t_end = True, (k + 1) * timestep
             break
     if fell and filled < rows:
-        filled = _record(rec, filled, t_end, engine, y)
+        filled = _record(rec, filled, t_end, engine, cpg.y)
     fitness = _fitness(config, engine, hip_x_start)
     return rollout_from_rows(config, fitness, fell, t_end, hip_y_max, rec, filled, record_every)
 

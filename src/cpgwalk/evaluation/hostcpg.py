@@ -1,0 +1,52 @@
+"""A network's CPG run from Python, outside the evaluation kernels: its state after the warm-up,
+stepped by the compiled `cpgwalk.core.hostcpg` functions. The real walker's host, the MuJoCo loop
+and the Gymnasium policy drive it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config import Config
+from ..core.hostcpg import advance_sensed, warm_up
+from ..cpg.genome import P_A1, P_A2, P_A3, P_BETA, P_TAU, P_TAU_PRIME, P_U0, template_weights
+from .pack import steps
+
+
+class WarmCpg:
+    """The eight neurons of docs/model.md §5 for one parameter row (`cpg.genome.PARAM_NAMES`):
+    u, v, y after the 1 s warm-up without feedback, the per-step time constants and the connections."""
+
+    def __init__(self, params: np.ndarray, cfg: Config):
+        self.p = np.asarray(params, dtype=np.float64)
+        self.cfg = cfg
+        conn_to, conn_from, weights = template_weights(self.p, cfg)
+        self.connections = (conn_to, conn_from, weights[0])
+        dt = cfg.evaluation.dt
+        ratio = np.where(np.arange(8) < 4, 1.0, cfg.cpg.knee_tau_ratio)  # knee units: slower
+        self.dt_tau = dt / (self.p[P_TAU] * ratio)
+        self.dt_tau_p = dt / (self.p[P_TAU_PRIME] * ratio)
+        self.knee_other = cfg.cpg.knee_feedback == "other"
+        self.reset()
+
+    def reset(self) -> None:
+        """The CPG at its start (docs/model.md §5), after the warm-up."""
+        self.u = np.array(self.cfg.cpg.u_initial, dtype=np.float64)
+        self.v, self.act, self.fb = np.zeros(8), np.zeros(8), np.zeros(8)
+        self.y = np.maximum(self.u, 0.0)
+        warm_up(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, self.p[P_BETA],
+                self.p[P_U0], *self.connections, steps(self.cfg.cpg.warmup, self.cfg.evaluation.dt))
+
+    def advance_sensed(self, sensed: np.ndarray, t_r: float, t_l: float, commanded: np.ndarray,
+                       limits: np.ndarray, omega_dt: float, n_steps: int) -> bool:
+        """`core.hostcpg.advance_sensed` on this CPG (feedback from a sensed body, held for n_steps
+        steps; commanded joints advanced when given). False: the outputs stopped being finite."""
+        p = self.p
+        return advance_sensed(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA],
+                              p[P_U0], p[P_A1], p[P_A2], p[P_A3], *self.connections,
+                              np.ascontiguousarray(sensed, dtype=np.float64), t_r, t_l, self.knee_other, commanded,
+                              limits, omega_dt, n_steps)
+
+    def outputs(self) -> np.ndarray:
+        """The four unit outputs o = y_F - y_E (eq. 5.4): hip R, hip L, knee R, knee L."""
+        y = self.y
+        return np.array([y[0] - y[1], y[2] - y[3], y[4] - y[5], y[6] - y[7]])
