@@ -29,10 +29,22 @@ SLOPES = range(-5, 6)
 
 
 def measure(subject, cfg) -> dict:
+    """Per engine: fell, distance and slopes walked; for MuJoCo also how many of the 12 runs it
+    diverged in (`cm.MujocoDiverged`: counted as not walked, distance nan)."""
     row = {}
     for engine in ("cpgwalk", "mujoco"):
+        diverged = 0
+
         def run(c, engine=engine):
-            r = simulate(subject, c, record_every=100) if engine == "cpgwalk" else cm.run(subject, c, record_every=10)
+            nonlocal diverged
+            if engine == "cpgwalk":
+                r = simulate(subject, c, record_every=100)
+                return r.fell, r.distance
+            try:
+                r = cm.run(subject, c, record_every=10)
+            except cm.MujocoDiverged:
+                diverged += 1
+                return True, float("nan")
             return r.fell, r.distance
         fell, distance = run(cfg)
         slopes = 0
@@ -40,6 +52,8 @@ def measure(subject, cfg) -> dict:
             f, d = run(cfg.replace(terrain={"slope": float(s)}))
             slopes += (not f) and d >= WALK_DISTANCE
         row[engine] = {"fell": bool(fell), "distance": float(distance), "slopes_walked": int(slopes)}
+        if engine == "mujoco":
+            row[engine]["diverged_runs"] = diverged
     return row
 
 
@@ -84,11 +98,13 @@ def main() -> None:
                 fh.write(json.dumps(row) + "\n")
             print(json.dumps(row), flush=True)
     print("\n| preset | subject | cpgwalk: walks 10 s | distance (m) | slopes walked | "
-          "MuJoCo: walks 10 s | distance (m) | slopes walked |\n|---|---|---|---|---|---|---|---|")
+          "MuJoCo: walks 10 s | distance (m) | slopes walked | MuJoCo diverged (of 12 runs) |\n"
+          "|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         a, b = r["cpgwalk"], r["mujoco"]
         print(f"| {r['preset']} | {r['subject']} | {'no' if a['fell'] else 'yes'} | {a['distance']:.2f} | "
-              f"{a['slopes_walked']} | {'no' if b['fell'] else 'yes'} | {b['distance']:.2f} | {b['slopes_walked']} |")
+              f"{a['slopes_walked']} | {'no' if b['fell'] else 'yes'} | {b['distance']:.2f} | {b['slopes_walked']} | "
+              f"{b.get('diverged_runs', 0)} |")
 
 
 if __name__ == "__main__":

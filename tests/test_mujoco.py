@@ -64,12 +64,13 @@ def _free_space(duration: float, link1_inertia: float = 0.0):
 def test_without_gravity_and_ground_mujoco_and_cpgwalk_turn_link1_alike(link1_inertia):
     cfg = _free_space(2.0, link1_inertia)
     net = networks.original_best()
-    ours = simulate(net, cfg, record_every=10)
+    # MuJoCo's Link 1 is at least a solid sphere (mjcf.link1_inertia): cpgwalk is given the same body
+    ours = simulate(net, cfg.replace(body={"link1_inertia": cm.link1_inertia(cfg)}), record_every=10)
     theirs = cm.run(net, cfg, timestep=1e-4, record_every=1, gravity=False, ground=False)
     assert not ours.fell and not theirs.fell
     np.testing.assert_allclose(theirs.t, ours.t, atol=1e-9)
     assert np.ptp(ours.theta1) > 0.03  # the legs' swing does turn Link 1 (less with its own inertia)
-    assert np.abs(theirs.theta1 - ours.theta1).max() < 1e-3
+    assert np.abs(theirs.theta1 - ours.theta1).max() < 1e-4
     # the servos follow the commanded joints closely (transients where a command jumps)
     for joint in ("hip_right", "hip_left", "knee_right", "knee_left"):
         assert np.abs(getattr(theirs, joint) - getattr(ours, joint)).max() < 5e-3

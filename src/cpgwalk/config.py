@@ -540,25 +540,27 @@ def parse_override(text: str) -> tuple[str, str, Any]:
 
 
 def load_config(path: str | Path | None = None, preset: str = "paper",
-                overrides: Mapping[str, Any] | list[str] | None = None) -> Config:
+                overrides: Mapping[str, Any] | list[str] | None = None, base: Config | None = None) -> Config:
     """Resolve a configuration: the preset, then a TOML file, then overrides.
 
     `overrides` is either a list of ``"section.key=value"`` strings or a mapping
-    ``{"section.key": value}`` / ``{"section": {"key": value}}``. Raises `ConfigError`.
+    ``{"section.key": value}`` / ``{"section": {"key": value}}``. `base`: a resolved configuration
+    (e.g. a run's) to start from instead of the preset; the file and the overrides apply on top of
+    it. Raises `ConfigError`.
     """
     if preset not in PRESETS:
         close = difflib.get_close_matches(str(preset), PRESETS, n=1)
         hint = f" (did you mean '{close[0]}'?)" if close else ""
         raise ConfigError(f"preset = {preset!r} is invalid{hint}: allowed: {', '.join(PRESETS)}")
-    cfg = _apply(Config(preset=preset), _PRESET_VALUES[preset], f"preset {preset}")
+    cfg = base if base is not None else _apply(Config(preset=preset), _PRESET_VALUES[preset], f"preset {preset}")
     if path is not None:
         from .files import read_toml
         p = Path(path)
         data = read_toml(p, "config")
-        file_preset = data.get("preset", preset)
+        file_preset = data.get("preset", cfg.preset)
         if file_preset not in PRESETS:
             raise ConfigError(f"preset = {file_preset!r} in {p} is invalid: allowed: {', '.join(PRESETS)}")
-        if file_preset != preset:  # the file's preset is the base its values refer to
+        if file_preset != cfg.preset and base is None:  # the file's preset is the base its values refer to
             cfg = load_config(None, file_preset)
         cfg = _apply(cfg, data, str(p))
     if overrides:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -59,12 +60,16 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--no-analysis", action="store_true",
                     help="skip the analysis of the best genome at the end (slopes, slip, stability, pushes)")
 
+    def add_subject(p: argparse.ArgumentParser, duration: bool = True) -> None:
+        p.add_argument("genome", nargs="?", metavar="GENOME", help="a genome file or a run directory (its "
+                       "best.json); a run's config.toml is the base the config options apply to")
+        p.add_argument("--genome", dest="genome_option", metavar="GENOME", help=argparse.SUPPRESS)  # an alias
+        p.add_argument("--network", choices=("original-best", "paper-table"), help="a built-in network")
+        _add_config_options(p, duration)
+
     sim = sub.add_parser("simulate", help="simulate one network and print its gait statistics",
-                         description="Simulate one network (a named one or a genome file).")
-    src = sim.add_mutually_exclusive_group()
-    src.add_argument("--network", choices=("original-best", "paper-table"), help="a built-in network")
-    src.add_argument("--genome", metavar="FILE.json", help="a genome file, e.g. RUN_DIR/best.json")
-    _add_config_options(sim)
+                         description="Simulate one network (a named one, a genome file or a run directory).")
+    add_subject(sim)
     sim.add_argument("--save", metavar="FILE.csv|FILE.npz", help="save the trajectory")
     sim.add_argument("--record-every", type=int, default=10, metavar="STEPS",
                      help="record every this many steps (default 10)")
@@ -74,12 +79,6 @@ def build_parser() -> argparse.ArgumentParser:
                                       "several runs: a line each and their mean and spread.")
     plot.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
     plot.add_argument("--out", metavar="STEM", help="output path without extension (default RUN_DIR/evolution)")
-
-    def add_subject(p: argparse.ArgumentParser, duration: bool = True) -> None:
-        p.add_argument("genome", nargs="?", metavar="GENOME", help="a genome file, e.g. RUN_DIR/best.json "
-                       "(its run's config.toml is used unless --preset/--config/--set are given)")
-        p.add_argument("--network", choices=("original-best", "paper-table"), help="a built-in network")
-        _add_config_options(p, duration)
 
     gait = sub.add_parser("gait", help="the best-gait figure (stick figures) and the time series figure")
     add_subject(gait)
@@ -202,8 +201,10 @@ def _terrain_overrides(spec: str) -> dict[str, Any]:
     return {f"terrain.{k}": v for k, v in table.items()}
 
 
-def resolve_config(args: argparse.Namespace, extra: dict[str, Any] | None = None) -> Config:
-    """Preset -> --config file -> --terrain -> dedicated flags -> --set (last wins)."""
+def resolve_config(args: argparse.Namespace, extra: dict[str, Any] | None = None, base: Config | None = None,
+                   preset: str | None = None) -> Config:
+    """Preset (or `base`, a run's configuration) -> --config file -> --terrain -> dedicated flags -> --set
+    (last wins). `preset`: the preset when --preset is not given (default paper)."""
     overrides: dict[str, Any] = {}
     if getattr(args, "terrain", None):
         overrides.update(_terrain_overrides(args.terrain))
@@ -213,7 +214,7 @@ def resolve_config(args: argparse.Namespace, extra: dict[str, Any] | None = None
         overrides["evaluation.dt"] = args.dt
     overrides.update(extra or {})
     overrides.update(_set_dict(args.set))
-    return load_config(args.config, args.preset or "paper", overrides or None)
+    return load_config(args.config, args.preset or preset or "paper", overrides or None, base)
 
 
 def _set_dict(items: list[str]) -> dict[str, Any]:
@@ -254,22 +255,29 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     run_cfg = cfg or load_run_config(out)
     estimate = check_run_fits(run_cfg, args.threads or max_threads())  # before a cluster is started
     evaluator = make_evaluator(args.backend, run_cfg, args.threads, args.address)
+    # the analysis' scalar kernels compile in a second process while this one compiles the
+    # population kernel and evolves (docs/performance.md, "The first run")
+    from ..evaluation.precompile import BackgroundCompile
+    background = None if args.no_analysis else BackgroundCompile()
     try:
         if args.quiet:
             result = evolve(cfg, args.seed, out, resume=args.resume, force=args.force, threads=args.threads,
                             evaluator=evaluator)
-            if not args.no_analysis:
+            if background is not None:
+                background.wait()
                 _analyse_best(result.best_genes, run_cfg, result.out_dir)
             print(result.out_dir)
             return 0
-        return _evolve_live(cfg, run_cfg, estimate, args, out, start_gen, total_gens, evaluator)
+        return _evolve_live(cfg, run_cfg, estimate, args, out, start_gen, total_gens, evaluator, background)
     finally:
+        if background is not None:
+            background.stop()
         if hasattr(evaluator, "close"):
             evaluator.close()
 
 
 def _evolve_live(cfg: Config | None, run_cfg: Config, estimate, args: argparse.Namespace, out: Path,
-                 start_gen: int, total_gens: int, evaluator=None) -> int:
+                 start_gen: int, total_gens: int, evaluator=None, background=None) -> int:
     from rich.console import Console
     from rich.progress import (
         BarColumn,
@@ -322,8 +330,9 @@ def _evolve_live(cfg: Config | None, run_cfg: Config, estimate, args: argparse.N
                       str(int(row["feedback_off_walkers"])), _fmt(row["wall_seconds"], 1))
     console.print(table)
     console.print(f"best fitness {result.best_fitness:.4f} m — best genome: {result.out_dir / 'best.json'}")
-    if not args.no_analysis:
+    if background is not None:
         with console.status("analysing the best genome (slopes, stability, pushes; --no-analysis skips it)"):
+            background.wait()
             lines = _analyse_best(result.best_genes, run_cfg, result.out_dir)
         console.print(f"[bold]the best genome's gait[/bold] (objective off; also in "
                       f"{result.out_dir / 'analysis.json'})")
@@ -346,19 +355,10 @@ def _analyse_best(genes: np.ndarray, cfg: Config, out: Path) -> list[str]:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from ..cpg import networks
-    from ..cpg.genome import load_genome
     from ..evaluation.simulate import simulate
-    cfg = resolve_config(args)
     if args.record_every < 1:
         raise ConfigError(f"--record-every {args.record_every} is invalid: must be >= 1")
-    if args.genome:
-        subject: Any = load_genome(args.genome, cfg)
-        label = args.genome
-    else:
-        name = args.network or "original-best"
-        subject = networks.by_name(name)
-        label = name
+    subject, cfg, label = resolve_subject(args)
     _check_save(args.save)
     started = time.perf_counter()
     r = simulate(subject, cfg, record_every=args.record_every)
@@ -392,25 +392,34 @@ def _save_rollout(r: Any, path: str) -> None:
                    header=",".join(CHANNELS), comments="", fmt="%.10g")
 
 
-def _config_given(args: argparse.Namespace) -> bool:
-    return bool(args.preset or args.config or args.set or getattr(args, "duration", None) or args.dt
-                or args.terrain)
+def genome_path(given: str) -> Path:
+    """The genome file GENOME names: the file itself, or a run directory's best.json."""
+    path = Path(given)
+    if path.is_dir():
+        if not (path / "best.json").exists():
+            raise ConfigError(f"GENOME {given!r} is a folder without best.json: give a genome file or a run directory")
+        return path / "best.json"
+    return path
 
 
 def resolve_subject(args: argparse.Namespace) -> tuple[Any, Config, str]:
-    """(Network or genes, configuration, label) from GENOME / --network and the config options."""
+    """(Network or genes, configuration, label) from GENOME / --network and the config options.
+
+    A genome beside a run's config.toml (a run directory or its best.json) is simulated under that
+    configuration, with --config, --terrain, --duration, --dt and --set applied on top of it; --preset
+    starts from the preset instead. A genome file alone starts from the preset it names."""
     from ..cpg import networks
-    from ..cpg.genome import load_genome
+    from ..cpg.genome import genome_preset, load_genome
     from ..evolution.run import load_run_config
     if args.genome and args.network:
         raise ConfigError("give either GENOME or --network, not both")
     if args.genome:
-        run_config = Path(args.genome).parent / "config.toml"
-        if not _config_given(args) and run_config.exists():
-            cfg = load_run_config(Path(args.genome).parent)
-        else:
-            cfg = resolve_config(args)
-        return load_genome(args.genome, cfg), cfg, args.genome
+        path = genome_path(args.genome)
+        base = None
+        if not args.preset and (path.parent / "config.toml").exists():
+            base = load_run_config(path.parent)
+        cfg = resolve_config(args, base=base, preset=None if args.preset else genome_preset(path))
+        return load_genome(path, cfg), cfg, str(path)
     name = args.network or "original-best"
     return networks.by_name(name), resolve_config(args), name
 
@@ -523,8 +532,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def cmd_analyze(args: argparse.Namespace) -> int:
     from ..analysis.gait import analyze
-    if args.genome and Path(args.genome).is_dir():
-        args.genome = str(Path(args.genome) / "best.json")  # a run directory: its best genome
     subject, cfg, label = resolve_subject(args)
     result = analyze(subject, cfg, slopes=None if args.no_slopes else tuple(range(-5, 6)),
                      stability=not args.no_stability, pushes=not args.no_pushes,
@@ -545,25 +552,30 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     from ..mujoco.mjcf import to_mjcf
+    _check_timestep(args.timestep)
     cfg = resolve_config(args)
-    if not (args.timestep > 0 and math.isfinite(args.timestep)):
-        raise ConfigError(f"--timestep {args.timestep!r} is invalid: must be > 0 s")
     text = to_mjcf(cfg, timestep=args.timestep)
     Path(args.out).write_text(text)
     print(args.out)
     return 0
 
 
+def _check_timestep(timestep: float) -> None:
+    if not (math.isfinite(timestep) and timestep > 0):
+        raise ConfigError(f"--timestep {timestep!r} is invalid: must be a finite time > 0 s")
+
+
 def cmd_mujoco(args: argparse.Namespace) -> int:
     from ..analysis.gait import measure
     from ..evaluation.simulate import simulate
     from ..mujoco.replay import run
-    if args.genome and Path(args.genome).is_dir():
-        args.genome = str(Path(args.genome) / "best.json")  # a run directory: its best genome
+    _check_timestep(args.timestep)
     subject, cfg, label = resolve_subject(args)
     _check_save(args.save)
     if args.video and not args.video.endswith(".mp4"):
         raise ConfigError(f"--video {args.video!r} is invalid: the file must end in .mp4")
+    if args.video and not Path(args.video).resolve().parent.is_dir():
+        raise ConfigError(f"--video {args.video!r} is invalid: its folder does not exist")
     started = time.perf_counter()
     if args.video:
         from ..mujoco.video import run_with_video
@@ -686,6 +698,10 @@ def cmd_config(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if getattr(args, "genome_option", None):  # --genome GENOME, the older form of the positional GENOME
+        if args.genome:
+            parser.error("give GENOME once: positional or --genome")
+        args.genome = args.genome_option
     try:
         if args.command == "evolve":
             return cmd_evolve(args)
@@ -699,6 +715,9 @@ def main(argv: list[str] | None = None) -> int:
     except CpgwalkError as exc:
         print(f"cpgwalk: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the output's reader has gone (e.g. `| head`): nothing left to say
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 -- so that the exit flush does not fail again
+        return 0
     except KeyboardInterrupt:
         print("cpgwalk: interrupted — the last finished generation is saved; continue with --resume",
               file=sys.stderr)

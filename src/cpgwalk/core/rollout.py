@@ -7,6 +7,7 @@ time step. The step's arithmetic is `cpgwalk.core.step`, shared with the populat
 
 import math
 
+import numpy as np
 from numba import njit
 
 from .layout import (
@@ -50,6 +51,8 @@ from .step import (
 )
 from .terrain import ground_height
 
+_I0 = np.int64(0)  # a typed zero: literal ints would make `_advance` compile a second signature
+
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, rec,
@@ -77,7 +80,7 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
 
     st, fell, t_end, hip_y_max, rows, finite, _, _, _, _ = _advance(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
-        feedback, dt_tau, dt_tau_p, st, 0, hip_y_max, rec, rec_every, rows, -1, 0, 0, 0)
+        feedback, dt_tau, dt_tau_p, st, _I0, hip_y_max, rec, rec_every, rows, _I0 - 1, _I0, _I0, _I0)
     fitness, diverged = final_fitness(b, st, hip_x_start, finite)
     return fitness, fell or diverged, t_end, hip_y_max, rows
 
@@ -113,7 +116,9 @@ def start_state(model, fourier_a, fourier_b, step_x, step_height, params, conn_t
     _store_state(state_out, st, u, v, y, 0, st.hip_x, st.hip_y, 0, 0)
 
 
-@njit(cache=True, inline="always")
+# a function of its own, not inlined: run_one and run_from call the one compiled time loop, which
+# halves the scalar kernels' first compilation (docs/performance.md, "The first run")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
              feedback, dt_tau, dt_tau_p, st, first_step, hip_y_max, rec, rec_every, rows, stop_side, min_air_steps,
              air_r, air_l):

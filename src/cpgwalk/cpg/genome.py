@@ -182,6 +182,18 @@ def save_genome(path: str | Path, genes: np.ndarray, cfg: Config, extra: dict[st
     Path(path).write_text(json.dumps(doc, indent=2, allow_nan=True) + "\n")
 
 
+def genome_preset(path: str | Path) -> str | None:
+    """The preset a genome file names (its "preset" key), if it names a known one; None otherwise
+    (also for a file that cannot be read: `load_genome` reports that)."""
+    from ..config import PRESETS
+    try:
+        doc = json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    preset = doc.get("preset") if isinstance(doc, dict) else None
+    return preset if preset in PRESETS else None
+
+
 def load_genome(path: str | Path, cfg: Config) -> np.ndarray:
     """Read the genes of a genome JSON (e.g. a run's best.json) and check them against `cfg`."""
     p = Path(path)

@@ -17,7 +17,8 @@ from ..config import Config
 from ..errors import ConfigError
 
 FOOT_RADIUS = 0.002      # m: the foot spheres (the model's feet are points)
-TINY_INERTIA = 1e-9      # kg m^2: MuJoCo needs positive inertias where the model has none
+LINK1_RADIUS = 0.008     # m: Link 1's sphere as drawn; its inertia is Link 1's least (`link1_inertia`)
+TINY_INERTIA = 1e-9      # kg m^2: MuJoCo needs positive inertias where the model has none (the rods' axes)
 LARGE_FRICTION = 100.0   # stands for mu = inf (MuJoCo needs a finite coefficient)
 
 
@@ -47,6 +48,17 @@ def contact_solref(config: Config) -> tuple[float, float]:
     return -g.k_y / mass, -g.b_y / mass
 
 
+def link1_inertia(config: Config) -> float:
+    """Link 1's moment of inertia about the hip in the MJCF model (kg m^2): body.link1_inertia, but at
+    least that of a solid sphere of Link 1's mass and the drawn radius, 2/5 m r^2 (2.56e-6 for the
+    paper's 0.1 kg). A point mass (the paper's Link 1) leaves one motion of MuJoCo's tree with almost
+    no inertia — Link 1 turning while the legs keep their direction — and the hip servos' reaction
+    torque then gives it an acceleration beyond MuJoCo's limit (1e10): MuJoCo warns and resets the
+    state (docs/howto/mujoco.md, "Link 1's inertia")."""
+    b = config.body
+    return max(b.link1_inertia, 0.4 * b.m * LINK1_RADIUS ** 2, TINY_INERTIA)
+
+
 def check_exportable(config: Config) -> None:
     """The MJCF export covers a plane at terrain.slope (Fourier terms and steps are not exported).
     Either dynamics exports the same body: MuJoCo simulates the body itself (the `simplified`
@@ -64,7 +76,7 @@ def to_mjcf(config: Config, timestep: float = 1e-4, servo: Servo = DEFAULT_SERVO
     b, g, te = config.body, config.ground, config.terrain
     mu = g.mu if math.isfinite(g.mu) else LARGE_FRICTION
     k, d = contact_solref(config)
-    link1_inertia = max(b.link1_inertia, TINY_INERTIA)
+    link1 = link1_inertia(config)
     thigh = b.m1 * b.l1 ** 2 / 12
     shank = b.m2 * b.l2 ** 2 / 12
     hip_lo, hip_hi = (a - math.pi for a in b.hip_range)
@@ -117,8 +129,8 @@ def to_mjcf(config: Config, timestep: float = 1e-4, servo: Servo = DEFAULT_SERVO
       <joint name="x" type="slide" axis="1 0 0" limited="false"/>
       <joint name="y" type="slide" axis="0 0 1" limited="false"/>
       <joint name="theta1" type="hinge" axis="0 -1 0" limited="false"/>
-      <inertial pos="0 0 0" mass="{_f(b.m)}" diaginertia="{_f(link1_inertia)} {_f(link1_inertia)} {_f(link1_inertia)}"/>
-      <geom type="sphere" size="0.008" rgba="0.2 0.2 0.2 1"/>
+      <inertial pos="0 0 0" mass="{_f(b.m)}" diaginertia="{_f(link1)} {_f(link1)} {_f(link1)}"/>
+      <geom type="sphere" size="{_f(LINK1_RADIUS)}" rgba="0.2 0.2 0.2 1"/>
       <site name="hip" pos="0 0 0"/>{leg("r", "0.85 0.2 0.2 1")}{leg("l", "0.2 0.3 0.85 1")}
     </body>
   </worldbody>

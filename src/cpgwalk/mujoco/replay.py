@@ -26,6 +26,18 @@ from .mjcf import DEFAULT_SERVO, Servo, start_qpos, to_mjcf
 
 JOINTS = ("hip_r", "hip_l", "knee_r", "knee_l")  # the CPG units' order
 QPOS = {"x": 0, "y": 1, "theta1": 2, "hip_r": 3, "knee_r": 4, "hip_l": 5, "knee_l": 6}  # = dof indices
+DIVERGENCE_WARNINGS = ("mjWARN_BADQACC", "mjWARN_BADQVEL", "mjWARN_BADQPOS")  # MuJoCo's "unstable" warnings
+
+
+class MujocoDiverged(CpgwalkError):
+    """MuJoCo's integration diverged (its bad-acceleration, -velocity or -position warning): a numerical
+    failure of the engine, not a fall of the walker."""
+
+    def __init__(self, t: float, warning: str):
+        self.t = t
+        self.warning = warning
+        super().__init__(f"MuJoCo's simulation diverged at t = {t:.4f} s, not a fall of the walker "
+                         f"(MuJoCo: {warning})")
 
 
 def _mujoco() -> Any:
@@ -129,6 +141,8 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
     duration = config.evaluation.duration if duration is None else duration
     if not duration > 0:
         raise ConfigError(f"duration = {duration!r} is invalid: must be > 0 s")
+    if steps(duration, timestep) < 1:
+        raise ConfigError(f"timestep = {timestep!r} is invalid: longer than the duration {duration} s")
     cpg = WarmCpg(prepared(subject, config)[0][0], config)  # after its warm-up, as in every evaluation
     engine = load(config, timestep, servo, gravity, ground)
     m, d = engine.model, engine.data
@@ -150,36 +164,45 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
         frames(engine, 0.0)
     fell, t_end, hip_y_max = False, n_steps * timestep, float(d.qpos[1])
     q = QPOS
-    for k in range(n_steps):
-        held = k <= hold_steps
-        sensed[:] = (d.qpos[q["theta1"]], d.qpos[q["hip_r"]] + math.pi, d.qpos[q["hip_l"]] + math.pi,
-                     d.qpos[q["knee_r"]], d.qpos[q["knee_l"]])
-        t_r, t_l = _contacts(engine)
-        before = commanded.copy()
-        if not cpg.advance_sensed(sensed, t_r, t_l, commanded, limits, b.omega_max * dt, n_sub):
-            fell, t_end = True, (k + 1) * timestep
-            break
-        d.ctrl[0:4] = (commanded - before) / timestep
-        d.ctrl[4:6] = commanded[0:2] - math.pi
-        d.ctrl[6:8] = commanded[2:4]
-        mujoco.mj_step(m, d)
-        if held:
-            d.qpos[0:3] = pinned
-            d.qvel[0:3] = 0.0
-            if k == hold_steps:
-                release_at_rest(engine)
-        hip_x, hip_y = float(d.qpos[q["x"]]), float(d.qpos[q["y"]])
-        hip_y_max = max(hip_y_max, hip_y)
-        if (k + 1) % record_every == 0 and filled < rows:
-            filled = _record(rec, filled, (k + 1) * timestep, engine, cpg.y)
-            if frames is not None:
-                frames(engine, (k + 1) * timestep)
-        ground_hip = hip_x * slope_tan
-        knee_r, knee_l = d.site_xpos[engine.sites["knee_r"]][2], d.site_xpos[engine.sites["knee_l"]][2]
-        if not (hip_y > ground_hip and knee_r > ground_hip and knee_l > ground_hip
-                and np.all(np.isfinite(d.qpos)) and abs(hip_x) < 1e6 and abs(d.qpos[2]) < 1e6):
-            fell, t_end = True, (k + 1) * timestep
-            break
+    warnings = [d.warning[int(getattr(mujoco.mjtWarning, name))] for name in DIVERGENCE_WARNINGS]
+    messages: list[str] = []
+    mujoco.set_mju_user_warning(messages.append)  # MuJoCo's own text, instead of its print
+    try:
+        for k in range(n_steps):
+            held = k <= hold_steps
+            sensed[:] = (d.qpos[q["theta1"]], d.qpos[q["hip_r"]] + math.pi, d.qpos[q["hip_l"]] + math.pi,
+                         d.qpos[q["knee_r"]], d.qpos[q["knee_l"]])
+            t_r, t_l = _contacts(engine)
+            before = commanded.copy()
+            if not cpg.advance_sensed(sensed, t_r, t_l, commanded, limits, b.omega_max * dt, n_sub):
+                fell, t_end = True, (k + 1) * timestep
+                break
+            d.ctrl[0:4] = (commanded - before) / timestep
+            d.ctrl[4:6] = commanded[0:2] - math.pi
+            d.ctrl[6:8] = commanded[2:4]
+            mujoco.mj_step(m, d)
+            if warnings[0].number or warnings[1].number or warnings[2].number:
+                text = messages[-1].strip() if messages else "unstable"
+                raise MujocoDiverged(k * timestep, text.split(". ")[0])
+            if held:
+                d.qpos[0:3] = pinned
+                d.qvel[0:3] = 0.0
+                if k == hold_steps:
+                    release_at_rest(engine)
+            hip_x, hip_y = float(d.qpos[q["x"]]), float(d.qpos[q["y"]])
+            hip_y_max = max(hip_y_max, hip_y)
+            if (k + 1) % record_every == 0 and filled < rows:
+                filled = _record(rec, filled, (k + 1) * timestep, engine, cpg.y)
+                if frames is not None:
+                    frames(engine, (k + 1) * timestep)
+            ground_hip = hip_x * slope_tan
+            knee_r, knee_l = d.site_xpos[engine.sites["knee_r"]][2], d.site_xpos[engine.sites["knee_l"]][2]
+            if not (hip_y > ground_hip and knee_r > ground_hip and knee_l > ground_hip
+                    and np.all(np.isfinite(d.qpos)) and abs(hip_x) < 1e6 and abs(d.qpos[2]) < 1e6):
+                fell, t_end = True, (k + 1) * timestep
+                break
+    finally:
+        mujoco.set_mju_user_warning(None)
     if fell and filled < rows:
         filled = _record(rec, filled, t_end, engine, cpg.y)
     fitness = _fitness(config, engine, hip_x_start)
