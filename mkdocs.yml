@@ -39,6 +39,7 @@ nav:
       - Your own body: howto/body.md
       - Your own network template: howto/network.md
       - Your own optimizer: howto/optimizer.md
+      - Quality diversity (MAP-Elites, CMA-ME): howto/qd.md
       - Your own objective: howto/objective.md
       - A cluster (Ray) and sweeps: howto/cluster.md
       - A GPU: howto/gpu.md

@@ -3,6 +3,9 @@
     python benchmarks/bench.py            # both presets, 1 thread and all threads
     python benchmarks/bench.py --quick    # shorter
 
+The last table: random genomes (seed 0) of the paper and robust presets (10 s, the robust preset's
+posture constraints on, on flat ground), ns per body step with the warm-up included.
+
 An individual-step is one body step (CPG + joints + body + ground) of one individual;
 the 1 s CPG warm-up (CPG-only steps) is included in the time but not in the step count,
 so the figures are a conservative cost per body step. CPGWALK_VECTOR_WIDTH=256 compares
@@ -75,6 +78,16 @@ def main() -> None:
             per_gen = ns * 1e-9 * 200 * 1e6  # 200 individuals x 1e6 steps
             print(f"{preset:10} {threads:7d} {ns:12.1f} {ns * threads:19.1f} {int((~res.fell).sum()):4d}/{n:<3d} "
                   f"{per_gen:29.1f}")
+    # random genomes, as quality diversity and the first generations evaluate them: most fall early, so the
+    # 1 s CPG warm-up (counted in the time, not in the steps) weighs more per body step
+    print(f"\n{'random genomes':14} {'threads':>7} {'ns/body step':>13} {'body steps/genome':>18} {'s/200':>7}")
+    for preset in ("paper", "robust"):
+        cfg = load_config(preset=preset).replace(objective={"slopes": [], "survival": False})
+        params = decode(np.random.default_rng(0).random((args.population, cfg.n_genes)), cfg)
+        for threads in sorted({1, max_threads()}):
+            wall, steps, _ = measure(cfg, params, threads, args.repeat)
+            print(f"{preset:14} {threads:7d} {wall / steps * 1e9:13.1f} {steps / args.population:18.0f} "
+                  f"{wall * 200 / args.population:7.2f}")
 
 
 if __name__ == "__main__":

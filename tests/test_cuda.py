@@ -29,6 +29,8 @@ for preset in ("paper", "original"):
     assert np.abs(gpu.fitness[finite] - cpu.fitness[finite]).max() <= 1e-9
     assert np.array_equal(gpu.t_end, cpu.t_end) and np.array_equal(via_api.fitness, gpu.fitness)
     assert np.abs(cpu.fitness[finite]).max() > 0  # something moved
+    # the gait descriptors: the simulator runs the CPU kernel's Python code, so they agree to rounding
+    assert np.allclose(gpu.descriptors[finite], cpu.descriptors[finite], rtol=1e-9, atol=1e-12, equal_nan=True)
 print("ok")
 """
 

@@ -12,6 +12,8 @@ from cpgwalk import load_config
 from cpgwalk.evolution.run import evolve, read_history
 
 TINY = {"ga.population": 16, "ga.generations": 5, "evaluation.duration": 0.6}
+OPTIMIZERS = ["ga", "cmaes", "map-elites", "cma-me"]
+QD_EMITTERS = {"qd.emitters": 4}  # 16 and 24 split into equal batches
 
 
 def _strip(history):
@@ -19,20 +21,29 @@ def _strip(history):
     return json.dumps([{k: float(v) for k, v in row.items() if k != "wall_seconds"} for row in history])
 
 
-@pytest.mark.parametrize("optimizer", ["ga", "cmaes"])
+@pytest.mark.parametrize("optimizer", OPTIMIZERS)
 def test_same_seed_same_history_with_one_and_two_threads(tmp_path, optimizer):
-    cfg = load_config(overrides={**TINY, "ga.optimizer": optimizer})
+    cfg = load_config(overrides={**TINY, **QD_EMITTERS, "ga.optimizer": optimizer})
     a = evolve(cfg, seed=7, out_dir=tmp_path / "a", threads=1)
     b = evolve(cfg, seed=7, out_dir=tmp_path / "b", threads=2)
     c = evolve(cfg, seed=8, out_dir=tmp_path / "c", threads=2)
     assert _strip(a.history) == _strip(b.history)
     assert np.array_equal(a.best_genes, b.best_genes)
     assert _strip(a.history) != _strip(c.history)
+    if optimizer in ("map-elites", "cma-me"):
+        assert _archives_equal(tmp_path / "a", tmp_path / "b")
 
 
-@pytest.mark.parametrize("optimizer", ["ga", "cmaes"])
+def _archives_equal(a, b) -> bool:
+    with np.load(a / "archive.npz") as x, np.load(b / "archive.npz") as y:
+        return set(x.files) == set(y.files) and all(np.array_equal(x[k], y[k], equal_nan=x[k].dtype.kind == "f")
+                                                    for k in x.files)
+
+
+@pytest.mark.parametrize("optimizer", OPTIMIZERS)
 def test_resume_after_kill_equals_uninterrupted(tmp_path, optimizer):
-    overrides = {"ga.population": 24, "ga.generations": 6, "evaluation.duration": 1.5, "ga.optimizer": optimizer}
+    overrides = {"ga.population": 24, "ga.generations": 6, "evaluation.duration": 1.5, "ga.optimizer": optimizer,
+                 **QD_EMITTERS}
     cfg = load_config(overrides=overrides)
     full = evolve(cfg, seed=3, out_dir=tmp_path / "full")
     run = tmp_path / "killed"
@@ -57,6 +68,8 @@ def test_resume_after_kill_equals_uninterrupted(tmp_path, optimizer):
     assert np.array_equal(np.array(best["genes"]), full.best_genes)
     leftovers = [p.name for p in run.iterdir() if p.name.endswith(".tmp")]
     assert not leftovers
+    if optimizer in ("map-elites", "cma-me"):
+        assert _archives_equal(run, tmp_path / "full")
 
 
 def test_reusing_evaluator_equals_evaluating_everything():
@@ -69,6 +82,6 @@ def test_reusing_evaluator_equals_evaluating_everything():
     reuse = ReusingEvaluator(LocalEvaluator(cfg))
     for pop in (first, second):
         a, b = plain.evaluate(pop), reuse.evaluate(pop)
-        for field in ("fitness", "fell", "t_end", "hip_y_max"):
-            assert np.array_equal(getattr(a, field), getattr(b, field))
+        for field in ("fitness", "fell", "t_end", "hip_y_max", "descriptors"):
+            assert np.array_equal(getattr(a, field), getattr(b, field), equal_nan=field == "descriptors")
     assert reuse.simulated == 6 + 3

@@ -48,6 +48,8 @@ def test_population_kernel_equals_scalar_simulation_bit_for_bit(preset, terrain)
         one = simulate(genes[i], cfg)
         assert _same(one.fitness, batch.fitness[i]), (i, one.fitness, batch.fitness[i])
         assert one.fell == batch.fell[i] and one.t_end == batch.t_end[i] and one.hip_y_max == batch.hip_y_max[i]
+        # the gait descriptors too, accumulated step by step in both kernels
+        assert np.array_equal(list(one.descriptors.values()), batch.descriptors[i], equal_nan=True), i
 
 
 @pytest.mark.parametrize("template", [
@@ -84,7 +86,7 @@ def test_results_do_not_depend_on_lane_group_or_threads():
     whole = evaluate(genes, cfg, threads=1)
     shuffled = np.random.default_rng(0).permutation(len(genes))
     other = evaluate(genes[shuffled], cfg, threads=2)
-    for name in ("fitness", "fell", "t_end", "hip_y_max"):
+    for name in ("fitness", "fell", "t_end", "hip_y_max", "descriptors"):
         assert np.array_equal(getattr(whole, name)[shuffled], getattr(other, name), equal_nan=name != "fell")
     alone = evaluate(genes[:1], cfg, threads=1)
     assert alone.fitness[0] == whole.fitness[0] and alone.t_end[0] == whole.t_end[0]

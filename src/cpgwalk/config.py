@@ -24,6 +24,7 @@ PRESETS = ("paper", "original", "robust")
 
 # one evaluation (CPG warm-up + body) may take at most this many steps: ~20 s of one core at ~20 ns
 MAX_STEPS_PER_EVALUATION = 10**9
+MAX_CELLS = 10**6  # a quality-diversity archive's cells (its arrays: about 300 bytes a cell)
 
 NEURONS = ("RH-F", "RH-E", "LH-F", "LH-E", "RK-F", "RK-E", "LK-F", "LK-E")
 WEIGHT_NAMES = ("w",) + tuple(f"w{i}" for i in range(1, 9))
@@ -346,8 +347,9 @@ class Evaluation:
 class Ga:
     """docs/model.md §8: the genetic algorithm (fitness is maximised); also the choice of optimizer."""
 
-    optimizer: str = _spec("ga", "ga (docs/model.md §8) or cmaes (pycma, same genome, bounds [0, 1])", "",
-                           one_of("ga", "cmaes"))
+    optimizer: str = _spec("ga", "ga (docs/model.md §8), cmaes (pycma, same genome, bounds [0, 1]), or the "
+                           "quality-diversity optimizers map-elites and cma-me (pyribs; the [qd] section)", "",
+                           one_of("ga", "cmaes", "map-elites", "cma-me"))
     cmaes_sigma: float = _spec(0.25, "CMA-ES initial step size (genes in [0, 1]); its population is ga.population",
                                "", positive)
     population: int = _spec(200, "individuals per generation", "", whole(2))
@@ -393,9 +395,55 @@ class Objective:
                            "survived (fitness x t_fall / duration): a lunge no longer pays", "", boolean)
 
 
+def descriptor_names(key: str, value: Any) -> tuple[str, ...]:
+    """1 to 3 distinct names of gait descriptors (cpgwalk.core.step.DESCRIPTORS)."""
+    from .core.step import DESCRIPTORS
+    if not isinstance(value, (list, tuple)) or not 1 <= len(value) <= 3 or len(set(value)) != len(value) \
+            or any(v not in DESCRIPTORS for v in value):
+        _fail(key, value, f"must be 1 to 3 distinct names of {', '.join(DESCRIPTORS)}")
+    return tuple(value)
+
+
+def intervals(key: str, value: Any) -> tuple[tuple[float, float], ...]:
+    """A list of [low, high] pairs, low < high."""
+    if not isinstance(value, (list, tuple)):
+        _fail(key, value, "must be a list of [low, high] pairs")
+    return tuple(interval(key, v) for v in value)
+
+
+def whole_numbers(low: int) -> Check:
+    """A list of whole numbers >= low."""
+    one = whole(low)
+
+    def check(key: str, value: Any) -> tuple[int, ...]:
+        if not isinstance(value, (list, tuple)):
+            _fail(key, value, f"must be a list of whole numbers >= {low}")
+        return tuple(one(key, v) for v in value)
+    return check
+
+
+@dataclass(frozen=True)
+class Qd:
+    """Quality diversity (docs/howto/qd.md): the archive's descriptors and grid, and the emitters of
+    ga.optimizer = map-elites or cma-me. ga.population solutions an iteration (split evenly over the
+    emitters), ga.generations iterations."""
+
+    descriptors: tuple = _spec(("slip_per_m", "touchdowns"), "the archive's axes: 1 to 3 gait descriptors "
+                               "(docs/analysis.md, Descriptors)", "", descriptor_names)
+    ranges: tuple = _spec(((0.0, 1.0), (0.0, 50.0)), "[low, high] of each descriptor (values outside go to the "
+                          "edge cells)", "", intervals)
+    bins: tuple = _spec((20, 25), "cells along each descriptor", "", whole_numbers(1))
+    emitters: int = _spec(5, "emitters (Gaussian for map-elites, CMA-ES for cma-me); each asks "
+                          "ga.population / emitters solutions an iteration", "", whole(1))
+    sigma: float = _spec(0.08, "map-elites: the Gaussian mutation's step size; cma-me: CMA-ES's initial step "
+                         "size (genes in [0, 1])", "", positive)
+    score_offset: float = _spec(-1.0, "the QD score sums fitness - score_offset over the archive's elites", "m",
+                                finite)
+
+
 SECTIONS: dict[str, type] = {
     "body": Body, "ground": Ground, "terrain": Terrain, "cpg": Cpg,
-    "genome": Genome, "start": Start, "evaluation": Evaluation, "ga": Ga, "objective": Objective,
+    "genome": Genome, "start": Start, "evaluation": Evaluation, "ga": Ga, "objective": Objective, "qd": Qd,
 }
 
 
@@ -413,6 +461,7 @@ class Config:
     evaluation: Evaluation = field(default_factory=Evaluation)
     ga: Ga = field(default_factory=Ga)
     objective: Objective = field(default_factory=Objective)
+    qd: Qd = field(default_factory=Qd)
 
     def replace(self, **sections: Mapping[str, Any]) -> Config:
         """A copy with some values changed, e.g. ``cfg.replace(evaluation={"duration": 1.0})``."""
@@ -523,6 +572,17 @@ def _check_whole(cfg: Config) -> None:
     if not lo <= cfg.start.knee_angle <= hi:
         raise ConfigError(f"start.knee_angle = {cfg.start.knee_angle!r} is invalid: must lie in "
                           f"body.knee_range [{lo}, {hi}]")
+    qd = cfg.qd
+    for name in ("ranges", "bins"):
+        if len(getattr(qd, name)) != len(qd.descriptors):
+            raise ConfigError(f"qd.{name} = {_plain(getattr(qd, name))!r} is invalid: one entry per descriptor of "
+                              f"qd.descriptors ({len(qd.descriptors)})")
+    if cfg.ga.optimizer in ("map-elites", "cma-me") and cfg.ga.population % qd.emitters:
+        raise ConfigError(f"qd.emitters = {qd.emitters!r} is invalid: must divide ga.population "
+                          f"({cfg.ga.population}) into equal batches")
+    cells = math.prod(qd.bins)
+    if cells > MAX_CELLS:
+        raise ConfigError(f"qd.bins = {list(qd.bins)!r} is invalid: {cells} cells, at most {MAX_CELLS}")
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:

@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
+from ..core.step import MIN_SWING, SLIP_PROGRESS_FLOOR
 from ..evaluation.pack import ground_profile
 
-MIN_SWING = 0.15         # s: an airborne spell shorter than this is a bounce, not a swing
 TRANSIENT = 2.0          # s: touchdowns before this are the start-up, not the gait
 PERIOD_TOLERANCE = 0.05  # the return map's mismatch (norm, m and rad) below which an orbit is periodic
 MAX_PERIOD = 4           # orbits of period 1..MAX_PERIOD are looked for
@@ -122,6 +122,7 @@ class GaitAnalysis:
     return_mismatch: list[float]    # median |s_{k+p} - s_k| for p = 1..MAX_PERIOD
     period: int | None              # orbit period in strides (None: not periodic)
     contraction: float              # median of |s_{k+2} - s_{k+1}| / |s_{k+1} - s_k|: < 1 when the walk converges
+    descriptors: dict[str, float] = field(default_factory=dict)  # the gait descriptors, from the trajectory
     slopes: list[dict[str, Any]] = field(default_factory=list)  # slope (deg), fell, distance (m), walked
     section: list[list[float]] = field(default_factory=list)  # the section states (hip height, theta1, joints)
     multipliers: list[list[float]] | None = None  # Floquet multipliers [re, im] of the return map, largest first
@@ -232,6 +233,16 @@ def measure(data: Mapping[str, np.ndarray], config: Config, fell: bool, t_end: f
     def stat(values: np.ndarray, fn) -> float:
         return float(fn(values)) if values.size else math.nan
 
+    # the gait descriptors (docs/analysis.md, "Descriptors"), as the kernels accumulate them step by step
+    after_hold = t > config.start.hold
+    slid = float(data["slip"][-1] - data["slip"][0]) if "slip" in data else math.nan
+    descriptors = {
+        "hip_height": float(hip_h[after_hold].mean()) if after_hold.any() else math.nan,
+        "tilt_max": float(np.abs(theta1).max()),
+        "slip_per_m": slid / max(distance, SLIP_PROGRESS_FLOOR),
+        "touchdowns": float(steps), "duty_factor": duty, "speed": speed,
+    }
+
     return GaitAnalysis(
         fell=bool(fell), t_end=float(t_end), distance=distance, mean_speed=speed,
         froude=speed * speed / (b.g * leg) if b.g > 0 else math.nan,
@@ -242,7 +253,7 @@ def measure(data: Mapping[str, np.ndarray], config: Config, fell: bool, t_end: f
         theta1_min=float(theta1.min()), theta1_max=float(theta1.max()), knee_height_min=float(knees.min()),
         upright=bool(hip_h.min() >= UPRIGHT_HIP and np.abs(theta1).max() <= UPRIGHT_THETA1),
         section_states=len(section), return_mismatch=mismatch, period=orbit_period(mismatch),
-        contraction=stat(ratios, np.median), section=states.tolist(),
+        contraction=stat(ratios, np.median), section=states.tolist(), descriptors=descriptors,
     )
 
 

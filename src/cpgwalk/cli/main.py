@@ -47,7 +47,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0, help="random seed (default 0); a seed reproduces a run exactly")
     ev.add_argument("--population", type=int, help="individuals per generation (ga.population, default 200)")
     ev.add_argument("--generations", type=int, help="generations (ga.generations, default 30)")
-    ev.add_argument("--optimizer", choices=("ga", "cmaes"), help="ga (docs/model.md §8, default) or cmaes (pycma)")
+    ev.add_argument("--optimizer", choices=("ga", "cmaes", "map-elites", "cma-me"),
+                    help="ga (docs/model.md §8, default), cmaes (pycma), or quality diversity: map-elites or cma-me "
+                         "(pyribs; an archive of gaits, the [qd] section: docs/howto/qd.md)")
     ev.add_argument("--threads", type=int, help="evaluation threads (default: all cores)")
     ev.add_argument("--backend", choices=("local", "ray", "cuda"), default="local",
                     help="local: this machine's threads (default); ray: Ray tasks on a cluster; "
@@ -126,6 +128,25 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument("--out", metavar="STEM", help="also draw the analysis figure (return map, multipliers, "
                     "robustness) as STEM.png and STEM.pdf (needs the viz extra)")
     an.add_argument("--json", action="store_true", help="print the analysis as JSON")
+
+    arc = sub.add_parser("archive", help="a quality-diversity run's archive: list, filter, analyse, export elites",
+                         description="List the elites of RUN_DIR/archive.npz (cell, fitness, gait descriptors); "
+                                     "with --where/--analyze/--measure each elite is also measured on flat ground "
+                                     "with the objective off (fell, distance, slip, hip_min, tilt, upright, walker; "
+                                     "--analyze adds the slopes of -5..+5 deg walked). docs/howto/qd.md.")
+    arc.add_argument("run_dir", metavar="RUN_DIR")
+    arc.add_argument("--where", metavar="CONDITIONS", help='e.g. "slip<0.01 hip_min>=0.12 fell=no": NAME OP VALUE '
+                     "with OP one of < <= > >= = !=, VALUE a number or yes/no")
+    arc.add_argument("--measure", action="store_true", help="measure every elite on flat ground (implied by "
+                     "--where on a measured field and by --analyze)")
+    arc.add_argument("--analyze", action="store_true", help="also count the slopes of -5..+5 deg each elite walks")
+    arc.add_argument("--sort", default="fitness", help="column to sort by, largest first (default fitness)")
+    arc.add_argument("--top", type=int, help="list at most this many elites")
+    arc.add_argument("--export", metavar="DIR", help="write the listed elites as genome files (DIR/elite-CELL.json, "
+                     "with the run's config.toml) for simulate, analyze, mujoco, hardware")
+    arc.add_argument("--figure", metavar="STEM", help="the heatmap (and with --analyze the robustness map) as "
+                     "STEM.png and STEM.pdf")
+    arc.add_argument("--json", action="store_true", help="print the rows as JSON")
 
     exp = sub.add_parser("export", help="the configured walker as a model file for another engine",
                          description="Write the configured body, servos and ground as a model file.")
@@ -436,6 +457,13 @@ def cmd_plot(args: argparse.Namespace) -> int:
     stem = Path(args.out) if args.out else Path(args.run_dirs[0]) / "evolution"
     for path in save_figure(evolution_figure(runs), stem):
         print(path)
+    first = Path(args.run_dirs[0])
+    if len(args.run_dirs) == 1 and (first / "archive.npz").exists():  # a quality-diversity run: its archive too
+        from ..analysis.archive import run_archive
+        from ..viz.archive import archive_figure, archive_history_figure
+        for path in save_figure(archive_figure(run_archive(first)), stem.with_name(stem.name + "-archive")) + \
+                save_figure(archive_history_figure(runs[0][1]), stem.with_name(stem.name + "-coverage")):
+            print(path)
     return 0
 
 
@@ -604,6 +632,90 @@ def cmd_mujoco(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_archive(args: argparse.Namespace) -> int:
+    from ..analysis.archive import MEASURED, archive_rows, measure_elites, parse_where, run_archive, select
+    from ..core.step import DESCRIPTORS
+    from ..evolution.run import load_run_config
+    run_dir = Path(args.run_dir)
+    archive = run_archive(run_dir)
+    cfg = load_run_config(run_dir)
+    if args.top is not None and args.top < 1:
+        raise ConfigError(f"--top {args.top} is invalid: must be >= 1")
+    plain = ("elite", "cell", "fitness", *DESCRIPTORS)
+    fields = (*plain, *MEASURED, "slopes")
+    conditions = parse_where(args.where, fields) if args.where else []
+    if args.sort not in fields:
+        raise ConfigError(f"--sort {args.sort!r} is invalid: allowed: {', '.join(fields)}")
+    needs = {name for name, _, _ in conditions} | {args.sort}
+    measure = args.measure or args.analyze or bool(needs & set(MEASURED))
+    if "slopes" in needs and not args.analyze:
+        raise ConfigError("--where/--sort on slopes needs --analyze")
+    if args.export:
+        _check_export_dir(Path(args.export))
+    rows = archive_rows(archive)
+    rows = select(rows, [c for c in conditions if c[0] in plain])  # the cheap conditions first
+    if measure:
+        rows = measure_elites(rows, archive["genes"], cfg, slopes=False)
+        rows = select(rows, [c for c in conditions if c[0] in MEASURED])
+    if args.analyze:
+        from ..analysis.archive import SLOPES, flat_config
+        from ..analysis.stats import slope_sweep
+        for row in rows:
+            sweep = slope_sweep(archive["genes"][row["elite"]], flat_config(cfg), list(SLOPES))
+            row["slopes"] = sum(r["walked"] for r in sweep)
+        rows = select(rows, [c for c in conditions if c[0] == "slopes"])
+    rows.sort(key=lambda r: (-r[args.sort] if r[args.sort] == r[args.sort] else math.inf, r["elite"]))
+    if args.top:
+        rows = rows[:args.top]
+    if args.figure:
+        from ..viz import save_figure
+        from ..viz.archive import archive_figure
+        slopes = None
+        if args.analyze and not conditions and not args.top:
+            by_elite = {r["elite"]: r["slopes"] for r in rows}
+            slopes = [by_elite.get(i, math.nan) for i in range(len(archive["fitness"]))]
+        for path in save_figure(archive_figure(archive, slopes), args.figure):
+            print(path, file=sys.stderr)
+    if args.export:
+        _export_elites(Path(args.export), rows, archive, cfg, run_dir)
+    if args.json:
+        print(json.dumps(rows, indent=1, allow_nan=True).replace("NaN", "null"))
+        return 0
+    shown = [c for c in fields if rows and c in rows[0]]
+    print(f"{len(rows)} of {len(archive['fitness'])} elites  ({run_dir}; axes {', '.join(map(str, archive['names']))})")
+    print("  ".join(f"{c:>10}" for c in shown))
+    for row in rows:
+        print("  ".join(f"{_cell(row[c]):>10}" for c in shown))
+    return 0
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, int):
+        return str(v)
+    return _fmt(v, 4)
+
+
+def _check_export_dir(out: Path) -> None:
+    if out.exists() and (not out.is_dir() or any(out.glob("elite-*.json"))):
+        raise ConfigError(f"--export {str(out)!r} is invalid: it holds elite files already (or is not a folder)")
+
+
+def _export_elites(out: Path, rows: list[dict[str, Any]], archive: dict[str, np.ndarray], cfg: Config,
+                   run_dir: Path) -> None:
+    from ..cpg.genome import save_genome
+    from ..files import atomic_write
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write(out / "config.toml", lambda p: p.write_text(config_to_toml(cfg)))
+    for row in rows:
+        extra = {"fitness": row["fitness"], "cell": row["cell"], "run": str(run_dir),
+                 "descriptors": {k: row[k] if row[k] == row[k] else None for k in map(str, archive["gait_names"])}}
+        path = out / f"elite-{row['cell']}.json"
+        atomic_write(path, lambda p, g=archive["genes"][row["elite"]], e=extra: save_genome(p, g, cfg, e))
+    print(f"exported {len(rows)} elites to {out}", file=sys.stderr)
+
+
 def cmd_slopes(args: argparse.Namespace) -> int:
     from ..analysis.stats import slope_sweep
     from ..viz import save_figure
@@ -708,7 +820,7 @@ def main(argv: list[str] | None = None) -> int:
         commands = {"simulate": cmd_simulate, "plot": cmd_plot, "gait": cmd_gait, "network": cmd_network,
                     "animate": cmd_animate, "report": cmd_report, "slopes": cmd_slopes, "analyze": cmd_analyze,
                     "reproduce": cmd_reproduce, "export": cmd_export, "mujoco": cmd_mujoco,
-                    "hardware": cmd_hardware,
+                    "hardware": cmd_hardware, "archive": cmd_archive,
                     "sweep": cmd_sweep,
                     "config": cmd_config}
         return commands[args.command](args)

@@ -34,20 +34,26 @@ from .step import (
     P_BETA,
     P_U0,
     Between,
+    GaitCounters,
     body_advance,
     body_constants,
     body_prepare,
+    counted,
+    counters_start,
     final_fitness,
     has_fallen,
     load_body,
+    load_counters,
     outputs_diverged,
     placed_body,
     pushed_body,
     raised_peak,
     relu,
     store_body,
+    store_counters,
     time_constants,
     unit_outputs,
+    write_descriptors,
 )
 from .terrain import fourier_term, ground_height
 
@@ -60,6 +66,8 @@ _ROWS = (
     "anchor_rx", "anchor_ry", "anchor_lx", "anchor_ly",
     "knee_rx", "knee_ry", "knee_lx", "knee_ly", "foot_rx", "foot_ry", "foot_lx", "foot_ly", "slip",
     "hip_y_max", "step", "active", "ended", "fell", "diverged",
+    # the gait descriptors' counters, in GaitCounters order (step.load_counters / store_counters read them so)
+    *GaitCounters._fields,
     # between the stages of one step
     "com_rx", "com_ry", "h", "inv_inertia", "vr_x", "vr_y", "vl_x", "vl_y",
     "x_r", "y_r", "x_l", "y_l", "ground_r", "ground_l", "ground_hip",
@@ -68,10 +76,12 @@ _ROWS = (
 )
 # the body's rows come first, in BodyState order (step.load_body / store_body read them so)
 assert _ROWS[:len(BODY_FIELDS)] == BODY_FIELDS
+assert _ROWS[_ROWS.index("diverged") + 1:_ROWS.index("com_rx")] == GaitCounters._fields
 (THETA1, HIP_R, HIP_L, KNEE_R, KNEE_L, HIP_X, HIP_Y, COM_X, COM_Y, MOM_X, MOM_Y, ANG, VEL_X, VEL_Y,
  CONTACT_R, CONTACT_L, ANCHOR_RX, ANCHOR_RY, ANCHOR_LX, ANCHOR_LY,
  KNEE_RX, KNEE_RY, KNEE_LX, KNEE_LY, FOOT_RX, FOOT_RY, FOOT_LX, FOOT_LY, SLIP,
  HIP_Y_MAX, STEP, ACTIVE, ENDED, FELL, DIVERGED,
+ COUNTERS, *_,
  COM_RX, COM_RY, H, INV_INERTIA, VR_X, VR_Y, VL_X, VL_Y, X_R, Y_R, X_L, Y_L, GROUND_R, GROUND_L, GROUND_HIP,
  BETA, U0, A1, A2, A3, DT_TAU_HIP, DT_TAU_KNEE, DT_TAU_P_HIP, DT_TAU_P_KNEE) = (i * LANES for i in range(len(_ROWS)))
 # CPG: eight rows each (neuron i at +i*LANES); then the T connection weights (T rows)
@@ -105,6 +115,17 @@ def _load_body(s, k):
 def _store_body(s, k, st):
     """Lane k's state from a `step.BodyState`."""
     store_body(s, k, LANES, st)
+
+
+@njit(cache=True, inline="always")
+def _load_counters(s, k):
+    """Lane k's `step.GaitCounters`."""
+    return load_counters(s, COUNTERS + k, LANES)
+
+
+@njit(cache=True, inline="always")
+def _store_counters(s, k, c):
+    store_counters(s, COUNTERS + k, LANES, c)
 
 
 @njit(cache=True, inline="always")
@@ -185,7 +206,10 @@ def _stage_end(s, n_lanes, b):
     """Count the step; mark the lanes whose individual ended. Returns how many ended."""
     ended_count = 0
     for k in range(n_lanes):
-        fell = has_fallen(_load_body(s, k), s[GROUND_HIP + k], b.limits)
+        st = _load_body(s, k)
+        held = s[STEP + k] <= b.hold_steps
+        _store_counters(s, k, counted(_load_counters(s, k), st, s[GROUND_HIP + k], held, b.min_swing_steps))
+        fell = has_fallen(st, s[GROUND_HIP + k], b.limits)
         s[STEP + k], s[FELL + k], s[ENDED + k] = _end_flags(s[STEP + k], s[ACTIVE + k], fell,
                                                             s[DIVERGED + k] != 0.0, b.n_steps)
         ended_count += int(s[ENDED + k])
@@ -208,7 +232,9 @@ def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps):
         st = pushed_body(b, multibody, st, int(s[STEP + k]) + 1)
         _store_body(s, k, st)
         s[HIP_Y_MAX + k] = raised_peak(s[HIP_Y_MAX + k], st, diverged)
-        fell = has_fallen(st, st.hip_x * slope_tan, b.limits)
+        ground_hip = st.hip_x * slope_tan
+        _store_counters(s, k, counted(_load_counters(s, k), st, ground_hip, held, b.min_swing_steps))
+        fell = has_fallen(st, ground_hip, b.limits)
         s[STEP + k], s[FELL + k], s[ENDED + k] = _end_flags(s[STEP + k], s[ACTIVE + k], fell, diverged, n_steps)
         ended_count += int(s[ENDED + k])
     return ended_count
@@ -259,6 +285,7 @@ def _load(s, k, model, params, conn_w, b, warm_row, placed, active):
         s[V + i * LANES + k] = warm_row[_WARM_V + i]
         s[Y + i * LANES + k] = warm_row[_WARM_Y + i]
     _store_body(s, k, placed)
+    _store_counters(s, k, counters_start())
     for row in (STEP, ENDED, FELL, DIVERGED):
         s[row + k] = 0.0
     s[HIP_Y_MAX + k] = placed.hip_y
@@ -351,7 +378,7 @@ def stage_end(s, n_lanes, b):
 
 @njit(cache=True, inline="always")
 def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready, multibody, plane):
+               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, multibody, plane):
     """Evaluate individuals first..last-1 (rows of params / conn_w) into the output arrays.
     cpg: the CPG stage for the template of conn_w's columns (`cpgwalk.core.cpgcode.cpg_stage`).
     warm_all: (N, WARM_SIZE) the CPG states after the warm-up, rows first..last-1 filled here
@@ -362,7 +389,7 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
     placed = _placed(model, b, fourier_a, fourier_b, step_x, step_height)
     if b.n_steps <= 0:  # nothing to simulate: the placed body is the result (as in run_one)
-        _placed_results(b, placed, first, last, fitness, fell, t_end, hip_y_max, done)
+        _placed_results(b, placed, first, last, fitness, fell, t_end, hip_y_max, desc, done)
         return
 
     s = np.zeros(CONN_W + conn_w.shape[1] * LANES)
@@ -404,7 +431,7 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
             if s[ENDED + k] == 0.0:
                 continue
             i = lane_of[k]
-            _finish_lane(s, k, i, b, placed.hip_x, fitness, fell, t_end, hip_y_max, done)
+            _finish_lane(s, k, i, b, placed.hip_x, fitness, fell, t_end, hip_y_max, desc, done)
             next_individual = _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b,
                                           warm, placed)
             if lane_of[k] < 0:
@@ -429,19 +456,22 @@ def _placed(model, b, fourier_a, fourier_b, step_x, step_height):
 
 
 @njit(cache=True, error_model="numpy")
-def _placed_results(b, placed, first, last, fitness, fell, t_end, hip_y_max, done):
+def _placed_results(b, placed, first, last, fitness, fell, t_end, hip_y_max, desc, done):
     """Results for an evaluation of no step: the placed body."""
     for i in range(first, last):
         fitness[i], fell[i] = final_fitness(b, placed, placed.hip_x, True)
+        write_descriptors(desc[i], counters_start(), placed, placed.hip_x, 0, b.dt, b.hold_steps, fell[i])
         t_end[i] = 0.0
         hip_y_max[i] = placed.hip_y
         done[i] = 1
 
 
 @njit(cache=True, error_model="numpy")
-def _finish_lane(s, k, i, b, hip_x_start, fitness, fell, t_end, hip_y_max, done):
-    """Lane k's individual i has ended: its results."""
-    f, diverged = final_fitness(b, _load_body(s, k), hip_x_start, s[DIVERGED + k] == 0.0)
+def _finish_lane(s, k, i, b, hip_x_start, fitness, fell, t_end, hip_y_max, desc, done):
+    """Lane k's individual i has ended: its results and gait descriptors."""
+    st = _load_body(s, k)
+    f, diverged = final_fitness(b, st, hip_x_start, s[DIVERGED + k] == 0.0)
+    write_descriptors(desc[i], _load_counters(s, k), st, hip_x_start, s[STEP + k], b.dt, b.hold_steps, diverged)
     fitness[i] = f
     fell[i] = s[FELL + k] != 0.0 or diverged
     t_end[i] = s[STEP + k] * b.dt
@@ -451,34 +481,34 @@ def _finish_lane(s, k, i, b, hip_x_start, fitness, fell, t_end, hip_y_max, done)
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_group_multibody_plane(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-                              fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready):
+                              fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
     """`_run_group` for the multibody dynamics on ground p(x) = x tan(slope)."""
     _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready, True, True)
+               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, True, True)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_group_multibody_rough(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-                              fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready):
+                              fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
     """`_run_group` for the multibody dynamics on ground with Fourier terms or steps."""
     _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready, True, False)
+               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, True, False)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_group_simplified_plane(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-                               fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready):
+                               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
     """`_run_group` for the simplified dynamics on ground p(x) = x tan(slope)."""
     _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready, False, True)
+               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, False, True)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_group_simplified_rough(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-                               fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready):
+                               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
     """`_run_group` for the simplified dynamics on ground with Fourier terms or steps."""
     _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, done, warm_all, warm_ready, False, False)
+               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, False, False)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -494,7 +524,8 @@ def warm_group(model, params, cpg, conn_w, first, last, warm_all):
 def group_kernel(multibody: bool, plane: bool):
     """The group evaluator for a dynamics and ground kind (each compiles on its first use only).
     Call it as ``kernel(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w,
-    first, last, fitness, fell, t_end, hip_y_max, done)``; it releases the GIL, so threads can
+    first, last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready)`` (desc: (N,
+    N_DESCRIPTORS) gait descriptors); it releases the GIL, so threads can
     run several groups at once."""
     if multibody:
         return run_group_multibody_plane if plane else run_group_multibody_rough

@@ -31,6 +31,7 @@ CHANNELS = (
     "contact_right", "contact_left",
     "y_RH_F", "y_RH_E", "y_LH_F", "y_LH_E", "y_RK_F", "y_RK_E", "y_LK_F", "y_LK_E",
     "com_x", "com_y", "momentum_x", "momentum_y", "angular_momentum",
+    "slip",  # m: the feet's anchors' slide under friction so far (BodyState.slip; nan where not modelled)
 )
 N_CHANNELS = len(CHANNELS)
 CH = {name: i for i, name in enumerate(CHANNELS)}

@@ -35,6 +35,8 @@ from .step import (
     body_advance,
     body_constants,
     body_prepare,
+    counted,
+    counters_start,
     cpg_step,
     final_fitness,
     has_fallen,
@@ -47,6 +49,7 @@ from .step import (
     store_body,
     time_constants,
     unit_outputs,
+    write_descriptors,
     write_feedback,
 )
 from .terrain import ground_height
@@ -56,8 +59,9 @@ _I0 = np.int64(0)  # a typed zero: literal ints would make `_advance` compile a 
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, rec,
-            rec_every):
-    """Simulate one network. Returns (fitness, fell, t_end, hip_y_max, rows_recorded).
+            rec_every, desc):
+    """Simulate one network. Returns (fitness, fell, t_end, hip_y_max, rows_recorded); the gait
+    descriptors (`step.DESCRIPTORS`) go into desc (N_DESCRIPTORS float64).
 
     conn_to, conn_from, conn_w: the CPG's connections (`genome.template_weights`).
     scratch: a (7, 8) float64 work array (the CPG state), so that nothing is allocated here
@@ -78,10 +82,11 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
         _record(rec, 0, 0.0, st, y, b.multibody)
         rows = 1
 
-    st, fell, t_end, hip_y_max, rows, finite, _, _, _, _ = _advance(
+    st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters = _advance(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
         feedback, dt_tau, dt_tau_p, st, _I0, hip_y_max, rec, rec_every, rows, _I0 - 1, _I0, _I0, _I0)
     fitness, diverged = final_fitness(b, st, hip_x_start, finite)
+    write_descriptors(desc, counters, st, hip_x_start, done, b.dt, b.hold_steps, diverged)
     return fitness, fell or diverged, t_end, hip_y_max, rows
 
 
@@ -127,8 +132,9 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
     stop_side: 0 / 1 stops after the step in which the right / left foot touches down after at least
     `min_air_steps` steps in the air (air_r, air_l: the steps each has been in the air so far); -1 never.
     Returns (state, fell, t_end, hip_y_max, rows, outputs finite, stopped at the event, air_r, air_l,
-    steps done since placing).
+    steps done since placing, the gait counters from first_step on).
     """
+    counters = counters_start()
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
     beta, u0, a1, a2, a3 = params[P_BETA], params[P_U0], params[P_A1], params[P_A2], params[P_A3]
     out_hr = out_hl = out_kr = out_kl = 0.0
@@ -152,12 +158,13 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
         st = body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, step + 1, slope_tan, fourier_a, fourier_b,
                        wavelength, step_x, step_height)
         hip_y_max = raised_peak(hip_y_max, st, False)
+        ground_hip = ground_height(st.hip_x, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+        counters = counted(counters, st, ground_hip, held, b.min_swing_steps)
 
         if rec_every > 0 and (step + 1) % rec_every == 0 and rows < rec.shape[0]:
             _record(rec, rows, (step + 1) * b.dt, st, y, b.multibody)
             rows += 1
 
-        ground_hip = ground_height(st.hip_x, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
         if has_fallen(st, ground_hip, b.limits):
             fell = True
             t_end = (step + 1) * b.dt
@@ -173,7 +180,7 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
             done = step + 1
             break
     return (st, fell, t_end, hip_y_max, rows, not outputs_diverged(out_hr, out_hl, out_kr, out_kl), event,
-            air_r, air_l, done)
+            air_r, air_l, done, counters)
 
 
 @njit(cache=True, inline="always")
@@ -213,7 +220,7 @@ def run_from(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, 
     if rec_every > 0 and rec.shape[0] > 0:
         _record(rec, 0, state[S_STEP] * b.dt, st, y, b.multibody)
         rows = 1
-    st, fell, t_end, hip_y_max, rows, finite, event, air_r, air_l, done = _advance(
+    st, fell, t_end, hip_y_max, rows, finite, event, air_r, air_l, done, _ = _advance(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
         feedback, dt_tau, dt_tau_p, st, int(state[S_STEP]), state[S_HIP_Y_MAX], rec, rec_every, rows, stop_side,
         min_air_steps, int(state[S_AIR_R]), int(state[S_AIR_L]))
@@ -267,3 +274,4 @@ def _record(rec, row, t, st, y, multibody):
     r[28] = st.mom_x
     r[29] = st.mom_y
     r[30] = st.ang if multibody else math.nan
+    r[31] = st.slip

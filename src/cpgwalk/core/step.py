@@ -70,6 +70,14 @@ P_TAU, P_TAU_P, P_BETA, P_U0, P_A1, P_A2, P_A3 = 0, 1, 2, 3, 13, 14, 15
 # |state| beyond this is a diverging state: the evaluation ends as a fall
 DIVERGED = 1e6
 
+# the gait descriptors (docs/analysis.md, "Descriptors"): a foot's contact after at least MIN_SWING s
+# in the air is a touchdown (shorter spells are bounces); the slip per metre divides by at least
+# SLIP_PROGRESS_FLOOR m of progress
+MIN_SWING = 0.15
+SLIP_PROGRESS_FLOOR = 0.1
+DESCRIPTORS = ("hip_height", "tilt_max", "slip_per_m", "touchdowns", "duty_factor", "speed")
+N_DESCRIPTORS = len(DESCRIPTORS)
+
 PI = math.pi
 QUARTER_PI = 0.25 * math.pi
 
@@ -81,6 +89,7 @@ Body = namedtuple("Body", (
     "multibody", "knee_other", "rearmost", "n_steps", "hold_steps", "knee_tau_ratio",
     "limits",  # the objective's (min_hip_height, max_tilt, slip_weight)
     "push",    # the objective's push: (body steps after which it lands, -1: none; impulse N s)
+    "min_swing_steps",  # MIN_SWING in body steps
 ))
 
 
@@ -95,6 +104,18 @@ BodyState = namedtuple("BodyState", (
     "knee_rx", "knee_ry", "knee_lx", "knee_ly", "foot_rx", "foot_ry", "foot_lx", "foot_ly",
     "slip",  # m: how far the anchors have slid under Coulomb friction so far, both feet
 ))
+
+# What the gait descriptors accumulate over an evaluation, step by step (`counted`): the hip's height
+# above the ground summed over the steps after the hold; the largest |theta1|; the steps the feet
+# were in stance (in contact, or in the air between a contact and a bounce), both feet together; the
+# steps each foot has been in the air (-inf until its first contact: that stance is the landing, not
+# a step); the side of the last counted touchdown (-1 none, 0 right, 1 left) and the alternating
+# touchdowns. All float64, a lane row each in the lane kernel (few rows: each costs a load and a
+# store per lane-step).
+GaitCounters = namedtuple("GaitCounters", (
+    "hip_height_sum", "tilt_max", "stance", "air_r", "air_l", "last_side", "touchdowns",
+))
+N_COUNTERS = len(GaitCounters._fields)
 
 # What `body_prepare` hands to the ground and to `body_advance` within one step: C relative to
 # the hip, h and 1/I_C (eqs. 2.7, 2.8; multibody), the feet's velocities (2.10) and world positions.
@@ -181,6 +202,7 @@ def body_constants(model):
         int(model[M_NSTEPS]), int(model[M_HOLD_STEPS]), model[M_KNEE_TAU_RATIO],
         (model[M_MIN_HIP], model[M_MAX_TILT], model[M_SLIP_WEIGHT]),
         (int(model[M_PUSH_STEP]), model[M_PUSH_IMPULSE]),
+        float(int(MIN_SWING / dt + 0.5)),
     )
 
 
@@ -602,3 +624,73 @@ def final_fitness(b, st, hip_x_start, outputs_finite):
     if not finite or not (abs(fitness) < DIVERGED):
         return -np.inf, True
     return fitness, False
+
+
+@njit(cache=True, inline="always")
+def counters_start():
+    """The gait counters at placing."""
+    return GaitCounters(0.0, 0.0, 0.0, -np.inf, -np.inf, -1.0, 0.0)
+
+
+@njit(cache=True, inline="always")
+def load_counters(buf, base, stride):
+    """The `GaitCounters` at buf[base], buf[base + stride], ... (a lane of the lane kernel's rows)."""
+    return GaitCounters(buf[base], buf[base + stride], buf[base + 2 * stride], buf[base + 3 * stride],
+                        buf[base + 4 * stride], buf[base + 5 * stride], buf[base + 6 * stride])
+
+
+@njit(cache=True, inline="always")
+def store_counters(buf, base, stride, c):
+    """`load_counters`' inverse."""
+    buf[base] = c.hip_height_sum
+    buf[base + stride] = c.tilt_max
+    buf[base + 2 * stride] = c.stance
+    buf[base + 3 * stride] = c.air_r
+    buf[base + 4 * stride] = c.air_l
+    buf[base + 5 * stride] = c.last_side
+    buf[base + 6 * stride] = c.touchdowns
+
+
+@njit(cache=True, inline="always")
+def counted(c, st, ground_hip, held, min_swing_steps):
+    """The gait counters after a body step that reached `st` (held: the step was in the hold).
+    A touchdown: a foot's contact after at least min_swing_steps in the air, once the foot has
+    landed; touchdowns count only when they alternate (left before right within a step, as
+    `analysis.gait.measure` orders them). Branch-free: selects only, so the lanes vectorise."""
+    down_r = st.contact_r and c.air_r >= min_swing_steps
+    down_l = st.contact_l and c.air_l >= min_swing_steps
+    # a bounce (back in contact after less than min_swing_steps in the air) belongs to the stance
+    bounce_r = c.air_r if st.contact_r and 0.0 <= c.air_r < min_swing_steps else 0.0
+    bounce_l = c.air_l if st.contact_l and 0.0 <= c.air_l < min_swing_steps else 0.0
+    on = (1.0 if st.contact_r else 0.0) + (1.0 if st.contact_l else 0.0)
+    left_counts = down_l and c.last_side != 1.0
+    side = 1.0 if left_counts else c.last_side
+    right_counts = down_r and side != 0.0
+    steps = c.touchdowns + (1.0 if left_counts else 0.0) + (1.0 if right_counts else 0.0)
+    return GaitCounters(
+        c.hip_height_sum + (0.0 if held else st.hip_y - ground_hip), max(c.tilt_max, abs(st.theta1)),
+        c.stance + (on + (bounce_r + bounce_l)),
+        0.0 if st.contact_r else c.air_r + 1.0, 0.0 if st.contact_l else c.air_l + 1.0,
+        0.0 if right_counts else side, steps)
+
+
+@njit(cache=True, inline="always")
+def write_descriptors(out, c, st, hip_x_start, steps_done, dt, hold_steps, diverged):
+    """The gait descriptors (`DESCRIPTORS`; docs/analysis.md) of an evaluation that ended in `st` after
+    `steps_done` body steps, into out[0..N_DESCRIPTORS-1]: mean hip height above the ground after
+    the hold (m; nan if none), largest |theta1| (rad), the anchors' slide per metre of hip progress
+    (progress floored at SLIP_PROGRESS_FLOOR), alternating touchdowns, duty factor (the fraction
+    of the steps a foot was in stance, bounces merged into it, both feet's mean) and mean forward
+    speed (m/s). All nan for a diverged evaluation (its last state is not the body's)."""
+    if diverged:
+        for i in range(N_DESCRIPTORS):
+            out[i] = np.nan
+        return
+    progress = st.hip_x - hip_x_start
+    after_hold = steps_done - (hold_steps + 1) if steps_done > hold_steps + 1 else 0  # steps with step > hold
+    out[0] = c.hip_height_sum / after_hold if after_hold > 0 else np.nan
+    out[1] = c.tilt_max
+    out[2] = st.slip / max(progress, SLIP_PROGRESS_FLOOR)
+    out[3] = c.touchdowns
+    out[4] = c.stance / (2.0 * steps_done) if steps_done > 0 else 0.0
+    out[5] = progress / (steps_done * dt) if steps_done > 0 else 0.0

@@ -21,6 +21,7 @@ import numpy as np
 from ..config import Config
 from ..core import rollout
 from ..core.layout import N_CHANNELS
+from ..core.step import N_DESCRIPTORS
 from ..cpg.genome import decode, template_weights
 from ..errors import CpgwalkError
 from .pack import model_arrays
@@ -73,11 +74,11 @@ def _kernel():
 
         @cuda.jit
         def evaluate_kernel(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w,
-                            scratch, rec, fitness, fell, t_end, hip_y_max):
+                            scratch, rec, fitness, fell, t_end, hip_y_max, desc):
             i = cuda.grid(1)
             if i < params.shape[0]:
                 f, fl, te, hy, _ = run(model, fourier_a, fourier_b, step_x, step_height, params[i], conn_to,
-                                       conn_from, conn_w[i], scratch[i], rec, 0)
+                                       conn_from, conn_w[i], scratch[i], rec, 0, desc[i])
                 fitness[i] = f
                 fell[i] = fl
                 t_end[i] = te
@@ -106,11 +107,12 @@ class CudaEvaluator:
         args = [to_dev(np.ascontiguousarray(a)) for a in self.arrays.args()]
         args += [to_dev(params), to_dev(conn_to), to_dev(conn_from), to_dev(conn_w), to_dev(np.zeros((n, 7, 8))),
                  to_dev(np.zeros((0, N_CHANNELS)))]
-        outs = [to_dev(np.zeros(n)), to_dev(np.zeros(n, dtype=np.bool_)), to_dev(np.zeros(n)), to_dev(np.zeros(n))]
+        outs = [to_dev(np.zeros(n)), to_dev(np.zeros(n, dtype=np.bool_)), to_dev(np.zeros(n)), to_dev(np.zeros(n)),
+                to_dev(np.zeros((n, N_DESCRIPTORS)))]
         blocks = max(1, -(-n // THREADS_PER_BLOCK))
         _kernel()[blocks, THREADS_PER_BLOCK](*args, *outs)
         cuda.synchronize()
-        fitness, fell, t_end, hip_y_max = (o.copy_to_host() for o in outs)
+        fitness, fell, t_end, hip_y_max, desc = (o.copy_to_host() for o in outs)
         if progress is not None:
             progress(n, n)
-        return EvaluationResult(fitness, fell.astype(bool), t_end, hip_y_max)
+        return EvaluationResult(fitness, fell.astype(bool), t_end, hip_y_max, desc)

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
+from ..core.step import N_DESCRIPTORS
 from ..cpg.genome import decode
 from ..errors import ConfigError
 from .protocol import EvaluationResult, Evaluator, Progress
@@ -67,7 +68,7 @@ class ReusingEvaluator:
 
     def __init__(self, inner: Evaluator):
         self.inner = inner
-        self._previous: dict[bytes, tuple[float, bool, float, float]] = {}
+        self._previous: dict[bytes, np.ndarray] = {}  # fitness, fell, t_end, hip_y_max, descriptors
         self.simulated = 0  # genomes actually simulated, over all calls
 
     def evaluate(self, genes: np.ndarray, progress: Progress | None = None) -> EvaluationResult:
@@ -83,16 +84,17 @@ class ReusingEvaluator:
             rows = np.array(list(fresh.values()))
             inner_progress = None if progress is None else (lambda done, _total: progress(known + done, len(keys)))
             res = self.inner.evaluate(genes[rows], inner_progress)
+            desc = res.descriptors if res.descriptors is not None else np.full((len(fresh), N_DESCRIPTORS), np.nan)
             for j, key in enumerate(fresh):
-                results[key] = (float(res.fitness[j]), bool(res.fell[j]), float(res.t_end[j]),
-                                float(res.hip_y_max[j]))
+                results[key] = np.concatenate([[res.fitness[j], res.fell[j], res.t_end[j], res.hip_y_max[j]],
+                                               desc[j]])
             self.simulated += len(fresh)
         elif progress is not None:
             progress(len(keys), len(keys))
-        table = np.array([results[key] for key in keys], dtype=np.float64).reshape(len(keys), 4)
+        table = np.array([results[key] for key in keys], dtype=np.float64).reshape(len(keys), 4 + N_DESCRIPTORS)
         self._previous = {key: results[key] for key in keys}
         return EvaluationResult(table[:, 0].copy(), table[:, 1].astype(bool), table[:, 2].copy(),
-                                table[:, 3].copy())
+                                table[:, 3].copy(), table[:, 4:].copy())
 
 
 def make_evaluator(backend: str, config: Config, threads: int | None = None,

@@ -31,7 +31,7 @@ def survival_scaled(result: EvaluationResult, duration: float) -> EvaluationResu
     """A fall's positive fitness times t_end / duration (the fraction of the evaluation survived)."""
     fraction = np.where(result.fell, np.minimum(result.t_end / duration, 1.0), 1.0)
     fitness = np.where(result.fitness > 0, result.fitness * fraction, result.fitness)
-    return EvaluationResult(fitness, result.fell, result.t_end, result.hip_y_max)
+    return EvaluationResult(fitness, result.fell, result.t_end, result.hip_y_max, result.descriptors)
 
 
 def aggregate(results: list[EvaluationResult], how: str) -> EvaluationResult:
@@ -39,7 +39,7 @@ def aggregate(results: list[EvaluationResult], how: str) -> EvaluationResult:
 
     min: the worst terrain's fitness; mean: the mean fitness; lexicographic: LEXICOGRAPHIC_WEIGHT x the
     number of terrains walked without a fall, plus the mean fitness. A non-finite fitness (a diverged
-    state) on any terrain stays the worst (-inf)."""
+    state) on any terrain stays the worst (-inf). The gait descriptors are the terrains' mean."""
     fitness = np.stack([r.fitness for r in results])
     fell = np.stack([r.fell for r in results])
     if how == "min":
@@ -51,8 +51,11 @@ def aggregate(results: list[EvaluationResult], how: str) -> EvaluationResult:
     else:
         raise ValueError(how)
     combined = np.where(np.isfinite(fitness).all(axis=0), combined, -np.inf)
+    descriptors = None
+    if all(r.descriptors is not None for r in results):
+        descriptors = np.stack([r.descriptors for r in results]).mean(axis=0)
     return EvaluationResult(combined, fell.any(axis=0), np.stack([r.t_end for r in results]).min(axis=0),
-                            np.stack([r.hip_y_max for r in results]).max(axis=0))
+                            np.stack([r.hip_y_max for r in results]).max(axis=0), descriptors)
 
 
 class ObjectiveEvaluator:

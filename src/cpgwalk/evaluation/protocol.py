@@ -18,12 +18,15 @@ class EvaluationResult:
     fitness: maximised (metres); -inf for a non-finite or diverging state.
     fell: True if the walker fell (or its state diverged); t_end: seconds of body time
     simulated (the fall time when it fell); hip_y_max: highest hip height reached (m).
+    descriptors: (N, len(DESCRIPTORS)) gait descriptors (`cpgwalk.core.step.DESCRIPTORS`,
+    docs/analysis.md), or None from an evaluator that does not compute them.
     """
 
     fitness: np.ndarray
     fell: np.ndarray
     t_end: np.ndarray
     hip_y_max: np.ndarray
+    descriptors: np.ndarray | None = None
 
 
 class Evaluator(Protocol):

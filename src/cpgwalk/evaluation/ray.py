@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
+from ..core.step import N_DESCRIPTORS
 from ..errors import CpgwalkError
 from .protocol import EvaluationResult, Progress
 
@@ -50,7 +51,7 @@ def _evaluate_chunk(config: Config, genes: np.ndarray) -> tuple[np.ndarray, ...]
     from ..cpg.genome import decode
     from .simulate import evaluate_params
     res = evaluate_params(decode(genes, config), config)
-    return res.fitness, res.fell, res.t_end, res.hip_y_max
+    return res.fitness, res.fell, res.t_end, res.hip_y_max, res.descriptors
 
 
 class RayEvaluator:
@@ -71,7 +72,7 @@ class RayEvaluator:
         size = self.chunk_size or max(1, -(-n // max(1, 2 * int(ray.cluster_resources().get("CPU", 1)))))
         bounds = [(lo, min(n, lo + size)) for lo in range(0, n, size)]
         pending = {self.task.remote(self.config_ref, genes[lo:hi]): (lo, hi) for lo, hi in bounds}
-        out = [np.empty(n), np.empty(n, dtype=bool), np.empty(n), np.empty(n)]
+        out = [np.empty(n), np.empty(n, dtype=bool), np.empty(n), np.empty(n), np.empty((n, N_DESCRIPTORS))]
         done = 0
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)

@@ -18,6 +18,7 @@ from ..core.lanes import LANES, WARM_SIZE, group_kernel, warm_group
 from ..core.layout import BODY_FIELDS, CH, CHANNELS, N_CHANNELS, N_STATE, S_BODY, S_STEP, S_U, S_V, S_Y
 from ..core.rollout import run_from, run_one
 from ..core.rollout import start_state as start_state_kernel
+from ..core.step import DESCRIPTORS, N_DESCRIPTORS
 from ..cpg.genome import N_PARAMS, Network, decode, template_weights
 from ..errors import ConfigError
 from .pack import ground_profile, model_arrays, steps
@@ -36,6 +37,7 @@ class Rollout:
     hip_y_start: float
     hip_y_max: float
     data: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+    descriptors: dict[str, float] = field(default_factory=dict)  # the gait descriptors (DESCRIPTORS)
 
     def __getattr__(self, name: str) -> Any:
         data = object.__getattribute__(self, "data")
@@ -102,9 +104,10 @@ def simulate(network_or_genes: Network | Any, config: Config, record_every: int 
     every = checked_record_every(record_every)
     rows = n_steps // every + 1 if every else 0
     rec = np.full((rows, N_CHANNELS), np.nan)
+    desc = np.empty(N_DESCRIPTORS)
     fitness, fell, t_end, hip_y_max, filled = run_one(*arrays.args(), params[0], conn_to, conn_from,
-                                                      conn_w[0], np.empty((7, 8)), rec, every)
-    return rollout_from_rows(config, fitness, fell, t_end, hip_y_max, rec, filled, every)
+                                                      conn_w[0], np.empty((7, 8)), rec, every, desc)
+    return rollout_from_rows(config, fitness, fell, t_end, hip_y_max, rec, filled, every, desc)
 
 
 @dataclass(frozen=True)
@@ -190,12 +193,13 @@ def continue_from(network_or_genes: Network | Any, config: Config, state: Evalua
 
 
 def rollout_from_rows(config: Config, fitness: float, fell: bool, t_end: float, hip_y_max: float,
-                      rec: np.ndarray, filled: int, every: int) -> Rollout:
-    """A `Rollout` from a kernel's results and its recorded rows."""
+                      rec: np.ndarray, filled: int, every: int, descriptors: np.ndarray | None = None) -> Rollout:
+    """A `Rollout` from a kernel's results, its recorded rows and its gait descriptors."""
     data = {name: rec[:filled, CH[name]].copy() for name in CHANNELS} if every else {}
     hip_y_start = config.start.hip_height + float(ground_profile(config, np.array([config.start.hip_x]))[0])
+    named = {} if descriptors is None else {n: float(v) for n, v in zip(DESCRIPTORS, descriptors, strict=True)}
     return Rollout(float(fitness), bool(fell), float(t_end) if fell else None, float(t_end), hip_y_start,
-                   float(hip_y_max), data)
+                   float(hip_y_max), data, named)
 
 
 def checked_record_every(record_every: int | None) -> int:
@@ -270,6 +274,7 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
     fell = np.empty(n, dtype=np.bool_)
     t_end = np.empty(n)
     hip_y_max = np.empty(n)
+    desc = np.empty((n, N_DESCRIPTORS))
     if done is None:
         done = np.zeros(n, dtype=np.int8)
     check_threads(threads)
@@ -284,10 +289,10 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
         warm = np.empty((n, WARM_SIZE))
     elif warm.shape != (n, WARM_SIZE):
         raise ValueError(f"warm has shape {warm.shape}, expected {(n, WARM_SIZE)}")
-    outputs = (fitness, fell, t_end, hip_y_max, done, warm, warm_ready)
+    outputs = (fitness, fell, t_end, hip_y_max, desc, done, warm, warm_ready)
     bounds = [(g * n // n_groups, (g + 1) * n // n_groups) for g in range(n_groups)]
     parallel_map(lambda group: kernel(*args, *group, *outputs), bounds, n_threads)
-    return EvaluationResult(fitness, fell, t_end, hip_y_max)
+    return EvaluationResult(fitness, fell, t_end, hip_y_max, desc)
 
 
 def prepare_kernels(config: Config) -> None:

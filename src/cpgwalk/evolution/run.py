@@ -30,9 +30,11 @@ from ..evaluation.simulate import max_threads
 from ..files import atomic_write
 from .budget import check_run_fits
 from .ga import GeneticAlgorithm
+from .qd import QD_OPTIMIZERS, QualityDiversity, save_archive
 
 HISTORY_FIELDS = ("generation", "best", "best_so_far", "mean", "median", "best_walker", "fraction_fallen",
-                  "feedback_off_walkers", "evaluations", "wall_seconds")
+                  "feedback_off_walkers", "evaluations", "wall_seconds", "coverage", "qd_score", "elites")
+QD_FIELDS = ("coverage", "qd_score", "elites")  # the archive's, after the generation (nan for the GA and CMA-ES)
 RUN_FILES = ("config.toml", "run.json", "history.csv", "best.json", "checkpoint.npz")
 
 
@@ -67,6 +69,7 @@ def generation_stats(generation: int, fitness: np.ndarray, fell: np.ndarray, par
         "feedback_off_walkers": int((walkers & fb_off).sum()),
         "evaluations": int(evaluations),
         "wall_seconds": round(float(wall_seconds), 3),
+        **{name: math.nan for name in QD_FIELDS},
     }
 
 
@@ -76,6 +79,10 @@ def _write_text(path: Path, text: str) -> None:
 
 def make_optimizer(config: Config, seed: int, arrays=None):
     """The configured optimizer (ga.optimizer), new or restored from checkpoint arrays."""
+    if config.ga.optimizer in QD_OPTIMIZERS:
+        if arrays is None:
+            return QualityDiversity(config, seed)
+        return QualityDiversity.from_state_arrays(config, seed, arrays)
     if config.ga.optimizer == "cmaes":
         from .cmaes import CmaEs
         cls = CmaEs
@@ -126,7 +133,7 @@ def _write_history(out: Path, history: list[dict[str, float]]) -> None:
 def read_history(run_dir: str | Path) -> list[dict[str, float]]:
     """history.csv of a run directory as a list of dicts of numbers."""
     with open(Path(run_dir) / "history.csv", newline="") as fh:
-        return [{k: float(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+        return [{k: float(v) if v != "" else math.nan for k, v in row.items()} for row in csv.DictReader(fh)]
 
 
 def load_run_config(run_dir: str | Path) -> Config:
@@ -210,10 +217,17 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
         population = optimizer.ask()
         result = evaluator.evaluate(population, progress)
         generation = optimizer.generation
-        optimizer.tell(result.fitness)
+        quality_diversity = isinstance(optimizer, QualityDiversity)
+        if quality_diversity:
+            optimizer.tell(result.fitness, result.descriptors)
+        else:
+            optimizer.tell(result.fitness)
         evaluations += population.shape[0]
         row = generation_stats(generation, result.fitness, result.fell, decode(population, config),
                                optimizer.best_fitness, evaluations, time.perf_counter() - started)
+        if quality_diversity:
+            row.update(optimizer.archive_stats())
+            atomic_write(out / "archive.npz", lambda p: save_archive(p, optimizer))
         history.append(row)
         best_extra = {"fitness": optimizer.best_fitness, "seed": int(seed), "generation": generation,
                       "optimizer": optimizer.name}

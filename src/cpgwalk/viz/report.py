@@ -75,6 +75,12 @@ def build_report(run_dir: Path, cfg: Config, history: list[dict[str, float]], ge
     images["animation"] = gif
     sections = [("Evolution", "evolution"), ("Best gait", "gait"), ("Time series", "timeseries"),
                 ("Network", "network"), ("Animation", "animation")]
+    if (run_dir / "archive.npz").exists():  # a quality-diversity run: the archive and its growth
+        from ..analysis.archive import run_archive
+        from .archive import archive_figure, archive_history_figure
+        images["archive"] = save_figure(archive_figure(run_archive(run_dir)), out / "archive")[0]
+        images["coverage"] = save_figure(archive_history_figure(history), out / "coverage")[0]
+        sections += [("Archive", "archive"), ("Coverage and QD score", "coverage")]
     if analysis is not None:
         images["analysis"] = save_figure(analysis_figure(analysis), out / "analysis")[0]
         sections.append(("Gait analysis", "analysis"))
@@ -106,6 +112,8 @@ def build_report(run_dir: Path, cfg: Config, history: list[dict[str, float]], ge
     def rows_html(rows: list[tuple[str, str]]) -> str:
         return "".join(f"<tr><td>{html.escape(k)}</td><td>{html.escape(v)}</td></tr>" for k, v in rows)
 
+    archive_html = "" if "archive" not in images else (
+        "<h2>Archive</h2>" + img("archive") + "<h2>Coverage and QD score</h2>" + img("coverage"))
     analysis_html = "" if analysis is None else (
         "<h2>Gait analysis</h2>" + img("analysis") + "<pre>" + html.escape("\n".join(analysis_lines)) + "</pre>")
     page = f"""<!doctype html><html lang="en"><head><meta charset="utf-8">
@@ -123,6 +131,7 @@ pre{{background:#f6f6f6;padding:8px}}</style>
 <h2>Time series</h2>{img("timeseries")}
 <h2>Network</h2>{img("network")}
 <h2>Animation</h2>{img("animation")}
+{archive_html}
 {analysis_html}
 <h2>Configuration</h2><pre>{html.escape(toml)}</pre>
 </body></html>

@@ -1,0 +1,108 @@
+"""Quality diversity against the GA: upright, planted 10 s walkers found per seed (docs/howto/qd.md).
+
+    python benchmarks/qd_study.py [--presets paper robust] [--seeds 0-9] [--optimizers map-elites cma-me ga]
+        [--factor 1] [--out docs/study/qd]
+
+Per preset, optimizer and seed: one run of 200 x (30 x factor) into a temporary folder; then every
+candidate — the archive's elites (quality diversity) or the final population (GA, CMA-ES) — is measured
+on flat ground with the objective off (`cpgwalk.analysis.archive.measure_elite`): the real walkers
+(no fall, >= 1 m, median stance slip < 1 cm, hip >= 0.12 m, |theta1| <= 0.6 rad) are counted, and the
+slopes of -5..+5 deg walked by every walker and by the five fittest candidates. Writes OUT.jsonl
+(one line a run; rerunning skips the runs already there) and prints the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cpgwalk import load_config
+from cpgwalk.analysis.archive import measure_elite
+from cpgwalk.evaluation.simulate import parallel_map
+from cpgwalk.evolution.run import evolve
+
+
+def candidates(run: Path, optimizer: str) -> tuple[np.ndarray, np.ndarray]:
+    """(genes, fitness) of the archive's elites, or of the last evaluated population."""
+    if optimizer in ("map-elites", "cma-me"):
+        with np.load(run / "archive.npz") as z:
+            return z["genes"].copy(), z["fitness"].copy()
+    with np.load(run / "checkpoint.npz") as z:
+        genes, fitness = z["evaluated_population"].copy(), z["evaluated_fitness"].copy()
+    unique, index = np.unique(genes, axis=0, return_index=True)
+    return unique, fitness[index]
+
+
+def one_run(preset: str, optimizer: str, seed: int, factor: int) -> dict:
+    cfg = load_config(preset=preset, overrides={"ga.optimizer": optimizer, "ga.generations": 30 * factor})
+    started = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        result = evolve(cfg, seed=seed, out_dir=Path(tmp) / "run")
+        wall = time.perf_counter() - started
+        genes, fitness = candidates(result.out_dir, optimizer)
+        last = result.history[-1]
+    measured = parallel_map(lambda g: measure_elite(g, cfg), list(genes))
+    walkers = [i for i, m in enumerate(measured) if m["walker"]]
+    fittest = list(np.argsort(-fitness)[:5])
+    for i in sorted(set(walkers) | {int(j) for j in fittest}):
+        measured[i] = measure_elite(genes[i], cfg, slopes=True)
+    slopes = [m.get("slopes", 0) for m in measured]
+    best_walker = max(walkers, key=lambda i: measured[i]["distance"]) if walkers else None
+    return {"preset": preset, "optimizer": optimizer, "seed": seed, "factor": factor,
+            "evaluations": int(last["evaluations"]), "wall_s": round(wall, 1), "candidates": len(genes),
+            "walkers": len(walkers), "walker_slopes_max": max((slopes[i] for i in walkers), default=0),
+            "slopes_max": max(slopes), "best_fitness": float(result.best_fitness),
+            "coverage": [r["coverage"] for r in result.history], "qd_score": [r["qd_score"] for r in result.history],
+            "best_walker": None if best_walker is None else {**measured[best_walker],
+                                                             "genes": [float(g) for g in genes[best_walker]]}}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--presets", nargs="+", default=["paper", "robust"])
+    ap.add_argument("--seeds", default="0-9")
+    ap.add_argument("--optimizers", nargs="+", default=["map-elites", "cma-me", "ga"])
+    ap.add_argument("--factor", type=int, default=1, help="budget: 200 x (30 x factor)")
+    ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study" / "qd"))
+    args = ap.parse_args()
+    lo, _, hi = args.seeds.partition("-")
+    seeds = list(range(int(lo), int(hi or lo) + 1))
+    out = Path(args.out + ".jsonl")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    rows = [json.loads(x) for x in out.read_text().splitlines()] if out.exists() else []
+    done = {(r["preset"], r["optimizer"], r["seed"], r["factor"]) for r in rows}
+    for preset in args.presets:
+        for optimizer in args.optimizers:
+            for seed in seeds:
+                if (preset, optimizer, seed, args.factor) in done:
+                    continue
+                row = one_run(preset, optimizer, seed, args.factor)
+                rows.append(row)
+                with open(out, "a") as fh:
+                    fh.write(json.dumps(row) + "\n")
+                print(json.dumps({k: v for k, v in row.items() if k not in ("coverage", "qd_score", "best_walker")}),
+                      flush=True)
+    print("\n| preset | optimizer | budget | seeds | seeds with a walker | walkers (median, max) | "
+          "most slopes by a walker | most slopes by any | final coverage | wall s (median) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    keys = sorted({(r["preset"], r["optimizer"], r["factor"]) for r in rows})
+    for preset, optimizer, factor in keys:
+        sel = [r for r in rows if (r["preset"], r["optimizer"], r["factor"]) == (preset, optimizer, factor)]
+        w = [r["walkers"] for r in sel]
+        cov = [r["coverage"][-1] for r in sel if r["coverage"][-1] == r["coverage"][-1]]
+        print(f"| {preset} | {optimizer} | 200 x {30 * factor} | {len(sel)} | {sum(x > 0 for x in w)} | "
+              f"{np.median(w):g}, {max(w)} | {max(r['walker_slopes_max'] for r in sel)} | "
+              f"{max(r['slopes_max'] for r in sel)} | {np.median(cov):.2f} | "
+              f"{np.median([r['wall_s'] for r in sel]):.0f} |" if cov else
+              f"| {preset} | {optimizer} | 200 x {30 * factor} | {len(sel)} | {sum(x > 0 for x in w)} | "
+              f"{np.median(w):g}, {max(w)} | {max(r['walker_slopes_max'] for r in sel)} | "
+              f"{max(r['slopes_max'] for r in sel)} | — | {np.median([r['wall_s'] for r in sel]):.0f} |")
+
+
+if __name__ == "__main__":
+    main()

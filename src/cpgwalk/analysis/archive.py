@@ -1,0 +1,149 @@
+"""A quality-diversity run's archive as a result: its elites listed, measured, filtered, exported.
+
+Every elite of RUN_DIR/archive.npz is a row: its cell, its fitness (under the run's objective) and
+its six gait descriptors. `measure_elites` adds what the elite does on flat ground with the
+objective off (as `cpgwalk analyze` measures it): fell, distance, median stance slip, lowest hip,
+largest |theta1|, upright, and whether it is a real walker (`REAL_WALKER`); with slopes, how many
+of -5..+5 deg it walks. `parse_where` and `select` filter rows by a small expression language.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+import re
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..config import Config
+from ..errors import ConfigError
+from .gait import UPRIGHT_HIP, UPRIGHT_THETA1, measure
+from .stats import walked
+
+# the real-walker test of the robust-walking target (docs/howto/qd.md): no fall in 10 s on flat ground,
+# at least this far, median stance slip below this, and upright (hip and theta1 within gait.UPRIGHT_*)
+REAL_WALKER_DISTANCE = 1.0   # m
+REAL_WALKER_SLIP = 0.01      # m
+SLOPES = tuple(range(-5, 6))  # deg
+
+MEASURED = ("fell", "distance", "slip", "hip_min", "tilt", "upright", "walker")
+OPERATORS = {"<=": operator.le, ">=": operator.ge, "!=": operator.ne, "<": operator.lt, ">": operator.gt,
+             "=": operator.eq}
+_CONDITION = re.compile(r"^([a-z_0-9]+)(<=|>=|!=|<|>|=)(.+)$")
+
+
+def archive_rows(archive: dict[str, np.ndarray]) -> list[dict[str, Any]]:
+    """One row per elite: index (in the archive's cell order), cell, fitness and the gait descriptors."""
+    rows = []
+    names = [str(n) for n in archive["gait_names"]]
+    for i in range(len(archive["fitness"])):
+        row: dict[str, Any] = {"elite": i, "cell": int(archive["cells"][i]), "fitness": float(archive["fitness"][i])}
+        row.update({name: float(v) for name, v in zip(names, archive["gait"][i], strict=True)})
+        rows.append(row)
+    return rows
+
+
+def flat_config(config: Config) -> Config:
+    """The run's body and ground on flat terrain with the objective off: where an elite is measured."""
+    return config.without_objective().replace(terrain={"slope": 0.0})
+
+
+def measure_elite(genes: np.ndarray, config: Config, slopes: bool = False) -> dict[str, Any]:
+    """What one elite does on flat ground with the objective off (and on the slopes, if asked)."""
+    from ..evaluation.simulate import simulate
+    flat = flat_config(config)
+    r = simulate(genes, flat, record_every=10)
+    a = measure(r.data, flat, r.fell, r.t_end)
+    tilt = max(abs(a.theta1_min), abs(a.theta1_max))
+    out: dict[str, Any] = {"fell": a.fell, "distance": a.distance, "slip": a.slip_median, "hip_min": a.hip_height_min,
+                           "tilt": tilt, "upright": a.upright}
+    out["walker"] = is_real_walker(out)
+    if slopes:
+        count = 0
+        for slope in SLOPES:
+            s = simulate(genes, flat.replace(terrain={"slope": float(slope)}), record_every=1000)
+            count += walked(s.fell, s.distance)
+        out["slopes"] = count
+    return out
+
+
+def is_real_walker(m: dict[str, Any]) -> bool:
+    """No fall, >= REAL_WALKER_DISTANCE, median stance slip < REAL_WALKER_SLIP, hip never below
+    UPRIGHT_HIP and |theta1| never above UPRIGHT_THETA1."""
+    slip = m["slip"]
+    return (not m["fell"] and m["distance"] >= REAL_WALKER_DISTANCE and slip == slip and slip < REAL_WALKER_SLIP
+            and m["hip_min"] >= UPRIGHT_HIP and m["tilt"] <= UPRIGHT_THETA1)
+
+
+def measure_elites(rows: list[dict[str, Any]], genes: np.ndarray, config: Config, slopes: bool = False,
+                   threads: int | None = None) -> list[dict[str, Any]]:
+    """The rows with `measure_elite`'s columns added (elites simulated in parallel)."""
+    from ..evaluation.simulate import parallel_map
+    measured = parallel_map(lambda i: measure_elite(genes[rows[i]["elite"]], config, slopes), range(len(rows)),
+                            threads)
+    return [{**row, **m} for row, m in zip(rows, measured, strict=True)]
+
+
+def parse_where(text: str, fields: Sequence[str]) -> list[tuple[str, str, Any]]:
+    """Conditions like ``"slip<0.01 hip_min>=0.12 fell=no"``: NAME OP VALUE separated by spaces, OP one
+    of < <= > >= = !=, VALUE a number or yes/no. Raises ConfigError naming the bad part."""
+    out = []
+    for part in text.split():
+        m = _CONDITION.match(part)
+        if not m:
+            raise ConfigError(f"--where condition {part!r} is invalid: expected NAME OP VALUE with OP one of "
+                              "< <= > >= = !=, e.g. slip<0.01")
+        name, op, raw = m.groups()
+        if name not in fields:
+            raise ConfigError(f"--where field {name!r} is invalid: allowed: {', '.join(fields)}")
+        if raw in ("yes", "no", "true", "false"):
+            value: Any = raw in ("yes", "true")
+            if op not in ("=", "!="):
+                raise ConfigError(f"--where condition {part!r} is invalid: yes/no take = or !=")
+        else:
+            try:
+                value = float(raw)
+            except ValueError:
+                raise ConfigError(f"--where value {raw!r} in {part!r} is invalid: a number or yes/no") from None
+        out.append((name, op, value))
+    return out
+
+
+def select(rows: list[dict[str, Any]], conditions: list[tuple[str, str, Any]]) -> list[dict[str, Any]]:
+    """The rows meeting every condition (a nan value meets none)."""
+    def ok(row: dict[str, Any]) -> bool:
+        for name, op, value in conditions:
+            v = row[name]
+            if isinstance(v, float) and math.isnan(v):
+                return False
+            if not OPERATORS[op](v, value):
+                return False
+        return True
+    return [row for row in rows if ok(row)]
+
+
+def cell_grid(archive: dict[str, np.ndarray], values: np.ndarray) -> np.ndarray:
+    """`values` (one per elite) on the archive's grid (bins of the first two axes; a third axis is
+    reduced by the maximum, a single axis is one row); empty cells nan."""
+    bins = [int(b) for b in archive["bins"]]
+    grid = np.full(bins, np.nan)
+    index = np.unravel_index(archive["cells"].astype(np.int64), bins)
+    grid[index] = values  # one elite a cell
+    if grid.ndim == 3:
+        grid = np.fmax.reduce(grid, axis=2)  # the best over the third axis (nan where all are empty)
+    if grid.ndim == 1:
+        grid = grid[:, None]
+    return grid
+
+
+def run_archive(run_dir: str | Path) -> dict[str, np.ndarray]:
+    """RUN_DIR/archive.npz, checked."""
+    from ..evolution.qd import load_archive
+    path = Path(run_dir) / "archive.npz"
+    if not path.exists():
+        raise ConfigError(f"{run_dir} has no archive.npz: it is not a quality-diversity run "
+                          "(ga.optimizer = map-elites or cma-me)")
+    return load_archive(path)

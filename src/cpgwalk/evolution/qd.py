@@ -1,0 +1,201 @@
+"""Quality diversity: MAP-Elites and CMA-ME through pyribs, behind the optimizers' ask/tell protocol.
+
+The archive is a pyribs `GridArchive` over 1-3 gait descriptors (`[qd]`; the descriptors come from
+the compiled evaluator, `cpgwalk.core.step.DESCRIPTORS`); its objective is the evaluator's fitness
+(every objective option applies). `map-elites`: Gaussian emitters (Mouret & Clune 2015; genes x +
+N(0, sigma), clipped to [0, 1]); `cma-me`: CMA-ES emitters with improvement ranking (Fontaine et al.
+2020). The first iteration samples ga.population uniform genomes; every emitter's and the archive's
+generator is seeded from the run's seed, so a seed reproduces a run exactly.
+
+A genome whose evaluation diverged (fitness -inf, descriptors nan) is told to pyribs as the
+objective INVALID at the grid's lower corner, and such an elite is left out of every count and export.
+
+The checkpoint holds no pickle: the objective and descriptors told in every iteration. A resume
+rebuilds the scheduler from the seed and replays its asks and tells; pyribs' updates are
+deterministic given its seeded generators, so the replay ends in exactly the uninterrupted run's
+archive and emitter state (tested).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config import Config
+from ..core.step import DESCRIPTORS
+from ..errors import CpgwalkError, RunDirError
+
+INVALID = -1e6  # m: what pyribs is told for a diverged evaluation (it needs finite values)
+QD_OPTIMIZERS = ("map-elites", "cma-me")
+
+
+def _ribs():
+    try:
+        import ribs.archives
+        import ribs.emitters
+        import ribs.schedulers
+    except ImportError:
+        raise CpgwalkError("--optimizer map-elites / cma-me needs pyribs: pip install -e \".[qd]\"") from None
+    return ribs
+
+
+@dataclass(frozen=True)
+class Elites:
+    """The archive's valid elites: genes (n, n_genes), fitness (n,), descriptors (n, len(names)) on the
+    archive's axes, the flat cell index of each (n,), and all six gait descriptors (n, 6) when known."""
+
+    genes: np.ndarray
+    fitness: np.ndarray
+    descriptors: np.ndarray
+    cells: np.ndarray
+    names: tuple[str, ...]
+    all_descriptors: np.ndarray
+
+
+class QualityDiversity:
+    """ask/tell MAP-Elites or CMA-ME; `tell(fitness, descriptors)` takes the six gait descriptors."""
+
+    def __init__(self, config: Config, seed: int):
+        ribs = _ribs()
+        self.config = config
+        self.settings = config.ga
+        self.name = config.ga.optimizer
+        self.n_genes = config.n_genes
+        qd = config.qd
+        self.columns = [DESCRIPTORS.index(name) for name in qd.descriptors]
+        self.lower = np.array([lo for lo, _ in qd.ranges])
+        streams = np.random.SeedSequence(int(seed)).spawn(qd.emitters + 2)
+
+        def seed_of(i: int) -> int:
+            return int(streams[i].generate_state(1, np.uint32)[0])
+
+        self.archive = ribs.archives.GridArchive(
+            solution_dim=self.n_genes, dims=list(qd.bins), ranges=[tuple(r) for r in qd.ranges],
+            seed=seed_of(0), qd_score_offset=qd.score_offset,
+            extra_fields={"gait": ((len(DESCRIPTORS),), np.float64)})
+        batch = config.ga.population // qd.emitters
+        initial = np.random.Generator(np.random.PCG64(seed_of(1))).random((config.ga.population, self.n_genes))
+        bounds = [(0.0, 1.0)] * self.n_genes
+        if self.name == "map-elites":
+            emitters = [ribs.emitters.GaussianEmitter(self.archive, sigma=qd.sigma, bounds=bounds, batch_size=batch,
+                                                      initial_solutions=initial[e * batch:(e + 1) * batch],
+                                                      seed=seed_of(2 + e)) for e in range(qd.emitters)]
+        else:
+            emitters = [ribs.emitters.EvolutionStrategyEmitter(self.archive, x0=initial[e], sigma0=qd.sigma,
+                                                               ranker="2imp", bounds=bounds, batch_size=batch,
+                                                               seed=seed_of(2 + e)) for e in range(qd.emitters)]
+        self.scheduler = ribs.schedulers.Scheduler(self.archive, emitters)
+        self._asked: np.ndarray | None = None
+        self._told: list[np.ndarray] = []  # per iteration: (population, 1 + 6) fitness and descriptors
+        self._generation = 0
+        self._best_genes = np.empty(0)
+        self._best_fitness = -np.inf
+
+    def ask(self) -> np.ndarray:
+        if self._asked is None:
+            self._asked = np.clip(np.asarray(self.scheduler.ask(), dtype=np.float64), 0.0, 1.0)
+        return self._asked.copy()
+
+    def tell(self, fitness: np.ndarray, descriptors: np.ndarray | None = None) -> dict[str, float]:
+        if descriptors is None:
+            raise CpgwalkError(f"--optimizer {self.name} needs an evaluator that returns the gait descriptors "
+                               "(local, Ray or CUDA)")
+        population = self.ask()
+        fitness = np.asarray(fitness, dtype=np.float64)
+        descriptors = np.asarray(descriptors, dtype=np.float64).reshape(len(fitness), len(DESCRIPTORS))
+        self._told.append(np.column_stack([fitness, descriptors]))
+        valid = np.isfinite(fitness) & np.isfinite(descriptors[:, self.columns]).all(axis=1)
+        objective = np.where(valid, fitness, INVALID)
+        measures = np.where(valid[:, None], descriptors[:, self.columns], self.lower)
+        gait = np.where(valid[:, None], descriptors, np.nan)
+        self.scheduler.tell(objective, measures, gait=gait)
+        if valid.any():
+            i_best = int(np.flatnonzero(valid)[np.argmax(fitness[valid])])
+            if self._best_genes.size == 0 or fitness[i_best] > self._best_fitness:
+                self._best_genes = population[i_best].copy()
+                self._best_fitness = float(fitness[i_best])
+        elif self._best_genes.size == 0:
+            self._best_genes = population[0].copy()
+        self._asked = None
+        self._generation += 1
+        return {"generation_best": float(np.max(objective)), "best_so_far": self._best_fitness}
+
+    def stop(self) -> dict[str, bool]:
+        return {"generations": True} if self._generation >= self.settings.generations else {}
+
+    @property
+    def generation(self) -> int:
+        return self._generation
+
+    @property
+    def best_genes(self) -> np.ndarray:
+        return self._best_genes
+
+    @property
+    def best_fitness(self) -> float:
+        return self._best_fitness
+
+    def elites(self) -> Elites:
+        """The archive's valid elites, in cell order."""
+        data = self.archive.data()
+        keep = data["objective"] > INVALID
+        order = np.argsort(data["index"][keep], kind="stable")
+        return Elites(np.asarray(data["solution"])[keep][order], np.asarray(data["objective"])[keep][order],
+                      np.asarray(data["measures"])[keep][order], np.asarray(data["index"])[keep][order],
+                      self.config.qd.descriptors, np.asarray(data["gait"])[keep][order])
+
+    def archive_stats(self) -> dict[str, float]:
+        """Coverage (fraction of cells with a valid elite), QD score (sum of fitness - qd.score_offset
+        over the valid elites) and the elites' count."""
+        e = self.elites()
+        cells = int(np.prod(self.config.qd.bins))
+        return {"coverage": len(e.fitness) / cells, "qd_score": float(np.sum(e.fitness - self.config.qd.score_offset)),
+                "elites": len(e.fitness)}
+
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The fitness and descriptors told in each iteration so far, (iterations, population, 7) float64."""
+        told = np.array(self._told, dtype=np.float64).reshape(len(self._told), self.settings.population,
+                                                               1 + len(DESCRIPTORS))
+        return {"told": told}
+
+    @classmethod
+    def from_state_arrays(cls, config: Config, seed: int, z) -> QualityDiversity:
+        """Rebuild from the seed and replay the recorded tells (no pickle is read)."""
+        if "told" not in z:
+            raise RunDirError("the checkpoint holds no record of the quality-diversity tells: start the run again")
+        told = np.asarray(z["told"])
+        shape = (config.ga.population, 1 + len(DESCRIPTORS))
+        if told.dtype != np.float64 or told.ndim != 3 or told.shape[1:] != shape \
+                or told.shape[0] > config.ga.generations:
+            raise RunDirError(f"the checkpoint's quality-diversity record has shape {told.shape} and type "
+                              f"{told.dtype}: expected float64 (iterations <= {config.ga.generations}, {shape[0]}, "
+                              f"{shape[1]})")
+        qd = cls(config, seed)
+        for row in told:
+            qd.tell(row[:, 0], row[:, 1:])  # tell() asks first: the replay draws exactly what the run drew
+        return qd
+
+
+def save_archive(path, optimizer: QualityDiversity) -> None:
+    """archive.npz: every valid elite's genes, fitness, descriptors on the archive's axes, cell index and all
+    six gait descriptors, with the axes' names, ranges and bins (plain arrays: no pickle)."""
+    e = optimizer.elites()
+    qd = optimizer.config.qd
+    with open(path, "wb") as fh:
+        np.savez(fh, genes=e.genes, fitness=e.fitness, descriptors=e.descriptors, cells=e.cells,
+                 gait=e.all_descriptors, gait_names=np.array(DESCRIPTORS), names=np.array(qd.descriptors),
+                 ranges=np.array(qd.ranges, dtype=np.float64), bins=np.array(qd.bins, dtype=np.int64))
+
+
+def load_archive(path) -> dict[str, np.ndarray]:
+    """archive.npz as a dict of arrays (no pickle is read)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            out = {k: z[k].copy() for k in z.files}
+    except (OSError, ValueError) as exc:
+        raise RunDirError(f"archive {path} cannot be read: {exc}") from None
+    missing = {"genes", "fitness", "descriptors", "cells", "gait", "gait_names", "names", "ranges", "bins"} - set(out)
+    if missing:
+        raise RunDirError(f"archive {path} lacks {', '.join(sorted(missing))}")
+    return out
