@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from jsonl import read_rows, seed_range
 
 from cpgwalk import load_config, simulate
 from cpgwalk import mujoco as cm
@@ -65,11 +66,10 @@ def main() -> None:
     ap.add_argument("--genes", help="folder with PRESET.jsonl lines {seed, genes} to use instead of evolving")
     ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study" / "mujoco-transfer"))
     args = ap.parse_args()
-    lo, _, hi = args.seeds.partition("-")
-    seeds = list(range(int(lo), int(hi or lo) + 1))
+    seeds = seed_range(args.seeds)
     out = Path(args.out + ".jsonl")
     out.parent.mkdir(parents=True, exist_ok=True)
-    rows = [json.loads(x) for x in out.read_text().splitlines()] if out.exists() else []
+    rows = read_rows(out)
     done = {(r["preset"], r["subject"]) for r in rows}
     for preset in args.presets:
         evolve_cfg = load_config(preset=preset)

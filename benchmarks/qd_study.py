@@ -7,7 +7,8 @@ Per preset, optimizer and seed: one run of 200 x (30 x factor) into a temporary 
 candidate — the archive's elites (quality diversity) or the final population (GA, CMA-ES) — is measured
 on flat ground with the objective off (`cpgwalk.analysis.archive.measure_elite`): the real walkers
 (no fall, >= 1 m, median stance slip < 1 cm, hip >= 0.12 m, |theta1| <= 0.6 rad) are counted, and the
-slopes of -5..+5 deg walked by every walker and by the five fittest candidates. Writes OUT.jsonl
+slopes of -5..+5 deg walked by every walker and by the five fittest candidates; the walker of the most
+slopes (then the longest distance) is kept with its genes. Writes OUT.jsonl
 (one line a run; rerunning skips the runs already there) and prints the table.
 """
 
@@ -20,6 +21,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from jsonl import read_rows, seed_range
 
 from cpgwalk import load_config
 from cpgwalk.analysis.archive import measure_elite
@@ -49,10 +51,12 @@ def one_run(preset: str, optimizer: str, seed: int, factor: int) -> dict:
     measured = parallel_map(lambda g: measure_elite(g, cfg), list(genes))
     walkers = [i for i, m in enumerate(measured) if m["walker"]]
     fittest = list(np.argsort(-fitness)[:5])
-    for i in sorted(set(walkers) | {int(j) for j in fittest}):
-        measured[i] = measure_elite(genes[i], cfg, slopes=True)
+    chosen = sorted(set(walkers) | {int(j) for j in fittest})
+    for i, m in zip(chosen, parallel_map(lambda i: measure_elite(genes[i], cfg, slopes=True), chosen),
+                    strict=True):
+        measured[i] = m
     slopes = [m.get("slopes", 0) for m in measured]
-    best_walker = max(walkers, key=lambda i: measured[i]["distance"]) if walkers else None
+    best_walker = max(walkers, key=lambda i: (measured[i]["slopes"], measured[i]["distance"])) if walkers else None
     return {"preset": preset, "optimizer": optimizer, "seed": seed, "factor": factor,
             "evaluations": int(last["evaluations"]), "wall_s": round(wall, 1), "candidates": len(genes),
             "walkers": len(walkers), "walker_slopes_max": max((slopes[i] for i in walkers), default=0),
@@ -70,11 +74,10 @@ def main() -> None:
     ap.add_argument("--factor", type=int, default=1, help="budget: 200 x (30 x factor)")
     ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study" / "qd"))
     args = ap.parse_args()
-    lo, _, hi = args.seeds.partition("-")
-    seeds = list(range(int(lo), int(hi or lo) + 1))
+    seeds = seed_range(args.seeds)
     out = Path(args.out + ".jsonl")
     out.parent.mkdir(parents=True, exist_ok=True)
-    rows = [json.loads(x) for x in out.read_text().splitlines()] if out.exists() else []
+    rows = read_rows(out)
     done = {(r["preset"], r["optimizer"], r["seed"], r["factor"]) for r in rows}
     for preset in args.presets:
         for optimizer in args.optimizers:

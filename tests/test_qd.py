@@ -170,3 +170,27 @@ def test_every_bad_qd_value_is_one_line(override, words):
 def test_bad_archive_requests_are_one_line(tmp_path, capsys):
     assert main(["archive", str(tmp_path)]) == 2
     assert "no archive.npz" in capsys.readouterr().err
+
+
+def test_the_heatmap_shows_each_elites_fitness_in_its_cell_and_plot_and_report_draw_it(tmp_path, capsys):
+    from cpgwalk.analysis.archive import cell_grid
+    out = tmp_path / "qd"
+    args = ["evolve", "--optimizer", "cma-me", "--out", str(out), "--quiet", "--no-analysis", "--seed", "2"]
+    for key, value in {**QD, "ga.generations": 2}.items():
+        args += ["--set", f"{key}={json.dumps(value)}"]
+    assert main(args) == 0
+    from cpgwalk.evolution.qd import load_archive
+    archive = load_archive(out / "archive.npz")
+    grid = cell_grid(archive, archive["fitness"])
+    # the grid by hand: cell index c is (c // 8, c % 8) on the 8 x 8 grid (row-major, as pyribs numbers them)
+    for c, f in zip(archive["cells"], archive["fitness"], strict=True):
+        assert grid[c // 8, c % 8] == f
+    assert np.isnan(grid).sum() == 64 - len(archive["fitness"])
+    capsys.readouterr()
+    assert main(["plot", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "evolution-archive.png" in printed and "evolution-coverage.png" in printed
+    assert (out / "evolution-archive.png").stat().st_size > 10_000
+    assert main(["report", str(out)]) == 0
+    page = (out / "report" / "report.html").read_text()
+    assert "<h2>Archive</h2>" in page and "<h2>Coverage and QD score</h2>" in page

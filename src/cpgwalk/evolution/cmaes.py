@@ -15,6 +15,7 @@ import numpy as np
 
 from ..config import Ga
 from ..errors import CpgwalkError, RunDirError
+from .counted import Counted
 
 WORST = 1e6  # what pycma is told for a non-finite fitness (it minimises -fitness)
 
@@ -37,7 +38,7 @@ def _cma():
     return cma
 
 
-class CmaEs:
+class CmaEs(Counted):
     """ask/tell CMA-ES with population ga.population and ga.generations iterations."""
 
     name = "cmaes"
@@ -88,21 +89,6 @@ class CmaEs:
         self._asked = None
         self._generation += 1
         return {"generation_best": float(fitness[i_best]), "best_so_far": self._best_fitness}
-
-    def stop(self) -> dict[str, bool]:
-        return {"generations": True} if self._generation >= self.settings.generations else {}
-
-    @property
-    def generation(self) -> int:
-        return self._generation
-
-    @property
-    def best_genes(self) -> np.ndarray:
-        return self._best_genes
-
-    @property
-    def best_fitness(self) -> float:
-        return self._best_fitness
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """The fitness told in each generation so far, (generations, population) float64."""

@@ -3,9 +3,10 @@
 The archive is a pyribs `GridArchive` over 1-3 gait descriptors (`[qd]`; the descriptors come from
 the compiled evaluator, `cpgwalk.core.step.DESCRIPTORS`); its objective is the evaluator's fitness
 (every objective option applies). `map-elites`: Gaussian emitters (Mouret & Clune 2015; genes x +
-N(0, sigma), clipped to [0, 1]); `cma-me`: CMA-ES emitters with improvement ranking (Fontaine et al.
-2020). The first iteration samples ga.population uniform genomes; every emitter's and the archive's
-generator is seeded from the run's seed, so a seed reproduces a run exactly.
+N(0, sigma), clipped to [0, 1]; the first iteration: ga.population uniform genomes); `cma-me`: CMA-ES
+emitters with improvement ranking (Fontaine et al. 2020), each started at a uniform genome, whose points
+are clipped to [0, 1] to give the genome evaluated. Every emitter's and the archive's generator is
+seeded from the run's seed, so a seed reproduces a run exactly.
 
 A genome whose evaluation diverged (fitness -inf, descriptors nan) is told to pyribs as the
 objective INVALID at the grid's lower corner, and such an elite is left out of every count and export.
@@ -25,6 +26,7 @@ import numpy as np
 from ..config import Config
 from ..core.step import DESCRIPTORS
 from ..errors import CpgwalkError, RunDirError
+from .counted import Counted
 
 INVALID = -1e6  # m: what pyribs is told for a diverged evaluation (it needs finite values)
 QD_OPTIMIZERS = ("map-elites", "cma-me")
@@ -53,7 +55,7 @@ class Elites:
     all_descriptors: np.ndarray
 
 
-class QualityDiversity:
+class QualityDiversity(Counted):
     """ask/tell MAP-Elites or CMA-ME; `tell(fitness, descriptors)` takes the six gait descriptors."""
 
     def __init__(self, config: Config, seed: int):
@@ -82,8 +84,10 @@ class QualityDiversity:
                                                       initial_solutions=initial[e * batch:(e + 1) * batch],
                                                       seed=seed_of(2 + e)) for e in range(qd.emitters)]
         else:
+            # unbounded: pyribs' ES keeps bounds by resampling, which near a bound (where switch genes sit)
+            # can take thousands of draws; the genome is the CMA-ES point clipped to [0, 1] instead
             emitters = [ribs.emitters.EvolutionStrategyEmitter(self.archive, x0=initial[e], sigma0=qd.sigma,
-                                                               ranker="2imp", bounds=bounds, batch_size=batch,
+                                                               ranker="2imp", batch_size=batch,
                                                                seed=seed_of(2 + e)) for e in range(qd.emitters)]
         self.scheduler = ribs.schedulers.Scheduler(self.archive, emitters)
         self._asked: np.ndarray | None = None
@@ -121,29 +125,17 @@ class QualityDiversity:
         self._generation += 1
         return {"generation_best": float(np.max(objective)), "best_so_far": self._best_fitness}
 
-    def stop(self) -> dict[str, bool]:
-        return {"generations": True} if self._generation >= self.settings.generations else {}
-
-    @property
-    def generation(self) -> int:
-        return self._generation
-
-    @property
-    def best_genes(self) -> np.ndarray:
-        return self._best_genes
-
-    @property
-    def best_fitness(self) -> float:
-        return self._best_fitness
-
     def elites(self) -> Elites:
-        """The archive's valid elites, in cell order."""
+        """The archive's valid elites, in cell order (genes: the emitters' points clipped to [0, 1], the
+        genomes that were evaluated)."""
         data = self.archive.data()
         keep = data["objective"] > INVALID
         order = np.argsort(data["index"][keep], kind="stable")
-        return Elites(np.asarray(data["solution"])[keep][order], np.asarray(data["objective"])[keep][order],
-                      np.asarray(data["measures"])[keep][order], np.asarray(data["index"])[keep][order],
-                      self.config.qd.descriptors, np.asarray(data["gait"])[keep][order])
+
+        def field(name: str) -> np.ndarray:
+            return np.asarray(data[name])[keep][order]
+        return Elites(np.clip(field("solution"), 0.0, 1.0), field("objective"), field("measures"), field("index"),
+                      self.config.qd.descriptors, field("gait"))
 
     def archive_stats(self) -> dict[str, float]:
         """Coverage (fraction of cells with a valid elite), QD score (sum of fitness - qd.score_offset
