@@ -362,6 +362,8 @@ class Ga:
     tournament_probability: float = _spec(0.75, "probability to take a challenger that is >= the current",
                                           "", unit_interval)
     elitism: bool = _spec(True, "slot 0 holds the best individual found so far", "", boolean)
+    init_sigma: float = _spec(0.02, "evolve --init: the given genomes' mutants are genes x (1 + init_sigma N(0, 1))",
+                              "", positive)
 
 
 def slopes_list(key: str, value: Any) -> tuple[float, ...]:

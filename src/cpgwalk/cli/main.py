@@ -59,6 +59,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--resume", action="store_true", help="continue the run in --out from its checkpoint")
     ev.add_argument("--force", action="store_true", help="overwrite an existing run directory")
     ev.add_argument("--quiet", action="store_true", help="no live display; print only the run directory")
+    ev.add_argument("--init", metavar="GENOME|DIR", help="start from these genomes and their mutants (ga.init_sigma) "
+                    "instead of random ones: a genome file, a folder of genome files (archive --export) or a run "
+                    "directory (a quality-diversity run's elites, else its best.json)")
     ev.add_argument("--no-analysis", action="store_true",
                     help="skip the analysis of the best genome at the end (slopes, slip, stability, pushes)")
 
@@ -261,6 +264,8 @@ def cmd_evolve(args: argparse.Namespace) -> int:
         raise ConfigError(f"--threads {args.threads} is invalid: must be in 1..{max_threads()}")
     out = Path(args.out) if args.out else Path("runs") / f"{args.preset or 'paper'}-seed{args.seed}"
     check_run_dir(out, args.resume, args.force)
+    if args.init and args.resume:
+        raise ConfigError("--init starts a new run; --resume continues one from its checkpoint: choose one")
     given = bool(args.config or args.set or extra or args.duration or args.dt or args.terrain or args.preset)
     start_gen = 0
     if args.resume:
@@ -271,6 +276,8 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     else:
         cfg = resolve_config(args, extra)
         total_gens = cfg.ga.generations
+    from ..evolution.run import initial_genomes
+    initial = initial_genomes(args.init, cfg) if args.init else None
     from ..evaluation.evaluators import make_evaluator
     from ..evolution.budget import check_run_fits
     run_cfg = cfg or load_run_config(out)
@@ -283,13 +290,13 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     try:
         if args.quiet:
             result = evolve(cfg, args.seed, out, resume=args.resume, force=args.force, threads=args.threads,
-                            evaluator=evaluator)
+                            evaluator=evaluator, initial=initial)
             if background is not None:
                 background.wait()
                 _analyse_best(result.best_genes, run_cfg, result.out_dir)
             print(result.out_dir)
             return 0
-        return _evolve_live(cfg, run_cfg, estimate, args, out, start_gen, total_gens, evaluator, background)
+        return _evolve_live(cfg, run_cfg, estimate, args, out, start_gen, total_gens, evaluator, background, initial)
     finally:
         if background is not None:
             background.stop()
@@ -298,7 +305,7 @@ def cmd_evolve(args: argparse.Namespace) -> int:
 
 
 def _evolve_live(cfg: Config | None, run_cfg: Config, estimate, args: argparse.Namespace, out: Path,
-                 start_gen: int, total_gens: int, evaluator=None, background=None) -> int:
+                 start_gen: int, total_gens: int, evaluator=None, background=None, initial=None) -> int:
     from rich.console import Console
     from rich.progress import (
         BarColumn,
@@ -340,7 +347,7 @@ def _evolve_live(cfg: Config | None, run_cfg: Config, estimate, args: argparse.N
                        fallen=f"{row['fraction_fallen']:.0%}")
 
         result = evolve(cfg, args.seed, out, resume=args.resume, force=args.force, threads=args.threads,
-                        evaluator=evaluator, progress=progress, on_generation=on_generation)
+                        evaluator=evaluator, progress=progress, on_generation=on_generation, initial=initial)
     table = Table(title=f"cpgwalk evolve — {result.out_dir}")
     for name in ("gen", "best", "best so far", "mean", "median", "best walker", "fallen", "walkers w/o feedback",
                  "s"):

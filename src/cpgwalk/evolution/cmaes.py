@@ -43,12 +43,16 @@ class CmaEs(Counted):
 
     name = "cmaes"
 
-    def __init__(self, n_genes: int, settings: Ga, seed: int):
+    def __init__(self, n_genes: int, settings: Ga, seed: int, initial: np.ndarray | None = None):
+        """initial: genomes (k, n_genes); the search starts at the first instead of a random point."""
         cma = _cma()
         self.settings = settings
         self.n_genes = n_genes
+        self.initial = None if initial is None else np.asarray(initial, dtype=np.float64)
         rng = np.random.Generator(np.random.PCG64(seed))
         x0 = rng.random(n_genes)
+        if self.initial is not None:
+            x0 = self.initial[0].copy()
         saved = np.random.get_state()
         options = {"bounds": [0.0, 1.0], "popsize": settings.population, "seed": int(seed) + 1,
                    "randn": _Normal(int(seed) + 1),
@@ -93,7 +97,7 @@ class CmaEs(Counted):
     def state_arrays(self) -> dict[str, np.ndarray]:
         """The fitness told in each generation so far, (generations, population) float64."""
         told = np.array(self._told, dtype=np.float64).reshape(len(self._told), self.settings.population)
-        return {"told": told}
+        return {"told": told} if self.initial is None else {"told": told, "initial": self.initial}
 
     @classmethod
     def from_state_arrays(cls, n_genes: int, settings: Ga, seed: int, z) -> CmaEs:
@@ -106,7 +110,8 @@ class CmaEs(Counted):
                 or told.shape[0] > settings.generations:
             raise RunDirError(f"the checkpoint's CMA-ES record has shape {told.shape} and type {told.dtype}: "
                               f"expected float64 (generations <= {settings.generations}, {settings.population})")
-        es = cls(n_genes, settings, seed)
+        initial = np.asarray(z["initial"], dtype=np.float64) if "initial" in z else None
+        es = cls(n_genes, settings, seed, initial)
         for fitness in told:
             es.tell(fitness)  # tell() asks first: the replay draws exactly what the run drew
         return es

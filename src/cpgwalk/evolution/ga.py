@@ -26,6 +26,19 @@ class GAState:
     rng_state: str                # JSON of the bit generator's state
 
 
+def seeded_population(initial: np.ndarray, n: int, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """n genomes from the given ones (k, n_genes): the first min(k, n) as they are, the rest mutants of
+    them in turn, genes x (1 + sigma N(0, 1)) clipped to [0, 1] (incremental evolution, `--init`)."""
+    initial = np.asarray(initial, dtype=np.float64)
+    out = np.empty((n, initial.shape[1]))
+    keep = min(n, initial.shape[0])
+    out[:keep] = initial[:keep]
+    for i in range(keep, n):
+        parent = initial[(i - keep) % initial.shape[0]]
+        out[i] = np.clip(parent * (1.0 + sigma * rng.standard_normal(parent.shape)), 0.0, 1.0)
+    return out
+
+
 def tournament(fitness: np.ndarray, size: int, probability: float, rng: np.random.Generator) -> int:
     """Index chosen by docs/model.md §8's tournament: start at random; size-1 challengers, each taken
     with `probability` when its fitness is >= the current one's."""
@@ -67,12 +80,18 @@ def mutate(genes: np.ndarray, probability: float, operator: str, rng: np.random.
 class GeneticAlgorithm:
     """ask/tell GA. ``pop = ga.ask()``; evaluate; ``ga.tell(fitness)``; repeat until ``ga.stop()``."""
 
-    def __init__(self, n_genes: int, settings: Ga, seed: int, state: GAState | None = None):
+    def __init__(self, n_genes: int, settings: Ga, seed: int, state: GAState | None = None,
+                 initial: np.ndarray | None = None):
+        """initial: genomes (k, n_genes) to start from (with their mutants, `seeded_population`) instead
+        of a uniform random population."""
         self.settings = settings
         self.n_genes = n_genes
         if state is None:
             rng = np.random.Generator(np.random.PCG64(seed))
-            population = rng.random((settings.population, n_genes))
+            if initial is None:
+                population = rng.random((settings.population, n_genes))
+            else:
+                population = seeded_population(initial, settings.population, settings.init_sigma, rng)
             state = GAState(0, population, np.empty(0), -np.inf, json.dumps(rng.bit_generator.state))
         self.state = state
         self.rng = np.random.Generator(np.random.PCG64())

@@ -27,6 +27,7 @@ from ..config import Config
 from ..core.step import DESCRIPTORS
 from ..errors import CpgwalkError, RunDirError
 from .counted import Counted
+from .ga import seeded_population
 
 INVALID = -1e6  # m: what pyribs is told for a diverged evaluation (it needs finite values)
 QD_OPTIMIZERS = ("map-elites", "cma-me")
@@ -58,7 +59,9 @@ class Elites:
 class QualityDiversity(Counted):
     """ask/tell MAP-Elites or CMA-ME; `tell(fitness, descriptors)` takes the six gait descriptors."""
 
-    def __init__(self, config: Config, seed: int):
+    def __init__(self, config: Config, seed: int, initial: np.ndarray | None = None):
+        """initial: genomes (k, n_genes) to start from: MAP-Elites' first iteration is them and their
+        mutants (`ga.seeded_population`), CMA-ME's emitters start at them in turn."""
         ribs = _ribs()
         self.config = config
         self.settings = config.ga
@@ -77,7 +80,14 @@ class QualityDiversity(Counted):
             seed=seed_of(0), qd_score_offset=qd.score_offset,
             extra_fields={"gait": ((len(DESCRIPTORS),), np.float64)})
         batch = config.ga.population // qd.emitters
-        initial = np.random.Generator(np.random.PCG64(seed_of(1))).random((config.ga.population, self.n_genes))
+        self.initial = None if initial is None else np.asarray(initial, dtype=np.float64)
+        rng = np.random.Generator(np.random.PCG64(seed_of(1)))
+        if self.initial is None:
+            initial = rng.random((config.ga.population, self.n_genes))
+        elif self.name == "map-elites":
+            initial = seeded_population(self.initial, config.ga.population, config.ga.init_sigma, rng)
+        else:
+            initial = self.initial[np.arange(qd.emitters) % len(self.initial)]
         bounds = [(0.0, 1.0)] * self.n_genes
         if self.name == "map-elites":
             emitters = [ribs.emitters.GaussianEmitter(self.archive, sigma=qd.sigma, bounds=bounds, batch_size=batch,
@@ -149,7 +159,7 @@ class QualityDiversity(Counted):
         """The fitness and descriptors told in each iteration so far, (iterations, population, 7) float64."""
         told = np.array(self._told, dtype=np.float64).reshape(len(self._told), self.settings.population,
                                                                1 + len(DESCRIPTORS))
-        return {"told": told}
+        return {"told": told} if self.initial is None else {"told": told, "initial": self.initial}
 
     @classmethod
     def from_state_arrays(cls, config: Config, seed: int, z) -> QualityDiversity:
@@ -163,7 +173,7 @@ class QualityDiversity(Counted):
             raise RunDirError(f"the checkpoint's quality-diversity record has shape {told.shape} and type "
                               f"{told.dtype}: expected float64 (iterations <= {config.ga.generations}, {shape[0]}, "
                               f"{shape[1]})")
-        qd = cls(config, seed)
+        qd = cls(config, seed, np.asarray(z["initial"], dtype=np.float64) if "initial" in z else None)
         for row in told:
             qd.tell(row[:, 0], row[:, 1:])  # tell() asks first: the replay draws exactly what the run drew
         return qd

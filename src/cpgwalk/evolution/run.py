@@ -73,15 +73,48 @@ def generation_stats(generation: int, fitness: np.ndarray, fell: np.ndarray, par
     }
 
 
+def _save_genes(path: Path, genes: np.ndarray) -> None:
+    with open(path, "wb") as fh:
+        np.savez(fh, genes=genes)
+
+
+def initial_genomes(source: str | Path, config: Config) -> np.ndarray:
+    """The genomes `evolve --init` starts from (k, n_genes), checked against `config`'s layout: a genome
+    file; a folder of genome files (e.g. `cpgwalk archive --export`'s, all of them, in name order); or a
+    run directory — its archive's elites, fittest first, if it is a quality-diversity run, else its
+    best.json."""
+    from ..cpg.genome import load_genome
+    from .qd import load_archive
+    path = Path(source)
+    if path.is_file():
+        return load_genome(path, config)[None, :]
+    if (path / "archive.npz").exists():
+        archive = load_archive(path / "archive.npz")
+        genes = archive["genes"][np.argsort(-archive["fitness"], kind="stable")]
+        if genes.shape[0] == 0 or genes.shape[1] != config.n_genes:
+            raise ConfigError(f"--init {str(source)!r} is invalid: its archive holds {genes.shape[0]} elites of "
+                              f"{genes.shape[1] if genes.ndim == 2 else 0} genes; the configuration's layout "
+                              f"{config.genome.layout!r} has {config.n_genes}")
+        return genes
+    if (path / "best.json").exists():
+        return load_genome(path / "best.json", config)[None, :]
+    files = sorted(p for p in path.glob("*.json")) if path.is_dir() else []
+    if not files:
+        raise ConfigError(f"--init {str(source)!r} is invalid: not a genome file, a folder of genome files or a "
+                          "run directory")
+    return np.stack([load_genome(p, config) for p in files])
+
+
 def _write_text(path: Path, text: str) -> None:
     atomic_write(path, lambda p: p.write_text(text))
 
 
-def make_optimizer(config: Config, seed: int, arrays=None):
-    """The configured optimizer (ga.optimizer), new or restored from checkpoint arrays."""
+def make_optimizer(config: Config, seed: int, arrays=None, initial: np.ndarray | None = None):
+    """The configured optimizer (ga.optimizer), new (from `initial` genomes, if given) or restored
+    from checkpoint arrays."""
     if config.ga.optimizer in QD_OPTIMIZERS:
         if arrays is None:
-            return QualityDiversity(config, seed)
+            return QualityDiversity(config, seed, initial)
         return QualityDiversity.from_state_arrays(config, seed, arrays)
     if config.ga.optimizer == "cmaes":
         from .cmaes import CmaEs
@@ -89,7 +122,7 @@ def make_optimizer(config: Config, seed: int, arrays=None):
     else:
         cls = GeneticAlgorithm
     if arrays is None:
-        return cls(config.n_genes, config.ga, seed)
+        return cls(config.n_genes, config.ga, seed, initial=initial)
     return cls.from_state_arrays(config.n_genes, config.ga, seed, arrays)
 
 
@@ -182,10 +215,14 @@ def prepare_run_dir(out_dir: str | Path, resume: bool, force: bool) -> Path:
 def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run", resume: bool = False,
            force: bool = False, threads: int | None = None, evaluator: Evaluator | None = None,
            progress: Progress | None = None,
-           on_generation: Callable[[dict[str, float]], None] | None = None) -> EvolutionResult:
-    """Evolve CPG networks with the GA of docs/model.md §8 or CMA-ES (ga.optimizer); fitness maximised.
+           on_generation: Callable[[dict[str, float]], None] | None = None,
+           initial: np.ndarray | None = None) -> EvolutionResult:
+    """Evolve CPG networks with the GA of docs/model.md §8, CMA-ES, MAP-Elites or CMA-ME (ga.optimizer);
+    fitness maximised.
 
     config: the configuration (None with resume: use the run's stored one).
+    initial: genomes (k, n_genes) to start from instead of random ones (incremental evolution; kept in
+    the checkpoint and in RUN_DIR/init.npz).
     progress(done, total) is called during each generation; on_generation(row) after it.
     """
     out = Path(out_dir)
@@ -209,7 +246,11 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
         _write_text(out / "run.json", json.dumps({"seed": int(seed), "cpgwalk_version": __version__,
                                                   "preset": config.preset}, indent=2) + "\n")
         history = []
-        optimizer = make_optimizer(config, int(seed))
+        if initial is not None:
+            from ..cpg.genome import check_genes
+            initial = check_genes(initial, config)
+            atomic_write(out / "init.npz", lambda p, g=initial: _save_genes(p, g))
+        optimizer = make_optimizer(config, int(seed), initial=initial)
     evaluator = ReusingEvaluator(evaluator or make_evaluator("local", config, threads))
     evaluations = int(history[-1]["evaluations"]) if history else 0
     while not optimizer.stop():
