@@ -28,6 +28,8 @@ from cpgwalk.analysis.archive import measure_elite
 from cpgwalk.evaluation.simulate import parallel_map
 from cpgwalk.evolution.run import evolve
 
+STEPPING = 10  # alternating steps in 10 s on flat ground: a walker that steps, not a shuffle with both feet down
+
 
 def candidates(run: Path, optimizer: str) -> tuple[np.ndarray, np.ndarray]:
     """(genes, fitness) of the archive's elites, or of the last evaluated population."""
@@ -50,6 +52,7 @@ def one_run(preset: str, optimizer: str, seed: int, factor: int) -> dict:
         last = result.history[-1]
     measured = parallel_map(lambda g: measure_elite(g, cfg), list(genes))
     walkers = [i for i, m in enumerate(measured) if m["walker"]]
+    stepping = [i for i in walkers if measured[i]["steps"] >= STEPPING]
     fittest = list(np.argsort(-fitness)[:5])
     chosen = sorted(set(walkers) | {int(j) for j in fittest})
     for i, m in zip(chosen, parallel_map(lambda i: measure_elite(genes[i], cfg, slopes=True), chosen),
@@ -60,6 +63,7 @@ def one_run(preset: str, optimizer: str, seed: int, factor: int) -> dict:
     return {"preset": preset, "optimizer": optimizer, "seed": seed, "factor": factor,
             "evaluations": int(last["evaluations"]), "wall_s": round(wall, 1), "candidates": len(genes),
             "walkers": len(walkers), "walker_slopes_max": max((slopes[i] for i in walkers), default=0),
+            "stepping_walkers": len(stepping), "stepping_slopes_max": max((slopes[i] for i in stepping), default=0),
             "slopes_max": max(slopes), "best_fitness": float(result.best_fitness),
             "coverage": [r["coverage"] for r in result.history], "qd_score": [r["qd_score"] for r in result.history],
             "best_walker": None if best_walker is None else {**measured[best_walker],

@@ -5,6 +5,8 @@ its six gait descriptors. `measure_elites` adds what the elite does on flat grou
 objective off (as `cpgwalk analyze` measures it): fell, distance, median stance slip, lowest hip,
 largest |theta1|, upright, and whether it is a real walker (`REAL_WALKER`); with slopes, how many
 of -5..+5 deg it walks. `parse_where` and `select` filter rows by a small expression language.
+A real walker by that test need not step: a crouched shuffle that keeps both feet down may pass it
+(`steps` tells).
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ REAL_WALKER_DISTANCE = 1.0   # m
 REAL_WALKER_SLIP = 0.01      # m
 SLOPES = tuple(range(-5, 6))  # deg
 
-MEASURED = ("fell", "distance", "slip", "hip_min", "tilt", "upright", "walker")
+MEASURED = ("fell", "distance", "steps", "slip", "hip_min", "tilt", "upright", "walker")
 OPERATORS = {"<=": operator.le, ">=": operator.ge, "!=": operator.ne, "<": operator.lt, ">": operator.gt,
              "=": operator.eq}
 _CONDITION = re.compile(r"^([a-z_0-9]+)(<=|>=|!=|<|>|=)(.+)$")
@@ -58,8 +60,8 @@ def measure_elite(genes: np.ndarray, config: Config, slopes: bool = False) -> di
     r = simulate(genes, flat, record_every=10)
     a = measure(r.data, flat, r.fell, r.t_end)
     tilt = max(abs(a.theta1_min), abs(a.theta1_max))
-    out: dict[str, Any] = {"fell": a.fell, "distance": a.distance, "slip": a.slip_median, "hip_min": a.hip_height_min,
-                           "tilt": tilt, "upright": a.upright}
+    out: dict[str, Any] = {"fell": a.fell, "distance": a.distance, "steps": a.steps, "slip": a.slip_median,
+                           "hip_min": a.hip_height_min, "tilt": tilt, "upright": a.upright}
     out["walker"] = is_real_walker(out)
     if slopes:
         count = 0
