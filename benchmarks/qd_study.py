@@ -94,22 +94,26 @@ def main() -> None:
                     fh.write(json.dumps(row) + "\n")
                 print(json.dumps({k: v for k, v in row.items() if k not in ("coverage", "qd_score", "best_walker")}),
                       flush=True)
-    print("\n| preset | optimizer | budget | seeds | seeds with a walker | walkers (median, max) | "
-          "most slopes by a walker | most slopes by any | final coverage | wall s (median) |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
-    keys = sorted({(r["preset"], r["optimizer"], r["factor"]) for r in rows})
-    for preset, optimizer, factor in keys:
+    print(table(rows))
+
+
+def table(rows: list[dict]) -> str:
+    """The how-to's table: per preset, optimizer and budget, over the seeds run."""
+    out = ["| preset | optimizer | budget | seeds | seeds with a walker | walkers per seed (median, max) | "
+           "seeds with a stepping walker | stepping walkers (median, max) | most slopes: stepping walker / "
+           "walker / any | final coverage (median) | wall s (median) |",
+           "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for preset, optimizer, factor in sorted({(r["preset"], r["optimizer"], r["factor"]) for r in rows}):
         sel = [r for r in rows if (r["preset"], r["optimizer"], r["factor"]) == (preset, optimizer, factor)]
         w = [r["walkers"] for r in sel]
+        st = [r.get("stepping_walkers", 0) for r in sel]
         cov = [r["coverage"][-1] for r in sel if r["coverage"][-1] == r["coverage"][-1]]
-        print(f"| {preset} | {optimizer} | 200 x {30 * factor} | {len(sel)} | {sum(x > 0 for x in w)} | "
-              f"{np.median(w):g}, {max(w)} | {max(r['walker_slopes_max'] for r in sel)} | "
-              f"{max(r['slopes_max'] for r in sel)} | {np.median(cov):.2f} | "
-              f"{np.median([r['wall_s'] for r in sel]):.0f} |" if cov else
-              f"| {preset} | {optimizer} | 200 x {30 * factor} | {len(sel)} | {sum(x > 0 for x in w)} | "
-              f"{np.median(w):g}, {max(w)} | {max(r['walker_slopes_max'] for r in sel)} | "
-              f"{max(r['slopes_max'] for r in sel)} | — | {np.median([r['wall_s'] for r in sel]):.0f} |")
-
+        out.append(f"| {preset} | {optimizer} | 200 × {30 * factor} | {len(sel)} | {sum(x > 0 for x in w)} | "
+                   f"{np.median(w):g}, {max(w)} | {sum(x > 0 for x in st)} | {np.median(st):g}, {max(st)} | "
+                   f"{max(r.get('stepping_slopes_max', 0) for r in sel)} / {max(r['walker_slopes_max'] for r in sel)}"
+                   f" / {max(r['slopes_max'] for r in sel)} | {f'{np.median(cov):.2f}' if cov else '—'} | "
+                   f"{np.median([r['wall_s'] for r in sel]):.0f} |")
+    return "\n".join(out)
 
 if __name__ == "__main__":
     main()
