@@ -194,3 +194,18 @@ def test_the_heatmap_shows_each_elites_fitness_in_its_cell_and_plot_and_report_d
     assert main(["report", str(out)]) == 0
     page = (out / "report" / "report.html").read_text()
     assert "<h2>Archive</h2>" in page and "<h2>Coverage and QD score</h2>" in page
+
+
+def test_without_pyribs_the_run_is_refused_in_one_line_before_its_directory_exists(tmp_path, monkeypatch, capsys):
+    import builtins
+    real_import = builtins.__import__
+
+    def no_ribs(name, *args, **kwargs):
+        if name == "ribs" or name.startswith("ribs."):
+            raise ImportError(name)
+        return real_import(name, *args, **kwargs)
+    monkeypatch.setattr(builtins, "__import__", no_ribs)
+    out = tmp_path / "run"
+    assert main(["evolve", "--optimizer", "map-elites", "--out", str(out), "--quiet", "--no-analysis"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "pyribs" in err and not out.exists()

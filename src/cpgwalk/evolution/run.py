@@ -109,6 +109,16 @@ def _write_text(path: Path, text: str) -> None:
     atomic_write(path, lambda p: p.write_text(text))
 
 
+def _require_optimizer_library(config: Config) -> None:
+    """The one-line error of a missing optimizer library (pycma, pyribs), before a run directory is made."""
+    if config.ga.optimizer in QD_OPTIMIZERS:
+        from .qd import _ribs
+        _ribs()
+    elif config.ga.optimizer == "cmaes":
+        from .cmaes import _cma
+        _cma()
+
+
 def make_optimizer(config: Config, seed: int, arrays=None, initial: np.ndarray | None = None):
     """The configured optimizer (ga.optimizer), new (from `initial` genomes, if given) or restored
     from checkpoint arrays."""
@@ -241,6 +251,7 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ConfigError(f"seed = {seed!r} is invalid: must be a whole number >= 0")
         check_run_fits(config, threads or max_threads())  # before anything is written
+        _require_optimizer_library(config)
         out = prepare_run_dir(out, False, force)
         _write_text(out / "config.toml", config_to_toml(config))
         _write_text(out / "run.json", json.dumps({"seed": int(seed), "cpgwalk_version": __version__,
