@@ -23,7 +23,7 @@ import numpy as np
 from ..config import Config
 from ..errors import ConfigError
 from .gait import UPRIGHT_HIP, UPRIGHT_THETA1, measure
-from .stats import walked
+from .stats import slope_sweep
 
 # the real-walker test of the robust-walking target (docs/howto/qd.md): no fall in 10 s on flat ground,
 # at least this far, median stance slip below this, and upright (hip and theta1 within gait.UPRIGHT_*)
@@ -64,12 +64,14 @@ def measure_elite(genes: np.ndarray, config: Config, slopes: bool = False) -> di
                            "hip_min": a.hip_height_min, "tilt": tilt, "upright": a.upright}
     out["walker"] = is_real_walker(out)
     if slopes:
-        count = 0
-        for slope in SLOPES:
-            s = simulate(genes, flat.replace(terrain={"slope": float(slope)}), record_every=1000)
-            count += walked(s.fell, s.distance)
-        out["slopes"] = count
+        out["slopes"] = slopes_walked(genes, config)
     return out
+
+
+def slopes_walked(genes: np.ndarray, config: Config) -> int:
+    """How many of SLOPES the genome walks on the run's body and ground with the objective off
+    (`stats.slope_sweep`'s criterion)."""
+    return sum(row["walked"] for row in slope_sweep(genes, flat_config(config), list(SLOPES)))
 
 
 def is_real_walker(m: dict[str, Any]) -> bool:

@@ -665,11 +665,9 @@ def cmd_archive(args: argparse.Namespace) -> int:
         rows = measure_elites(rows, archive["genes"], cfg, slopes=False)
         rows = select(rows, [c for c in conditions if c[0] in MEASURED])
     if args.analyze:
-        from ..analysis.archive import SLOPES, flat_config
-        from ..analysis.stats import slope_sweep
+        from ..analysis.archive import slopes_walked
         for row in rows:
-            sweep = slope_sweep(archive["genes"][row["elite"]], flat_config(cfg), list(SLOPES))
-            row["slopes"] = sum(r["walked"] for r in sweep)
+            row["slopes"] = slopes_walked(archive["genes"][row["elite"]], cfg)
         rows = select(rows, [c for c in conditions if c[0] == "slopes"])
     rows.sort(key=lambda r: (-r[args.sort] if r[args.sort] == r[args.sort] else math.inf, r["elite"]))
     if args.top:
