@@ -443,9 +443,63 @@ class Qd:
                                 finite)
 
 
+def optional_range(check: Check) -> Check:
+    """[] (not varied) or [low, high] with low <= high, each end passing `check`."""
+    def range_check(key: str, value: Any) -> tuple[float, ...]:
+        if isinstance(value, (list, tuple)) and len(value) == 0:
+            return ()
+        if not isinstance(value, (list, tuple)) or len(value) != 2:
+            _fail(key, value, "must be [] (not varied) or [low, high]")
+        vals = (check(key, value[0]), check(key, value[1]))
+        if not vals[0] <= vals[1]:
+            _fail(key, value, "must be [low, high] with low <= high")
+        return vals
+    return range_check
+
+
+VARIED = ("slope", "hold", "hip_height", "hip_split", "theta1", "push_impulse", "push_time", "mu", "mass_scale",
+          "rough")  # vary's ranges, in the order they are drawn (cpgwalk.evaluation.vary)
+
+
+@dataclass(frozen=True)
+class Vary:
+    """Conditions that vary across generations (docs/howto/robust.md): every `every` generations,
+    `conditions` sets of conditions are drawn from the run's seed and the generation, common to the
+    whole population; each genome's fitness combines its fitness under each set. A range [] keeps
+    the configured value; [low, high] draws it uniformly. Off (conditions = 0) by default."""
+
+    conditions: int = _spec(0, "condition sets a generation (0: off, the configured conditions alone)", "",
+                            whole(0))
+    every: int = _spec(1, "draw new conditions every this many generations", "", whole(1))
+    aggregate: str = _spec("mean", "how a genome's fitness values under the condition sets combine: mean, min or "
+                           "quantile (vary.quantile's, the lower value)", "", one_of("mean", "min", "quantile"))
+    quantile: float = _spec(0.25, "vary.aggregate = quantile: which quantile", "", unit_interval)
+    slope: tuple = _spec((), "ground slope (replaces terrain.slope)", "deg", optional_range(slope_degrees))
+    hold: tuple = _spec((), "start.hold", "s", optional_range(nonnegative))
+    hip_height: tuple = _spec((), "start.hip_height", "m", optional_range(positive))
+    hip_split: tuple = _spec((), "start.hip_split", "rad", optional_range(finite))
+    theta1: tuple = _spec((), "start.theta1", "rad", optional_range(finite))
+    push_impulse: tuple = _spec((), "objective.push_impulse (positive forward)", "N s", optional_range(finite))
+    push_time: tuple = _spec((), "objective.push_time (after start.hold)", "s", optional_range(positive))
+    mu: tuple = _spec((), "ground.mu", "", optional_range(nonnegative))
+    mass_scale: tuple = _spec((), "every mass (m, m1, m2) and body.link1_inertia times this", "",
+                              optional_range(positive))
+    rough: tuple = _spec((), "a rough ground: replaces terrain.fourier_a/b by vary.rough_harmonics random "
+                         "harmonics of terrain.wavelength whose amplitudes sum to this", "m",
+                         optional_range(nonnegative))
+    rough_harmonics: int = _spec(4, "harmonics of a vary.rough ground", "", whole(1))
+    widen_generations: int = _spec(0, "the ranges widen from the configured value (e.g. terrain.slope; 0 for "
+                                   "rough, 1 for mass_scale), vary.widen_from of the way to their ends at generation "
+                                   "0, all the way at this generation (0: the whole ranges from the start)",
+                                   "", whole(0))
+    widen_from: float = _spec(0.1, "the ranges' fraction at generation 0 when vary.widen_generations > 0", "",
+                              unit_interval)
+
+
 SECTIONS: dict[str, type] = {
     "body": Body, "ground": Ground, "terrain": Terrain, "cpg": Cpg,
     "genome": Genome, "start": Start, "evaluation": Evaluation, "ga": Ga, "objective": Objective, "qd": Qd,
+    "vary": Vary,
 }
 
 
@@ -464,6 +518,7 @@ class Config:
     ga: Ga = field(default_factory=Ga)
     objective: Objective = field(default_factory=Objective)
     qd: Qd = field(default_factory=Qd)
+    vary: Vary = field(default_factory=Vary)
 
     def replace(self, **sections: Mapping[str, Any]) -> Config:
         """A copy with some values changed, e.g. ``cfg.replace(evaluation={"duration": 1.0})``."""
@@ -582,9 +637,42 @@ def _check_whole(cfg: Config) -> None:
     if cfg.ga.optimizer in ("map-elites", "cma-me") and cfg.ga.population % qd.emitters:
         raise ConfigError(f"qd.emitters = {qd.emitters!r} is invalid: must divide ga.population "
                           f"({cfg.ga.population}) into equal batches")
+    _check_vary(cfg)
     cells = math.prod(qd.bins)
     if cells > MAX_CELLS:
         raise ConfigError(f"qd.bins = {list(qd.bins)!r} is invalid: {cells} cells, at most {MAX_CELLS}")
+
+
+def _check_vary(cfg: Config) -> None:
+    """[vary]'s checks that involve other sections: every drawn condition set must be a valid configuration."""
+    v = cfg.vary
+    varied = [name for name in VARIED if getattr(v, name)]
+    if not v.conditions:
+        if varied:
+            raise ConfigError(f"vary.{varied[0]} = {_plain(getattr(v, varied[0]))!r} is set but vary.conditions = 0: "
+                              f"set vary.conditions >= 1 (or vary.{varied[0]} = [])")
+        return
+    if not varied:
+        raise ConfigError(f"vary.conditions = {v.conditions} is invalid: no range of vary is set (one of "
+                          f"{', '.join('vary.' + n for n in VARIED)})")
+    if v.slope and cfg.objective.slopes:
+        raise ConfigError(f"vary.slope = {list(v.slope)!r} is invalid with objective.slopes set: choose one")
+    if cfg.ga.optimizer in ("map-elites", "cma-me"):
+        raise ConfigError(f"vary.conditions = {v.conditions} is invalid with ga.optimizer = {cfg.ga.optimizer!r}: "
+                          "an archive's elites would keep fitness values measured under other conditions; use "
+                          "ga or cmaes (e.g. evolve --init from the archive)")
+    hold_max = v.hold[1] if v.hold else cfg.start.hold
+    if v.push_impulse or cfg.objective.push_impulse:
+        lo, hi = v.push_time or (cfg.objective.push_time, cfg.objective.push_time)
+        if not (hold_max < lo and hi < cfg.evaluation.duration):
+            raise ConfigError(f"vary.push_time = {[lo, hi]!r} is invalid: every push must land after the longest "
+                              f"hold ({hold_max} s) and before evaluation.duration ({cfg.evaluation.duration} s)")
+    if v.hip_split:
+        lo, hi = cfg.body.hip_range
+        split = max(abs(s) for s in v.hip_split)
+        if not (lo <= cfg.start.hip_angle - split / 2 and cfg.start.hip_angle + split / 2 <= hi):
+            raise ConfigError(f"vary.hip_split = {list(v.hip_split)!r} is invalid: both hips (start.hip_angle +- "
+                              f"split/2) must lie in body.hip_range [{lo}, {hi}]")
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:

@@ -71,6 +71,10 @@ class ReusingEvaluator:
         self._previous: dict[bytes, np.ndarray] = {}  # fitness, fell, t_end, hip_y_max, descriptors
         self.simulated = 0  # genomes actually simulated, over all calls
 
+    def forget(self) -> None:
+        """Drop the kept results (the conditions changed: every genome must be simulated again)."""
+        self._previous = {}
+
     def evaluate(self, genes: np.ndarray, progress: Progress | None = None) -> EvaluationResult:
         genes = np.ascontiguousarray(genes, dtype=np.float64)
         keys = [row.tobytes() for row in genes]
@@ -102,11 +106,20 @@ def make_evaluator(backend: str, config: Config, threads: int | None = None,
     """The evaluator of a backend: "local" (this machine's `threads`), "ray" (a Ray cluster at
     `address`, or a local Ray started for it; call its `close()`), "cuda" (one GPU thread per
     individual). Ray and CUDA are imported only when chosen. With `objective.slopes` the evaluator
-    scores each genome on every terrain and combines them (`cpgwalk.evaluation.objective`)."""
+    scores each genome on every terrain and combines them (`cpgwalk.evaluation.objective`); with
+    `vary.conditions`, under every condition set in force (`cpgwalk.evaluation.vary`; its `at(seed,
+    generation)` chooses them)."""
     if backend not in BACKENDS:
         raise ConfigError(f"backend = {backend!r} is invalid: allowed: {', '.join(BACKENDS)}")
     if address is not None and backend != "ray":
         raise ConfigError("--address goes with --backend ray")
+    if config.vary.conditions:
+        if backend == "ray":
+            raise ConfigError("vary.conditions goes with --backend local or cuda (one Ray evaluator a condition "
+                              "set is not supported yet)")
+        from .vary import VaryingEvaluator
+        # condition_config turns [vary] off, so the inner evaluators are those of fixed conditions
+        return VaryingEvaluator(config, lambda conditions: make_evaluator(backend, conditions, threads, address))
     if config.objective.slopes or config.objective.survival:
         if backend == "ray" and config.objective.slopes:
             raise ConfigError("objective.slopes goes with --backend local or cuda (one Ray evaluator a terrain "

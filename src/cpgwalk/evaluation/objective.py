@@ -64,12 +64,15 @@ class ObjectiveEvaluator:
     def __init__(self, config: Config, inner_for):
         self.config = config
         self.inners: list[Evaluator] = [inner_for(c) for c in terrain_configs(config)]
+        self.accepts_warm = all(getattr(inner, "accepts_warm", False) for inner in self.inners)
+        self.threads = getattr(self.inners[0], "threads", None)
 
-    def evaluate(self, genes: np.ndarray, progress: Progress | None = None) -> EvaluationResult:
+    def evaluate(self, genes: np.ndarray, progress: Progress | None = None,
+                 warm: np.ndarray | None = None) -> EvaluationResult:
+        """warm: the genomes' `simulate.warm_states` (None: computed here when more than one terrain)."""
         n, k = len(genes), len(self.inners)
         results = []
-        warm = None
-        if k > 1 and all(getattr(inner, "accepts_warm", False) for inner in self.inners):
+        if warm is None and k > 1 and self.accepts_warm:
             # one CPG warm-up for all terrains: it depends on no terrain (only the slope differs)
             warm = warm_states(decode(genes, self.config), self.config, getattr(self.inners[0], "threads", None))
         for i, inner in enumerate(self.inners):

@@ -55,7 +55,8 @@ def available_memory() -> int | None:
 
 def estimate_run(cfg: Config, threads: int) -> RunEstimate:
     ev = cfg.evaluation
-    terrains = max(1, len(cfg.objective.slopes))  # each terrain is a whole evaluation of the population
+    # each terrain, and each condition set of [vary], is a whole evaluation of the population
+    terrains = max(1, len(cfg.objective.slopes)) * max(1, cfg.vary.conditions)
     steps = terrains * cfg.ga.population * (round(cfg.cpg.warmup / ev.dt) + round(ev.duration / ev.dt))
     return RunEstimate(float(steps), cfg.ga.generations, float(cfg.ga.population * BYTES_PER_INDIVIDUAL),
                        max(1, int(threads)))

@@ -66,6 +66,7 @@ class CmaEs(Counted):
         self._best_fitness = -np.inf
         self._asked: list[np.ndarray] | None = None
         self._told: list[np.ndarray] = []  # the fitness of every generation, for the checkpoint
+        self._resets: list[int] = []  # generations whose conditions changed ([vary]), for the checkpoint
 
     def ask(self) -> np.ndarray:
         if self._asked is None:
@@ -94,10 +95,20 @@ class CmaEs(Counted):
         self._generation += 1
         return {"generation_best": float(fitness[i_best]), "best_so_far": self._best_fitness}
 
+    def conditions_changed(self) -> None:
+        """The evaluation's conditions changed ([vary]): the best so far was measured under other ones,
+        so the next generation's best replaces it."""
+        self._best_fitness = -np.inf
+        self._resets.append(self._generation)
+
     def state_arrays(self) -> dict[str, np.ndarray]:
-        """The fitness told in each generation so far, (generations, population) float64."""
+        """The fitness told in each generation so far, (generations, population) float64, and the
+        generations whose conditions changed."""
         told = np.array(self._told, dtype=np.float64).reshape(len(self._told), self.settings.population)
-        return {"told": told} if self.initial is None else {"told": told, "initial": self.initial}
+        out = {"told": told, "resets": np.array(self._resets, dtype=np.int64)}
+        if self.initial is not None:
+            out["initial"] = self.initial
+        return out
 
     @classmethod
     def from_state_arrays(cls, n_genes: int, settings: Ga, seed: int, z) -> CmaEs:
@@ -112,6 +123,9 @@ class CmaEs(Counted):
                               f"expected float64 (generations <= {settings.generations}, {settings.population})")
         initial = np.asarray(z["initial"], dtype=np.float64) if "initial" in z else None
         es = cls(n_genes, settings, seed, initial)
-        for fitness in told:
+        resets = set(int(g) for g in np.asarray(z["resets"])) if "resets" in z else set()
+        for generation, fitness in enumerate(told):
+            if generation in resets:
+                es.conditions_changed()
             es.tell(fitness)  # tell() asks first: the replay draws exactly what the run drew
         return es

@@ -136,6 +136,12 @@ class GeneticAlgorithm:
         """Reasons to stop (empty dict: keep going)."""
         return {"generations": True} if self.state.generation >= self.settings.generations else {}
 
+    def conditions_changed(self) -> None:
+        """The evaluation's conditions changed ([vary]): the best so far keeps its genes (the elite, slot 0,
+        is evaluated again) but its fitness was measured under other conditions, so the next generation's
+        best replaces it."""
+        self.state.best_fitness = -np.inf
+
     # --- the optimizer protocol shared with CmaEs (see docs/howto/optimizer.md) ---
     name = "ga"
 

@@ -27,6 +27,7 @@ from ..errors import ConfigError, RunDirError
 from ..evaluation.evaluators import ReusingEvaluator, make_evaluator
 from ..evaluation.protocol import Evaluator, Progress
 from ..evaluation.simulate import max_threads
+from ..evaluation.vary import conditions_change
 from ..files import atomic_write
 from .budget import check_run_fits
 from .ga import GeneticAlgorithm
@@ -262,13 +263,23 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
             initial = check_genes(initial, config)
             atomic_write(out / "init.npz", lambda p, g=initial: _save_genes(p, g))
         optimizer = make_optimizer(config, int(seed), initial=initial)
-    evaluator = ReusingEvaluator(evaluator or make_evaluator("local", config, threads))
+    base = evaluator or make_evaluator("local", config, threads)
+    if config.vary.conditions and not hasattr(base, "at"):
+        raise ConfigError("vary.conditions needs an evaluator from make_evaluator (one that takes the generation's "
+                          "conditions); the evaluator given does not")
+    evaluator = ReusingEvaluator(base)
     evaluations = int(history[-1]["evaluations"]) if history else 0
     while not optimizer.stop():
         started = time.perf_counter()
+        generation = optimizer.generation
+        if config.vary.conditions:
+            base.at(int(seed), generation)
+            if conditions_change(config, generation):
+                # new conditions: every result kept so far (the elite's, the best's) is of other ones
+                evaluator.forget()
+                optimizer.conditions_changed()
         population = optimizer.ask()
         result = evaluator.evaluate(population, progress)
-        generation = optimizer.generation
         quality_diversity = isinstance(optimizer, QualityDiversity)
         if quality_diversity:
             optimizer.tell(result.fitness, result.descriptors)

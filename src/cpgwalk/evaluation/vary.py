@@ -1,0 +1,172 @@
+"""Conditions that vary across generations (`[vary]`, docs/howto/robust.md).
+
+Every `vary.every` generations, `vary.conditions` condition sets are drawn: each varied quantity
+uniformly in its range (widened over the generations by `vary.widen_generations`), from a
+generator seeded by (run seed, block of generations) alone, so a run's conditions are reproducible
+and a resumed run draws the same ones. The sets are common to the whole population; each genome
+is evaluated under each (one whole population's run per set, the CPG warm-up shared) and its
+results combined by `vary.aggregate`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from ..config import VARIED, Config
+from ..cpg.genome import decode
+from .protocol import EvaluationResult, Evaluator, Progress
+from .simulate import warm_states
+
+VARY_STREAM = 0x76617279  # "vary": the generator's third seed word, apart from every other stream
+
+
+def conditions_change(config: Config, generation: int) -> bool:
+    """Whether new conditions are drawn at this generation (after generation 0): the elite and any
+    reused result must then be evaluated again."""
+    return config.vary.conditions > 0 and generation > 0 and generation % config.vary.every == 0
+
+
+def widen_fraction(config: Config, generation: int) -> float:
+    """The fraction of each range in use at `generation`: vary.widen_from at 0 growing linearly to 1 at
+    vary.widen_generations (1 throughout when that is 0). A range widens from the configured value
+    (`nominal_conditions`, clipped into the range) towards its two ends."""
+    v = config.vary
+    if v.widen_generations == 0:
+        return 1.0
+    return v.widen_from + (1.0 - v.widen_from) * min(1.0, generation / v.widen_generations)
+
+
+def nominal_conditions(config: Config) -> dict[str, float]:
+    """The configured value of every quantity [vary] can vary (what a range widens from)."""
+    mu = config.ground.mu
+    return {"slope": config.terrain.slope, "hold": config.start.hold, "hip_height": config.start.hip_height,
+            "hip_split": config.start.hip_split, "theta1": config.start.theta1,
+            "push_impulse": config.objective.push_impulse, "push_time": config.objective.push_time,
+            "mu": mu if math.isfinite(mu) else 0.0, "mass_scale": 1.0, "rough": 0.0}
+
+
+def draw_conditions(config: Config, seed: int, generation: int) -> list[dict[str, Any]]:
+    """The condition sets in force at `generation`: a list of vary.conditions dicts {quantity: value}
+    for the varied quantities (VARIED; `rough` also gives its harmonics' coefficients "fourier_a",
+    "fourier_b"). Every quantity is drawn whether varied or not, so varying one more keeps the
+    others' values."""
+    v = config.vary
+    block = generation // v.every
+    fraction = widen_fraction(config, block * v.every)
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), int(block), VARY_STREAM])))
+    nominal = nominal_conditions(config)
+    sets = []
+    for _ in range(v.conditions):
+        uniform = rng.random(len(VARIED))
+        normal = rng.standard_normal(2 * v.rough_harmonics)
+        drawn: dict[str, Any] = {}
+        for name, u in zip(VARIED, uniform, strict=True):
+            bounds = getattr(v, name)
+            if bounds:
+                lo, hi = bounds
+                # widening: about the configured value (clipped into the range) towards both ends
+                centre = min(max(nominal[name], lo), hi)
+                lo, hi = centre - (centre - lo) * fraction, centre + (hi - centre) * fraction
+                drawn[name] = float(lo + u * (hi - lo))
+        if "rough" in drawn:
+            # amplitudes |a_k| + |b_k| summing to the drawn roughness: the ground stays within +- rough
+            total = np.abs(normal).sum()
+            coeffs = normal * (drawn["rough"] / total if total > 0 else 0.0)
+            drawn["fourier_a"] = tuple(float(c) for c in coeffs[:v.rough_harmonics])
+            drawn["fourier_b"] = tuple(float(c) for c in coeffs[v.rough_harmonics:])
+        sets.append(drawn)
+    return sets
+
+
+def condition_config(config: Config, drawn: dict[str, Any]) -> Config:
+    """The configuration of one condition set: `config` with the drawn values in place and [vary] off."""
+    sections: dict[str, dict[str, Any]] = {"vary": {"conditions": 0, **{name: () for name in VARIED}}}
+    where = {"slope": ("terrain", "slope"), "hold": ("start", "hold"), "hip_height": ("start", "hip_height"),
+             "hip_split": ("start", "hip_split"), "theta1": ("start", "theta1"),
+             "push_impulse": ("objective", "push_impulse"), "push_time": ("objective", "push_time"),
+             "mu": ("ground", "mu"), "fourier_a": ("terrain", "fourier_a"), "fourier_b": ("terrain", "fourier_b")}
+    for name, value in drawn.items():
+        if name in where:
+            section, key = where[name]
+            sections.setdefault(section, {})[key] = value
+    if "mass_scale" in drawn:
+        b, k = config.body, drawn["mass_scale"]
+        sections["body"] = {"m": b.m * k, "m1": b.m1 * k, "m2": b.m2 * k, "link1_inertia": b.link1_inertia * k}
+    return config.replace(**sections)
+
+
+def combine(results: list[EvaluationResult], how: str, quantile: float) -> EvaluationResult:
+    """One result per genome from its results under each condition set: fitness by `how` (mean, min,
+    or the lower value at `quantile`), -inf if any is not finite; fell if it fell under any; t_end the
+    shortest; hip_y_max the highest; descriptors the mean."""
+    fitness = np.stack([r.fitness for r in results])
+    if how == "mean":
+        combined = fitness.mean(axis=0)
+    elif how == "min":
+        combined = fitness.min(axis=0)
+    elif how == "quantile":
+        combined = np.quantile(fitness, quantile, axis=0, method="lower")
+    else:
+        raise ValueError(how)
+    combined = np.where(np.isfinite(fitness).all(axis=0), combined, -np.inf)
+    descriptors = None
+    if all(r.descriptors is not None for r in results):
+        descriptors = np.stack([r.descriptors for r in results]).mean(axis=0)
+    return EvaluationResult(combined, np.stack([r.fell for r in results]).any(axis=0),
+                            np.stack([r.t_end for r in results]).min(axis=0),
+                            np.stack([r.hip_y_max for r in results]).max(axis=0), descriptors)
+
+
+class VaryingEvaluator:
+    """Evaluates under the condition sets in force (`at(seed, generation)`; seed 0, generation 0 until
+    told) with one inner evaluator per set, `inner_for(condition configuration)`, and combines."""
+
+    def __init__(self, config: Config, inner_for: Callable[[Config], Evaluator]):
+        self.config = config
+        self.inner_for = inner_for
+        self._key: tuple[int, int] | None = None
+        self.conditions: list[dict[str, Any]] = []
+        self.inners: list[Evaluator] = []
+        self.at(0, 0)
+
+    def at(self, seed: int, generation: int) -> None:
+        """Put in force the conditions of `generation` of a run seeded `seed`."""
+        key = (int(seed), generation // self.config.vary.every)
+        if key == self._key:
+            return
+        self.close()
+        self.conditions = draw_conditions(self.config, seed, generation)
+        self.inners = [self.inner_for(condition_config(self.config, c)) for c in self.conditions]
+        self._key = key
+
+    def evaluate(self, genes: np.ndarray, progress: Progress | None = None) -> EvaluationResult:
+        n, k = len(genes), len(self.inners)
+        warm = None
+        if all(getattr(inner, "accepts_warm", False) for inner in self.inners):
+            # the CPG warm-up depends on no condition varied here (it runs before the body is placed)
+            warm = warm_states(decode(genes, self.config), self.config, getattr(self.inners[0], "threads", None))
+        results = []
+        for i, inner in enumerate(self.inners):
+            step = None if progress is None else (lambda done, _total, i=i: progress(i * n + done, k * n))
+            results.append(inner.evaluate(genes, step, warm=warm) if warm is not None else inner.evaluate(genes, step))
+        v = self.config.vary
+        return combine(results, v.aggregate, v.quantile)
+
+    def close(self) -> None:
+        for inner in self.inners:
+            if hasattr(inner, "close"):
+                inner.close()
+        self.inners = []
+
+
+def describe_conditions(conditions: list[dict[str, Any]]) -> str:
+    """One line per condition set, e.g. 'slope 1.23 deg, hold 0.21 s' (for logs)."""
+    units = {"slope": "deg", "hold": "s", "hip_height": "m", "hip_split": "rad", "theta1": "rad",
+             "push_impulse": "N s", "push_time": "s", "mu": "", "mass_scale": "", "rough": "m"}
+    return "\n".join(", ".join(f"{name} {value:.4g}{' ' + units[name] if units[name] else ''}"
+                               for name, value in c.items() if name in units and not math.isnan(value))
+                     for c in conditions)

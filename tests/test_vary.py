@@ -1,0 +1,162 @@
+"""[vary]: conditions drawn per generation from the seed, evaluated as separate evaluations would be,
+the elite evaluated again when they change, resume exact, bad values one line."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from cpgwalk import load_config
+from cpgwalk.cli import main
+from cpgwalk.cpg.genome import decode
+from cpgwalk.errors import ConfigError
+from cpgwalk.evaluation.evaluators import LocalEvaluator, make_evaluator
+from cpgwalk.evaluation.simulate import evaluate_params
+from cpgwalk.evaluation.vary import VaryingEvaluator, conditions_change, draw_conditions, widen_fraction
+from cpgwalk.evolution.run import evolve, read_history
+
+VARY = {"vary.conditions": 3, "vary.slope": [-4.0, 2.0], "vary.hold": [0.1, 0.3], "vary.mu": [0.8, 1.2],
+        "vary.mass_scale": [0.9, 1.1], "vary.push_impulse": [-0.02, 0.02], "vary.push_time": [1.0, 1.5],
+        "evaluation.duration": 2.0}
+
+
+def test_conditions_are_a_function_of_seed_and_generation_block():
+    cfg = load_config(overrides={**VARY, "vary.every": 2})
+    a = draw_conditions(cfg, 5, 4)
+    assert a == draw_conditions(cfg, 5, 4) == draw_conditions(cfg, 5, 5)  # same block of 2 generations
+    assert a != draw_conditions(cfg, 5, 6) and a != draw_conditions(cfg, 6, 4)
+    assert len(a) == 3
+    for c in a:
+        assert set(c) == {"slope", "hold", "mu", "mass_scale", "push_impulse", "push_time"}
+        assert -4 <= c["slope"] <= 2 and 0.1 <= c["hold"] <= 0.3 and 0.8 <= c["mu"] <= 1.2
+    # varying one more quantity leaves the others' draws as they were
+    more = draw_conditions(load_config(overrides={**VARY, "vary.every": 2, "vary.theta1": [-0.1, 0.1]}), 5, 4)
+    assert [{k: v for k, v in c.items() if k != "theta1"} for c in more] == a
+    assert not conditions_change(cfg, 0) and not conditions_change(cfg, 3) and conditions_change(cfg, 4)
+
+
+def test_widening_starts_at_the_configured_value_and_reaches_the_ends():
+    cfg = load_config(overrides={**VARY, "vary.conditions": 200, "vary.widen_generations": 10,
+                                 "vary.widen_from": 0.1, "vary.rough": [0.0, 0.01]})
+    assert widen_fraction(cfg, 0) == 0.1 and widen_fraction(cfg, 5) == pytest.approx(0.55)
+    assert widen_fraction(cfg, 10) == widen_fraction(cfg, 30) == 1.0
+    first = draw_conditions(cfg, 0, 0)
+    # slope widens from terrain.slope = 0 towards -4 and +2; hold from 0.2; roughness from 0
+    assert all(-0.4 <= c["slope"] <= 0.2 and 0.19 <= c["hold"] <= 0.21 and c["rough"] <= 0.001 for c in first)
+    last = draw_conditions(cfg, 0, 10)
+    assert min(c["slope"] for c in last) < -3.5 and max(c["slope"] for c in last) > 1.5
+    for c in last:  # the rough ground's harmonics' amplitudes sum to the drawn roughness
+        assert sum(abs(x) for x in c["fourier_a"] + c["fourier_b"]) == pytest.approx(c["rough"])
+
+
+def test_a_varied_evaluation_equals_separate_evaluations_under_the_drawn_conditions():
+    cfg = load_config(overrides={**VARY, "vary.aggregate": "mean"})
+    genes = np.random.default_rng(2).random((16, cfg.n_genes))
+    ev = make_evaluator("local", cfg)
+    assert isinstance(ev, VaryingEvaluator)
+    ev.at(7, 3)
+    got = ev.evaluate(genes)
+    drawn = draw_conditions(cfg, 7, 3)
+    fitness, fell = [], []
+    for c in drawn:  # each condition set written out by hand as plain overrides
+        plain = load_config(overrides={"evaluation.duration": 2.0, "terrain.slope": c["slope"],
+                                       "start.hold": c["hold"], "ground.mu": c["mu"],
+                                       "body.m": 0.1 * c["mass_scale"], "body.m1": 0.01 * c["mass_scale"],
+                                       "body.m2": 0.06 * c["mass_scale"], "objective.push_impulse": c["push_impulse"],
+                                       "objective.push_time": c["push_time"]})
+        r = evaluate_params(decode(genes, plain), plain)
+        fitness.append(r.fitness)
+        fell.append(r.fell)
+    assert np.array_equal(got.fitness, np.mean(fitness, axis=0))
+    assert np.array_equal(got.fell, np.any(fell, axis=0))
+    for how, expect in (("min", np.min(fitness, axis=0)), ("quantile", np.sort(fitness, axis=0)[1])):
+        ev = make_evaluator("local", load_config(overrides={**VARY, "vary.aggregate": how, "vary.quantile": 0.6}))
+        ev.at(7, 3)
+        assert np.array_equal(ev.evaluate(genes).fitness, expect)
+
+
+def test_vary_off_is_the_plain_evaluator():
+    for preset in ("paper", "original", "robust"):
+        ev = make_evaluator("local", load_config(preset=preset))
+        assert not isinstance(ev, VaryingEvaluator)
+    assert isinstance(make_evaluator("local", load_config()), LocalEvaluator)
+
+
+def test_the_elite_is_evaluated_again_when_the_conditions_change(tmp_path):
+    cfg = load_config(overrides={**VARY, "ga.population": 12, "ga.generations": 5, "vary.every": 2,
+                                 "evaluation.duration": 1.0, "vary.push_time": [0.5, 0.8]})
+    run = evolve(cfg, seed=1, out_dir=tmp_path / "run")
+    for row in run.history:
+        g = int(row["generation"])
+        if conditions_change(cfg, g):  # the best so far is the best under the new conditions
+            assert row["best_so_far"] == row["best"]
+        assert row["evaluations"] == 12 * (g + 1)
+    again = evolve(cfg, seed=1, out_dir=tmp_path / "again")
+    assert np.array_equal(again.best_genes, run.best_genes)
+
+
+@pytest.mark.parametrize("optimizer", ["ga", "cmaes"])
+def test_resume_after_kill_with_vary_equals_uninterrupted(tmp_path, optimizer):
+    overrides = {"ga.population": 16, "ga.generations": 6, "evaluation.duration": 1.0, "ga.optimizer": optimizer,
+                 "vary.conditions": 2, "vary.slope": [-3.0, 3.0], "vary.hold": [0.1, 0.3], "vary.every": 2,
+                 "vary.widen_generations": 4}
+    full = evolve(load_config(overrides=overrides), seed=3, out_dir=tmp_path / "full")
+    run = tmp_path / "killed"
+    args = [sys.executable, "-m", "cpgwalk", "evolve", "--quiet", "--no-analysis", "--seed", "3", "--out", str(run)]
+    for k, v in overrides.items():
+        args += ["--set", f"{k}={json.dumps(v) if isinstance(v, list) else v}"]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if (run / "history.csv").exists() and len((run / "history.csv").read_text().splitlines()) >= 4:
+            break
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert 3 <= len(read_history(run)) < 6
+    resumed = subprocess.run([sys.executable, "-m", "cpgwalk", "evolve", "--quiet", "--no-analysis", "--resume",
+                              "--out", str(run)], capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    assert np.array_equal(np.array(json.loads((run / "best.json").read_text())["genes"]), full.best_genes)
+    assert [r["best"] for r in read_history(run)] == [r["best"] for r in full.history]
+
+
+@pytest.mark.parametrize("overrides, names", [
+    ({"vary.conditions": 2}, "no range"),
+    ({"vary.conditions": -1}, "vary.conditions"),
+    ({"vary.slope": [1.0, 2.0]}, "vary.conditions = 0"),
+    ({"vary.conditions": 2, "vary.slope": [2.0, 1.0]}, "low <= high"),
+    ({"vary.conditions": 2, "vary.slope": [0.0, 50.0]}, "degrees"),
+    ({"vary.conditions": 2, "vary.slope": [1.0]}, "[low, high]"),
+    ({"vary.conditions": 2, "vary.mu": [-1.0, 1.0]}, "vary.mu"),
+    ({"vary.conditions": 2, "vary.mass_scale": [0.0, 1.0]}, "vary.mass_scale"),
+    ({"vary.conditions": 2, "vary.hold": [0.1, 0.5], "vary.push_impulse": [0.0, 0.1],
+      "vary.push_time": [0.3, 1.0]}, "longest hold"),
+    ({"vary.conditions": 2, "vary.hip_split": [0.0, 4.0]}, "hip_range"),
+    ({"vary.conditions": 2, "vary.slope": [-1.0, 1.0], "objective.slopes": [0.0, 1.0]}, "objective.slopes"),
+    ({"vary.conditions": 2, "vary.slope": [-1.0, 1.0], "ga.optimizer": "map-elites"}, "map-elites"),
+    ({"vary.conditions": 2, "vary.slope": [-1.0, 1.0], "vary.aggregate": "max"}, "allowed"),
+    ({"vary.conditions": 2, "vary.slope": [-1.0, 1.0], "vary.every": 0}, "vary.every"),
+])
+def test_bad_vary_values_are_one_line_errors(overrides, names, tmp_path, capsys):
+    with pytest.raises(ConfigError) as err:
+        load_config(overrides=overrides)
+    assert names in str(err.value) and "\n" not in str(err.value)
+    args = ["evolve", "--out", str(tmp_path / "run")]
+    for k, v in overrides.items():
+        args += ["--set", f"{k}={json.dumps(v)}"]
+    assert main(args) == 2
+    assert names in capsys.readouterr().err and not (tmp_path / "run").exists()
+
+
+def test_vary_with_ray_is_refused():
+    cfg = load_config(overrides={"vary.conditions": 2, "vary.slope": [-1.0, 1.0]})
+    with pytest.raises(ConfigError, match="vary.conditions"):
+        make_evaluator("ray", cfg)
