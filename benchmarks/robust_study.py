@@ -86,6 +86,23 @@ CANDIDATES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
                                            "ga.optimizer": "cmaes"}, dict(SPLIT)),
 }
 
+# round two (docs/howto/robust.md): MAP-Elites on flat ground finds planted walkers, a GA started from them
+# evolves under conditions that vary and widen ([vary], [incremental]); the robust body, posture and survival
+ROBUST_BODY = {**TILT, **SPLIT}
+STAGED = {**ROBUST_BODY, "objective.survival": True, **POSTURE, "ga.optimizer": "map-elites",
+          "incremental.generations": 30}
+START_VARIED = {"vary.hold": [0.1, 0.4], "vary.hip_height": [0.2, 0.215]}
+SLOPE_WIDENING = {"vary.slope": [-5.0, 5.0], "vary.widen_generations": 20, "vary.widen_from": 0.1}
+CANDIDATES.update({
+    "qd+vary4": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING}, dict(ROBUST_BODY)),
+    "qd+vary4+q25": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING, "vary.aggregate": "quantile",
+                      "vary.quantile": 0.25}, dict(ROBUST_BODY)),
+    "qd+vary6+mu+push": ({**STAGED, "vary.conditions": 6, **START_VARIED, **SLOPE_WIDENING, "vary.mu": [0.8, 1.2],
+                          "vary.push_impulse": [-0.03, 0.03], "vary.push_time": [1.0, 4.0]}, dict(ROBUST_BODY)),
+    "vary4": ({**ROBUST_BODY, "objective.survival": True, **POSTURE, "vary.conditions": 4, **START_VARIED,
+               **SLOPE_WIDENING}, dict(ROBUST_BODY)),
+})
+
 MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shuffles or slides
 
 # the issue's target for one seed
@@ -97,7 +114,8 @@ def meets_target(row: dict[str, Any]) -> bool:
             and row["slip_median"] is not None and row["slip_median"] < TARGET["slip"]
             and row["hip_height_min"] >= TARGET["hip"]
             and max(abs(row["theta1_min"]), abs(row["theta1_max"])) <= TARGET["tilt"]
-            and row["stable"] is True and min(row["push_forward"] or 0, row["push_backward"] or 0) >= TARGET["push"])
+            and row["stable"] is True and min(row["push_forward"] or 0, row["push_backward"] or 0) >= TARGET["push"]
+            and row.get("mujoco_10s", True) is not False)
 
 
 def upright_walker(row: dict[str, Any]) -> bool:
@@ -123,8 +141,21 @@ def run_seed(name: str, seed: int, threads: int, generations: int, population: i
                                 "theta1_min", "theta1_max", "stable", "max_multiplier", "contraction",
                                 "push_forward", "push_backward", "steps", "period")},
            "genes": [float(g) for g in result.best_genes]}
+    row["mujoco_10s"] = mujoco_walks(result.best_genes, load_config(overrides=analyse_over))
     row["target"] = meets_target(row)
     return row
+
+
+def mujoco_walks(genes: np.ndarray, cfg) -> bool | None:
+    """Whether the genome walks 10 s on flat ground in MuJoCo without a fall (None without the mujoco extra)."""
+    try:
+        from cpgwalk import mujoco as cm
+    except ImportError:
+        return None
+    try:
+        return not cm.run(genes, cfg, record_every=10).fell
+    except cm.MujocoDiverged:
+        return False
 
 
 def remeasure_pushes(out: Path) -> None:
@@ -152,6 +183,8 @@ def summary(name: str, rows: list[dict[str, Any]]) -> str:
         return statistics.median(vals) if vals else float("nan")
     tilt = [max(abs(r["theta1_min"]), abs(r["theta1_max"])) for r in rows]
     pushes = [min(r["push_forward"] or 0, r["push_backward"] or 0) for r in rows]
+    measured = [r["mujoco_10s"] for r in rows if r.get("mujoco_10s") is not None]
+    mujoco = f"{sum(measured)}/{len(measured)}" if measured else "—"
     return (f"| {name} | {len(rows)} | {sum(r['slopes_walked'] == 11 for r in rows)} | "
             f"{sum(r['target'] for r in rows)} | {sum(upright_walker(r) for r in rows)} | "
             f"{statistics.median(r['slopes_walked'] for r in rows):g} | {max(r['slopes_walked'] for r in rows)} | "
@@ -159,14 +192,15 @@ def summary(name: str, rows: list[dict[str, Any]]) -> str:
             f"{med('distance'):.2f} | {sum(r['fell'] for r in rows)} | {100 * med('slip_median'):.1f} | "
             f"{min(r['hip_height_min'] for r in rows):.3f} | {min(tilt):.2f}–{max(tilt):.2f} | "
             f"{sum(r['stable'] is True for r in rows)}/{sum(r['stable'] is False for r in rows)} | "
-            f"{statistics.median(pushes):.3f} | {statistics.median(r['wall_s'] for r in rows):.0f} |")
+            f"{statistics.median(pushes):.3f} | {mujoco} | {statistics.median(r['wall_s'] for r in rows):.0f} |")
 
 
 HEADER = ("| candidate | seeds | all 11 slopes | target met | upright walker on flat | median slopes walked | "
           "most slopes walked | median steps on flat | "
           "median flat distance (m) | "
           "fell on flat | median stance slip (cm) | lowest hip, any seed (m) | max abs theta1 (rad) | stable yes/no | "
-          "median push (N s) | wall per run (s) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "median push (N s) | walks 10 s in MuJoCo | wall per run (s) |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main() -> None:

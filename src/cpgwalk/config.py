@@ -496,10 +496,26 @@ class Vary:
                               unit_interval)
 
 
+@dataclass(frozen=True)
+class Incremental:
+    """A second stage (docs/howto/robust.md): after the run of ga.optimizer without [vary], the run's
+    best genomes and their mutants start a second run under [vary] (incremental evolution). Off
+    (generations = 0) by default."""
+
+    generations: int = _spec(0, "generations of the second stage (0: off, one stage)", "", whole(0))
+    optimizer: str = _spec("ga", "the second stage's optimizer: ga or cmaes", "", one_of("ga", "cmaes"))
+    seeds: int = _spec(20, "at most this many of the first stage's genomes (a quality-diversity archive's "
+                       "elites, else its last population) start the second stage", "", whole(1))
+    min_distance: float = _spec(1.0, "a first-stage genome is a walker when, on flat ground with the posture "
+                                "limits, it goes this far in evaluation.duration without a fall", "m", nonnegative)
+    min_touchdowns: int = _spec(10, "... with at least this many alternating touchdowns (steps, not a shuffle)",
+                                "", whole(0))
+
+
 SECTIONS: dict[str, type] = {
     "body": Body, "ground": Ground, "terrain": Terrain, "cpg": Cpg,
     "genome": Genome, "start": Start, "evaluation": Evaluation, "ga": Ga, "objective": Objective, "qd": Qd,
-    "vary": Vary,
+    "vary": Vary, "incremental": Incremental,
 }
 
 
@@ -519,6 +535,7 @@ class Config:
     objective: Objective = field(default_factory=Objective)
     qd: Qd = field(default_factory=Qd)
     vary: Vary = field(default_factory=Vary)
+    incremental: Incremental = field(default_factory=Incremental)
 
     def replace(self, **sections: Mapping[str, Any]) -> Config:
         """A copy with some values changed, e.g. ``cfg.replace(evaluation={"duration": 1.0})``."""
@@ -657,10 +674,10 @@ def _check_vary(cfg: Config) -> None:
                           f"{', '.join('vary.' + n for n in VARIED)})")
     if v.slope and cfg.objective.slopes:
         raise ConfigError(f"vary.slope = {list(v.slope)!r} is invalid with objective.slopes set: choose one")
-    if cfg.ga.optimizer in ("map-elites", "cma-me"):
+    if cfg.ga.optimizer in ("map-elites", "cma-me") and not cfg.incremental.generations:
         raise ConfigError(f"vary.conditions = {v.conditions} is invalid with ga.optimizer = {cfg.ga.optimizer!r}: "
                           "an archive's elites would keep fitness values measured under other conditions; use "
-                          "ga or cmaes (e.g. evolve --init from the archive)")
+                          "ga or cmaes, or a second stage (incremental.generations) that [vary] applies to")
     hold_max = v.hold[1] if v.hold else cfg.start.hold
     if v.push_impulse or cfg.objective.push_impulse:
         lo, hi = v.push_time or (cfg.objective.push_time, cfg.objective.push_time)

@@ -282,7 +282,15 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     from ..evolution.budget import check_run_fits
     run_cfg = cfg or load_run_config(out)
     estimate = check_run_fits(run_cfg, args.threads or max_threads())  # before a cluster is started
-    evaluator = make_evaluator(args.backend, run_cfg, args.threads, args.address)
+    if run_cfg.incremental.generations:  # two stages, each its own evaluator
+        total_gens = run_cfg.ga.generations + run_cfg.incremental.generations
+        evaluator = None
+
+        def evaluator_for(stage_cfg: Config):
+            return make_evaluator(args.backend, stage_cfg, args.threads, args.address)
+    else:
+        evaluator = make_evaluator(args.backend, run_cfg, args.threads, args.address)
+        evaluator_for = None
     # the analysis' scalar kernels compile in a second process while this one compiles the
     # population kernel and evolves (docs/performance.md, "The first run")
     from ..evaluation.precompile import BackgroundCompile
@@ -290,13 +298,14 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     try:
         if args.quiet:
             result = evolve(cfg, args.seed, out, resume=args.resume, force=args.force, threads=args.threads,
-                            evaluator=evaluator, initial=initial)
+                            evaluator=evaluator, initial=initial, evaluator_for=evaluator_for)
             if background is not None:
                 background.wait()
                 _analyse_best(result.best_genes, run_cfg, result.out_dir)
             print(result.out_dir)
             return 0
-        return _evolve_live(cfg, run_cfg, estimate, args, out, start_gen, total_gens, evaluator, background, initial)
+        return _evolve_live(cfg, run_cfg, estimate, args, out, start_gen, total_gens, evaluator, background, initial,
+                            evaluator_for)
     finally:
         if background is not None:
             background.stop()
@@ -305,7 +314,8 @@ def cmd_evolve(args: argparse.Namespace) -> int:
 
 
 def _evolve_live(cfg: Config | None, run_cfg: Config, estimate, args: argparse.Namespace, out: Path,
-                 start_gen: int, total_gens: int, evaluator=None, background=None, initial=None) -> int:
+                 start_gen: int, total_gens: int, evaluator=None, background=None, initial=None,
+                 evaluator_for=None) -> int:
     from rich.console import Console
     from rich.progress import (
         BarColumn,
@@ -347,7 +357,8 @@ def _evolve_live(cfg: Config | None, run_cfg: Config, estimate, args: argparse.N
                        fallen=f"{row['fraction_fallen']:.0%}")
 
         result = evolve(cfg, args.seed, out, resume=args.resume, force=args.force, threads=args.threads,
-                        evaluator=evaluator, progress=progress, on_generation=on_generation, initial=initial)
+                        evaluator=evaluator, progress=progress, on_generation=on_generation, initial=initial,
+                        evaluator_for=evaluator_for)
     table = Table(title=f"cpgwalk evolve — {result.out_dir}")
     for name in ("gen", "best", "best so far", "mean", "median", "best walker", "fallen", "walkers w/o feedback",
                  "s"):

@@ -197,7 +197,7 @@ def check_run_dir(out_dir: str | Path, resume: bool, force: bool) -> Path:
     if resume and force:
         raise RunDirError("--resume and --force exclude each other: choose one")
     if resume:
-        if not (out / "checkpoint.npz").exists():
+        if not (out / "checkpoint.npz").exists() and not (out / "stage1" / "checkpoint.npz").exists():
             raise RunDirError(f"cannot resume: {out} holds no checkpoint.npz")
         return out
     if out.exists() and any(out.iterdir()):
@@ -227,7 +227,8 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
            force: bool = False, threads: int | None = None, evaluator: Evaluator | None = None,
            progress: Progress | None = None,
            on_generation: Callable[[dict[str, float]], None] | None = None,
-           initial: np.ndarray | None = None) -> EvolutionResult:
+           initial: np.ndarray | None = None,
+           evaluator_for: Callable[[Config], Evaluator] | None = None) -> EvolutionResult:
     """Evolve CPG networks with the GA of docs/model.md §8, CMA-ES, MAP-Elites or CMA-ME (ga.optimizer);
     fitness maximised.
 
@@ -235,8 +236,19 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
     initial: genomes (k, n_genes) to start from instead of random ones (incremental evolution; kept in
     the checkpoint and in RUN_DIR/init.npz).
     progress(done, total) is called during each generation; on_generation(row) after it.
+    evaluator_for(config): the evaluator of a configuration, for a run of two stages
+    (incremental.generations; `cpgwalk.evolution.stages`), whose stages evaluate differently.
     """
     out = Path(out_dir)
+    staged = (load_run_config(out) if resume else config)
+    if staged is not None and staged.incremental.generations:
+        if initial is not None:
+            raise ConfigError("--init goes with a run of one stage: the second stage of incremental.generations "
+                              "starts from the first stage's genomes")
+        from .stages import evolve_stages
+        if evaluator_for is None and evaluator is not None:
+            raise ConfigError("a run of two stages (incremental.generations) takes evaluator_for, not one evaluator")
+        return evolve_stages(config, seed, out, resume, force, threads, evaluator_for, progress, on_generation)
     if resume:
         out = prepare_run_dir(out, True, False)
         stored = load_run_config(out)

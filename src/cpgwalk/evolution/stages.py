@@ -1,0 +1,191 @@
+"""Two stages in one run directory (`[incremental]`, docs/howto/robust.md): the configured optimizer
+without [vary] (typically MAP-Elites, to find planted walkers), then a GA or CMA-ES started from the
+first stage's walkers and their mutants under [vary] (incremental evolution).
+
+Run directory: ``config.toml`` and ``run.json`` of the whole run, ``stage1/`` and ``stage2/`` (each
+a complete run directory of its own stage), ``seeds.json`` (the genomes that started stage 2 and
+why), and ``history.csv`` / ``best.json`` of the whole run (stage 1's generations, then stage 2's;
+the best of the latest stage). ``--resume`` continues whichever stage was running; the selection
+between the stages is deterministic, so a run killed anywhere resumes to the uninterrupted result.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .._version import __version__
+from ..config import VARIED, Config, config_to_dict, config_to_toml
+from ..core.step import DESCRIPTORS
+from ..cpg.genome import Network, decode
+from ..errors import ConfigError, RunDirError
+from ..evaluation.evaluators import make_evaluator
+from ..evaluation.protocol import Evaluator, Progress
+from ..evaluation.simulate import max_threads
+from ..files import atomic_write
+from .budget import check_run_fits
+
+STAGES = ("stage1", "stage2")
+
+
+def stage_configs(config: Config) -> tuple[Config, Config]:
+    """The two stages' configurations: the first without [vary] and [incremental]; the second with
+    incremental.optimizer for incremental.generations generations and [vary] as configured."""
+    inc = config.incremental
+    first = config.replace(incremental={"generations": 0}, vary={"conditions": 0, **{n: () for n in VARIED}})
+    second = config.replace(ga={"optimizer": inc.optimizer, "generations": inc.generations},
+                            incremental={"generations": 0})
+    return first, second
+
+
+def first_stage_genomes(stage_dir: Path) -> tuple[np.ndarray, np.ndarray]:
+    """(genes, fitness) the second stage chooses from: a quality-diversity archive's elites, else the
+    first stage's last evaluated population."""
+    from .qd import load_archive
+    if (stage_dir / "archive.npz").exists():
+        archive = load_archive(stage_dir / "archive.npz")
+        return archive["genes"], archive["fitness"]
+    with np.load(stage_dir / "checkpoint.npz", allow_pickle=False) as z:
+        return z["evaluated_population"].copy(), z["evaluated_fitness"].copy()
+
+
+def select_seeds(genes: np.ndarray, fitness: np.ndarray, config: Config,
+                 evaluator_for: Callable[[Config], Evaluator]) -> tuple[np.ndarray, dict[str, Any]]:
+    """The genomes that start the second stage, and a record of the choice. Every candidate is
+    evaluated once on flat ground with the objective off but its posture limits kept; the walkers
+    (no fall, >= incremental.min_distance, >= incremental.min_touchdowns alternating touchdowns) are
+    taken, least slip per metre first, at most incremental.seeds of them; if there is none, the
+    incremental.seeds fittest candidates of the first stage."""
+    inc = config.incremental
+    flat = config.without_objective().replace(
+        terrain={"slope": 0.0}, vary={"conditions": 0, **{n: () for n in VARIED}}, incremental={"generations": 0},
+        objective={"min_hip_height": config.objective.min_hip_height, "max_tilt": config.objective.max_tilt})
+    evaluator = evaluator_for(flat)
+    try:
+        result = evaluator.evaluate(genes)
+    finally:
+        if hasattr(evaluator, "close"):
+            evaluator.close()
+    desc = result.descriptors
+    touchdowns = desc[:, DESCRIPTORS.index("touchdowns")]
+    slip = desc[:, DESCRIPTORS.index("slip_per_m")]
+    walker = (~result.fell) & (result.fitness >= inc.min_distance) & (touchdowns >= inc.min_touchdowns)
+    index = np.flatnonzero(walker)
+    if index.size:
+        chosen = index[np.lexsort((-result.fitness[index], slip[index]))][:inc.seeds]
+        how = "walkers, least slip per metre first"
+    else:
+        chosen = np.argsort(-np.where(np.isfinite(fitness), fitness, -np.inf), kind="stable")[:inc.seeds]
+        how = "no walker: the fittest of the first stage"
+    record = {"how": how, "candidates": int(genes.shape[0]), "walkers": int(index.size),
+              "chosen": [{"index": int(i), "first_stage_fitness": float(fitness[i]),
+                          "flat_distance": float(result.fitness[i]), "fell": bool(result.fell[i]),
+                          "touchdowns": float(touchdowns[i]), "slip_per_m": float(slip[i])} for i in chosen]}
+    return genes[chosen], record
+
+
+def _finished(stage_dir: Path, generations: int) -> bool:
+    history = stage_dir / "history.csv"
+    return history.exists() and len(history.read_text().splitlines()) - 1 >= generations
+
+
+def _publish(out: Path, first_generations: int) -> list[dict[str, float]]:
+    """The whole run's history.csv (stage 2's generations and evaluations after stage 1's) and best.json
+    (the latest stage's), from the stages' own files."""
+    from .run import _write_history, read_history
+    history = read_history(out / "stage1") if (out / "stage1" / "history.csv").exists() else []
+    if (out / "stage2" / "history.csv").exists():
+        before = history[-1]["evaluations"] if history else 0.0
+        for row in read_history(out / "stage2"):
+            history.append({**row, "generation": row["generation"] + first_generations,
+                            "evaluations": row["evaluations"] + before})
+    for row in history:
+        for key in ("generation", "evaluations", "feedback_off_walkers"):
+            row[key] = int(row[key])
+    _write_history(out, history)
+    for stage in reversed(STAGES):
+        if (out / stage / "best.json").exists():
+            atomic_write(out / "best.json", lambda p, s=stage: shutil.copyfile(out / s / "best.json", p))
+            break
+    return history
+
+
+def evolve_stages(config: Config | None, seed: int, out: Path, resume: bool, force: bool, threads: int | None,
+                  evaluator_for: Callable[[Config], Evaluator] | None, progress: Progress | None,
+                  on_generation: Callable[[dict[str, float]], None] | None):
+    """`cpgwalk.evolution.run.evolve` for a configuration with a second stage (incremental.generations)."""
+    from .run import (
+        EvolutionResult,
+        _require_optimizer_library,
+        _write_text,
+        evolve,
+        load_run_config,
+        prepare_run_dir,
+    )
+    if evaluator_for is None:
+        def evaluator_for(cfg: Config) -> Evaluator:
+            return make_evaluator("local", cfg, threads)
+    if resume:
+        stored = load_run_config(out)
+        if config is not None and config_to_dict(config) != config_to_dict(stored):
+            raise ConfigError(f"--resume continues {out} with its stored configuration; the configuration "
+                              "given differs (drop --preset/--config/--set or start a new run)")
+        config = stored
+        try:
+            seed = int(json.loads((out / "run.json").read_text())["seed"])
+        except (OSError, KeyError, ValueError) as exc:
+            raise RunDirError(f"{out / 'run.json'} cannot be read: {exc}") from None
+    else:
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ConfigError(f"seed = {seed!r} is invalid: must be a whole number >= 0")
+    first, second = stage_configs(config)
+    for stage_config in (first, second):
+        check_run_fits(stage_config, threads or max_threads())
+        _require_optimizer_library(stage_config)
+    if not resume:
+        out = prepare_run_dir(out, False, force)
+        _write_text(out / "config.toml", config_to_toml(config))
+        _write_text(out / "run.json", json.dumps({"seed": int(seed), "cpgwalk_version": __version__,
+                                                  "preset": config.preset, "stages": list(STAGES)}, indent=2) + "\n")
+    g1 = first.ga.generations
+
+    def relay(stage_offset: int):
+        def on_row(row: dict[str, float]) -> None:
+            _publish(out, g1)
+            if on_generation is not None:
+                on_generation({**row, "generation": row["generation"] + stage_offset})
+        return on_row
+
+    stage1, stage2 = out / "stage1", out / "stage2"
+    if not _finished(stage1, g1):
+        evaluator = evaluator_for(first)
+        try:
+            evolve(None if (stage1 / "checkpoint.npz").exists() else first, seed, stage1,
+                   resume=(stage1 / "checkpoint.npz").exists(), force=stage1.exists(), threads=threads,
+                   evaluator=evaluator, progress=progress, on_generation=relay(0))
+        finally:
+            if hasattr(evaluator, "close"):
+                evaluator.close()
+    evaluator = evaluator_for(second)
+    try:
+        if (stage2 / "checkpoint.npz").exists():
+            result = evolve(None, seed, stage2, resume=True, threads=threads, evaluator=evaluator,
+                            progress=progress, on_generation=relay(g1))
+        else:
+            genes, fitness = first_stage_genomes(stage1)
+            seeds, record = select_seeds(genes, fitness, config, evaluator_for)
+            atomic_write(out / "seeds.json", lambda p: p.write_text(json.dumps(record, indent=2) + "\n"))
+            result = evolve(second, seed, stage2, force=stage2.exists(), threads=threads, evaluator=evaluator,
+                            progress=progress, on_generation=relay(g1), initial=seeds)
+    finally:
+        if hasattr(evaluator, "close"):
+            evaluator.close()
+    history = _publish(out, g1)
+    best = Network.from_params(decode(result.best_genes, config)[0])
+    return EvolutionResult(out, history, result.best_genes.copy(), result.best_fitness, best, int(seed),
+                           result.stop_reasons)

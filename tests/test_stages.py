@@ -1,0 +1,116 @@
+"""[incremental]: two stages in one run directory — the first without [vary], the second from its walkers
+under [vary]; the selection between them, the whole run's files, resume after kill -9 in either stage."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from cpgwalk import evaluate, load_config
+from cpgwalk.cli import main
+from cpgwalk.core.step import DESCRIPTORS
+from cpgwalk.errors import ConfigError
+from cpgwalk.evaluation.evaluators import make_evaluator
+from cpgwalk.evolution.run import evolve, read_history
+from cpgwalk.evolution.stages import select_seeds, stage_configs
+
+STAGED = {"ga.population": 16, "ga.generations": 3, "evaluation.duration": 1.0, "ga.optimizer": "map-elites",
+          "qd.emitters": 4, "incremental.generations": 3, "vary.conditions": 2, "vary.slope": [-2.0, 2.0],
+          "vary.hold": [0.1, 0.3], "incremental.min_distance": 0.02, "incremental.min_touchdowns": 0,
+          "objective.min_hip_height": 0.1}
+
+
+def test_stage_configurations():
+    cfg = load_config(overrides=STAGED)
+    first, second = stage_configs(cfg)
+    assert first.vary.conditions == 0 and first.ga.optimizer == "map-elites" and first.incremental.generations == 0
+    assert second.vary == cfg.vary and second.ga.optimizer == "ga" and second.ga.generations == 3
+    assert second.incremental.generations == 0
+
+
+def test_the_second_stage_starts_from_the_walkers_on_flat_ground():
+    cfg = load_config(overrides={"evaluation.duration": 2.0, "objective.min_hip_height": 0.1,
+                                 "objective.slopes": [-1.0, 1.0], "incremental.min_distance": 0.05,
+                                 "incremental.min_touchdowns": 1, "incremental.seeds": 4})
+    genes = np.random.default_rng(11).random((80, cfg.n_genes))
+    fitness = np.random.default_rng(12).random(80)
+    chosen, record = select_seeds(genes, fitness, cfg, lambda c: make_evaluator("local", c))
+    # the walkers by hand: flat ground, no objective but the posture limit
+    flat = evaluate(genes, load_config(overrides={"evaluation.duration": 2.0, "objective.min_hip_height": 0.1}))
+    steps = flat.descriptors[:, DESCRIPTORS.index("touchdowns")]
+    slip = flat.descriptors[:, DESCRIPTORS.index("slip_per_m")]
+    walkers = np.flatnonzero(~flat.fell & (flat.fitness >= 0.05) & (steps >= 1))
+    assert record["walkers"] == walkers.size
+    if walkers.size:
+        expect = sorted(walkers, key=lambda i: (slip[i], -flat.fitness[i]))[:4]
+        assert [c["index"] for c in record["chosen"]] == list(expect)
+        assert np.array_equal(chosen, genes[expect])
+    # none walks: the fittest of the first stage
+    strict = cfg.replace(incremental={"min_distance": 100.0})
+    chosen, record = select_seeds(genes, fitness, strict, lambda c: make_evaluator("local", c))
+    assert record["walkers"] == 0 and np.array_equal(chosen, genes[np.argsort(-fitness)[:4]])
+
+
+def test_a_run_of_two_stages_writes_both_and_the_whole(tmp_path):
+    cfg = load_config(overrides=STAGED)
+    run = evolve(cfg, seed=2, out_dir=tmp_path / "run")
+    out = tmp_path / "run"
+    first, second = read_history(out / "stage1"), read_history(out / "stage2")
+    whole = read_history(out)
+    assert len(first) == len(second) == 3 and len(whole) == 6
+    assert [r["generation"] for r in whole] == list(range(6))
+    assert whole[5]["evaluations"] == first[-1]["evaluations"] + second[-1]["evaluations"]
+    assert (out / "stage1" / "archive.npz").exists()
+    seeds = json.loads((out / "seeds.json").read_text())
+    with np.load(out / "stage2" / "init.npz") as z:
+        assert z["genes"].shape[0] == len(seeds["chosen"])
+    assert json.loads((out / "best.json").read_text()) == json.loads((out / "stage2" / "best.json").read_text())
+    assert np.array_equal(run.best_genes, json.loads((out / "best.json").read_text())["genes"])
+    again = evolve(cfg, seed=2, out_dir=tmp_path / "again")
+    assert np.array_equal(again.best_genes, run.best_genes)
+
+
+@pytest.mark.parametrize("kill_after", [1, 4])  # rows of the whole history: in stage 1, in stage 2
+def test_resume_after_kill_in_either_stage_equals_uninterrupted(tmp_path, kill_after):
+    full = evolve(load_config(overrides=STAGED), seed=5, out_dir=tmp_path / "full")
+    run = tmp_path / "killed"
+    args = [sys.executable, "-m", "cpgwalk", "evolve", "--quiet", "--no-analysis", "--seed", "5", "--out", str(run)]
+    for k, v in STAGED.items():
+        args += ["--set", f"{k}={json.dumps(v)}"]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if (run / "history.csv").exists() and len((run / "history.csv").read_text().splitlines()) > kill_after:
+            break
+        time.sleep(0.005)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert kill_after <= len(read_history(run)) < 6
+    resumed = subprocess.run([sys.executable, "-m", "cpgwalk", "evolve", "--quiet", "--no-analysis", "--resume",
+                              "--out", str(run)], capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    assert np.array_equal(np.array(json.loads((run / "best.json").read_text())["genes"]), full.best_genes)
+    assert [r["best"] for r in read_history(run)] == [r["best"] for r in full.history]
+
+
+def test_bad_incremental_values(tmp_path, capsys):
+    for overrides, name in (({"incremental.optimizer": "map-elites"}, "incremental.optimizer"),
+                            ({"incremental.generations": -1}, "incremental.generations"),
+                            ({"incremental.seeds": 0}, "incremental.seeds")):
+        with pytest.raises(ConfigError, match=name):
+            load_config(overrides=overrides)
+    cfg = load_config(overrides=STAGED)
+    with pytest.raises(ConfigError, match="--init"):
+        evolve(cfg, out_dir=tmp_path / "x", initial=np.zeros((1, 25)))
+    assert not (tmp_path / "x").exists()
+    assert main(["evolve", "--set", "incremental.generations=2", "--set", "vary.conditions=2", "--set",
+                 "vary.slope=[0, 1]", "--set", "ga.optimizer=map-elites", "--set", "qd.emitters=5",
+                 "--init", str(tmp_path / "missing"), "--out", str(tmp_path / "y")]) == 2
+    assert capsys.readouterr().err.count("\n") == 1 and not (tmp_path / "y").exists()
