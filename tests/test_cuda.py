@@ -15,9 +15,10 @@ import numpy as np
 from cpgwalk import evaluate, load_config
 from cpgwalk.evaluation.cuda import CudaEvaluator, simulator
 assert simulator()
-for preset in ("paper", "original"):
+for preset, extra in (("paper", {}), ("original", {}),
+                      ("paper", {"genome.layout": "balance", "evaluation.score_after": 0.03})):
     cfg = load_config(preset=preset, overrides={"evaluation.duration": 0.1, "cpg.warmup": 0.005,
-                                                "start.hold": 0.02})
+                                                "start.hold": 0.02, **extra})
     genes = np.random.default_rng(7).random((3, cfg.n_genes))
     genes[2] = 1.0  # strongly excitatory: a different path through the kernel
     gpu = CudaEvaluator(cfg).evaluate(genes)

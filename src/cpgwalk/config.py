@@ -73,6 +73,10 @@ _BETA = _value("beta", "beta_range", "self-inhibition")
 _A1 = _value("a1", "feedback_range", "hip feedback gain (eq. 5.5)")
 _A2 = _value("a2", "feedback_range", "knee feedback gain (eq. 5.6)")
 _A3 = _value("a3", "tilt_feedback_range", "Link 1 tilt feedback gain into both hips (eq. 5.7)")
+_A4 = _value("a4", "placement_feedback_range", "foot placement: the body's horizontal velocity into the swing "
+             "leg's hip (eq. 5.8)", "s/m")
+_RESET = _value("reset", "reset_range", "touchdown phase reset: how far the hip units' states move to the set "
+                "phase at a touchdown (eq. 5.9)")
 
 # docs/model.md §6: the gene tables, declared once; decoding, genome files, `config show`, the
 # docs and the CLI read them.
@@ -83,7 +87,11 @@ GENE_LAYOUTS: dict[str, tuple[Gene, ...]] = {
     "original": (*_WEIGHTS, *_WEIGHT_SWITCHES, _U0, _TAU, _TAU_PRIME, _BETA, _A1, _A2),
     # the paper's genes and a vestibular path: Link 1's tilt fed to both hip units (eq. 5.7)
     "tilt": (*_PAPER_GENES, _A3, _switch("a3")),
+    # tilt's genes and two balance paths: foot placement (eq. 5.8) and touchdown phase resetting (eq. 5.9)
+    "balance": (*_PAPER_GENES, _A3, _switch("a3"), _A4, _switch("a4"), _RESET, _switch("reset")),
 }
+# the layouts whose feedback paths (eqs. 5.8, 5.9) the kernels compute
+BALANCE_LAYOUTS = ("balance",)
 
 Check = Callable[[str, Any], Any]  # (key, value) -> the value converted, or ConfigError
 
@@ -221,6 +229,14 @@ def positive_interval(key: str, value: Any) -> tuple[float, float]:
     return vals
 
 
+def unit_interval_pair(key: str, value: Any) -> tuple[float, float]:
+    """[low, high] with 0 <= low < high <= 1."""
+    vals = interval(key, value)
+    if not (0.0 <= vals[0] and vals[1] <= 1.0):
+        _fail(key, value, "must be [low, high] with 0 <= low < high <= 1")
+    return vals
+
+
 def connection_template(key: str, value: Any) -> tuple[tuple[str, str, str], ...]:
     """A list of [to, from, weight] triples."""
     if not isinstance(value, (list, tuple)):
@@ -305,7 +321,8 @@ class Cpg:
 class Genome:
     """docs/model.md §6: gene layout and ranges (genes live in [0, 1])."""
 
-    layout: str = _spec("paper", "paper (25 genes), original (22 genes) or tilt (27: paper + the tilt feedback a3)",
+    layout: str = _spec("paper", "paper (25 genes), original (22 genes), tilt (27: paper + the tilt feedback a3) or "
+                        "balance (31: tilt + foot placement a4 and touchdown phase reset)",
                         "", one_of(*GENE_LAYOUTS))
     w_range: tuple = _spec((-4.0, 0.0), "flexor-extensor weight w (paper layout)", "", interval)
     fixed_w: float = _spec(-2.0, "w when the layout does not evolve it (original)", "", finite)
@@ -315,7 +332,12 @@ class Genome:
     beta_range: tuple = _spec((0.0, 5.0), "self-inhibition beta", "", interval)
     weight_range: tuple = _spec((-2.0, 2.0), "inter-unit weights w1..w8", "", interval)
     feedback_range: tuple = _spec((0.0, 2.0), "feedback gains a1, a2", "", interval)
-    tilt_feedback_range: tuple = _spec((-2.0, 2.0), "tilt feedback gain a3 (tilt layout)", "1/rad", interval)
+    tilt_feedback_range: tuple = _spec((-2.0, 2.0), "tilt feedback gain a3 (tilt and balance layouts)", "1/rad",
+                                       interval)
+    placement_feedback_range: tuple = _spec((-4.0, 4.0), "foot placement gain a4 (balance layout, eq. 5.8)", "s/m",
+                                            interval)
+    reset_range: tuple = _spec((0.0, 1.0), "touchdown phase-reset strength (balance layout, eq. 5.9)", "",
+                               unit_interval_pair)
     switch_threshold: float = _spec(0.5, "a switch gene turns its parameter on when >= this", "", unit_interval)
 
 
@@ -341,6 +363,9 @@ class Evaluation:
     duration: float = _spec(10.0, "longest evaluation, hold included", "s", positive)
     fitness: str = _spec("hip", "hip: hip displacement; rearmost: max(x of rearmost point, 0.001)",
                          "", one_of("hip", "rearmost"))
+    score_after: float = _spec(0.0, "hip fitness: count the hip's progress only from this long after the hold "
+                               "(the start transient not scored; an evaluation that ends before scores 0)", "s",
+                               nonnegative)
 
 
 @dataclass(frozen=True)
@@ -630,6 +655,13 @@ def _check_whole(cfg: Config) -> None:
             f"{cfg.cpg.warmup!r} s) + {body_steps:.3g} body steps (evaluation.duration = {ev.duration!r} s): "
             f"at most {MAX_STEPS_PER_EVALUATION:.0e} steps in all (about 20 s of one core); raise evaluation.dt "
             "or shorten cpg.warmup / evaluation.duration")
+    if ev.score_after > 0:
+        if ev.fitness != "hip":
+            raise ConfigError(f"evaluation.score_after = {ev.score_after!r} is invalid with evaluation.fitness = "
+                              f"{ev.fitness!r}: it counts the hip's progress (fitness = hip)")
+        if not cfg.start.hold + ev.score_after < ev.duration:
+            raise ConfigError(f"evaluation.score_after = {ev.score_after!r} is invalid: start.hold "
+                              f"({cfg.start.hold} s) + score_after must be < evaluation.duration ({ev.duration} s)")
     lo, hi = cfg.body.hip_range
     if not lo <= cfg.start.hip_angle <= hi:
         raise ConfigError(f"start.hip_angle = {cfg.start.hip_angle!r} is invalid: must lie in body.hip_range "

@@ -770,6 +770,8 @@ def cmd_hardware(args: argparse.Namespace) -> int:
     calibration = load_calibration(args.calibration) if args.calibration else original_calibration()
     protocol = PROTOCOLS[args.protocol]
     host = HostCpg(params, cfg, args.speed_scale, args.feedback == "on")
+    if host.unsensed:
+        print(f"cpgwalk: note: the host cannot run {'; '.join(host.unsensed)} (they are left out)", file=sys.stderr)
     sink = DryRunSink(args.dry_run) if args.dry_run else SerialSink(args.port, args.baud or protocol.baudrate)
 
     def status(stats, elapsed: float) -> None:

@@ -6,7 +6,20 @@ no Python per physics step.
 
 from numba import njit
 
-from .layout import M_HIP_X0, M_SLOPE_TAN, M_WAVELENGTH, S_AIR_L, S_AIR_R, S_BODY, S_HIP_X_START, S_HIP_Y_MAX, S_STEP
+from .layout import (
+    M_HIP_X0,
+    M_SLOPE_TAN,
+    M_WAVELENGTH,
+    S_AIR_L,
+    S_AIR_R,
+    S_BODY,
+    S_HIP_X_START,
+    S_HIP_Y_MAX,
+    S_PREV_L,
+    S_PREV_R,
+    S_SCORE_X,
+    S_STEP,
+)
 from .rollout import body_step
 from .step import (
     body_constants,
@@ -16,6 +29,7 @@ from .step import (
     outputs_diverged,
     placed_body,
     raised_peak,
+    scored_from,
     store_body,
 )
 from .terrain import ground_height
@@ -34,6 +48,9 @@ def body_start(model, fourier_a, fourier_b, step_x, step_height, state_out):
     state_out[S_HIP_Y_MAX] = st.hip_y
     state_out[S_AIR_R] = 0
     state_out[S_AIR_L] = 0
+    state_out[S_PREV_R] = 0.0
+    state_out[S_PREV_L] = 0.0
+    state_out[S_SCORE_X] = st.hip_x
 
 
 @njit(cache=True, error_model="numpy", nogil=True, inline="always")
@@ -43,6 +60,7 @@ def _body_run(b, model, fourier_a, fourier_b, step_x, step_height, state, out_hr
     first = int(state[S_STEP])
     hip_y_max = state[S_HIP_Y_MAX]
     air_r, air_l = int(state[S_AIR_R]), int(state[S_AIR_L])
+    score_x, score_step = state[S_SCORE_X], b.paths[2]
     fell = False
     done = first
     outputs_finite = not outputs_diverged(out_hr, out_hl, out_kr, out_kl)  # as in every evaluation
@@ -54,6 +72,8 @@ def _body_run(b, model, fourier_a, fourier_b, step_x, step_height, state, out_hr
             st = body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, step + 1, slope_tan, fourier_a, fourier_b,
                            wavelength, step_x, step_height)
             hip_y_max = raised_peak(hip_y_max, st, False)
+            if score_step > 0:
+                score_x = scored_from(score_x, st, step + 1, score_step)
             done = step + 1
             air_r = 0 if st.contact_r else air_r + 1
             air_l = 0 if st.contact_l else air_l + 1
@@ -61,8 +81,9 @@ def _body_run(b, model, fourier_a, fourier_b, step_x, step_height, state, out_hr
             if has_fallen(st, ground_hip, b.limits):
                 fell = True
                 break
-    fitness, diverged = final_fitness(b, st, state[S_HIP_X_START], outputs_finite)
+    fitness, diverged = final_fitness(b, st, score_x, outputs_finite)
     store_body(state, S_BODY, 1, st)
+    state[S_SCORE_X] = score_x
     state[S_STEP] = done
     state[S_HIP_Y_MAX] = hip_y_max
     state[S_AIR_R] = air_r

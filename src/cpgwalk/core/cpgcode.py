@@ -47,11 +47,12 @@ connections (to, from), summed into each neuron in this order:
 
 from numba import carray, cfunc, types
 
-from cpgwalk.core.lanes import (A1, A2, A3, BETA, CONN_W, CONTACT_L, CONTACT_R, DT_TAU_HIP, DT_TAU_KNEE,
-                                DT_TAU_P_HIP, DT_TAU_P_KNEE, HIP_L, HIP_R, KNEE_L, KNEE_R, LANES, THETA1,
-                                U, U0, V, Y)
+from cpgwalk.core.lanes import (A1, A2, A3, A4_PER_MASS, BETA, CONN_W, CONTACT_L, CONTACT_R, DT_TAU_HIP,
+                                DT_TAU_KNEE, DT_TAU_P_HIP, DT_TAU_P_KNEE, HIP_L, HIP_R, KNEE_L, KNEE_R, LANES,
+                                MOM_X, PREV_L, PREV_R, RESET, THETA1, U, U0, V, Y)
 from cpgwalk.core.fused import fma
-from cpgwalk.core.step import extensor_feedback, feedback_terms, neuron_update, relu
+from cpgwalk.core.step import (extensor_feedback, feedback_terms, neuron_update, phase_reset, placement_feedback,
+                               relu)
 
 SIGNATURE = types.void(types.CPointer(types.float64), types.intp, types.intp, types.boolean, types.boolean)
 
@@ -65,7 +66,7 @@ def cpg_stage(state, size, n_lanes, knee_other, with_feedback):
         if with_feedback:
             f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(
                 s[A1 + k], s[A2 + k], s[A3 + k], s[THETA1 + k], s[HIP_R + k], s[HIP_L + k], s[KNEE_R + k],
-                s[KNEE_L + k], s[CONTACT_R + k], s[CONTACT_L + k], knee_other)
+                s[KNEE_L + k], s[CONTACT_R + k], s[CONTACT_L + k], knee_other){balance}
         else:
             f_hip_r = f_hip_l = f_knee_r = f_knee_l = 0.0
         beta = s[BETA + k]
@@ -74,14 +75,28 @@ def cpg_stage(state, size, n_lanes, knee_other, with_feedback):
         dt_tau_knee, dt_tau_p_knee = s[DT_TAU_KNEE + k], s[DT_TAU_P_KNEE + k]
 '''
 
+# the balance layout's paths (eqs. 5.8, 5.9), in the order `rollout._advance` runs them
+_BALANCE = """
+            t_r, t_l = s[CONTACT_R + k], s[CONTACT_L + k]
+            f_hip_r, f_hip_l = placement_feedback(f_hip_r, f_hip_l, s[A4_PER_MASS + k], s[MOM_X + k], t_r, t_l)
+            u_rf, u_re, u_lf, u_le = phase_reset(s[U + k], s[U + LANES + k], s[U + 2 * LANES + k],
+                                                 s[U + 3 * LANES + k], s[RESET + k], s[U0 + k], t_r, t_l,
+                                                 s[PREV_R + k], s[PREV_L + k])
+            s[U + k], s[U + LANES + k], s[U + 2 * LANES + k], s[U + 3 * LANES + k] = u_rf, u_re, u_lf, u_le
+            s[Y + k], s[Y + LANES + k] = relu(u_rf), relu(u_re)
+            s[Y + 2 * LANES + k], s[Y + 3 * LANES + k] = relu(u_lf), relu(u_le)
+            s[PREV_R + k], s[PREV_L + k] = t_r, t_l"""
+
 _FEEDBACK = ("f_hip_r", "extensor_feedback(f_hip_r)", "f_hip_l", "extensor_feedback(f_hip_l)",
              "f_knee_r", "extensor_feedback(f_knee_r)", "f_knee_l", "extensor_feedback(f_knee_l)")
 
 
-def stage_source(conn_to: np.ndarray, conn_from: np.ndarray) -> str:
-    """Python source of the CPG stage for connections conn_to[t] <- conn_from[t] (neuron indices)."""
+def stage_source(conn_to: np.ndarray, conn_from: np.ndarray, balance: bool = False) -> str:
+    """Python source of the CPG stage for connections conn_to[t] <- conn_from[t] (neuron indices);
+    balance: with the balance layout's foot placement and phase reset (eqs. 5.8, 5.9)."""
     pairs = list(zip((int(t) for t in conn_to), (int(f) for f in conn_from), strict=True))
-    lines = [_HEADER.format(template=", ".join(f"{t}<-{f}" for t, f in pairs) or "(none)")]
+    lines = [_HEADER.format(template=", ".join(f"{t}<-{f}" for t, f in pairs) or "(none)",
+                            balance=_BALANCE if balance else "")]
     body = lines.append
     for i in range(8):
         body(f"        y{i} = s[Y + {i} * LANES + k]")
@@ -125,12 +140,13 @@ def _digest(source: str) -> str:
     return h.hexdigest()[:16]
 
 
-def cpg_stage(conn_to: np.ndarray, conn_from: np.ndarray):
-    """The compiled CPG stage (a Numba cfunc) for these connections, generated and cached."""
-    key = (tuple(int(t) for t in conn_to), tuple(int(f) for f in conn_from))
+def cpg_stage(conn_to: np.ndarray, conn_from: np.ndarray, balance: bool = False):
+    """The compiled CPG stage (a Numba cfunc) for these connections (and the balance layout's paths),
+    generated and cached."""
+    key = (tuple(int(t) for t in conn_to), tuple(int(f) for f in conn_from), bool(balance))
     if key in _loaded:
         return _loaded[key]
-    source = stage_source(conn_to, conn_from)
+    source = stage_source(conn_to, conn_from, balance)
     name = f"cpgwalk_cpg_v{_VERSION}_{_digest(source)}"
     path = _folder() / f"{name}.py"
     if not path.exists() or path.read_text() != source:

@@ -9,17 +9,29 @@ import math
 
 from numba import njit
 
-from .step import cpg_step, joint_update, outputs_diverged, write_feedback
+from .step import (
+    cpg_step,
+    feedback_terms,
+    joint_update,
+    outputs_diverged,
+    phase_reset,
+    placement_feedback,
+    relu,
+    write_feedback,
+    write_unit_feedback,
+)
 
 
 @njit(cache=True, error_model="numpy")
 def advance_joints(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, conn_to, conn_from, conn_w,
                    joints, limits, omega_dt, l1, l2, n_steps, speed_scale, use_feedback, knee_other,
-                   contact_tolerance):
+                   contact_tolerance, reset, prev):
     """Advance the CPG and the four joints [hip_r, hip_l, knee_r, knee_l] (rad) by n_steps steps.
 
     limits: [hip_lo, hip_hi, knee_lo, knee_hi]; speed_scale multiplies every unit output alike
-    (the paper's sim-to-real scaling). Returns False if the CPG state stopped being finite.
+    (the paper's sim-to-real scaling). reset: the touchdown phase reset's strength (eq. 5.9; 0: off)
+    at the estimated contacts, prev: the contacts of the step before (2 values, updated).
+    Returns False if the CPG state stopped being finite.
     """
     pi = math.pi
     for _ in range(n_steps):
@@ -33,6 +45,11 @@ def advance_joints(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, c
             t_r = 1.0 if foot_r <= foot_l + contact_tolerance else 0.0
             t_l = 1.0 if foot_l <= foot_r + contact_tolerance else 0.0
             write_feedback(feedback, a1, a2, 0.0, 0.0, joints[0], joints[1], joints[2], joints[3], t_r, t_l, knee_other)
+            if reset != 0.0:
+                u[0], u[1], u[2], u[3] = phase_reset(u[0], u[1], u[2], u[3], reset, u0, t_r, t_l, prev[0], prev[1])
+                for i in range(4):
+                    y[i] = relu(u[i])
+                prev[0], prev[1] = t_r, t_l
         else:
             write_feedback(feedback, 0.0, 0.0, 0.0, 0.0, joints[0], joints[1], joints[2], joints[3], 0.0, 0.0,
                            knee_other)
@@ -57,14 +74,24 @@ def warm_up(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_fr
 
 
 @njit(cache=True, error_model="numpy")
-def advance_sensed(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, a3, conn_to, conn_from, conn_w,
-                   sensed, t_r, t_l, knee_other, commanded, limits, omega_dt, n_steps):
+def advance_sensed(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, a3, a4, reset, balance, conn_to,
+                   conn_from, conn_w, sensed, t_r, t_l, prev, knee_other, commanded, limits, omega_dt, n_steps):
     """n_steps CPG steps with the feedback of docs/model.md §5 from a sensed body, held over them:
-    sensed = [theta1, hip_r, hip_l, knee_r, knee_l] (rad), t_r, t_l = 1.0 for a foot in contact
-    (a physics engine's, or an environment's observation). The commanded joint angles
-    [hip_r, hip_l, knee_r, knee_l] advance with the outputs as in eq. 1.5 (an empty array: none).
-    Returns False if the CPG outputs stopped being finite (a fall)."""
-    write_feedback(feedback, a1, a2, a3, sensed[0], sensed[1], sensed[2], sensed[3], sensed[4], t_r, t_l, knee_other)
+    sensed = [theta1, hip_r, hip_l, knee_r, knee_l (rad), v_x (m/s): the body's horizontal velocity],
+    t_r, t_l = 1.0 for a foot in contact (a physics engine's, or an environment's observation).
+    balance: the balance layout's foot placement (a4 v_x, eq. 5.8) and touchdown phase reset
+    (strength `reset`, eq. 5.9; prev = the contacts at the previous call, updated). The commanded
+    joint angles [hip_r, hip_l, knee_r, knee_l] advance with the outputs as in eq. 1.5 (an empty
+    array: none). Returns False if the CPG outputs stopped being finite (a fall)."""
+    f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, a3, sensed[0], sensed[1], sensed[2], sensed[3],
+                                                          sensed[4], t_r, t_l, knee_other)
+    if balance:
+        f_hip_r, f_hip_l = placement_feedback(f_hip_r, f_hip_l, a4, sensed[5], t_r, t_l)
+        u[0], u[1], u[2], u[3] = phase_reset(u[0], u[1], u[2], u[3], reset, u0, t_r, t_l, prev[0], prev[1])
+        for i in range(4):
+            y[i] = relu(u[i])
+        prev[0], prev[1] = t_r, t_l
+    write_unit_feedback(feedback, f_hip_r, f_hip_l, f_knee_r, f_knee_l)
     for _ in range(n_steps):
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
         outputs = (y[0] - y[1], y[2] - y[3], y[4] - y[5], y[6] - y[7])

@@ -31,7 +31,9 @@ from .step import (
     P_A1,
     P_A2,
     P_A3,
+    P_A4,
     P_BETA,
+    P_RESET,
     P_U0,
     Between,
     GaitCounters,
@@ -66,6 +68,8 @@ _ROWS = (
     "anchor_rx", "anchor_ry", "anchor_lx", "anchor_ly",
     "knee_rx", "knee_ry", "knee_lx", "knee_ly", "foot_rx", "foot_ry", "foot_lx", "foot_ly", "slip",
     "hip_y_max", "step", "active", "ended", "fell", "diverged",
+    # the contacts the last CPG step saw (phase reset, eq. 5.9) and the hip x the fitness counts from
+    "prev_r", "prev_l", "score_x",
     # the gait descriptors' counters, in GaitCounters order (step.load_counters / store_counters read them so)
     *GaitCounters._fields,
     # between the stages of one step
@@ -73,17 +77,19 @@ _ROWS = (
     "x_r", "y_r", "x_l", "y_l", "ground_r", "ground_l", "ground_hip",
     # per-individual constants
     "beta", "u0", "a1", "a2", "a3", "dt_tau_hip", "dt_tau_knee", "dt_tau_p_hip", "dt_tau_p_knee",
+    "a4_per_mass", "reset",
 )
 # the body's rows come first, in BodyState order (step.load_body / store_body read them so)
 assert _ROWS[:len(BODY_FIELDS)] == BODY_FIELDS
-assert _ROWS[_ROWS.index("diverged") + 1:_ROWS.index("com_rx")] == GaitCounters._fields
+assert _ROWS[_ROWS.index("score_x") + 1:_ROWS.index("com_rx")] == GaitCounters._fields
 (THETA1, HIP_R, HIP_L, KNEE_R, KNEE_L, HIP_X, HIP_Y, COM_X, COM_Y, MOM_X, MOM_Y, ANG, VEL_X, VEL_Y,
  CONTACT_R, CONTACT_L, ANCHOR_RX, ANCHOR_RY, ANCHOR_LX, ANCHOR_LY,
  KNEE_RX, KNEE_RY, KNEE_LX, KNEE_LY, FOOT_RX, FOOT_RY, FOOT_LX, FOOT_LY, SLIP,
- HIP_Y_MAX, STEP, ACTIVE, ENDED, FELL, DIVERGED,
+ HIP_Y_MAX, STEP, ACTIVE, ENDED, FELL, DIVERGED, PREV_R, PREV_L, SCORE_X,
  COUNTERS, *_,
  COM_RX, COM_RY, H, INV_INERTIA, VR_X, VR_Y, VL_X, VL_Y, X_R, Y_R, X_L, Y_L, GROUND_R, GROUND_L, GROUND_HIP,
- BETA, U0, A1, A2, A3, DT_TAU_HIP, DT_TAU_KNEE, DT_TAU_P_HIP, DT_TAU_P_KNEE) = (i * LANES for i in range(len(_ROWS)))
+ BETA, U0, A1, A2, A3, DT_TAU_HIP, DT_TAU_KNEE, DT_TAU_P_HIP, DT_TAU_P_KNEE,
+ A4_PER_MASS, RESET) = (i * LANES for i in range(len(_ROWS)))
 # CPG: eight rows each (neuron i at +i*LANES); then the T connection weights (T rows)
 U = len(_ROWS) * LANES
 V = U + 8 * LANES
@@ -216,6 +222,14 @@ def _stage_end(s, n_lanes, b):
     return ended_count
 
 
+@njit(cache=True, error_model="numpy")
+def stage_score(s, n_lanes, score_step):
+    """After a step (its count done): the hip x the fitness counts from (`step.scored_from`;
+    evaluation.score_after > 0 only, so that a run without it does no work for it)."""
+    for k in range(n_lanes):
+        s[SCORE_X + k] = s[HIP_X + k] if s[STEP + k] <= score_step else s[SCORE_X + k]
+
+
 @njit(cache=True, inline="always")
 def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps):
     """`_stage_prepare`, the ground, `_stage_advance` and `_stage_end` in one loop, for ground
@@ -257,6 +271,8 @@ def _load_cpg(s, k, model, params, conn_w, b):
     s[A1 + k] = params[P_A1]
     s[A2 + k] = params[P_A2]
     s[A3 + k] = params[P_A3]
+    s[A4_PER_MASS + k] = params[P_A4] * b.inv_mass
+    s[RESET + k] = params[P_RESET]
 
 
 @njit(cache=True, error_model="numpy")
@@ -286,8 +302,9 @@ def _load(s, k, model, params, conn_w, b, warm_row, placed, active):
         s[Y + i * LANES + k] = warm_row[_WARM_Y + i]
     _store_body(s, k, placed)
     _store_counters(s, k, counters_start())
-    for row in (STEP, ENDED, FELL, DIVERGED):
+    for row in (STEP, ENDED, FELL, DIVERGED, PREV_R, PREV_L):
         s[row + k] = 0.0
+    s[SCORE_X + k] = placed.hip_x
     s[HIP_Y_MAX + k] = placed.hip_y
     s[ACTIVE + k] = active
 
@@ -425,6 +442,8 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
             stage_ground(s, n_lanes, HIP_X, GROUND_HIP, slope_tan, fourier_a, fourier_b, wavelength, step_x,
                          step_height)
             ended = stage_end(s, n_lanes, b)
+        if b.paths[2] > 0:
+            stage_score(s, n_lanes, b.paths[2])
         if ended == 0:
             continue
         for k in range(n_lanes):
@@ -470,7 +489,7 @@ def _placed_results(b, placed, first, last, fitness, fell, t_end, hip_y_max, des
 def _finish_lane(s, k, i, b, hip_x_start, fitness, fell, t_end, hip_y_max, desc, done):
     """Lane k's individual i has ended: its results and gait descriptors."""
     st = _load_body(s, k)
-    f, diverged = final_fitness(b, st, hip_x_start, s[DIVERGED + k] == 0.0)
+    f, diverged = final_fitness(b, st, s[SCORE_X + k], s[DIVERGED + k] == 0.0)
     write_descriptors(desc[i], _load_counters(s, k), st, hip_x_start, s[STEP + k], b.dt, b.hold_steps, diverged)
     fitness[i] = f
     fell[i] = s[FELL + k] != 0.0 or diverged

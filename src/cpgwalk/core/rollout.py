@@ -21,6 +21,9 @@ from .layout import (
     S_BODY,
     S_HIP_X_START,
     S_HIP_Y_MAX,
+    S_PREV_L,
+    S_PREV_R,
+    S_SCORE_X,
     S_STEP,
     S_U,
     S_V,
@@ -30,7 +33,9 @@ from .step import (
     P_A1,
     P_A2,
     P_A3,
+    P_A4,
     P_BETA,
+    P_RESET,
     P_U0,
     body_advance,
     body_constants,
@@ -38,19 +43,23 @@ from .step import (
     counted,
     counters_start,
     cpg_step,
+    feedback_terms,
     final_fitness,
     has_fallen,
     load_body,
     outputs_diverged,
+    phase_reset,
     placed_body,
+    placement_feedback,
     pushed_body,
     raised_peak,
     relu,
+    scored_from,
     store_body,
     time_constants,
     unit_outputs,
     write_descriptors,
-    write_feedback,
+    write_unit_feedback,
 )
 from .terrain import ground_height
 
@@ -82,10 +91,11 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
         _record(rec, 0, 0.0, st, y, b.multibody)
         rows = 1
 
-    st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters = _advance(
+    st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters, _, _, score_x = _advance(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
-        feedback, dt_tau, dt_tau_p, st, _I0, hip_y_max, rec, rec_every, rows, _I0 - 1, _I0, _I0, _I0)
-    fitness, diverged = final_fitness(b, st, hip_x_start, finite)
+        feedback, dt_tau, dt_tau_p, st, _I0, hip_y_max, rec, rec_every, rows, _I0 - 1, _I0, _I0, _I0, 0.0, 0.0,
+        hip_x_start)
+    fitness, diverged = final_fitness(b, st, score_x, finite)
     write_descriptors(desc, counters, st, hip_x_start, done, b.dt, b.hold_steps, diverged)
     return fitness, fell or diverged, t_end, hip_y_max, rows
 
@@ -118,7 +128,7 @@ def start_state(model, fourier_a, fourier_b, step_x, step_height, params, conn_t
     u, v, y = scratch[0], scratch[1], scratch[2]
     st = _start(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y,
                 scratch[3], scratch[4], scratch[5], scratch[6])
-    _store_state(state_out, st, u, v, y, 0, st.hip_x, st.hip_y, 0, 0)
+    _store_state(state_out, st, u, v, y, 0, st.hip_x, st.hip_y, 0, 0, 0.0, 0.0, st.hip_x)
 
 
 # a function of its own, not inlined: run_one and run_from call the one compiled time loop, which
@@ -126,17 +136,21 @@ def start_state(model, fourier_a, fourier_b, step_x, step_height, params, conn_t
 @njit(cache=True, error_model="numpy", nogil=True)
 def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
              feedback, dt_tau, dt_tau_p, st, first_step, hip_y_max, rec, rec_every, rows, stop_side, min_air_steps,
-             air_r, air_l):
+             air_r, air_l, prev_r, prev_l, score_x):
     """The evaluation's time loop from body step `first_step` to its end (docs/model.md §7 step 3).
 
     stop_side: 0 / 1 stops after the step in which the right / left foot touches down after at least
     `min_air_steps` steps in the air (air_r, air_l: the steps each has been in the air so far); -1 never.
+    prev_r, prev_l: the contacts the last CPG step saw (the phase reset's, eq. 5.9); score_x: the hip x
+    the fitness counts from (`step.scored_from`).
     Returns (state, fell, t_end, hip_y_max, rows, outputs finite, stopped at the event, air_r, air_l,
-    steps done since placing, the gait counters from first_step on).
+    steps done since placing, the gait counters from first_step on, prev_r, prev_l, score_x).
     """
     counters = counters_start()
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
     beta, u0, a1, a2, a3 = params[P_BETA], params[P_U0], params[P_A1], params[P_A2], params[P_A3]
+    a4_per_mass, reset = params[P_A4] * b.inv_mass, params[P_RESET]
+    placement, resetting, score_step = b.paths
     out_hr = out_hl = out_kr = out_kl = 0.0
     fell = False
     event = False
@@ -146,8 +160,18 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
     for step in range(first_step, n_steps):
         held = step <= b.hold_steps
         # the stages of one step, as the lane kernel runs them
-        write_feedback(feedback, a1, a2, a3, st.theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l,
-                       1.0 if st.contact_r else 0.0, 1.0 if st.contact_l else 0.0, b.knee_other)
+        t_r = 1.0 if st.contact_r else 0.0
+        t_l = 1.0 if st.contact_l else 0.0
+        f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, a3, st.theta1, st.hip_r, st.hip_l, st.knee_r,
+                                                              st.knee_l, t_r, t_l, b.knee_other)
+        if placement:
+            f_hip_r, f_hip_l = placement_feedback(f_hip_r, f_hip_l, a4_per_mass, st.mom_x, t_r, t_l)
+        write_unit_feedback(feedback, f_hip_r, f_hip_l, f_knee_r, f_knee_l)
+        if resetting:
+            u[0], u[1], u[2], u[3] = phase_reset(u[0], u[1], u[2], u[3], reset, u0, t_r, t_l, prev_r, prev_l)
+            for i in range(4):
+                y[i] = relu(u[i])
+            prev_r, prev_l = t_r, t_l
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
         out_hr, out_hl, out_kr, out_kl = unit_outputs(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7])
         if outputs_diverged(out_hr, out_hl, out_kr, out_kl):
@@ -158,6 +182,8 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
         st = body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, step + 1, slope_tan, fourier_a, fourier_b,
                        wavelength, step_x, step_height)
         hip_y_max = raised_peak(hip_y_max, st, False)
+        if score_step > 0:
+            score_x = scored_from(score_x, st, step + 1, score_step)
         ground_hip = ground_height(st.hip_x, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
         counters = counted(counters, st, ground_hip, held, b.min_swing_steps)
 
@@ -180,7 +206,7 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
             done = step + 1
             break
     return (st, fell, t_end, hip_y_max, rows, not outputs_diverged(out_hr, out_hl, out_kr, out_kl), event,
-            air_r, air_l, done, counters)
+            air_r, air_l, done, counters, prev_r, prev_l, score_x)
 
 
 @njit(cache=True, inline="always")
@@ -220,17 +246,19 @@ def run_from(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, 
     if rec_every > 0 and rec.shape[0] > 0:
         _record(rec, 0, state[S_STEP] * b.dt, st, y, b.multibody)
         rows = 1
-    st, fell, t_end, hip_y_max, rows, finite, event, air_r, air_l, done, _ = _advance(
+    st, fell, t_end, hip_y_max, rows, finite, event, air_r, air_l, done, _, prev_r, prev_l, score_x = _advance(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
         feedback, dt_tau, dt_tau_p, st, int(state[S_STEP]), state[S_HIP_Y_MAX], rec, rec_every, rows, stop_side,
-        min_air_steps, int(state[S_AIR_R]), int(state[S_AIR_L]))
-    fitness, diverged = final_fitness(b, st, state[S_HIP_X_START], finite)
-    _store_state(state_out, st, u, v, y, done, state[S_HIP_X_START], hip_y_max, air_r, air_l)
+        min_air_steps, int(state[S_AIR_R]), int(state[S_AIR_L]), state[S_PREV_R], state[S_PREV_L],
+        state[S_SCORE_X])
+    fitness, diverged = final_fitness(b, st, score_x, finite)
+    _store_state(state_out, st, u, v, y, done, state[S_HIP_X_START], hip_y_max, air_r, air_l, prev_r, prev_l,
+                 score_x)
     return fitness, fell or diverged, t_end, hip_y_max, rows, event
 
 
 @njit(cache=True, inline="always")
-def _store_state(out, st, u, v, y, step, hip_x_start, hip_y_max, air_r, air_l):
+def _store_state(out, st, u, v, y, step, hip_x_start, hip_y_max, air_r, air_l, prev_r, prev_l, score_x):
     """A full state vector (`layout.N_STATE`) from the body record, the CPG and the counters."""
     store_body(out, S_BODY, 1, st)
     for i in range(8):
@@ -242,6 +270,9 @@ def _store_state(out, st, u, v, y, step, hip_x_start, hip_y_max, air_r, air_l):
     out[S_HIP_Y_MAX] = hip_y_max
     out[S_AIR_R] = air_r
     out[S_AIR_L] = air_l
+    out[S_PREV_R] = prev_r
+    out[S_PREV_L] = prev_l
+    out[S_SCORE_X] = score_x
 
 
 @njit(cache=True, inline="always")

@@ -57,15 +57,18 @@ from .layout import (
     M_MU,
     M_NSTEPS,
     M_OMEGA,
+    M_PLACEMENT,
     M_PUSH_IMPULSE,
     M_PUSH_STEP,
+    M_RESET,
+    M_SCORE_STEP,
     M_SLIP_WEIGHT,
     M_THETA1,
 )
 from .trig import sincos, sincos_kernel
 
 # parameter vector indices (cpgwalk.cpg.genome.PARAM_NAMES)
-P_TAU, P_TAU_P, P_BETA, P_U0, P_A1, P_A2, P_A3 = 0, 1, 2, 3, 13, 14, 15
+P_TAU, P_TAU_P, P_BETA, P_U0, P_A1, P_A2, P_A3, P_A4, P_RESET = 0, 1, 2, 3, 13, 14, 15, 16, 17
 
 # |state| beyond this is a diverging state: the evaluation ends as a fall
 DIVERGED = 1e6
@@ -90,6 +93,7 @@ Body = namedtuple("Body", (
     "limits",  # the objective's (min_hip_height, max_tilt, slip_weight)
     "push",    # the objective's push: (body steps after which it lands, -1: none; impulse N s)
     "min_swing_steps",  # MIN_SWING in body steps
+    "paths",   # (foot placement on, phase reset on, the body step the fitness counts from: 0 placing)
 ))
 
 
@@ -203,6 +207,7 @@ def body_constants(model):
         (model[M_MIN_HIP], model[M_MAX_TILT], model[M_SLIP_WEIGHT]),
         (int(model[M_PUSH_STEP]), model[M_PUSH_IMPULSE]),
         float(int(MIN_SWING / dt + 0.5)),
+        (model[M_PLACEMENT] != 0.0, model[M_RESET] != 0.0, int(model[M_SCORE_STEP])),
     )
 
 
@@ -265,10 +270,56 @@ def feedback_terms(a1, a2, a3, theta1, hip_r, hip_l, knee_r, knee_l, t_r, t_l, k
 
 
 @njit(cache=True, inline="always")
+def placement_feedback(f_hip_r, f_hip_l, a4_per_mass, mom_x, t_r, t_l):
+    """Foot placement (eq. 5.8), the CPG form of Raibert's: the swing leg's hip unit (foot off the
+    ground, t = 0) gets a4 v_x, the body's horizontal velocity v_x = P_x / M (centre of mass), added
+    to its flexor's feedback (the extensor's gets minus it). a4_per_mass = a4 / M, so that
+    a4 v_x = a4_per_mass P_x. Returns (f_hip_r, f_hip_l)."""
+    drive = a4_per_mass * mom_x  # a4 v_x
+    # eq. 5.8: f_hip += a4 v_x (1 - t)
+    return fma(drive, 1.0 - t_r, f_hip_r), fma(drive, 1.0 - t_l, f_hip_l)
+
+
+@njit(cache=True, inline="always")
+def phase_reset(u_rf, u_re, u_lf, u_le, strength, u0, t_r, t_l, prev_r, prev_l):
+    """Touchdown phase resetting (eq. 5.9, after Aoi & Tsuchiya 2005): when a foot touches down
+    (in contact now, not at the previous CPG step) the hip units' inner states move the fraction
+    `strength` of the way to the set phase "this leg extends, the other flexes": the touching
+    leg's hip flexor to 0 and its extensor to u0, the other hip's flexor to u0 and extensor to 0.
+    The right foot's reset first, then the left's. No touchdown: the states unchanged (k = 0).
+    Returns the hip neurons' new u (RH-F, RH-E, LH-F, LH-E)."""
+    k_r = strength * (t_r * (1.0 - prev_r))  # strength at the right foot's touchdown, else 0
+    # eq. 5.9: u <- u + k (u* - u)
+    u_rf = fma(k_r, 0.0 - u_rf, u_rf)
+    u_re = fma(k_r, u0 - u_re, u_re)
+    u_lf = fma(k_r, u0 - u_lf, u_lf)
+    u_le = fma(k_r, 0.0 - u_le, u_le)
+    k_l = strength * (t_l * (1.0 - prev_l))
+    u_lf = fma(k_l, 0.0 - u_lf, u_lf)
+    u_le = fma(k_l, u0 - u_le, u_le)
+    u_rf = fma(k_l, u0 - u_rf, u_rf)
+    u_re = fma(k_l, 0.0 - u_re, u_re)
+    return u_rf, u_re, u_lf, u_le
+
+
+@njit(cache=True, inline="always")
+def scored_from(score_x, st, steps_done, score_step):
+    """The hip x the fitness counts from after `steps_done` body steps: the hip's x while steps_done <=
+    score_step (evaluation.score_after; an evaluation that ends before scores 0), then held."""
+    return st.hip_x if steps_done <= score_step else score_x
+
+
+@njit(cache=True, inline="always")
 def write_feedback(feedback, a1, a2, a3, theta1, hip_r, hip_l, knee_r, knee_l, t_r, t_l, knee_other):
     """`feedback_terms` into the eight neurons (f_E = -f_F in every unit)."""
     f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, a3, theta1, hip_r, hip_l, knee_r, knee_l,
                                                           t_r, t_l, knee_other)
+    write_unit_feedback(feedback, f_hip_r, f_hip_l, f_knee_r, f_knee_l)
+
+
+@njit(cache=True, inline="always")
+def write_unit_feedback(feedback, f_hip_r, f_hip_l, f_knee_r, f_knee_l):
+    """The four units' flexor feedback into the eight neurons (f_E = -f_F in every unit)."""
     feedback[0] = f_hip_r
     feedback[1] = extensor_feedback(f_hip_r)
     feedback[2] = f_hip_l
@@ -612,7 +663,8 @@ def placed_body(model, b, ground_start):
 @njit(cache=True, inline="always")
 def final_fitness(b, st, hip_x_start, outputs_finite):
     """(fitness, diverged): the fitness of the final state (docs/model.md §7, eqs. 7.1, 7.2),
-    -inf when not finite."""
+    -inf when not finite. hip_x_start: the hip x the hip fitness counts from (at placing, or at
+    evaluation.score_after: `scored_from`)."""
     hip_x, hip_y, theta1 = st.hip_x, st.hip_y, st.theta1
     if b.rearmost:
         rear = min(hip_x, hip_x + st.knee_rx, hip_x + st.knee_lx, hip_x + st.foot_rx, hip_x + st.foot_lx)

@@ -17,11 +17,13 @@ from ..config import GENE_LAYOUTS, NEURONS, WEIGHT_NAMES, Config
 from ..errors import GenomeError
 
 # The decoded parameter vector the compiled core reads, in this order.
-PARAM_NAMES = ("tau", "tau_prime", "beta", "u0", "w") + tuple(f"w{i}" for i in range(1, 9)) + ("a1", "a2", "a3")
+PARAM_NAMES = ("tau", "tau_prime", "beta", "u0", "w") + tuple(f"w{i}" for i in range(1, 9)) + ("a1", "a2", "a3",
+                                                                                              "a4", "reset")
 PARAM_UNITS = {"tau": "s", "tau_prime": "s"}
 P_TAU, P_TAU_PRIME, P_BETA, P_U0, P_W = 0, 1, 2, 3, 4
 P_W1 = 5  # w1..w8 at 5..12
 P_A1, P_A2, P_A3 = 13, 14, 15
+P_A4, P_RESET = 16, 17  # the balance layout's placement gain (eq. 5.8) and phase-reset strength (eq. 5.9)
 N_PARAMS = len(PARAM_NAMES)
 
 LAYOUTS = GENE_LAYOUTS  # docs/model.md §6, declared in cpgwalk.config (name, parameter, kind, range, unit)
@@ -46,18 +48,21 @@ class Network:
     weights: tuple[float, ...]  # w1..w8
     a1: float
     a2: float
-    a3: float = 0.0  # Link 1 tilt feedback into the hips (genome.layout = "tilt"; 0: none)
+    a3: float = 0.0  # Link 1 tilt feedback into the hips (genome.layout = "tilt" or "balance"; 0: none)
+    a4: float = 0.0  # foot placement: the body's velocity into the swing hip (layout "balance"; eq. 5.8)
+    reset: float = 0.0  # touchdown phase-reset strength in [0, 1] (layout "balance"; eq. 5.9)
 
     def to_params(self) -> np.ndarray:
-        """The parameter vector of PARAM_NAMES order (float64, shape (16,))."""
+        """The parameter vector of PARAM_NAMES order (float64, shape (N_PARAMS,))."""
         return np.array([self.tau, self.tau_prime, self.beta, self.u0, self.w, *self.weights,
-                         self.a1, self.a2, self.a3], dtype=np.float64)
+                         self.a1, self.a2, self.a3, self.a4, self.reset], dtype=np.float64)
 
     @classmethod
     def from_params(cls, p: np.ndarray) -> Network:
         p = [float(x) for x in p]
         return cls(p[P_TAU], p[P_TAU_PRIME], p[P_BETA], p[P_U0], p[P_W], tuple(p[P_W1:P_W1 + 8]),
-                   p[P_A1], p[P_A2], p[P_A3] if len(p) > P_A3 else 0.0)
+                   p[P_A1], p[P_A2], p[P_A3] if len(p) > P_A3 else 0.0, p[P_A4] if len(p) > P_A4 else 0.0,
+                   p[P_RESET] if len(p) > P_RESET else 0.0)
 
     @property
     def feedback_off(self) -> bool:
@@ -98,7 +103,7 @@ def check_genes(genes: Any, cfg: Config) -> np.ndarray:
 
 
 def decode(genes: Any, cfg: Config) -> np.ndarray:
-    """Genes (N, n_genes) in [0, 1] -> parameter matrix (N, 16) in PARAM_NAMES order."""
+    """Genes (N, n_genes) in [0, 1] -> parameter matrix (N, N_PARAMS) in PARAM_NAMES order."""
     arr = check_genes(genes, cfg)
     table = LAYOUTS[cfg.genome.layout]
     gc = cfg.genome

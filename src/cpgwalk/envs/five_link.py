@@ -254,7 +254,10 @@ class CpgPolicy:
         self.cpg.reset()
 
     def __call__(self, observation: np.ndarray) -> np.ndarray:
+        # the balance layout's foot placement takes the observed hip velocity for the body's (eq. 5.8 uses
+        # the centre of mass's: the policy's gait then differs slightly from `simulate`'s)
         if not self.cpg.advance_sensed(observation[0:5], float(observation[13]), float(observation[14]),
-                                       self._no_joints, self._no_limits, 0.0, self.substeps):
+                                       self._no_joints, self._no_limits, 0.0, self.substeps,
+                                       float(observation[11])):
             return np.full(4, np.nan)  # a diverged CPG: the environment ends the episode as a fall
         return np.clip(self.cpg.outputs(), -1.0, 1.0)

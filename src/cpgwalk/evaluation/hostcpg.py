@@ -6,9 +6,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import Config
+from ..config import BALANCE_LAYOUTS, Config
 from ..core.hostcpg import advance_sensed, warm_up
-from ..cpg.genome import P_A1, P_A2, P_A3, P_BETA, P_TAU, P_TAU_PRIME, P_U0, template_weights
+from ..cpg.genome import P_A1, P_A2, P_A3, P_A4, P_BETA, P_RESET, P_TAU, P_TAU_PRIME, P_U0, template_weights
 from .pack import steps
 
 
@@ -26,6 +26,7 @@ class WarmCpg:
         self.dt_tau = dt / (self.p[P_TAU] * ratio)
         self.dt_tau_p = dt / (self.p[P_TAU_PRIME] * ratio)
         self.knee_other = cfg.cpg.knee_feedback == "other"
+        self.balance = cfg.genome.layout in BALANCE_LAYOUTS
         self.reset()
 
     def reset(self) -> None:
@@ -33,17 +34,23 @@ class WarmCpg:
         self.u = np.array(self.cfg.cpg.u_initial, dtype=np.float64)
         self.v, self.act, self.fb = np.zeros(8), np.zeros(8), np.zeros(8)
         self.y = np.maximum(self.u, 0.0)
+        self.prev_contacts = np.zeros(2)  # the phase reset's: the contacts at the previous call
         warm_up(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, self.p[P_BETA],
                 self.p[P_U0], *self.connections, steps(self.cfg.cpg.warmup, self.cfg.evaluation.dt))
 
     def advance_sensed(self, sensed: np.ndarray, t_r: float, t_l: float, commanded: np.ndarray,
-                       limits: np.ndarray, omega_dt: float, n_steps: int) -> bool:
-        """`core.hostcpg.advance_sensed` on this CPG (feedback from a sensed body, held for n_steps
-        steps; commanded joints advanced when given). False: the outputs stopped being finite."""
+                       limits: np.ndarray, omega_dt: float, n_steps: int, velocity: float = 0.0) -> bool:
+        """`core.hostcpg.advance_sensed` on this CPG (feedback from a sensed body [theta1, hip_r, hip_l,
+        knee_r, knee_l], held for n_steps steps; commanded joints advanced when given). velocity: the
+        body's horizontal velocity (m/s), for the balance layout's foot placement. False: the outputs
+        stopped being finite."""
         p = self.p
+        body = np.empty(6)
+        body[:5] = sensed[:5]
+        body[5] = velocity
         return advance_sensed(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA],
-                              p[P_U0], p[P_A1], p[P_A2], p[P_A3], *self.connections,
-                              np.ascontiguousarray(sensed, dtype=np.float64), t_r, t_l, self.knee_other, commanded,
+                              p[P_U0], p[P_A1], p[P_A2], p[P_A3], p[P_A4], p[P_RESET], self.balance,
+                              *self.connections, body, t_r, t_l, self.prev_contacts, self.knee_other, commanded,
                               limits, omega_dt, n_steps)
 
     def outputs(self) -> np.ndarray:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import Config
+from ..config import BALANCE_LAYOUTS, Config
 from ..core import layout as L
 
 
@@ -63,6 +63,10 @@ def model_arrays(cfg: Config) -> ModelArrays:
     # the push lands after the body step that reaches push_time (-1: none)
     vec[L.M_PUSH_STEP] = steps(ob.push_time, ev.dt) if ob.push_impulse != 0.0 else -1
     vec[L.M_PUSH_IMPULSE] = ob.push_impulse
+    balance = cfg.genome.layout in BALANCE_LAYOUTS
+    vec[L.M_PLACEMENT] = vec[L.M_RESET] = 1.0 if balance else 0.0
+    # the fitness counts from the body step that ends score_after after the hold (0: from placing)
+    vec[L.M_SCORE_STEP] = steps(max(st.hold, 0.0) + ev.score_after, ev.dt) if ev.score_after > 0 else 0
     return ModelArrays(vec, np.array(te.fourier_a, dtype=np.float64), np.array(te.fourier_b, dtype=np.float64),
                        np.array(te.step_x, dtype=np.float64), np.array(te.step_height, dtype=np.float64))
 

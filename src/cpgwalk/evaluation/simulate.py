@@ -12,7 +12,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from ..config import Config
+from ..config import BALANCE_LAYOUTS, Config
 from ..core.cpgcode import cpg_stage
 from ..core.lanes import LANES, WARM_SIZE, group_kernel, warm_group
 from ..core.layout import BODY_FIELDS, CH, CHANNELS, N_CHANNELS, N_STATE, S_BODY, S_STEP, S_U, S_V, S_Y
@@ -246,11 +246,11 @@ def _groups(n: int, threads: int) -> int:
 
 
 def warm_states(params: np.ndarray, config: Config, threads: int | None = None) -> np.ndarray:
-    """The CPG states after the warm-up (N, lanes.WARM_SIZE) of parameter rows (N, 16) under `config`:
+    """The CPG states after the warm-up (N, lanes.WARM_SIZE) of parameter rows (N, N_PARAMS) under `config`:
     they depend on the CPG settings alone, so one array serves every terrain (`evaluate_params`' warm)."""
     n = params.shape[0]
     conn_to, conn_from, conn_w = template_weights(params, config)
-    cpg = cpg_stage(conn_to, conn_from)
+    cpg = cpg_stage(conn_to, conn_from, config.genome.layout in BALANCE_LAYOUTS)  # the one evaluate_params uses
     warm = np.empty((n, WARM_SIZE))
     n_threads = int(threads) if threads else max_threads()
     n_groups = _groups(n, n_threads)
@@ -263,13 +263,13 @@ def warm_states(params: np.ndarray, config: Config, threads: int | None = None) 
 
 def evaluate_params(params: np.ndarray, config: Config, threads: int | None = None,
                     done: np.ndarray | None = None, warm: np.ndarray | None = None) -> EvaluationResult:
-    """`evaluate` for already decoded parameter rows (N, 16); `done` (N int8) marks finished rows;
+    """`evaluate` for already decoded parameter rows (N, N_PARAMS); `done` (N int8) marks finished rows;
     `warm`: the rows' `warm_states` under a configuration with the same CPG settings (None: the
     warm-up runs here)."""
     n = params.shape[0]
     arrays = model_arrays(config)
     conn_to, conn_from, conn_w = template_weights(params, config)
-    cpg = cpg_stage(conn_to, conn_from)
+    cpg = cpg_stage(conn_to, conn_from, config.genome.layout in BALANCE_LAYOUTS)
     fitness = np.empty(n)
     fell = np.empty(n, dtype=np.bool_)
     t_end = np.empty(n)

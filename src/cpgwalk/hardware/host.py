@@ -6,7 +6,7 @@ import numpy as np
 
 from ..config import Config
 from ..core.hostcpg import advance_joints
-from ..cpg.genome import P_A1, P_A2, P_BETA, P_U0
+from ..cpg.genome import P_A1, P_A2, P_A3, P_A4, P_BETA, P_RESET, P_U0
 from ..errors import CpgwalkError
 from ..evaluation.hostcpg import WarmCpg
 from ..evaluation.pack import steps
@@ -29,6 +29,13 @@ class HostCpg:
         self.joints = np.array([st.hip_angle + 0.5 * st.hip_split, st.hip_angle - 0.5 * st.hip_split,
                                 st.knee_angle, st.knee_angle])
         self.t = 0.0
+        p = self.cpg.p
+        # the host streams commands and senses nothing: contacts come from the commanded pose (so the
+        # phase reset runs on them), Link 1 is taken upright and the velocity is unknown
+        self.unsensed = [f"{name} = {p[i]:.3g} ({what})" for name, i, what in
+                         (("a3", P_A3, "the tilt feedback: no tilt is sensed"),
+                          ("a4", P_A4, "foot placement: no velocity is sensed")) if self.feedback and p[i] != 0.0]
+        self.prev_contacts = np.zeros(2)
         self.advance(0.0)  # compile before any deadline: the first frame must not wait for the JIT
 
     def initial_pose(self) -> np.ndarray:
@@ -43,7 +50,7 @@ class HostCpg:
                             p[P_U0], p[P_A1], p[P_A2], *c.connections, self.joints, self.limits,
                             b.omega_max * self.cfg.evaluation.dt,
                             b.l1, b.l2, n, self.speed_scale, self.feedback, self.cfg.cpg.knee_feedback == "other",
-                            self.CONTACT_TOLERANCE)
+                            self.CONTACT_TOLERANCE, p[P_RESET] if c.balance else 0.0, self.prev_contacts)
         if not ok:
             raise CpgwalkError("the CPG state is no longer finite: this network diverges")
         self.t += n * self.cfg.evaluation.dt

@@ -174,7 +174,11 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
                          d.qpos[q["knee_r"]], d.qpos[q["knee_l"]])
             t_r, t_l = _contacts(engine)
             before = commanded.copy()
-            if not cpg.advance_sensed(sensed, t_r, t_l, commanded, limits, b.omega_max * dt, n_sub):
+            velocity = 0.0
+            if cpg.balance:  # foot placement: the centre of mass's horizontal velocity
+                mujoco.mj_subtreeVel(m, d)
+                velocity = float(d.subtree_linvel[1][0])
+            if not cpg.advance_sensed(sensed, t_r, t_l, commanded, limits, b.omega_max * dt, n_sub, velocity):
                 fell, t_end = True, (k + 1) * timestep
                 break
             d.ctrl[0:4] = (commanded - before) / timestep
