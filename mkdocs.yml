@@ -41,6 +41,7 @@ nav:
       - Your own optimizer: howto/optimizer.md
       - Quality diversity (MAP-Elites, CMA-ME): howto/qd.md
       - Your own objective: howto/objective.md
+      - Robust walking (vary, balance, incremental): howto/robust.md
       - A cluster (Ray) and sweeps: howto/cluster.md
       - A GPU: howto/gpu.md
       - A real walker: howto/hardware.md

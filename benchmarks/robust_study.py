@@ -102,6 +102,16 @@ CANDIDATES.update({
     "vary4": ({**ROBUST_BODY, "objective.survival": True, **POSTURE, "vary.conditions": 4, **START_VARIED,
                **SLOPE_WIDENING}, dict(ROBUST_BODY)),
 })
+BALANCE = {"genome.layout": "balance"}
+BALANCE_BODY = {**SPLIT, **BALANCE}
+CANDIDATES.update({
+    "qd+vary4+balance": ({**STAGED, **BALANCE, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING},
+                         dict(BALANCE_BODY)),
+    "qd+vary4+balance+score2": ({**STAGED, **BALANCE, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
+                                 "evaluation.score_after": 2.0}, dict(BALANCE_BODY)),
+    "qd+vary4+score2": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
+                         "evaluation.score_after": 2.0}, dict(ROBUST_BODY)),
+})
 
 MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shuffles or slides
 
@@ -131,8 +141,13 @@ def run_seed(name: str, seed: int, threads: int, generations: int, population: i
     evolve_over, analyse_over = CANDIDATES[name]
     cfg = load_config(overrides={"ga.generations": generations, "ga.population": population, **evolve_over})
     started = time.perf_counter()
+    stages = None
     with tempfile.TemporaryDirectory() as tmp:
         result = evolve(cfg, seed=seed, out_dir=Path(tmp) / "run", threads=threads)
+        if (Path(tmp) / "run" / "seeds.json").exists():  # a run of two stages: what stage 1 handed on
+            record = json.loads((Path(tmp) / "run" / "seeds.json").read_text())
+            stages = {"stage1_walkers": record["walkers"], "stage1_candidates": record["candidates"],
+                      "stage2_seeds": len(record["chosen"]), "how": record["how"]}
     wall = time.perf_counter() - started
     a = analyze(result.best_genes, load_config(overrides=analyse_over), roughness=False)
     d = a.to_dict()
@@ -140,7 +155,7 @@ def run_seed(name: str, seed: int, threads: int, generations: int, population: i
            **{k: d[k] for k in ("fell", "t_end", "distance", "slopes_walked", "slip_median", "hip_height_min",
                                 "theta1_min", "theta1_max", "stable", "max_multiplier", "contraction",
                                 "push_forward", "push_backward", "steps", "period")},
-           "genes": [float(g) for g in result.best_genes]}
+           "genes": [float(g) for g in result.best_genes], "stages": stages}
     row["mujoco_10s"] = mujoco_walks(result.best_genes, load_config(overrides=analyse_over))
     row["target"] = meets_target(row)
     return row

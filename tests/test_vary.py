@@ -102,9 +102,32 @@ def test_the_elite_is_evaluated_again_when_the_conditions_change(tmp_path):
     assert np.array_equal(again.best_genes, run.best_genes)
 
 
-@pytest.mark.parametrize("optimizer", ["ga", "cmaes"])
+def test_an_archive_is_rebuilt_under_new_conditions():
+    from cpgwalk.core.step import DESCRIPTORS
+    from cpgwalk.evolution.qd import QualityDiversity
+    cfg = load_config(overrides={"ga.population": 20, "ga.optimizer": "map-elites", "qd.emitters": 4,
+                                 "vary.conditions": 1, "vary.slope": [-1.0, 1.0]})
+    qd = QualityDiversity(cfg, 0)
+    pop = qd.ask()
+    rng = np.random.default_rng(1)
+    desc = np.column_stack([rng.random((20, 2)), rng.random(20) * 0.9, rng.integers(0, 50, 20), rng.random((20, 2))])
+    qd.tell(rng.random(20), desc)
+    before = qd.elites()
+    assert len(before.genes) > 1 and set(map(bytes, before.genes)) <= set(map(bytes, pop))
+    new_fitness = np.arange(len(before.genes), dtype=float) - 1.0
+    new_fitness[0] = -np.inf  # diverged under the new conditions: dropped
+    qd.conditions_changed(new_fitness, before.all_descriptors)
+    after = qd.elites()
+    assert len(after.genes) == len(before.genes) - 1
+    assert np.array_equal(np.sort(after.fitness), np.sort(new_fitness[1:]))
+    assert qd.best_fitness == new_fitness.max() and np.array_equal(qd.best_genes, before.genes[-1])
+    assert len(DESCRIPTORS) == before.all_descriptors.shape[1]
+
+
+@pytest.mark.parametrize("optimizer", ["ga", "cmaes", "map-elites"])
 def test_resume_after_kill_with_vary_equals_uninterrupted(tmp_path, optimizer):
     overrides = {"ga.population": 16, "ga.generations": 6, "evaluation.duration": 1.0, "ga.optimizer": optimizer,
+                 "qd.emitters": 4,
                  "vary.conditions": 2, "vary.slope": [-3.0, 3.0], "vary.hold": [0.1, 0.3], "vary.every": 2,
                  "vary.widen_generations": 4}
     full = evolve(load_config(overrides=overrides), seed=3, out_dir=tmp_path / "full")
@@ -126,6 +149,11 @@ def test_resume_after_kill_with_vary_equals_uninterrupted(tmp_path, optimizer):
     assert resumed.returncode == 0, resumed.stderr
     assert np.array_equal(np.array(json.loads((run / "best.json").read_text())["genes"]), full.best_genes)
     assert [r["best"] for r in read_history(run)] == [r["best"] for r in full.history]
+    if optimizer == "map-elites":  # the archive, rebuilt at generations 2 and 4, is the same
+        with np.load(run / "archive.npz") as a, np.load(tmp_path / "full" / "archive.npz") as b:
+            assert np.array_equal(a["genes"], b["genes"]) and np.array_equal(a["fitness"], b["fitness"])
+        evaluations = [r["evaluations"] for r in full.history]
+        assert evaluations[2] - evaluations[1] > 16  # the elites evaluated again
 
 
 @pytest.mark.parametrize("overrides, names", [
@@ -141,7 +169,6 @@ def test_resume_after_kill_with_vary_equals_uninterrupted(tmp_path, optimizer):
       "vary.push_time": [0.3, 1.0]}, "longest hold"),
     ({"vary.conditions": 2, "vary.hip_split": [0.0, 4.0]}, "hip_range"),
     ({"vary.conditions": 2, "vary.slope": [-1.0, 1.0], "objective.slopes": [0.0, 1.0]}, "objective.slopes"),
-    ({"vary.conditions": 2, "vary.slope": [-1.0, 1.0], "ga.optimizer": "map-elites"}, "map-elites"),
     ({"vary.conditions": 2, "vary.slope": [-1.0, 1.0], "vary.aggregate": "max"}, "allowed"),
     ({"vary.conditions": 2, "vary.slope": [-1.0, 1.0], "vary.every": 0}, "vary.every"),
 ])

@@ -706,10 +706,6 @@ def _check_vary(cfg: Config) -> None:
                           f"{', '.join('vary.' + n for n in VARIED)})")
     if v.slope and cfg.objective.slopes:
         raise ConfigError(f"vary.slope = {list(v.slope)!r} is invalid with objective.slopes set: choose one")
-    if cfg.ga.optimizer in ("map-elites", "cma-me") and not cfg.incremental.generations:
-        raise ConfigError(f"vary.conditions = {v.conditions} is invalid with ga.optimizer = {cfg.ga.optimizer!r}: "
-                          "an archive's elites would keep fitness values measured under other conditions; use "
-                          "ga or cmaes, or a second stage (incremental.generations) that [vary] applies to")
     hold_max = v.hold[1] if v.hold else cfg.start.hold
     if v.push_impulse or cfg.objective.push_impulse:
         lo, hi = v.push_time or (cfg.objective.push_time, cfg.objective.push_time)

@@ -102,6 +102,7 @@ class QualityDiversity(Counted):
         self.scheduler = ribs.schedulers.Scheduler(self.archive, emitters)
         self._asked: np.ndarray | None = None
         self._told: list[np.ndarray] = []  # per iteration: (population, 1 + 6) fitness and descriptors
+        self._rebuilds: list[tuple[int, np.ndarray]] = []  # ([vary]) iteration, the elites' new (n, 1 + 6)
         self._generation = 0
         self._best_genes = np.empty(0)
         self._best_fitness = -np.inf
@@ -135,6 +136,23 @@ class QualityDiversity(Counted):
         self._generation += 1
         return {"generation_best": float(np.max(objective)), "best_so_far": self._best_fitness}
 
+    def conditions_changed(self, fitness: np.ndarray, descriptors: np.ndarray) -> None:
+        """The evaluation's conditions changed ([vary]): the archive is rebuilt from its elites (`elites()`,
+        in cell order) with their fitness and descriptors under the new conditions (an elite whose new
+        evaluation diverged is dropped), and the best so far is the best of them."""
+        genes = self.elites().genes
+        fitness = np.asarray(fitness, dtype=np.float64).reshape(len(genes))
+        descriptors = np.asarray(descriptors, dtype=np.float64).reshape(len(genes), len(DESCRIPTORS))
+        self._rebuilds.append((self._generation, np.column_stack([fitness, descriptors])))
+        self.archive.clear()
+        valid = np.isfinite(fitness) & np.isfinite(descriptors[:, self.columns]).all(axis=1)
+        self._best_fitness = -np.inf
+        if valid.any():
+            self.archive.add(genes[valid], fitness[valid], descriptors[valid][:, self.columns],
+                             gait=descriptors[valid])
+            i_best = int(np.flatnonzero(valid)[np.argmax(fitness[valid])])
+            self._best_genes, self._best_fitness = genes[i_best].copy(), float(fitness[i_best])
+
     def elites(self) -> Elites:
         """The archive's valid elites, in cell order (genes: the emitters' points clipped to [0, 1], the
         genomes that were evaluated)."""
@@ -159,7 +177,14 @@ class QualityDiversity(Counted):
         """The fitness and descriptors told in each iteration so far, (iterations, population, 7) float64."""
         told = np.array(self._told, dtype=np.float64).reshape(len(self._told), self.settings.population,
                                                                1 + len(DESCRIPTORS))
-        return {"told": told} if self.initial is None else {"told": told, "initial": self.initial}
+        out = {"told": told}
+        if self.initial is not None:
+            out["initial"] = self.initial
+        if self._rebuilds:  # [vary]: when the archive was rebuilt, and its elites' values then
+            out["rebuild_at"] = np.array([g for g, _ in self._rebuilds], dtype=np.int64)
+            out["rebuild_sizes"] = np.array([len(v) for _, v in self._rebuilds], dtype=np.int64)
+            out["rebuild_told"] = np.concatenate([v for _, v in self._rebuilds]).reshape(-1, 1 + len(DESCRIPTORS))
+        return out
 
     @classmethod
     def from_state_arrays(cls, config: Config, seed: int, z) -> QualityDiversity:
@@ -174,7 +199,15 @@ class QualityDiversity(Counted):
                               f"{told.dtype}: expected float64 (iterations <= {config.ga.generations}, {shape[0]}, "
                               f"{shape[1]})")
         qd = cls(config, seed, np.asarray(z["initial"], dtype=np.float64) if "initial" in z else None)
-        for row in told:
+        rebuilds: dict[int, np.ndarray] = {}
+        if "rebuild_at" in z:
+            ends = np.cumsum(np.asarray(z["rebuild_sizes"], dtype=np.int64))
+            values = np.asarray(z["rebuild_told"], dtype=np.float64)
+            for g, end, size in zip(np.asarray(z["rebuild_at"]), ends, np.asarray(z["rebuild_sizes"]), strict=True):
+                rebuilds[int(g)] = values[end - size:end]
+        for generation, row in enumerate(told):
+            if generation in rebuilds:
+                qd.conditions_changed(rebuilds[generation][:, 0], rebuilds[generation][:, 1:])
             qd.tell(row[:, 0], row[:, 1:])  # tell() asks first: the replay draws exactly what the run drew
         return qd
 

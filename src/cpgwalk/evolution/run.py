@@ -284,15 +284,22 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
     while not optimizer.stop():
         started = time.perf_counter()
         generation = optimizer.generation
+        quality_diversity = isinstance(optimizer, QualityDiversity)
         if config.vary.conditions:
             base.at(int(seed), generation)
             if conditions_change(config, generation):
-                # new conditions: every result kept so far (the elite's, the best's) is of other ones
+                # new conditions: every result kept so far (the elite's, the best's, an archive's) is of other ones
                 evaluator.forget()
-                optimizer.conditions_changed()
+                if quality_diversity:
+                    elites = optimizer.elites().genes
+                    again = evaluator.evaluate(elites) if len(elites) else None
+                    optimizer.conditions_changed(again.fitness if again else np.empty(0),
+                                                 again.descriptors if again else np.empty((0, 6)))
+                    evaluations += len(elites)
+                else:
+                    optimizer.conditions_changed()
         population = optimizer.ask()
         result = evaluator.evaluate(population, progress)
-        quality_diversity = isinstance(optimizer, QualityDiversity)
         if quality_diversity:
             optimizer.tell(result.fitness, result.descriptors)
         else:
