@@ -87,6 +87,8 @@ CASES = {
     "paper, mu = 0.4": ({"ground.mu": 0.4}, "paper"),
     "paper, mu = inf": ({"ground.mu": math.inf}, "paper"),
     "paper, Link 1 inertia": ({"body.link1_inertia": 2e-3}, "paper"),
+    "paper, another body": ({"body.m": 0.16, "body.m1": 0.018, "body.l1": 0.07, "body.m2": 0.035, "body.l2": 0.12,
+                             "body.link1_inertia": 5e-4}, "paper"),
     "original": ({}, "original"),
 }
 

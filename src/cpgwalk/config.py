@@ -93,6 +93,18 @@ GENE_LAYOUTS: dict[str, tuple[Gene, ...]] = {
 # the layouts whose feedback paths (eqs. 5.8, 5.9) the kernels compute
 BALANCE_LAYOUTS = ("balance",)
 
+# genome.body: the body gene block after any layout's genes, under the [body] names (docs/model.md §6)
+BODY_GENES: tuple[Gene, ...] = (
+    _value("body_m", "body_m_range", "Link 1's mass (body.m)", "kg"),
+    _value("body_m1", "body_m1_range", "each thigh's mass (body.m1)", "kg"),
+    _value("body_l1", "body_l1_range", "each thigh's length (body.l1)", "m"),
+    _value("body_m2", "body_m2_range", "each shank's mass (body.m2)", "kg"),
+    _value("body_l2", "body_l2_range", "each shank's length (body.l2)", "m"),
+    _value("body_link1_inertia", "body_link1_inertia_range", "Link 1's inertia about the hip (body.link1_inertia; "
+           "multibody)", "kg m^2"),
+)
+BODY_FIELDS = ("m", "m1", "l1", "m2", "l2", "link1_inertia")  # the [body] names of BODY_GENES, in order
+
 Check = Callable[[str, Any], Any]  # (key, value) -> the value converted, or ConfigError
 
 
@@ -229,6 +241,14 @@ def positive_interval(key: str, value: Any) -> tuple[float, float]:
     return vals
 
 
+def nonnegative_interval(key: str, value: Any) -> tuple[float, float]:
+    """[low, high] with 0 <= low < high."""
+    vals = interval(key, value)
+    if vals[0] < 0:
+        _fail(key, value, "must be [low, high] with 0 <= low < high")
+    return vals
+
+
 def unit_interval_pair(key: str, value: Any) -> tuple[float, float]:
     """[low, high] with 0 <= low < high <= 1."""
     vals = interval(key, value)
@@ -338,6 +358,17 @@ class Genome:
                                             interval)
     reset_range: tuple = _spec((0.0, 1.0), "touchdown phase-reset strength (balance layout, eq. 5.9)", "",
                                unit_interval_pair)
+    body: bool = _spec(False, "co-evolve the body: six genes after the layout's, Link 1's and the legs' masses, "
+                       "the lengths and Link 1's inertia (docs/howto/morphology.md)", "", boolean)
+    body_m_range: tuple = _spec((0.05, 0.2), "genome.body: Link 1's mass m", "kg", positive_interval)
+    body_m1_range: tuple = _spec((0.005, 0.02), "genome.body: each thigh's mass m1", "kg", positive_interval)
+    body_l1_range: tuple = _spec((0.06, 0.12), "genome.body: each thigh's length l1", "m", positive_interval)
+    body_m2_range: tuple = _spec((0.03, 0.09), "genome.body: each shank's mass m2", "kg", positive_interval)
+    body_l2_range: tuple = _spec((0.07, 0.13), "genome.body: each shank's length l2", "m", positive_interval)
+    body_link1_inertia_range: tuple = _spec((0.0, 2e-3), "genome.body: Link 1's inertia about the hip "
+                                            "(multibody)", "kg m^2", nonnegative_interval)
+    body_total_mass: bool = _spec(False, "genome.body: hold the total mass m + 2 (m1 + m2) at the [body] "
+                                  "section's (the decoded masses scaled to it)", "", boolean)
     switch_threshold: float = _spec(0.5, "a switch gene turns its parameter on when >= this", "", unit_interval)
 
 
@@ -574,13 +605,13 @@ class Config:
 
     @property
     def n_genes(self) -> int:
-        """Genome length of this configuration's layout."""
-        return len(GENE_LAYOUTS[self.genome.layout])
+        """Genome length of this configuration's layout (with the body genes of genome.body)."""
+        return len(self.genes)
 
     @property
     def genes(self) -> tuple[Gene, ...]:
-        """The genes of this configuration's layout, in genome order."""
-        return GENE_LAYOUTS[self.genome.layout]
+        """The genes of this configuration's layout, in genome order, then genome.body's."""
+        return GENE_LAYOUTS[self.genome.layout] + (BODY_GENES if self.genome.body else ())
 
 
 _PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
@@ -687,6 +718,18 @@ def _check_whole(cfg: Config) -> None:
         raise ConfigError(f"qd.emitters = {qd.emitters!r} is invalid: must divide ga.population "
                           f"({cfg.ga.population}) into equal batches")
     _check_vary(cfg)
+    g = cfg.genome
+    if g.body:
+        gap = cfg.start.hip_height - (cfg.body.l1 + cfg.body.l2)
+        if not gap > 0:
+            raise ConfigError(f"genome.body = true needs the feet above the ground at placing: start.hip_height "
+                              f"({cfg.start.hip_height} m) must exceed body.l1 + body.l2 "
+                              f"({cfg.body.l1 + cfg.body.l2:.4g} m), the gap every evolved body is placed with")
+        if g.body_l1_range[0] + g.body_l2_range[0] < 0.5 * (cfg.body.l1 + cfg.body.l2):
+            raise ConfigError(f"genome.body_l1_range = {list(g.body_l1_range)!r} and genome.body_l2_range = "
+                              f"{list(g.body_l2_range)!r} are invalid: the shortest leg "
+                              f"({g.body_l1_range[0] + g.body_l2_range[0]:.4g} m) must be at least half the [body] "
+                              f"leg ({cfg.body.l1 + cfg.body.l2:.4g} m) to stand over the posture limits")
     cells = math.prod(qd.bins)
     if cells > MAX_CELLS:
         raise ConfigError(f"qd.bins = {list(qd.bins)!r} is invalid: {cells} cells, at most {MAX_CELLS}")

@@ -266,9 +266,12 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
     at right touchdown; `pushes`: the largest horizontal pushes at the hip survived; `roughness`: the
     largest rough-terrain amplitude walked (`cpgwalk.analysis.floquet`). `rollout`: the recorded
     evaluation of `subject` under `config`, if the caller has it already (it is not simulated again)."""
+    from ..cpg.genome import Network, evolved_config
     from ..evaluation.simulate import simulate
     from . import floquet as fl
     from .stats import slope_sweep
+    if config.genome.body and not isinstance(subject, Network):
+        config = evolved_config(subject, config)  # the measures that use the body (standing height) see its own
     r = rollout if rollout is not None else simulate(subject, config, record_every=record_every)
     result = measure(r.data, config, r.fell, r.t_end)
     if slopes is not None:

@@ -158,6 +158,8 @@ def build_parser() -> argparse.ArgumentParser:
                               description="The configured walker as MJCF: planar base (slide x, slide y, hinge "
                                           "theta1), the four joints with their ranges, the masses and inertias, "
                                           "speed servos (omega_max), the ground plane at terrain.slope, friction mu.")
+    mjcf.add_argument("genome", nargs="?", metavar="GENOME", help="a genome file or run directory: its "
+                      "configuration, with its evolved body (genome.body)")
     _add_config_options(mjcf, duration=False)
     mjcf.add_argument("--out", metavar="FILE.xml", default="walker.xml", help="output file (walker.xml)")
     mjcf.add_argument("--timestep", type=float, default=1e-4, help="MuJoCo's time step in s (1e-4)")
@@ -191,6 +193,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="seconds of gait to stream (default: until Ctrl-C)")
     hw.add_argument("--dry-run", metavar="OUT.csv", help="write the exact frames with timestamps instead of sending")
     hw.add_argument("--quiet", action="store_true", help="no live status line")
+    hw.add_argument("--any-body", action="store_true", help="stream a genome whose evolved body (genome.body) "
+                    "differs from the configured hardware's")
 
     sw = sub.add_parser("sweep", help="many independent runs from a sweep file, as Ray tasks (resumable)",
                         description="Seeds x presets x grid values, each run in its own directory; finished "
@@ -202,6 +206,8 @@ def build_parser() -> argparse.ArgumentParser:
     cfg = sub.add_parser("config", help="show the resolved configuration")
     cfg_sub = cfg.add_subparsers(dest="config_command", required=True, metavar="ACTION")
     show = cfg_sub.add_parser("show", help="print the fully resolved configuration as TOML")
+    show.add_argument("genome", nargs="?", metavar="RUN_DIR|GENOME", help="a run directory or genome file: its "
+                      "configuration (the evolved body of genome.body as [body])")
     _add_config_options(show)
     return parser
 
@@ -441,16 +447,18 @@ def genome_path(given: str) -> Path:
     return path
 
 
-def resolve_subject(args: argparse.Namespace) -> tuple[Any, Config, str]:
+def resolve_subject(args: argparse.Namespace, evolved_body: bool = True) -> tuple[Any, Config, str]:
     """(Network or genes, configuration, label) from GENOME / --network and the config options.
 
     A genome beside a run's config.toml (a run directory or its best.json) is simulated under that
     configuration, with --config, --terrain, --duration, --dt and --set applied on top of it; --preset
-    starts from the preset instead. A genome file alone starts from the preset it names."""
+    starts from the preset instead. A genome file alone starts from the preset it names. A genome of
+    genome.body comes with its evolved body as the configuration's [body] (evolved_body False: the
+    configured one)."""
     from ..cpg import networks
-    from ..cpg.genome import genome_preset, load_genome
+    from ..cpg.genome import evolved_config, genome_preset, load_genome
     from ..evolution.run import load_run_config
-    if args.genome and args.network:
+    if getattr(args, "network", None) and args.genome:
         raise ConfigError("give either GENOME or --network, not both")
     if args.genome:
         path = genome_path(args.genome)
@@ -458,9 +466,13 @@ def resolve_subject(args: argparse.Namespace) -> tuple[Any, Config, str]:
         if not args.preset and (path.parent / "config.toml").exists():
             base = load_run_config(path.parent)
         cfg = resolve_config(args, base=base, preset=None if args.preset else genome_preset(path))
-        return load_genome(path, cfg), cfg, str(path)
-    name = args.network or "original-best"
-    return networks.by_name(name), resolve_config(args), name
+        genes = load_genome(path, cfg)
+        return genes, evolved_config(genes, cfg) if evolved_body else cfg, str(path)
+    name = getattr(args, "network", None) or "original-best"
+    cfg = resolve_config(args)
+    if cfg.genome.body:
+        raise ConfigError("genome.body = true needs a genome with its body genes (GENOME), not a built-in network")
+    return networks.by_name(name), cfg, name
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
@@ -599,7 +611,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     from ..mujoco.mjcf import to_mjcf
     _check_timestep(args.timestep)
-    cfg = resolve_config(args)
+    # a genome or run directory: its configuration, with the evolved body of genome.body
+    cfg = resolve_subject(args)[1] if args.genome else resolve_config(args)
     text = to_mjcf(cfg, timestep=args.timestep)
     Path(args.out).write_text(text)
     print(args.out)
@@ -765,7 +778,16 @@ def cmd_hardware(args: argparse.Namespace) -> int:
         raise ConfigError(f"--ramp {args.ramp} is invalid: must be >= 0 seconds")
     if not args.dry_run and not args.port:
         raise ConfigError("--port is required (or --dry-run OUT.csv)")
-    subject, cfg, label = resolve_subject(args)
+    subject, cfg, label = resolve_subject(args, evolved_body=False)
+    if cfg.genome.body and not isinstance(subject, Network):
+        from ..cpg.genome import decoded_body
+        body = decoded_body(subject, cfg)
+        differs = [f"{k} = {v:.4g} (hardware {getattr(cfg.body, k):.4g})" for k, v in body.items()
+                   if not math.isclose(v, getattr(cfg.body, k), rel_tol=1e-3, abs_tol=1e-9)]
+        if differs and not args.any_body:
+            raise ConfigError(f"the genome's evolved body differs from the configured hardware's: {differs[0]}"
+                              f"{f' and {len(differs) - 1} more' if len(differs) > 1 else ''}; its gait needs "
+                              "that body (pass --any-body to stream it anyway)")
     params = subject.to_params() if isinstance(subject, Network) else decode(subject, cfg)[0]
     calibration = load_calibration(args.calibration) if args.calibration else original_calibration()
     protocol = PROTOCOLS[args.protocol]
@@ -821,7 +843,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_config(args: argparse.Namespace) -> int:
-    sys.stdout.write(config_to_toml(resolve_config(args)))
+    if getattr(args, "genome", None):  # a run directory or genome file: its configuration and evolved body
+        cfg = resolve_subject(args)[1]
+    else:
+        cfg = resolve_config(args)
+    sys.stdout.write(config_to_toml(cfg))
     return 0
 
 

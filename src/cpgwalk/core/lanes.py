@@ -36,6 +36,7 @@ from .step import (
     P_RESET,
     P_U0,
     Between,
+    Body,
     GaitCounters,
     body_advance,
     body_constants,
@@ -44,6 +45,7 @@ from .step import (
     counters_start,
     final_fitness,
     has_fallen,
+    individual_body,
     load_body,
     load_counters,
     outputs_diverged,
@@ -78,6 +80,8 @@ _ROWS = (
     # per-individual constants
     "beta", "u0", "a1", "a2", "a3", "dt_tau_hip", "dt_tau_knee", "dt_tau_p_hip", "dt_tau_p_knee",
     "a4_per_mass", "reset",
+    # genome.body: each lane's body constants (`step.Body` fields that depend on the body)
+    "l1", "l2", "mass", "inv_mass", "w_thigh", "w_shank", "inertia_rods", "leg_cross", "thigh_rate", "shank_rate",
 )
 # the body's rows come first, in BodyState order (step.load_body / store_body read them so)
 assert _ROWS[:len(BODY_FIELDS)] == BODY_FIELDS
@@ -89,7 +93,9 @@ assert _ROWS[_ROWS.index("score_x") + 1:_ROWS.index("com_rx")] == GaitCounters._
  COUNTERS, *_,
  COM_RX, COM_RY, H, INV_INERTIA, VR_X, VR_Y, VL_X, VL_Y, X_R, Y_R, X_L, Y_L, GROUND_R, GROUND_L, GROUND_HIP,
  BETA, U0, A1, A2, A3, DT_TAU_HIP, DT_TAU_KNEE, DT_TAU_P_HIP, DT_TAU_P_KNEE,
- A4_PER_MASS, RESET) = (i * LANES for i in range(len(_ROWS)))
+ A4_PER_MASS, RESET,
+ L1, L2, MASS, INV_MASS, W_THIGH, W_SHANK, INERTIA_RODS, LEG_CROSS, THIGH_RATE, SHANK_RATE) = (
+    i * LANES for i in range(len(_ROWS)))
 # CPG: eight rows each (neuron i at +i*LANES); then the T connection weights (T rows)
 U = len(_ROWS) * LANES
 V = U + 8 * LANES
@@ -121,6 +127,23 @@ def _load_body(s, k):
 def _store_body(s, k, st):
     """Lane k's state from a `step.BodyState`."""
     store_body(s, k, LANES, st)
+
+
+@njit(cache=True, inline="always")
+def _lane_body(b, s, k):
+    """Lane k's `step.Body` (genome.body): its own body constants from its rows, the rest the group's."""
+    return Body(s[L1 + k], s[L2 + k], s[MASS + k], s[INV_MASS + k], b.grav, b.dt, b.inv_dt, b.omega_dt,
+                b.hip_range, b.knee_range, s[W_THIGH + k], s[W_SHANK + k], s[INERTIA_RODS + k], s[LEG_CROSS + k],
+                s[THIGH_RATE + k], s[SHANK_RATE + k], b.damp, b.ground, b.multibody, b.knee_other, b.rearmost,
+                b.n_steps, b.hold_steps, b.knee_tau_ratio, b.limits, b.push, b.min_swing_steps, b.paths)
+
+
+@njit(cache=True, inline="always")
+def _store_lane_body(s, k, bi):
+    """`_lane_body`'s rows from an individual's `step.Body`."""
+    s[L1 + k], s[L2 + k], s[MASS + k], s[INV_MASS + k] = bi.l1, bi.l2, bi.mass, bi.inv_mass
+    s[W_THIGH + k], s[W_SHANK + k], s[INERTIA_RODS + k] = bi.w_thigh, bi.w_shank, bi.inertia_rods
+    s[LEG_CROSS + k], s[THIGH_RATE + k], s[SHANK_RATE + k] = bi.leg_cross, bi.thigh_rate, bi.shank_rate
 
 
 @njit(cache=True, inline="always")
@@ -169,13 +192,18 @@ def _end_flags(step, active, fell, diverged, n_steps):
 # (`cpgcode`), `step.body_prepare`, p(x) under the feet, `step.body_advance` (with the peak hip
 # height), p(x) under the hip, `step.has_fallen`. On plane ground they run as one loop.
 @njit(cache=True, inline="always")
-def _stage_prepare(s, n_lanes, b, multibody):
-    """Unit outputs, joints, the body's points and the feet's velocities (`step.body_prepare`)."""
+def _stage_prepare(s, n_lanes, b, multibody, bodies):
+    """Unit outputs, joints, the body's points and the feet's velocities (`step.body_prepare`).
+    bodies (a literal flag, like multibody): each lane its own body (genome.body)."""
     for k in range(n_lanes):
+        if bodies:
+            bk = _lane_body(b, s, k)
+        else:
+            bk = b
         held = s[STEP + k] <= b.hold_steps
         out_hr, out_hl, out_kr, out_kl = _outputs(s, k)
         s[DIVERGED + k] = _flag(outputs_diverged(out_hr, out_hl, out_kr, out_kl))
-        st, between = body_prepare(b, multibody, held, _load_body(s, k), out_hr, out_hl, out_kr, out_kl)
+        st, between = body_prepare(bk, multibody, held, _load_body(s, k), out_hr, out_hl, out_kr, out_kl)
         _store_body(s, k, st)
         _store_between(s, k, between)
 
@@ -196,13 +224,17 @@ def _stage_ground(s, n_lanes, x_row, out_row, slope_tan, fourier_a, fourier_b, w
 
 
 @njit(cache=True, inline="always")
-def _stage_advance(s, n_lanes, b, multibody):
+def _stage_advance(s, n_lanes, b, multibody, bodies):
     """Ground forces and the body's update (`step.body_advance`), and the peak hip height."""
     for k in range(n_lanes):
+        if bodies:
+            bk = _lane_body(b, s, k)
+        else:
+            bk = b
         held = s[STEP + k] <= b.hold_steps
-        st = body_advance(b, multibody, held, _load_body(s, k), _load_between(s, k), s[GROUND_R + k],
+        st = body_advance(bk, multibody, held, _load_body(s, k), _load_between(s, k), s[GROUND_R + k],
                           s[GROUND_L + k])
-        st = pushed_body(b, multibody, st, int(s[STEP + k]) + 1)
+        st = pushed_body(bk, multibody, st, int(s[STEP + k]) + 1)
         _store_body(s, k, st)
         s[HIP_Y_MAX + k] = raised_peak(s[HIP_Y_MAX + k], st, s[DIVERGED + k] != 0.0)
 
@@ -231,19 +263,23 @@ def stage_score(s, n_lanes, score_step):
 
 
 @njit(cache=True, inline="always")
-def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps):
+def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies):
     """`_stage_prepare`, the ground, `_stage_advance` and `_stage_end` in one loop, for ground
     without Fourier terms or steps (p(x) = x tan(slope)): the step's intermediate values stay
     in registers. The same operations as the separate stages. Returns how many lanes ended."""
     ended_count = 0
     for k in range(n_lanes):
+        if bodies:
+            bk = _lane_body(b, s, k)
+        else:
+            bk = b
         held = s[STEP + k] <= b.hold_steps
         out_hr, out_hl, out_kr, out_kl = _outputs(s, k)
         diverged = outputs_diverged(out_hr, out_hl, out_kr, out_kl)
         s[DIVERGED + k] = _flag(diverged)
-        st, between = body_prepare(b, multibody, held, _load_body(s, k), out_hr, out_hl, out_kr, out_kl)
-        st = body_advance(b, multibody, held, st, between, between.x_r * slope_tan, between.x_l * slope_tan)
-        st = pushed_body(b, multibody, st, int(s[STEP + k]) + 1)
+        st, between = body_prepare(bk, multibody, held, _load_body(s, k), out_hr, out_hl, out_kr, out_kl)
+        st = body_advance(bk, multibody, held, st, between, between.x_r * slope_tan, between.x_l * slope_tan)
+        st = pushed_body(bk, multibody, st, int(s[STEP + k]) + 1)
         _store_body(s, k, st)
         s[HIP_Y_MAX + k] = raised_peak(s[HIP_Y_MAX + k], st, diverged)
         ground_hip = st.hip_x * slope_tan
@@ -338,15 +374,21 @@ def _compact(s, lane_of, n_lanes, running):
 
 
 @njit(cache=True, error_model="numpy")
-def _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b, warm, placed):
+def _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b, warm, placed,
+                fourier_a, fourier_b, step_x, step_height, bodies):
     """Lane k takes the group's next individual, or, when none is left, idles on a copy of the
-    first one (lane_of[k] = -1, results ignored). Returns the new next individual."""
+    first one (lane_of[k] = -1, results ignored). Returns the new next individual. bodies: each
+    individual its own body (genome.body), placed and stored in the lane's body rows."""
+    i = next_individual if next_individual < last else first
+    if bodies:
+        bi = individual_body(model, params[i])
+        placed = _placed(model, bi, fourier_a, fourier_b, step_x, step_height)
+        _store_lane_body(s, k, bi)
     if next_individual < last:
-        _load(s, k, model, params[next_individual], conn_w[next_individual], b, warm[next_individual - first],
-              placed, 1.0)
+        _load(s, k, model, params[i], conn_w[i], b, warm[i - first], placed, 1.0)
         lane_of[k] = next_individual
         return next_individual + 1
-    _load(s, k, model, params[first], conn_w[first], b, warm[0], placed, 0.0)
+    _load(s, k, model, params[i], conn_w[i], b, warm[0], placed, 0.0)
     lane_of[k] = -1
     return next_individual
 
@@ -355,32 +397,62 @@ def _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn
 # LLVM one huge function and made the first compilation take ~90 s instead of ~20.
 @njit(cache=True, error_model="numpy")
 def stage_prepare_multibody(s, n_lanes, b):
-    _stage_prepare(s, n_lanes, b, True)
+    _stage_prepare(s, n_lanes, b, True, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_prepare_multibody_bodies(s, n_lanes, b):
+    _stage_prepare(s, n_lanes, b, True, True)
 
 
 @njit(cache=True, error_model="numpy")
 def stage_prepare_simplified(s, n_lanes, b):
-    _stage_prepare(s, n_lanes, b, False)
+    _stage_prepare(s, n_lanes, b, False, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_prepare_simplified_bodies(s, n_lanes, b):
+    _stage_prepare(s, n_lanes, b, False, True)
 
 
 @njit(cache=True, error_model="numpy")
 def stage_advance_multibody(s, n_lanes, b):
-    _stage_advance(s, n_lanes, b, True)
+    _stage_advance(s, n_lanes, b, True, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_advance_multibody_bodies(s, n_lanes, b):
+    _stage_advance(s, n_lanes, b, True, True)
 
 
 @njit(cache=True, error_model="numpy")
 def stage_advance_simplified(s, n_lanes, b):
-    _stage_advance(s, n_lanes, b, False)
+    _stage_advance(s, n_lanes, b, False, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_advance_simplified_bodies(s, n_lanes, b):
+    _stage_advance(s, n_lanes, b, False, True)
 
 
 @njit(cache=True, error_model="numpy")
 def stage_body_on_plane_multibody(s, n_lanes, b, slope_tan, n_steps):
-    return _stage_body_on_plane(s, n_lanes, b, True, slope_tan, n_steps)
+    return _stage_body_on_plane(s, n_lanes, b, True, slope_tan, n_steps, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_body_on_plane_multibody_bodies(s, n_lanes, b, slope_tan, n_steps):
+    return _stage_body_on_plane(s, n_lanes, b, True, slope_tan, n_steps, True)
 
 
 @njit(cache=True, error_model="numpy")
 def stage_body_on_plane_simplified(s, n_lanes, b, slope_tan, n_steps):
-    return _stage_body_on_plane(s, n_lanes, b, False, slope_tan, n_steps)
+    return _stage_body_on_plane(s, n_lanes, b, False, slope_tan, n_steps, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_body_on_plane_simplified_bodies(s, n_lanes, b, slope_tan, n_steps):
+    return _stage_body_on_plane(s, n_lanes, b, False, slope_tan, n_steps, True)
 
 
 @njit(cache=True, error_model="numpy")
@@ -395,18 +467,22 @@ def stage_end(s, n_lanes, b):
 
 @njit(cache=True, inline="always")
 def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, multibody, plane):
+               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, multibody, plane, bodies):
     """Evaluate individuals first..last-1 (rows of params / conn_w) into the output arrays.
     cpg: the CPG stage for the template of conn_w's columns (`cpgwalk.core.cpgcode.cpg_stage`).
     warm_all: (N, WARM_SIZE) the CPG states after the warm-up, rows first..last-1 filled here
     unless warm_ready (`warm_group` filled them: one warm-up serves a genome's every terrain).
     multibody, plane: literal flags (the dynamics; ground without Fourier terms or steps), so that
-    each of the four `run_group_*` variants compiles only the stages it runs."""
+    each of the `run_group_*` variants compiles only the stages it runs; bodies: the literal flag of
+    genome.body (each lane its own body)."""
     b = _body_constants(model)
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
     placed = _placed(model, b, fourier_a, fourier_b, step_x, step_height)
     if b.n_steps <= 0:  # nothing to simulate: the placed body is the result (as in run_one)
-        _placed_results(b, placed, first, last, fitness, fell, t_end, hip_y_max, desc, done)
+        for i in range(first, last):
+            if bodies:
+                placed = _placed(model, individual_body(model, params[i]), fourier_a, fourier_b, step_x, step_height)
+            _placed_results(b, placed, i, i + 1, fitness, fell, t_end, hip_y_max, desc, done)
         return
 
     s = np.zeros(CONN_W + conn_w.shape[1] * LANES)
@@ -418,25 +494,37 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
     next_individual = first
     for k in range(LANES):
         next_individual = _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b, warm,
-                                      placed)
+                                      placed, fourier_a, fourier_b, step_x, step_height, bodies)
     running = int((lane_of >= 0).sum())
 
     n_lanes = lanes_needed(running)  # (a run-time value: a constant would compile every stage twice)
     while running > 0:
         cpg(s.ctypes, s.size, n_lanes, b.knee_other, True)
-        if plane and multibody:
+        if plane and multibody and bodies:
+            ended = stage_body_on_plane_multibody_bodies(s, n_lanes, b, slope_tan, b.n_steps)
+        elif plane and multibody:
             ended = stage_body_on_plane_multibody(s, n_lanes, b, slope_tan, b.n_steps)
+        elif plane and bodies:
+            ended = stage_body_on_plane_simplified_bodies(s, n_lanes, b, slope_tan, b.n_steps)
         elif plane:
             ended = stage_body_on_plane_simplified(s, n_lanes, b, slope_tan, b.n_steps)
         else:
-            if multibody:
+            if multibody and bodies:
+                stage_prepare_multibody_bodies(s, n_lanes, b)
+            elif multibody:
                 stage_prepare_multibody(s, n_lanes, b)
+            elif bodies:
+                stage_prepare_simplified_bodies(s, n_lanes, b)
             else:
                 stage_prepare_simplified(s, n_lanes, b)
             stage_ground(s, n_lanes, X_R, GROUND_R, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
             stage_ground(s, n_lanes, X_L, GROUND_L, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-            if multibody:
+            if multibody and bodies:
+                stage_advance_multibody_bodies(s, n_lanes, b)
+            elif multibody:
                 stage_advance_multibody(s, n_lanes, b)
+            elif bodies:
+                stage_advance_simplified_bodies(s, n_lanes, b)
             else:
                 stage_advance_simplified(s, n_lanes, b)
             stage_ground(s, n_lanes, HIP_X, GROUND_HIP, slope_tan, fourier_a, fourier_b, wavelength, step_x,
@@ -452,7 +540,7 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
             i = lane_of[k]
             _finish_lane(s, k, i, b, placed.hip_x, fitness, fell, t_end, hip_y_max, desc, done)
             next_individual = _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b,
-                                          warm, placed)
+                                          warm, placed, fourier_a, fourier_b, step_x, step_height, bodies)
             if lane_of[k] < 0:
                 running -= 1
         if next_individual >= last and lanes_needed(running) < n_lanes:
@@ -499,35 +587,67 @@ def _finish_lane(s, k, i, b, hip_x_start, fitness, fell, t_end, hip_y_max, desc,
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_group_multibody_plane(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-                              fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
+def run_group_multibody_plane(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
+        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
     """`_run_group` for the multibody dynamics on ground p(x) = x tan(slope)."""
     _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, True, True)
+               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, True, True, False)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_group_multibody_rough(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-                              fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
+def run_group_multibody_plane_bodies(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
+        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
+    """`_run_group` for the multibody dynamics on ground p(x) = x tan(slope); a body each (genome.body)."""
+    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, True, True, True)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_group_multibody_rough(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
+        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
     """`_run_group` for the multibody dynamics on ground with Fourier terms or steps."""
     _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, True, False)
+               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, True, False, False)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_group_simplified_plane(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-                               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
+def run_group_multibody_rough_bodies(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
+        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
+    """`_run_group` for the multibody dynamics on rough or stepped ground; a body each (genome.body)."""
+    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, True, False, True)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_group_simplified_plane(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
+        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
     """`_run_group` for the simplified dynamics on ground p(x) = x tan(slope)."""
     _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, False, True)
+               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, False, True, False)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_group_simplified_rough(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-                               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
+def run_group_simplified_plane_bodies(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
+        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
+    """`_run_group` for the simplified dynamics on ground p(x) = x tan(slope); a body each (genome.body)."""
+    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, False, True, True)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_group_simplified_rough(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
+        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
     """`_run_group` for the simplified dynamics on ground with Fourier terms or steps."""
     _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, False, False)
+               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, False, False, False)
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_group_simplified_rough_bodies(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
+        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
+    """`_run_group` for the simplified dynamics on rough or stepped ground; a body each (genome.body)."""
+    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, False, False, True)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -540,12 +660,16 @@ def warm_group(model, params, cpg, conn_w, first, last, warm_all):
 
 
 
-def group_kernel(multibody: bool, plane: bool):
-    """The group evaluator for a dynamics and ground kind (each compiles on its first use only).
+_GROUP_KERNELS = {(mb, pl, bo): globals()[f"run_group_{'multibody' if mb else 'simplified'}_"
+                                         f"{'plane' if pl else 'rough'}{'_bodies' if bo else ''}"]
+                  for mb in (True, False) for pl in (True, False) for bo in (True, False)}
+
+
+def group_kernel(multibody: bool, plane: bool, bodies: bool = False):
+    """The group evaluator for a dynamics and ground kind, and for a body per individual (genome.body)
+    or the model's (each compiles on its first use only).
     Call it as ``kernel(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w,
     first, last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready)`` (desc: (N,
     N_DESCRIPTORS) gait descriptors); it releases the GIL, so threads can
     run several groups at once."""
-    if multibody:
-        return run_group_multibody_plane if plane else run_group_multibody_rough
-    return run_group_simplified_plane if plane else run_group_simplified_rough
+    return _GROUP_KERNELS[(bool(multibody), bool(plane), bool(bodies))]

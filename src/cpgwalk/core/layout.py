@@ -19,7 +19,8 @@ M_HIP_SPLIT = 45                        # start option: right hip ahead of the l
 M_PUSH_STEP, M_PUSH_IMPULSE = 46, 47          # objective option: a push at the hip after this many steps (N s)
 M_PLACEMENT, M_RESET = 48, 49           # feedback paths of the balance layout on (1.0) or off (eqs. 5.8, 5.9)
 M_SCORE_STEP = 50                       # evaluation.score_after: the fitness counts from this body step (0: placing)
-N_MODEL = 51
+M_BODY_GENES = 51                       # genome.body: each individual's body from its parameters (1.0) or the model's
+N_MODEL = 52
 
 DYN_MULTIBODY, DYN_SIMPLIFIED = 0, 1
 FIT_HIP, FIT_REARMOST = 0, 1

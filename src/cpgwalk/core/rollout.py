@@ -38,7 +38,6 @@ from .step import (
     P_RESET,
     P_U0,
     body_advance,
-    body_constants,
     body_prepare,
     counted,
     counters_start,
@@ -46,6 +45,7 @@ from .step import (
     feedback_terms,
     final_fitness,
     has_fallen,
+    individual_body,
     load_body,
     outputs_diverged,
     phase_reset,
@@ -78,7 +78,7 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
     rec: (rows, N_CHANNELS) array filled every `rec_every` steps (row 0 = the placed body);
     rec_every = 0 records nothing. Fitness is -inf for a non-finite or diverging state.
     """
-    b = body_constants(model)
+    b = individual_body(model, params)
     u, v, y, act, feedback, dt_tau, dt_tau_p = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], \
         scratch[5], scratch[6]
     st = _start(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
@@ -124,7 +124,7 @@ def start_state(model, fourier_a, fourier_b, step_x, step_height, params, conn_t
                 state_out):
     """The full state (`layout.N_STATE` values) at placing, after the CPG's warm-up: where `run_one`
     starts its time loop. For `run_from`."""
-    b = body_constants(model)
+    b = individual_body(model, params)
     u, v, y = scratch[0], scratch[1], scratch[2]
     st = _start(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y,
                 scratch[3], scratch[4], scratch[5], scratch[6])
@@ -227,7 +227,7 @@ def run_from(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, 
     """Continue an evaluation from a full state (`layout.N_STATE` values: body, CPG, counters), as
     `run_one` would have continued it, to its end or to a touchdown event (see `_advance`). The
     state reached is written to state_out. Returns (fitness, fell, t_end, hip_y_max, rows, event)."""
-    b = body_constants(model)
+    b = individual_body(model, params)
     u = scratch[0]
     v = scratch[1]
     y = scratch[2]

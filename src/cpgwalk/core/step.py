@@ -24,6 +24,7 @@ from .layout import (
     DYN_MULTIBODY,
     FIT_REARMOST,
     KNEE_FB_OTHER,
+    M_BODY_GENES,
     M_BX,
     M_BY,
     M_CLIP,
@@ -69,6 +70,7 @@ from .trig import sincos, sincos_kernel
 
 # parameter vector indices (cpgwalk.cpg.genome.PARAM_NAMES)
 P_TAU, P_TAU_P, P_BETA, P_U0, P_A1, P_A2, P_A3, P_A4, P_RESET = 0, 1, 2, 3, 13, 14, 15, 16, 17
+P_BODY = 18  # genome.body: m, m1, l1, m2, l2, link1_inertia at 18..23 (cpgwalk.cpg.genome.PARAM_NAMES)
 
 # |state| beyond this is a diverging state: the evaluation ends as a fall
 DIVERGED = 1e6
@@ -180,9 +182,25 @@ def store_body(buf, base, stride, st):
 
 @njit(cache=True, inline="always")
 def body_constants(model):
-    """The model vector's constants, with the derived ones (no division left for the step).
+    """The model vector's constants, with the derived ones (no division left for the step)."""
+    return body_constants_of(model, model[M_M], model[M_M1], model[M_L1], model[M_M2], model[M_L2],
+                             model[M_LINK1_INERTIA])
+
+
+@njit(cache=True, inline="always")
+def individual_body(model, params):
+    """`body_constants` of one individual: with genome.body (model[M_BODY_GENES]) its own body, the
+    parameters P_BODY.. (m, m1, l1, m2, l2, link1_inertia); else the model's."""
+    if model[M_BODY_GENES] != 0.0:
+        return body_constants_of(model, params[P_BODY], params[P_BODY + 1], params[P_BODY + 2], params[P_BODY + 3],
+                                 params[P_BODY + 4], params[P_BODY + 5])
+    return body_constants(model)
+
+
+@njit(cache=True, inline="always")
+def body_constants_of(model, m, m1, l1, m2, l2, link1_inertia):
+    """`body_constants` for the body (m, m1, l1, m2, l2, link1_inertia) with the rest of the model.
     At most 30 fields: a call of more arguments compiles to a form Numba cannot inline."""
-    m, m1, l1, m2, l2 = model[M_M], model[M_M1], model[M_L1], model[M_M2], model[M_L2]
     mass = m + 2.0 * (m1 + m2)
     dt = model[M_DT]
     inv_mass = 1.0 / mass
@@ -196,7 +214,7 @@ def body_constants(model):
         0.5 * m1 * inv_mass, 0.5 * m2 * inv_mass,
         # constant part of the body's inertia about the hip (eq. 2.7 with Link 1's own I_1, which
         # adds nothing to h: Link 1 does not turn with theta1 frozen), and the knee cross term
-        2.0 * (leg_const + inertia1 + inertia2) + model[M_LINK1_INERTIA], m2 * l1 * l2,
+        2.0 * (leg_const + inertia1 + inertia2) + link1_inertia, m2 * l1 * l2,
         m1 * l1 * l1 / 4.0 + m2 * l1 * l1 + inertia1, m2 * l2 * l2 / 4.0 + inertia2,
         math.exp(-model[M_DAMPING] * dt),
         (model[M_KX], 1.0 / model[M_KX] if model[M_KX] > 0.0 else 0.0, model[M_KY], model[M_BX], model[M_BY],
@@ -651,6 +669,8 @@ def placed_body(model, b, ground_start):
     knee = model[M_KNEE_ANGLE0]
     hip_x = model[M_HIP_X0]
     hip_y = ground_start + model[M_HIP_HEIGHT]
+    if model[M_BODY_GENES] != 0.0:  # every body placed with the [body] leg's gap under its feet
+        hip_y = ground_start + (model[M_HIP_HEIGHT] + ((b.l1 + b.l2) - (model[M_L1] + model[M_L2])))
     knee_rx, knee_ry, foot_rx, foot_ry, _, _, _, _ = leg_points(b.l1, b.l2, theta1, hip_r, knee)
     knee_lx, knee_ly, foot_lx, foot_ly, _, _, _, _ = leg_points(b.l1, b.l2, theta1, hip_l, knee)
     com_x = hip_x + com_offset(b.w_thigh, b.w_shank, knee_rx, knee_lx, foot_rx, foot_lx)   # eq. 1.4

@@ -18,12 +18,14 @@ from ..errors import GenomeError
 
 # The decoded parameter vector the compiled core reads, in this order.
 PARAM_NAMES = ("tau", "tau_prime", "beta", "u0", "w") + tuple(f"w{i}" for i in range(1, 9)) + ("a1", "a2", "a3",
-                                                                                              "a4", "reset")
+                                                                                              "a4", "reset") + (
+    "body_m", "body_m1", "body_l1", "body_m2", "body_l2", "body_link1_inertia")  # genome.body (else 0: unused)
 PARAM_UNITS = {"tau": "s", "tau_prime": "s"}
 P_TAU, P_TAU_PRIME, P_BETA, P_U0, P_W = 0, 1, 2, 3, 4
 P_W1 = 5  # w1..w8 at 5..12
 P_A1, P_A2, P_A3 = 13, 14, 15
 P_A4, P_RESET = 16, 17  # the balance layout's placement gain (eq. 5.8) and phase-reset strength (eq. 5.9)
+P_BODY = 18  # genome.body: m, m1, l1, m2, l2, link1_inertia at 18..23
 N_PARAMS = len(PARAM_NAMES)
 
 LAYOUTS = GENE_LAYOUTS  # docs/model.md §6, declared in cpgwalk.config (name, parameter, kind, range, unit)
@@ -105,7 +107,7 @@ def check_genes(genes: Any, cfg: Config) -> np.ndarray:
 def decode(genes: Any, cfg: Config) -> np.ndarray:
     """Genes (N, n_genes) in [0, 1] -> parameter matrix (N, N_PARAMS) in PARAM_NAMES order."""
     arr = check_genes(genes, cfg)
-    table = LAYOUTS[cfg.genome.layout]
+    table = cfg.genes
     gc = cfg.genome
     params = np.zeros((arr.shape[0], N_PARAMS))
     params[:, P_W] = gc.fixed_w
@@ -118,11 +120,42 @@ def decode(genes: Any, cfg: Config) -> np.ndarray:
             on[gene.parameter] = arr[:, col] >= gc.switch_threshold
     for name, mask in on.items():
         params[~mask, PARAM_NAMES.index(name)] = 0.0
+    if gc.body and gc.body_total_mass:  # the masses scaled to the [body] section's total
+        b = cfg.body
+        m, m1, m2 = params[:, P_BODY], params[:, P_BODY + 1], params[:, P_BODY + 3]
+        scale = (b.m + 2.0 * (b.m1 + b.m2)) / (m + 2.0 * (m1 + m2))
+        params[:, P_BODY] *= scale
+        params[:, P_BODY + 1] *= scale
+        params[:, P_BODY + 3] *= scale
     return params
+
+
+def decoded_body(genes: Any, cfg: Config) -> dict[str, float] | None:
+    """The body a genome of genome.body evolved, under the [body] names (kg, m, kg m^2); None without
+    genome.body."""
+    if not cfg.genome.body:
+        return None
+    from ..config import BODY_FIELDS
+    p = decode(genes, cfg)[0]
+    return {name: float(p[P_BODY + i]) for i, name in enumerate(BODY_FIELDS)}
+
+
+def evolved_config(genes: Any, cfg: Config) -> Config:
+    """`cfg` with its [body] section the genome's evolved body (genome.body) and start.hip_height that
+    body's (the evaluations place every body with the [body] leg's gap under its feet), e.g. for the
+    MJCF export, the figures and MuJoCo; `cfg` itself without genome.body. The genome evaluates under
+    it exactly as under `cfg`."""
+    body = decoded_body(genes, cfg)
+    if body is None:
+        return cfg
+    height = cfg.start.hip_height + ((body["l1"] + body["l2"]) - (cfg.body.l1 + cfg.body.l2))
+    return cfg.replace(body=body, start={"hip_height": height})
 
 
 def encode_network(net: Network, cfg: Config) -> np.ndarray:
     """Genes that decode to `net` (switch genes 1 or 0). Raises GenomeError if out of range."""
+    if cfg.genome.body:
+        raise GenomeError("a network alone cannot be encoded with genome.body = true: its body genes are unknown")
     table = LAYOUTS[cfg.genome.layout]
     p = net.to_params()
     genes = np.zeros(len(table))
@@ -180,9 +213,12 @@ def save_genome(path: str | Path, genes: np.ndarray, cfg: Config, extra: dict[st
     from .._version import __version__
     genes = check_genes(genes, cfg)[0]
     net = Network.from_params(decode(genes, cfg)[0])
-    doc = {"genes": genes.tolist(), "gene_names": gene_names(cfg.genome.layout),
+    doc = {"genes": genes.tolist(), "gene_names": [gene.name for gene in cfg.genes],
            "layout": cfg.genome.layout, "preset": cfg.preset, "cpgwalk_version": __version__,
            "parameters": net.describe()}
+    body = decoded_body(genes, cfg)
+    if body is not None:
+        doc["body"] = body
     doc.update(extra or {})
     Path(path).write_text(json.dumps(doc, indent=2, allow_nan=True) + "\n")
 
@@ -216,6 +252,11 @@ def load_genome(path: str | Path, cfg: Config) -> np.ndarray:
     if layout is not None and layout != cfg.genome.layout:
         raise GenomeError(f"genome file {str(p)!r} has layout {layout!r} but the configuration uses "
                           f"{cfg.genome.layout!r} (try {_layout_hint(layout)}, or the run's config.toml)")
+    has_body = isinstance(doc, dict) and "body" in doc
+    if layout is not None and has_body != cfg.genome.body:  # a file save_genome wrote
+        raise GenomeError(f"genome file {str(p)!r} {'has' if has_body else 'has no'} evolved body but the "
+                          f"configuration has genome.body = {str(cfg.genome.body).lower()} (try --set "
+                          f"genome.body={str(has_body).lower()}, or the run's config.toml)")
     try:
         return check_genes(genes, cfg)[0]
     except GenomeError as exc:

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..config import Config
 from ..core.layout import CH, N_CHANNELS
+from ..cpg.genome import Network, evolved_config
 from ..errors import ConfigError, CpgwalkError
 from ..evaluation.hostcpg import WarmCpg
 from ..evaluation.pack import steps
@@ -144,6 +145,8 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
     if steps(duration, timestep) < 1:
         raise ConfigError(f"timestep = {timestep!r} is invalid: longer than the duration {duration} s")
     cpg = WarmCpg(prepared(subject, config)[0][0], config)  # after its warm-up, as in every evaluation
+    if config.genome.body and not isinstance(subject, Network):
+        config = evolved_config(subject, config)  # MuJoCo's model of the genome's evolved body
     engine = load(config, timestep, servo, gravity, ground)
     m, d = engine.model, engine.data
 
