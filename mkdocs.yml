@@ -37,6 +37,7 @@ nav:
   - How-to:
       - Your own terrain: howto/terrain.md
       - Your own body: howto/body.md
+      - Co-evolve the body: howto/morphology.md
       - Your own network template: howto/network.md
       - Your own optimizer: howto/optimizer.md
       - Quality diversity (MAP-Elites, CMA-ME): howto/qd.md

@@ -42,8 +42,19 @@ def candidates(run: Path, optimizer: str) -> tuple[np.ndarray, np.ndarray]:
     return unique, fitness[index]
 
 
+# "robust" is the robust preset of round one of the robust-walking study (its definition until round two
+# replaced it), spelled out so that every seed of this study runs the same configuration
+PRESETS = {"paper": ("paper", {}),
+           "robust": ("paper", {"genome.layout": "tilt", "start.hip_split": 0.4,
+                                "objective.slopes": [-4.0, -2.0, 0.0, 2.0, 4.0], "objective.aggregate": "mean",
+                                "objective.survival": True, "objective.min_hip_height": 0.12,
+                                "objective.max_tilt": 0.6})}
+
+
 def one_run(preset: str, optimizer: str, seed: int, factor: int) -> dict:
-    cfg = load_config(preset=preset, overrides={"ga.optimizer": optimizer, "ga.generations": 30 * factor})
+    base, overrides = PRESETS[preset]
+    cfg = load_config(preset=base, overrides={**overrides, "ga.optimizer": optimizer,
+                                              "ga.generations": 30 * factor})
     started = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         result = evolve(cfg, seed=seed, out_dir=Path(tmp) / "run")

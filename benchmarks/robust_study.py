@@ -104,6 +104,12 @@ CANDIDATES.update({
 })
 BALANCE = {"genome.layout": "balance"}
 BALANCE_BODY = {**SPLIT, **BALANCE}
+# body co-evolution (docs/howto/morphology.md): the same objectives with genome.body
+BODY = {"genome.body": True}
+CANDIDATES.update({
+    "paper+body": (dict(BODY), dict(BODY)),
+    "survival+posture+body": ({"objective.survival": True, **POSTURE, **BODY}, dict(BODY)),
+})
 CANDIDATES.update({
     "qd+vary4+balance": ({**STAGED, **BALANCE, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING},
                          dict(BALANCE_BODY)),
@@ -173,6 +179,20 @@ def mujoco_walks(genes: np.ndarray, cfg) -> bool | None:
         return False
 
 
+def measure_mujoco(out: Path, names: list[str]) -> None:
+    """mujoco_10s of every stored row of these candidates that lacks it."""
+    for name in names:
+        path = out / f"{name}.jsonl"
+        rows = [json.loads(x) for x in path.read_text().splitlines()]
+        cfg = load_config(overrides=CANDIDATES[name][1])
+        for row in rows:
+            if row.get("mujoco_10s") is None:
+                row["mujoco_10s"] = mujoco_walks(np.array(row["genes"]), cfg)
+                row["target"] = meets_target(row)
+        path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+        print(f"{name}: MuJoCo measured", flush=True)
+
+
 def remeasure_pushes(out: Path) -> None:
     """push_forward / push_backward (and the target) of every stored row again, with the current code."""
     from cpgwalk.analysis import floquet as fl
@@ -229,6 +249,8 @@ def main() -> None:
     ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study"))
     ap.add_argument("--figure", metavar="STEM", help="also draw slopes walked and flat distance per seed and "
                     "candidate as STEM.png / STEM.pdf (viz extra)")
+    ap.add_argument("--mujoco", action="store_true", help="measure walks-10-s-in-MuJoCo for the stored rows of "
+                    "the named candidates that lack it, instead of evolving")
     ap.add_argument("--remeasure-pushes", action="store_true",
                     help="measure the pushes of every stored best genome again (after a change of the push test)")
     args = ap.parse_args()
@@ -244,6 +266,9 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     if args.remeasure_pushes:
         remeasure_pushes(out)
+    if args.mujoco:
+        measure_mujoco(out, args.candidates)
+        return
     lines = []
     if not args.candidates:  # the table of every candidate measured so far
         for name in CANDIDATES:

@@ -1,4 +1,11 @@
-"""A check several test modules share: the lane kernel against the scalar path."""
+"""Checks several test modules share: the lane kernel against the scalar path; a run killed with
+SIGKILL and resumed."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
 
@@ -11,3 +18,22 @@ def assert_lanes_equal_scalar(genes: np.ndarray, cfg) -> None:
     for i in range(len(genes)):
         r = simulate(genes[i], cfg)
         assert (lanes.fitness[i], lanes.fell[i], lanes.t_end[i]) == (r.fitness, r.fell, r.t_end), i
+
+
+def kill_and_resume(args: list[str], run, rows: int) -> int:
+    """Start `cpgwalk evolve ARGS --out RUN` (quiet, no analysis), SIGKILL it once its history.csv has
+    more than `rows` lines (the header is one), then `--resume` it to the end (asserted to succeed).
+    Returns the generations the history held after the kill."""
+    base = [sys.executable, "-m", "cpgwalk", "evolve", "--quiet", "--no-analysis"]
+    proc = subprocess.Popen(base + args + ["--out", str(run)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if (run / "history.csv").exists() and len((run / "history.csv").read_text().splitlines()) > rows:
+            break
+        time.sleep(0.005)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    killed = len((run / "history.csv").read_text().splitlines()) - 1 if (run / "history.csv").exists() else 0
+    resumed = subprocess.run(base + ["--resume", "--out", str(run)], capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr
+    return killed

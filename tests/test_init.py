@@ -3,19 +3,15 @@
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
+from kernels import kill_and_resume
 
 from cpgwalk import load_config, simulate
 from cpgwalk.cli import main
 from cpgwalk.evolution.ga import seeded_population
-from cpgwalk.evolution.run import evolve, initial_genomes, read_history
+from cpgwalk.evolution.run import evolve, initial_genomes
 
 
 def test_seeded_population_keeps_the_genomes_and_adds_their_mutants():
@@ -78,20 +74,8 @@ def test_resume_of_a_run_started_from_genomes_equals_uninterrupted(start, tmp_pa
     cfg = load_config(overrides=overrides)
     full = evolve(cfg, seed=3, out_dir=tmp_path / "full", initial=initial_genomes(start, cfg))
     run = tmp_path / "killed"
-    args = [sys.executable, "-m", "cpgwalk", "evolve", "--quiet", "--no-analysis", "--seed", "3", "--out", str(run),
-            "--init", str(start)]
+    args = ["--seed", "3", "--init", str(start)]
     for k, v in overrides.items():
         args += ["--set", f"{k}={v}"]
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        if (run / "history.csv").exists() and len((run / "history.csv").read_text().splitlines()) >= 3:
-            break
-        time.sleep(0.01)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    assert 2 <= len(read_history(run)) < 6
-    resumed = subprocess.run([sys.executable, "-m", "cpgwalk", "evolve", "--quiet", "--no-analysis", "--resume",
-                              "--out", str(run)], capture_output=True, text=True, timeout=300)
-    assert resumed.returncode == 0, resumed.stderr
+    assert 2 <= kill_and_resume(args, run, 2) < 6
     assert np.array_equal(np.array(json.loads((run / "best.json").read_text())["genes"]), full.best_genes)

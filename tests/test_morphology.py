@@ -9,7 +9,7 @@ import json
 import numpy as np
 import pytest
 from kernels import assert_lanes_equal_scalar
-from test_physics import _bodies, _free_config
+from test_physics import _free_config, free_body_invariants
 
 from cpgwalk import evaluate, evolve, load_config, simulate
 from cpgwalk.cli import main
@@ -46,27 +46,11 @@ def test_a_free_evolved_body_keeps_its_centre_of_mass_and_zero_angular_momentum(
     genes[21:25] = 1.0  # feedback on (no ground: no effect) and the weights on: the legs move
     r = simulate(genes, cfg, record_every=1)
     own = evolved_config(genes, cfg)
-    centres, masses, angles, inertias = _bodies(r, own)
-    M = masses.sum()
-    com = sum(m * c for m, c in zip(masses, centres, strict=True)) / M
+    com, L, scale = free_body_invariants(r, own)
     assert np.abs(com - com[0]).max() < 1e-12
     # the recorded links have the genome's lengths
     knee = np.stack([r.data["knee_right_x"] - r.hip_x, r.data["knee_right_y"] - r.hip_y], axis=1)
     assert np.allclose(np.linalg.norm(knee, axis=1), own.body.l1, atol=1e-12)
-    dt = cfg.evaluation.dt
-    L = np.zeros(len(r.t))
-    scale = np.zeros(len(r.t))
-    for m, c in zip(masses, centres, strict=True):
-        d = c - com
-        v = np.gradient(c, dt, axis=0)
-        L += m * (d[:, 0] * v[:, 1] - d[:, 1] * v[:, 0])
-        scale += m * np.linalg.norm(d, axis=1) * np.linalg.norm(v, axis=1)
-    for a, inertia in zip(angles, inertias, strict=True):
-        w = np.gradient(a, dt)
-        L += inertia * w
-        scale += inertia * np.abs(w)
-    L += own.body.link1_inertia * np.gradient(r.theta1, dt)  # Link 1's own inertia about the hip
-    scale += own.body.link1_inertia * np.abs(np.gradient(r.theta1, dt))
     inner = slice(2, -2)
     assert scale[inner].max() > 1e-5
     # central differences of fast legs: 1e-5 of the scale (the [body] section's masses instead of the

@@ -34,14 +34,13 @@ def _free_config(**extra):
     return load_config(overrides=over)
 
 
-def test_free_body_keeps_centre_of_mass_and_zero_angular_momentum():
-    cfg = _free_config()
-    r = simulate(networks.original_best(), cfg, record_every=1)
+def free_body_invariants(r, cfg):
+    """(C, L, scale) from a recorded trajectory and the body `cfg` describes: the centre of mass of the
+    five links (m), the angular momentum about it by central differences (kg m^2/s: the links' m d x v,
+    their own I w, Link 1's inertia about the hip times theta1's rate) and the sum of the magnitudes
+    of its terms (its scale)."""
     centres, masses, angles, inertias = _bodies(r, cfg)
-    M = masses.sum()
-    com = sum(m * c for m, c in zip(masses, centres, strict=True)) / M
-    # C computed from the recorded points stays put
-    assert np.abs(com - com[0]).max() < 1e-12
+    com = sum(m * c for m, c in zip(masses, centres, strict=True)) / masses.sum()
     dt = cfg.evaluation.dt
     L = np.zeros(len(r.t))
     scale = np.zeros(len(r.t))
@@ -50,10 +49,19 @@ def test_free_body_keeps_centre_of_mass_and_zero_angular_momentum():
         v = np.gradient(c, dt, axis=0)
         L += m * (d[:, 0] * v[:, 1] - d[:, 1] * v[:, 0])
         scale += m * np.linalg.norm(d, axis=1) * np.linalg.norm(v, axis=1)
-    for a, inertia in zip(angles, inertias, strict=True):
+    for a, inertia in zip(angles + [r.theta1], inertias + [cfg.body.link1_inertia], strict=True):
         w = np.gradient(a, dt)
         L += inertia * w
         scale += inertia * np.abs(w)
+    return com, L, scale
+
+
+def test_free_body_keeps_centre_of_mass_and_zero_angular_momentum():
+    cfg = _free_config()
+    r = simulate(networks.original_best(), cfg, record_every=1)
+    com, L, scale = free_body_invariants(r, cfg)
+    # C computed from the recorded points stays put
+    assert np.abs(com - com[0]).max() < 1e-12
     inner = slice(2, -2)  # central differences only
     assert scale[inner].max() > 1e-4  # the legs really moved
     assert np.abs(r.theta1 - r.theta1[0]).max() > 1e-3  # and Link 1 counter-rotated

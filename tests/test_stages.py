@@ -4,14 +4,10 @@ under [vary]; the selection between them, the whole run's files, resume after ki
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
+from kernels import kill_and_resume
 
 from cpgwalk import evaluate, load_config
 from cpgwalk.cli import main
@@ -81,21 +77,10 @@ def test_a_run_of_two_stages_writes_both_and_the_whole(tmp_path):
 def test_resume_after_kill_in_either_stage_equals_uninterrupted(tmp_path, kill_after):
     full = evolve(load_config(overrides=STAGED), seed=5, out_dir=tmp_path / "full")
     run = tmp_path / "killed"
-    args = [sys.executable, "-m", "cpgwalk", "evolve", "--quiet", "--no-analysis", "--seed", "5", "--out", str(run)]
+    args = ["--seed", "5"]
     for k, v in STAGED.items():
         args += ["--set", f"{k}={json.dumps(v)}"]
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        if (run / "history.csv").exists() and len((run / "history.csv").read_text().splitlines()) > kill_after:
-            break
-        time.sleep(0.005)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    assert kill_after <= len(read_history(run)) < 6
-    resumed = subprocess.run([sys.executable, "-m", "cpgwalk", "evolve", "--quiet", "--no-analysis", "--resume",
-                              "--out", str(run)], capture_output=True, text=True, timeout=300)
-    assert resumed.returncode == 0, resumed.stderr
+    assert kill_after <= kill_and_resume(args, run, kill_after) < 6
     assert np.array_equal(np.array(json.loads((run / "best.json").read_text())["genes"]), full.best_genes)
     assert [r["best"] for r in read_history(run)] == [r["best"] for r in full.history]
 

@@ -4,14 +4,10 @@ the elite evaluated again when they change, resume exact, bad values one line.""
 from __future__ import annotations
 
 import json
-import os
-import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
+from kernels import kill_and_resume
 
 from cpgwalk import load_config
 from cpgwalk.cli import main
@@ -132,21 +128,10 @@ def test_resume_after_kill_with_vary_equals_uninterrupted(tmp_path, optimizer):
                  "vary.widen_generations": 4}
     full = evolve(load_config(overrides=overrides), seed=3, out_dir=tmp_path / "full")
     run = tmp_path / "killed"
-    args = [sys.executable, "-m", "cpgwalk", "evolve", "--quiet", "--no-analysis", "--seed", "3", "--out", str(run)]
+    args = ["--seed", "3"]
     for k, v in overrides.items():
         args += ["--set", f"{k}={json.dumps(v) if isinstance(v, list) else v}"]
-    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        if (run / "history.csv").exists() and len((run / "history.csv").read_text().splitlines()) >= 4:
-            break
-        time.sleep(0.01)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    assert 3 <= len(read_history(run)) < 6
-    resumed = subprocess.run([sys.executable, "-m", "cpgwalk", "evolve", "--quiet", "--no-analysis", "--resume",
-                              "--out", str(run)], capture_output=True, text=True, timeout=300)
-    assert resumed.returncode == 0, resumed.stderr
+    assert 3 <= kill_and_resume(args, run, 3) < 6
     assert np.array_equal(np.array(json.loads((run / "best.json").read_text())["genes"]), full.best_genes)
     assert [r["best"] for r in read_history(run)] == [r["best"] for r in full.history]
     if optimizer == "map-elites":  # the archive, rebuilt at generations 2 and 4, is the same

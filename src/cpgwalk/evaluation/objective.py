@@ -50,11 +50,20 @@ def aggregate(results: list[EvaluationResult], how: str) -> EvaluationResult:
         combined = LEXICOGRAPHIC_WEIGHT * (~fell).sum(axis=0) + fitness.mean(axis=0)
     else:
         raise ValueError(how)
-    combined = np.where(np.isfinite(fitness).all(axis=0), combined, -np.inf)
+    return combined_result(results, combined)
+
+
+def combined_result(results: list[EvaluationResult], fitness: np.ndarray) -> EvaluationResult:
+    """One result per genome from its results of several evaluations and their combined `fitness`:
+    -inf where any was not finite; fell if it fell in any; t_end the shortest; hip_y_max the
+    highest; the descriptors their mean."""
+    each = np.stack([r.fitness for r in results])
+    fitness = np.where(np.isfinite(each).all(axis=0), fitness, -np.inf)
     descriptors = None
     if all(r.descriptors is not None for r in results):
         descriptors = np.stack([r.descriptors for r in results]).mean(axis=0)
-    return EvaluationResult(combined, fell.any(axis=0), np.stack([r.t_end for r in results]).min(axis=0),
+    return EvaluationResult(fitness, np.stack([r.fell for r in results]).any(axis=0),
+                            np.stack([r.t_end for r in results]).min(axis=0),
                             np.stack([r.hip_y_max for r in results]).max(axis=0), descriptors)
 
 

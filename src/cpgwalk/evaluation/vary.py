@@ -18,6 +18,7 @@ import numpy as np
 
 from ..config import VARIED, Config
 from ..cpg.genome import decode
+from .objective import combined_result
 from .protocol import EvaluationResult, Evaluator, Progress
 from .simulate import warm_states
 
@@ -112,13 +113,7 @@ def combine(results: list[EvaluationResult], how: str, quantile: float) -> Evalu
         combined = np.quantile(fitness, quantile, axis=0, method="lower")
     else:
         raise ValueError(how)
-    combined = np.where(np.isfinite(fitness).all(axis=0), combined, -np.inf)
-    descriptors = None
-    if all(r.descriptors is not None for r in results):
-        descriptors = np.stack([r.descriptors for r in results]).mean(axis=0)
-    return EvaluationResult(combined, np.stack([r.fell for r in results]).any(axis=0),
-                            np.stack([r.t_end for r in results]).min(axis=0),
-                            np.stack([r.hip_y_max for r in results]).max(axis=0), descriptors)
+    return combined_result(results, combined)
 
 
 class VaryingEvaluator:
