@@ -172,3 +172,24 @@ def test_vary_with_ray_is_refused():
     cfg = load_config(overrides={"vary.conditions": 2, "vary.slope": [-1.0, 1.0]})
     with pytest.raises(ConfigError, match="vary.conditions"):
         make_evaluator("ray", cfg)
+
+
+def test_validate_picks_the_genome_that_survives_most_of_the_battery(tmp_path):
+    from cpgwalk import evaluate
+    over = {"ga.population": 16, "ga.generations": 3, "evaluation.duration": 1.0, "vary.conditions": 2,
+            "vary.slope": [-2.0, 2.0], "vary.hold": [0.1, 0.3], "vary.validate": True}
+    cfg = load_config(overrides=over)
+    run = evolve(cfg, seed=4, out_dir=tmp_path / "run")
+    doc = json.loads((tmp_path / "run" / "best.json").read_text())
+    assert doc["validated"]["of"] == 5 and np.array_equal(doc["genes"], run.best_genes)
+    with np.load(tmp_path / "run" / "checkpoint.npz") as z:
+        candidates = z["evaluated_population"]
+    plain = {"evaluation.duration": 1.0}
+    battery = [plain, {**plain, "terrain.slope": -2.0}, {**plain, "terrain.slope": 2.0},
+               {**plain, "start.hold": 0.1}, {**plain, "start.hold": 0.3}]
+    results = [evaluate(candidates, load_config(overrides=b)) for b in battery]
+    survived = sum(~r.fell for r in results)
+    mean = np.mean([r.fitness for r in results], axis=0)
+    best = max(range(len(candidates)), key=lambda i: (survived[i], mean[i]))
+    assert doc["validated"]["survived"] == survived[best]
+    assert doc["validated"]["mean_fitness"] == pytest.approx(mean[best], abs=1e-12)

@@ -550,6 +550,10 @@ class Vary:
                                    "", whole(0))
     widen_from: float = _spec(0.1, "the ranges' fraction at generation 0 when vary.widen_generations > 0", "",
                               unit_interval)
+    validate: bool = _spec(False, "after the last generation, best.json is the genome of the last population (or "
+                           "archive) that survives the most of a fixed battery — the configured conditions and each "
+                           "varied quantity at either end of its range, the others as configured — then the "
+                           "highest mean fitness over it", "", boolean)
 
 
 @dataclass(frozen=True)

@@ -100,6 +100,41 @@ def condition_config(config: Config, drawn: dict[str, Any]) -> Config:
     return config.replace(**sections)
 
 
+VALIDATED = ("slope", "hold", "hip_height", "hip_split", "theta1", "push_impulse", "mu", "mass_scale")
+
+
+def validation_conditions(config: Config) -> list[dict[str, Any]]:
+    """vary.validate's fixed battery: the configured conditions ({}), then each varied quantity of
+    VALIDATED at the low and at the high end of its whole range, the others as configured."""
+    battery: list[dict[str, Any]] = [{}]
+    for name in VALIDATED:
+        bounds = getattr(config.vary, name)
+        if bounds:
+            battery += [{name: float(bounds[0])}, {name: float(bounds[1])}]
+    return battery
+
+
+def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Config], Evaluator]
+                     ) -> tuple[int, dict[str, Any]]:
+    """The index of the genome that survives the most of `validation_conditions` (no fall), then has the
+    highest mean fitness over them, and a record of the choice."""
+    battery = validation_conditions(config)
+    results = []
+    for drawn in battery:
+        inner = inner_for(condition_config(config, drawn))
+        try:
+            results.append(inner.evaluate(genes))
+        finally:
+            if hasattr(inner, "close"):
+                inner.close()
+    survived = (~np.stack([r.fell for r in results])).sum(axis=0)
+    mean = np.stack([r.fitness for r in results]).mean(axis=0)
+    mean = np.where(np.isfinite(mean), mean, -np.inf)
+    best = int(np.lexsort((-mean, -survived))[0])
+    return best, {"conditions": battery, "survived": int(survived[best]), "of": len(battery),
+                  "mean_fitness": float(mean[best]), "candidates": int(genes.shape[0])}
+
+
 def combine(results: list[EvaluationResult], how: str, quantile: float) -> EvaluationResult:
     """One result per genome from its results under each condition set: fitness by `how` (mean, min,
     or the lower value at `quantile`), -inf if any is not finite; fell if it fell under any; t_end the

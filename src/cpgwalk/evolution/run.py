@@ -319,6 +319,27 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
         _save_checkpoint(out, optimizer, history, int(seed), population, result.fitness)
         if on_generation is not None:
             on_generation(row)
-    best = Network.from_params(decode(optimizer.best_genes, config)[0])
-    return EvolutionResult(out, history, optimizer.best_genes.copy(), optimizer.best_fitness, best, int(seed),
-                           optimizer.stop())
+    best_genes, best_fitness = optimizer.best_genes.copy(), optimizer.best_fitness
+    if config.vary.conditions and config.vary.validate:
+        best_genes, best_fitness = _validated_best(out, config, optimizer, base, int(seed))
+    best = Network.from_params(decode(best_genes, config)[0])
+    return EvolutionResult(out, history, best_genes, best_fitness, best, int(seed), optimizer.stop())
+
+
+def _validated_best(out: Path, config: Config, optimizer, base, seed: int) -> tuple[np.ndarray, float]:
+    """vary.validate: best.json becomes the genome of the last evaluated population (a quality-diversity
+    archive's elites), with the best so far, that survives the most of the fixed battery of
+    `cpgwalk.evaluation.vary.validation_conditions`, then scores the highest mean over it. Deterministic:
+    a resumed run that had finished its generations chooses the same."""
+    from ..evaluation.vary import validated_choice
+    if isinstance(optimizer, QualityDiversity):
+        genes = optimizer.elites().genes
+    else:
+        with np.load(out / "checkpoint.npz", allow_pickle=False) as z:
+            genes = z["evaluated_population"].copy()
+    genes = np.unique(np.vstack([optimizer.best_genes[None, :], genes]), axis=0)
+    index, record = validated_choice(genes, config, base.inner_for)
+    extra = {"fitness": record["mean_fitness"], "seed": seed, "generation": optimizer.generation - 1,
+             "optimizer": optimizer.name, "validated": record}
+    atomic_write(out / "best.json", lambda p: save_genome(p, genes[index], config, extra))
+    return genes[index].copy(), record["mean_fitness"]
