@@ -3,8 +3,9 @@
     python benchmarks/bench.py            # both presets, 1 thread and all threads
     python benchmarks/bench.py --quick    # shorter
 
-The last table: random genomes (seed 0) of the paper and robust presets (10 s, the robust preset's
-posture constraints on, on flat ground), ns per body step with the warm-up included.
+Then random genomes (seed 0) of the paper and robust presets (10 s, the robust preset's posture
+constraints on, on flat ground), ns per body step with the warm-up included; last, genome.body: the
+paper walkers each with its own body (the paper's, perturbed by up to 2 %) against one shared body.
 
 An individual-step is one body step (CPG + joints + body + ground) of one individual;
 the 1 s CPG warm-up (CPG-only steps) is included in the time but not in the step count,
@@ -88,6 +89,24 @@ def main() -> None:
             wall, steps, _ = measure(cfg, params, threads, args.repeat)
             print(f"{preset:14} {threads:7d} {wall / steps * 1e9:13.1f} {steps / args.population:18.0f} "
                   f"{wall * 200 / args.population:7.2f}")
+    # genome.body: the paper walkers, each with its own body (the paper's lengths and masses, perturbed by up to
+    # 2 %), against the same walkers with one shared body: the cost of a body per lane
+    print(f"\n{'a body per lane':16} {'threads':>7} {'ns/ind-step':>12} {'shared body':>12} {'walked':>7}")
+    shared = load_config(overrides={"evaluation.duration": duration})
+    own = shared.replace(genome={"body": True})
+    genes = walker_genes(shared, args.population)
+    body = np.array([own.body.m, own.body.m1, own.body.l1, own.body.m2, own.body.l2, own.body.link1_inertia])
+    ranges = np.array([getattr(own.genome, f"body_{n}_range") for n in ("m", "m1", "l1", "m2", "l2",
+                                                                         "link1_inertia")])
+    wiggle = 1 + np.random.default_rng(1).uniform(-0.02, 0.02, (args.population, 6))
+    body_genes = ((body * wiggle) - ranges[:, 0]) / (ranges[:, 1] - ranges[:, 0])
+    params_own = decode(np.hstack([genes, np.clip(body_genes, 0, 1)]), own)
+    params_shared = decode(genes, shared)
+    for threads in sorted({1, max_threads()}):
+        wall_own, steps_own, res = measure(own, params_own, threads, args.repeat)
+        wall_shared, steps_shared, _ = measure(shared, params_shared, threads, args.repeat)
+        print(f"{'paper':16} {threads:7d} {wall_own / steps_own * 1e9:12.1f} "
+              f"{wall_shared / steps_shared * 1e9:12.1f} {int((~res.fell).sum()):4d}/{args.population:<3d}")
 
 
 if __name__ == "__main__":

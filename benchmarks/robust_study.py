@@ -117,6 +117,10 @@ CANDIDATES.update({
                                  "evaluation.score_after": 2.0}, dict(BALANCE_BODY)),
     "qd+vary4+score2": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
                          "evaluation.score_after": 2.0}, dict(ROBUST_BODY)),
+    "qd+vary4+validate": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING, "vary.validate": True},
+                          dict(ROBUST_BODY)),
+    "qd+vary4+balance+validate": ({**STAGED, **BALANCE, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
+                                   "vary.validate": True}, dict(BALANCE_BODY)),
 })
 
 MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shuffles or slides

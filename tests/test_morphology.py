@@ -136,3 +136,15 @@ def test_body_genes_work_with_every_optimizer(tmp_path):
                                      "ga.optimizer": optimizer, "qd.emitters": 4})
         result = evolve(cfg, seed=0, out_dir=tmp_path / optimizer)
         assert decode(result.best_genes, cfg)[0, 18:].min() > 0
+
+
+def test_the_bodies_figure_draws_each_body_to_scale():
+    from cpgwalk.viz.bodies import bodies_figure
+    cfg = load_config(overrides=BODY)
+    paper = {name: float(getattr(cfg.body, name)) for name in BODY_FIELDS}
+    longer = {**paper, "l1": 0.12, "l2": 0.13}
+    fig = bodies_figure([("long", longer)], paper)
+    ax = fig.axes[0]
+    tops = sorted(max(line.get_ydata()) for line in ax.get_lines() if len(line.get_ydata()) == 2
+                  and line.get_xdata()[0] == line.get_xdata()[1])
+    assert tops[-1] == pytest.approx(0.25) and tops[0] == pytest.approx(0.10)  # hip of the long body, paper's knee

@@ -24,7 +24,7 @@ DESCRIPTION = ("Evolve Matsuoka CPG controllers for a five-link planar biped "
 def _add_config_options(p: argparse.ArgumentParser, duration: bool = True) -> None:
     p.add_argument("--preset", choices=PRESETS, default=None,
                    help="model preset: paper (multibody, default), original (the original implementation) or "
-                        "robust (paper + the robust-walking study's options: docs/howto/objective.md)")
+                        "robust (the robust-walking study's best candidate: docs/howto/robust.md)")
     p.add_argument("--config", metavar="FILE.toml", help="TOML file overriding any value (sections as docs/model.md)")
     p.add_argument("--set", metavar="SECTION.KEY=VALUE", action="append", default=[],
                    help="override one value, e.g. --set ground.mu=0.8 (repeatable)")
