@@ -28,7 +28,8 @@ def test_balance_layout_is_tilt_plus_placement_and_reset():
     cfg = load_config(overrides=BALANCE)
     p = decode(_balance_genes(np.full((1, 27), 0.5), 0.75, True, 0.25, True), cfg)[0]
     assert p[P_A4] == pytest.approx(-4.0 + 0.75 * 8.0) and p[P_RESET] == pytest.approx(0.25)
-    assert decode(_balance_genes(np.full((1, 27), 0.5), 0.75, False, 0.25, False), cfg)[0, P_A4:].tolist() == [0, 0]
+    off = decode(_balance_genes(np.full((1, 27), 0.5), 0.75, False, 0.25, False), cfg)[0]
+    assert off[P_A4] == 0 and off[P_RESET] == 0
 
 
 def test_both_paths_switched_off_give_the_tilt_results_bit_for_bit():
@@ -169,3 +170,25 @@ def test_mujoco_and_the_gym_policy_run_the_balance_paths():
     off[[28, 30]] = 0.0
     a, b = cm.run(genes, cfg, record_every=10), cm.run(off, cfg, record_every=10)
     assert np.all(np.isfinite(a.hip_x)) and not np.array_equal(a.hip_x, b.hip_x)
+
+
+def test_score_from_touchdown_counts_the_progress_from_that_touchdown():
+    base = {"evaluation.duration": 2.5}
+    cfg = load_config(overrides={**base, "evaluation.score_from_touchdown": 2})
+    genes = np.random.default_rng(9).random((60, 25))
+    scored = evaluate(genes, cfg, threads=2)
+    plain = evaluate(genes, load_config(overrides=base), threads=2)
+    steps = plain.descriptors[:, 3]
+    assert (steps >= 2).sum() >= 3 and (steps < 2).sum() >= 3
+    assert np.all(scored.fitness[steps < 2] == 0.0)  # never reached its second touchdown
+    assert_lanes_equal_scalar(genes[:20], cfg)
+    checked = 0
+    for i in np.flatnonzero((steps >= 2) & ~plain.fell)[:3]:
+        r = simulate(genes[i], load_config(overrides=base), record_every=1)
+        rows = np.flatnonzero(r.hip_x == r.hip_x[-1] - scored.fitness[i])  # where the scoring began
+        assert rows.size, i
+        j = rows[-1]
+        onset = (r.contact_right[j + 1] > r.contact_right[j]) or (r.contact_left[j + 1] > r.contact_left[j])
+        assert onset, i  # the step after it is a touchdown's
+        checked += 1
+    assert checked >= 1

@@ -397,6 +397,9 @@ class Evaluation:
     score_after: float = _spec(0.0, "hip fitness: count the hip's progress only from this long after the hold "
                                "(the start transient not scored; an evaluation that ends before scores 0)", "s",
                                nonnegative)
+    score_from_touchdown: int = _spec(0, "hip fitness: count the hip's progress only from the step of this "
+                                      "alternating touchdown on (a start on the gait's own cycle; an evaluation "
+                                      "that does not reach it scores 0; 0: off)", "", whole(0))
 
 
 @dataclass(frozen=True)
@@ -629,15 +632,20 @@ _PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
         "start": {"hip_angle": 2 * math.pi - 3.14},
         "ga": {"crossover": 0.75, "mutation": 0.32, "mutation_operator": "scale"},
     },
-    # the robust-walking study's best candidate (docs/howto/objective.md): the paper's body and
-    # physics, the tilt feedback a3 (gene layout "tilt"), legs apart at placing, scored on five
-    # slopes with survival scaling and posture constraints. It does not reach the study's target;
-    # see the docs for what it does reach.
+    # round two of the robust-walking study's best candidate, qd+vary4+validate (docs/howto/robust.md):
+    # the paper's body and physics, the tilt feedback a3, legs apart at placing, posture constraints and
+    # survival scaling; MAP-Elites on flat ground for 30 iterations, then 30 GA generations from its
+    # walkers under four condition sets a generation (the start's hold and height, and a slope range
+    # widening from +-0.5 to +-5 deg over 20 generations), best.json validated on a fixed battery. It
+    # does not reach the study's target; see the docs for what it does reach.
     "robust": {
         "genome": {"layout": "tilt"},
         "start": {"hip_split": 0.4},
-        "objective": {"slopes": (-4.0, -2.0, 0.0, 2.0, 4.0), "aggregate": "mean", "survival": True,
-                      "min_hip_height": 0.12, "max_tilt": 0.6},
+        "objective": {"survival": True, "min_hip_height": 0.12, "max_tilt": 0.6},
+        "ga": {"optimizer": "map-elites"},
+        "incremental": {"generations": 30},
+        "vary": {"conditions": 4, "hold": (0.1, 0.4), "hip_height": (0.2, 0.215), "slope": (-5.0, 5.0),
+                 "widen_generations": 20, "widen_from": 0.1, "validate": True},
     },
 }
 
@@ -690,6 +698,9 @@ def _check_whole(cfg: Config) -> None:
             f"{cfg.cpg.warmup!r} s) + {body_steps:.3g} body steps (evaluation.duration = {ev.duration!r} s): "
             f"at most {MAX_STEPS_PER_EVALUATION:.0e} steps in all (about 20 s of one core); raise evaluation.dt "
             "or shorten cpg.warmup / evaluation.duration")
+    if ev.score_from_touchdown > 0 and ev.fitness != "hip":
+        raise ConfigError(f"evaluation.score_from_touchdown = {ev.score_from_touchdown!r} is invalid with "
+                          f"evaluation.fitness = {ev.fitness!r}: it counts the hip's progress (fitness = hip)")
     if ev.score_after > 0:
         if ev.fitness != "hip":
             raise ConfigError(f"evaluation.score_after = {ev.score_after!r} is invalid with evaluation.fitness = "

@@ -72,8 +72,8 @@ def _body_run(b, model, fourier_a, fourier_b, step_x, step_height, state, out_hr
             st = body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, step + 1, slope_tan, fourier_a, fourier_b,
                            wavelength, step_x, step_height)
             hip_y_max = raised_peak(hip_y_max, st, False)
-            if score_step > 0:
-                score_x = scored_from(score_x, st, step + 1, score_step)
+            if score_step > 0:  # (the body alone counts no touchdowns: evaluation.score_from_touchdown is not run)
+                score_x = scored_from(score_x, st.hip_x, step + 1, score_step, 0.0, 0.0)
             done = step + 1
             air_r = 0 if st.contact_r else air_r + 1
             air_l = 0 if st.contact_l else air_l + 1

@@ -53,6 +53,7 @@ from .step import (
     pushed_body,
     raised_peak,
     relu,
+    scored_from,
     store_body,
     store_counters,
     time_constants,
@@ -96,6 +97,7 @@ assert _ROWS[_ROWS.index("score_x") + 1:_ROWS.index("com_rx")] == GaitCounters._
  A4_PER_MASS, RESET,
  L1, L2, MASS, INV_MASS, W_THIGH, W_SHANK, INERTIA_RODS, LEG_CROSS, THIGH_RATE, SHANK_RATE) = (
     i * LANES for i in range(len(_ROWS)))
+TOUCHDOWNS = COUNTERS + GaitCounters._fields.index("touchdowns") * LANES  # the alternating touchdowns' row
 # CPG: eight rows each (neuron i at +i*LANES); then the T connection weights (T rows)
 U = len(_ROWS) * LANES
 V = U + 8 * LANES
@@ -255,11 +257,13 @@ def _stage_end(s, n_lanes, b):
 
 
 @njit(cache=True, error_model="numpy")
-def stage_score(s, n_lanes, score_step):
-    """After a step (its count done): the hip x the fitness counts from (`step.scored_from`;
-    evaluation.score_after > 0 only, so that a run without it does no work for it)."""
+def stage_score(s, n_lanes, score_step, score_touchdowns):
+    """After a step (its counts done): the hip x the fitness counts from (`step.scored_from`; only with
+    evaluation.score_after or score_from_touchdown, so that a run without them does no work for it)."""
+    touchdowns = TOUCHDOWNS
     for k in range(n_lanes):
-        s[SCORE_X + k] = s[HIP_X + k] if s[STEP + k] <= score_step else s[SCORE_X + k]
+        s[SCORE_X + k] = scored_from(s[SCORE_X + k], s[HIP_X + k], s[STEP + k], score_step, s[touchdowns + k],
+                                     score_touchdowns)
 
 
 @njit(cache=True, inline="always")
@@ -530,8 +534,8 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
             stage_ground(s, n_lanes, HIP_X, GROUND_HIP, slope_tan, fourier_a, fourier_b, wavelength, step_x,
                          step_height)
             ended = stage_end(s, n_lanes, b)
-        if b.paths[2] > 0:
-            stage_score(s, n_lanes, b.paths[2])
+        if b.paths[2] > 0 or b.paths[3] > 0:
+            stage_score(s, n_lanes, b.paths[2], b.paths[3])
         if ended == 0:
             continue
         for k in range(n_lanes):

@@ -20,7 +20,8 @@ M_PUSH_STEP, M_PUSH_IMPULSE = 46, 47          # objective option: a push at the 
 M_PLACEMENT, M_RESET = 48, 49           # feedback paths of the balance layout on (1.0) or off (eqs. 5.8, 5.9)
 M_SCORE_STEP = 50                       # evaluation.score_after: the fitness counts from this body step (0: placing)
 M_BODY_GENES = 51                       # genome.body: each individual's body from its parameters (1.0) or the model's
-N_MODEL = 52
+M_SCORE_TOUCHDOWNS = 52                 # evaluation.score_from_touchdown: or from this alternating touchdown (0: off)
+N_MODEL = 53
 
 DYN_MULTIBODY, DYN_SIMPLIFIED = 0, 1
 FIT_HIP, FIT_REARMOST = 0, 1

@@ -150,7 +150,7 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
     beta, u0, a1, a2, a3 = params[P_BETA], params[P_U0], params[P_A1], params[P_A2], params[P_A3]
     a4_per_mass, reset = params[P_A4] * b.inv_mass, params[P_RESET]
-    placement, resetting, score_step = b.paths
+    placement, resetting, score_step, score_touchdowns = b.paths
     out_hr = out_hl = out_kr = out_kl = 0.0
     fell = False
     event = False
@@ -182,10 +182,10 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
         st = body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, step + 1, slope_tan, fourier_a, fourier_b,
                        wavelength, step_x, step_height)
         hip_y_max = raised_peak(hip_y_max, st, False)
-        if score_step > 0:
-            score_x = scored_from(score_x, st, step + 1, score_step)
         ground_hip = ground_height(st.hip_x, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
         counters = counted(counters, st, ground_hip, held, b.min_swing_steps)
+        if score_step > 0 or score_touchdowns > 0:
+            score_x = scored_from(score_x, st.hip_x, step + 1, score_step, counters.touchdowns, score_touchdowns)
 
         if rec_every > 0 and (step + 1) % rec_every == 0 and rows < rec.shape[0]:
             _record(rec, rows, (step + 1) * b.dt, st, y, b.multibody)

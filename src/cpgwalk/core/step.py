@@ -63,6 +63,7 @@ from .layout import (
     M_PUSH_STEP,
     M_RESET,
     M_SCORE_STEP,
+    M_SCORE_TOUCHDOWNS,
     M_SLIP_WEIGHT,
     M_THETA1,
 )
@@ -95,7 +96,8 @@ Body = namedtuple("Body", (
     "limits",  # the objective's (min_hip_height, max_tilt, slip_weight)
     "push",    # the objective's push: (body steps after which it lands, -1: none; impulse N s)
     "min_swing_steps",  # MIN_SWING in body steps
-    "paths",   # (foot placement on, phase reset on, the body step the fitness counts from: 0 placing)
+    "paths",   # (foot placement on, phase reset on, the body step the fitness counts from (0: placing), and
+               # the alternating touchdown it counts from (0: none))
 ))
 
 
@@ -225,7 +227,7 @@ def body_constants_of(model, m, m1, l1, m2, l2, link1_inertia):
         (model[M_MIN_HIP], model[M_MAX_TILT], model[M_SLIP_WEIGHT]),
         (int(model[M_PUSH_STEP]), model[M_PUSH_IMPULSE]),
         float(int(MIN_SWING / dt + 0.5)),
-        (model[M_PLACEMENT] != 0.0, model[M_RESET] != 0.0, int(model[M_SCORE_STEP])),
+        (model[M_PLACEMENT] != 0.0, model[M_RESET] != 0.0, int(model[M_SCORE_STEP]), model[M_SCORE_TOUCHDOWNS]),
     )
 
 
@@ -321,10 +323,12 @@ def phase_reset(u_rf, u_re, u_lf, u_le, strength, u0, t_r, t_l, prev_r, prev_l):
 
 
 @njit(cache=True, inline="always")
-def scored_from(score_x, st, steps_done, score_step):
-    """The hip x the fitness counts from after `steps_done` body steps: the hip's x while steps_done <=
-    score_step (evaluation.score_after; an evaluation that ends before scores 0), then held."""
-    return st.hip_x if steps_done <= score_step else score_x
+def scored_from(score_x, hip_x, steps_done, score_step, touchdowns, score_touchdowns):
+    """The hip x the fitness counts from after `steps_done` body steps and `touchdowns` alternating
+    touchdowns (counted after the step): the hip's x while steps_done <= score_step
+    (evaluation.score_after) or touchdowns < score_touchdowns (evaluation.score_from_touchdown), then
+    held; an evaluation that ends before scores 0."""
+    return hip_x if (steps_done <= score_step or touchdowns < score_touchdowns) else score_x
 
 
 @njit(cache=True, inline="always")

@@ -68,6 +68,7 @@ def model_arrays(cfg: Config) -> ModelArrays:
     # the fitness counts from the body step that ends score_after after the hold (0: from placing)
     vec[L.M_SCORE_STEP] = steps(max(st.hold, 0.0) + ev.score_after, ev.dt) if ev.score_after > 0 else 0
     vec[L.M_BODY_GENES] = 1.0 if cfg.genome.body else 0.0
+    vec[L.M_SCORE_TOUCHDOWNS] = ev.score_from_touchdown
     return ModelArrays(vec, np.array(te.fourier_a, dtype=np.float64), np.array(te.fourier_b, dtype=np.float64),
                        np.array(te.step_x, dtype=np.float64), np.array(te.step_height, dtype=np.float64))
 

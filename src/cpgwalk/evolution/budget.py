@@ -54,11 +54,19 @@ def available_memory() -> int | None:
 
 
 def estimate_run(cfg: Config, threads: int) -> RunEstimate:
+    """The run's work; for a run of two stages (incremental.generations) both, [vary] in the second only
+    (steps_per_generation then their mean over all generations)."""
     ev = cfg.evaluation
+    one = cfg.ga.population * (round(cfg.cpg.warmup / ev.dt) + round(ev.duration / ev.dt))
     # each terrain, and each condition set of [vary], is a whole evaluation of the population
-    terrains = max(1, len(cfg.objective.slopes)) * max(1, cfg.vary.conditions)
-    steps = terrains * cfg.ga.population * (round(cfg.cpg.warmup / ev.dt) + round(ev.duration / ev.dt))
-    return RunEstimate(float(steps), cfg.ga.generations, float(cfg.ga.population * BYTES_PER_INDIVIDUAL),
+    terrains = max(1, len(cfg.objective.slopes))
+    conditions = max(1, cfg.vary.conditions)
+    g1, g2 = cfg.ga.generations, cfg.incremental.generations
+    if g2:
+        total = terrains * one * (g1 + conditions * g2)
+    else:
+        total = terrains * conditions * one * g1
+    return RunEstimate(float(total / (g1 + g2)), g1 + g2, float(cfg.ga.population * BYTES_PER_INDIVIDUAL),
                        max(1, int(threads)))
 
 
