@@ -16,7 +16,7 @@ from cpgwalk import evaluate, load_config
 from cpgwalk.evaluation.cuda import CudaEvaluator, simulator
 assert simulator()
 for preset, extra in (("paper", {}), ("original", {}),
-                      ("paper", {"genome.layout": "balance", "evaluation.score_after": 0.03})):
+                      ("paper", {"genome.layout": "balance", "evaluation.score_after": 0.03, "genome.body": True})):
     cfg = load_config(preset=preset, overrides={"evaluation.duration": 0.1, "cpg.warmup": 0.005,
                                                 "start.hold": 0.02, **extra})
     genes = np.random.default_rng(7).random((3, cfg.n_genes))

@@ -40,6 +40,11 @@ def test_ray_backend_equals_local(tmp_path):
     genes = np.random.default_rng(0).random((7, 25))
     a, b = evaluate(genes, cfg), evaluate(genes, cfg, backend="ray")
     assert np.array_equal(a.fitness, b.fitness) and np.array_equal(a.fell, b.fell)
+    # a body per individual (genome.body) and the balance paths travel with the parameters
+    body = load_config(overrides={"evaluation.duration": 1.0, "genome.body": True, "genome.layout": "balance"})
+    genes = np.random.default_rng(1).random((7, body.n_genes))
+    a, b = evaluate(genes, body), evaluate(genes, body, backend="ray")
+    assert np.array_equal(a.fitness, b.fitness) and np.array_equal(a.fell, b.fell)
 
 
 def _worker_pids(name: str) -> list[int]:
