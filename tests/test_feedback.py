@@ -143,6 +143,10 @@ def test_bad_values():
         load_config(overrides={"evaluation.score_after": -1.0})
     with pytest.raises(ConfigError, match="evaluation.score_after"):
         load_config(preset="original", overrides={"evaluation.score_after": 1.0})
+    with pytest.raises(ConfigError, match="evaluation.score_from_touchdown"):
+        load_config(overrides={"evaluation.score_from_touchdown": -1})
+    with pytest.raises(ConfigError, match="evaluation.score_from_touchdown"):
+        load_config(preset="original", overrides={"evaluation.score_from_touchdown": 2})
 
 
 def test_the_hardware_host_runs_the_reset_and_names_what_it_cannot_sense():

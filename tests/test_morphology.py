@@ -148,3 +148,13 @@ def test_the_bodies_figure_draws_each_body_to_scale():
     tops = sorted(max(line.get_ydata()) for line in ax.get_lines() if len(line.get_ydata()) == 2
                   and line.get_xdata()[0] == line.get_xdata()[1])
     assert tops[-1] == pytest.approx(0.25) and tops[0] == pytest.approx(0.10)  # hip of the long body, paper's knee
+
+
+def test_the_restart_api_carries_an_evolved_body_on():
+    from cpgwalk.evaluation.simulate import continue_from, start_state
+    cfg = load_config(overrides={**BODY, "evaluation.duration": 1.5})
+    for row in np.random.default_rng(6).random((4, cfg.n_genes)):
+        whole = simulate(row, cfg)
+        _, state, stopped = continue_from(row, cfg, start_state(row, cfg), until="right")
+        rest, end, _ = continue_from(row, cfg, state) if stopped and not whole.fell else (whole, None, False)
+        assert rest.fitness == whole.fitness and rest.fell == whole.fell
