@@ -60,10 +60,12 @@ def test_a_free_evolved_body_keeps_its_centre_of_mass_and_zero_angular_momentum(
 
 @pytest.mark.parametrize("preset, extra", [("paper", {}), ("paper", {"terrain.fourier_a": [0.003],
                                                                       "terrain.fourier_b": [0.001]}),
-                                           ("original", {})])
+                                           ("original", {}), ("paper", {"genome.layout": "balance"})])
 def test_lanes_equal_scalar_with_a_different_body_in_every_lane(preset, extra):
     cfg = load_config(preset=preset, overrides={**BODY, "evaluation.duration": 1.5, **extra})
     genes = np.random.default_rng(7).random((40, cfg.n_genes))
+    if cfg.genome.layout == "balance":
+        genes[:, 28] = 1.0  # foot placement on: its gain is per mass, each lane's own (eq. 5.8)
     assert_lanes_equal_scalar(genes, cfg)
     shared = genes.copy()
     shared[:, -6:] = genes[0, -6:]  # one body for all: the results change with the body

@@ -79,10 +79,11 @@ def test_a_varied_evaluation_equals_separate_evaluations_under_the_drawn_conditi
 
 
 def test_vary_off_is_the_plain_evaluator():
-    for preset in ("paper", "original", "robust"):
+    for preset in ("paper", "original"):
         ev = make_evaluator("local", load_config(preset=preset))
         assert not isinstance(ev, VaryingEvaluator)
     assert isinstance(make_evaluator("local", load_config()), LocalEvaluator)
+    assert isinstance(make_evaluator("local", load_config(preset="robust")), VaryingEvaluator)  # round two's
 
 
 def test_the_elite_is_evaluated_again_when_the_conditions_change(tmp_path):

@@ -813,9 +813,14 @@ def load_config(path: str | Path | None = None, preset: str = "paper",
         file_preset = data.get("preset", cfg.preset)
         if file_preset not in PRESETS:
             raise ConfigError(f"preset = {file_preset!r} in {p} is invalid: allowed: {', '.join(PRESETS)}")
-        if file_preset != cfg.preset and base is None:  # the file's preset is the base its values refer to
-            cfg = load_config(None, file_preset)
-        cfg = _apply(cfg, data, str(p))
+        if base is None and all(section in data for section in STORED_SECTIONS):
+            # a whole stored configuration (a run's config.toml, `config show`): what it lacks — a section
+            # or key of a later version — is that option's default, not the preset's present value
+            cfg = _apply(Config(preset=file_preset), data, str(p))
+        else:
+            if file_preset != cfg.preset and base is None:  # the file's preset is the base its values refer to
+                cfg = load_config(None, file_preset)
+            cfg = _apply(cfg, data, str(p))
     if overrides:
         nested: dict[str, dict[str, Any]] = {}
         items = overrides.items() if isinstance(overrides, Mapping) else (
@@ -869,8 +874,16 @@ def config_to_toml(cfg: Config, comments: bool = True) -> str:
     return "\n".join(lines)
 
 
+# the sections every stored configuration has had (config_to_toml writes them all): a file with all of
+# them is read as a whole configuration
+STORED_SECTIONS = ("body", "ground", "terrain", "cpg", "genome", "start", "evaluation", "ga")
+
+
 def config_from_dict(data: Mapping[str, Any]) -> Config:
-    """Rebuild a Config from `config_to_dict` output (e.g. a run's config.toml)."""
+    """Rebuild a Config from `config_to_dict` output (e.g. a run's config.toml). A value the stored
+    configuration lacks (a section or key added by a later version) takes its field's default — the
+    option off — not the preset's present value: an old run reads back as it ran."""
     preset = data.get("preset", "paper")
-    base = load_config(preset=preset)
-    return _apply(base, {k: v for k, v in data.items() if k != "preset"}, "stored config")
+    if preset not in PRESETS:
+        raise ConfigError(f"preset = {preset!r} in the stored config is invalid: allowed: {', '.join(PRESETS)}")
+    return _apply(Config(preset=preset), {k: v for k, v in data.items() if k != "preset"}, "stored config")

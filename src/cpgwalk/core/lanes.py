@@ -384,15 +384,16 @@ def _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn
     first one (lane_of[k] = -1, results ignored). Returns the new next individual. bodies: each
     individual its own body (genome.body), placed and stored in the lane's body rows."""
     i = next_individual if next_individual < last else first
+    body = b
     if bodies:
-        bi = individual_body(model, params[i])
-        placed = _placed(model, bi, fourier_a, fourier_b, step_x, step_height)
-        _store_lane_body(s, k, bi)
+        body = individual_body(model, params[i])  # (its mass also scales the placement gain, eq. 5.8)
+        placed = _placed(model, body, fourier_a, fourier_b, step_x, step_height)
+        _store_lane_body(s, k, body)
     if next_individual < last:
-        _load(s, k, model, params[i], conn_w[i], b, warm[i - first], placed, 1.0)
+        _load(s, k, model, params[i], conn_w[i], body, warm[i - first], placed, 1.0)
         lane_of[k] = next_individual
         return next_individual + 1
-    _load(s, k, model, params[i], conn_w[i], b, warm[0], placed, 0.0)
+    _load(s, k, model, params[i], conn_w[i], body, warm[0], placed, 0.0)
     lane_of[k] = -1
     return next_individual
 

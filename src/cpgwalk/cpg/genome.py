@@ -56,8 +56,10 @@ class Network:
 
     def to_params(self) -> np.ndarray:
         """The parameter vector of PARAM_NAMES order (float64, shape (N_PARAMS,))."""
-        return np.array([self.tau, self.tau_prime, self.beta, self.u0, self.w, *self.weights,
-                         self.a1, self.a2, self.a3, self.a4, self.reset], dtype=np.float64)
+        p = np.zeros(N_PARAMS)
+        p[:P_BODY] = [self.tau, self.tau_prime, self.beta, self.u0, self.w, *self.weights,
+                      self.a1, self.a2, self.a3, self.a4, self.reset]
+        return p  # (the body parameters, genome.body's, 0: a network has none)
 
     @classmethod
     def from_params(cls, p: np.ndarray) -> Network:
