@@ -610,6 +610,12 @@ class Config:
         return _apply(self, {"objective": {name: f.default for name, f in Objective.__dataclass_fields__.items()}},
                       "replace")
 
+    def without_vary(self) -> Config:
+        """This configuration with [vary] off (no condition sets, no ranges) and one stage (no
+        [incremental]): the fixed conditions it was configured with."""
+        return _apply(self, {"vary": {"conditions": 0, **{name: () for name in VARIED}},
+                             "incremental": {"generations": 0}}, "replace")
+
     @property
     def n_genes(self) -> int:
         """Genome length of this configuration's layout (with the body genes of genome.body)."""
@@ -717,7 +723,7 @@ def _check_whole(cfg: Config) -> None:
         raise ConfigError(f"objective.push_time = {ob.push_time!r} is invalid: the push must land after start.hold "
                           f"({cfg.start.hold} s) and before evaluation.duration ({ev.duration} s)")
     split = cfg.start.hip_split
-    if not (lo <= cfg.start.hip_angle - abs(split) / 2 and cfg.start.hip_angle + abs(split) / 2 <= hi):
+    if not _hips_in_range(cfg, split):
         raise ConfigError(f"start.hip_split = {split!r} is invalid: both hips (start.hip_angle +- split/2) must lie "
                           f"in body.hip_range [{lo}, {hi}]")
     lo, hi = cfg.body.knee_range
@@ -770,12 +776,16 @@ def _check_vary(cfg: Config) -> None:
         if not (hold_max < lo and hi < cfg.evaluation.duration):
             raise ConfigError(f"vary.push_time = {[lo, hi]!r} is invalid: every push must land after the longest "
                               f"hold ({hold_max} s) and before evaluation.duration ({cfg.evaluation.duration} s)")
-    if v.hip_split:
+    if v.hip_split and not _hips_in_range(cfg, max(abs(s) for s in v.hip_split)):
         lo, hi = cfg.body.hip_range
-        split = max(abs(s) for s in v.hip_split)
-        if not (lo <= cfg.start.hip_angle - split / 2 and cfg.start.hip_angle + split / 2 <= hi):
-            raise ConfigError(f"vary.hip_split = {list(v.hip_split)!r} is invalid: both hips (start.hip_angle +- "
-                              f"split/2) must lie in body.hip_range [{lo}, {hi}]")
+        raise ConfigError(f"vary.hip_split = {list(v.hip_split)!r} is invalid: both hips (start.hip_angle +- "
+                          f"split/2) must lie in body.hip_range [{lo}, {hi}]")
+
+
+def _hips_in_range(cfg: Config, split: float) -> bool:
+    """Both hips at placing, start.hip_angle +- split / 2, within body.hip_range."""
+    lo, hi = cfg.body.hip_range
+    return lo <= cfg.start.hip_angle - abs(split) / 2 and cfg.start.hip_angle + abs(split) / 2 <= hi
 
 
 def parse_override(text: str) -> tuple[str, str, Any]:

@@ -14,9 +14,8 @@ from .step import (
     feedback_terms,
     joint_update,
     outputs_diverged,
-    phase_reset,
     placement_feedback,
-    relu,
+    reset_hip_units,
     write_feedback,
     write_unit_feedback,
 )
@@ -46,9 +45,7 @@ def advance_joints(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, c
             t_l = 1.0 if foot_l <= foot_r + contact_tolerance else 0.0
             write_feedback(feedback, a1, a2, 0.0, 0.0, joints[0], joints[1], joints[2], joints[3], t_r, t_l, knee_other)
             if reset != 0.0:
-                u[0], u[1], u[2], u[3] = phase_reset(u[0], u[1], u[2], u[3], reset, u0, t_r, t_l, prev[0], prev[1])
-                for i in range(4):
-                    y[i] = relu(u[i])
+                reset_hip_units(u, y, reset, u0, t_r, t_l, prev[0], prev[1])
                 prev[0], prev[1] = t_r, t_l
         else:
             write_feedback(feedback, 0.0, 0.0, 0.0, 0.0, joints[0], joints[1], joints[2], joints[3], 0.0, 0.0,
@@ -87,9 +84,7 @@ def advance_sensed(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, a
                                                           sensed[4], t_r, t_l, knee_other)
     if balance:
         f_hip_r, f_hip_l = placement_feedback(f_hip_r, f_hip_l, a4, sensed[5], t_r, t_l)
-        u[0], u[1], u[2], u[3] = phase_reset(u[0], u[1], u[2], u[3], reset, u0, t_r, t_l, prev[0], prev[1])
-        for i in range(4):
-            y[i] = relu(u[i])
+        reset_hip_units(u, y, reset, u0, t_r, t_l, prev[0], prev[1])
         prev[0], prev[1] = t_r, t_l
     write_unit_feedback(feedback, f_hip_r, f_hip_l, f_knee_r, f_knee_l)
     for _ in range(n_steps):

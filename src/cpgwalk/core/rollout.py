@@ -48,12 +48,12 @@ from .step import (
     individual_body,
     load_body,
     outputs_diverged,
-    phase_reset,
     placed_body,
     placement_feedback,
     pushed_body,
     raised_peak,
     relu,
+    reset_hip_units,
     scored_from,
     store_body,
     time_constants,
@@ -168,9 +168,7 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
             f_hip_r, f_hip_l = placement_feedback(f_hip_r, f_hip_l, a4_per_mass, st.mom_x, t_r, t_l)
         write_unit_feedback(feedback, f_hip_r, f_hip_l, f_knee_r, f_knee_l)
         if resetting:
-            u[0], u[1], u[2], u[3] = phase_reset(u[0], u[1], u[2], u[3], reset, u0, t_r, t_l, prev_r, prev_l)
-            for i in range(4):
-                y[i] = relu(u[i])
+            reset_hip_units(u, y, reset, u0, t_r, t_l, prev_r, prev_l)
             prev_r, prev_l = t_r, t_l
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
         out_hr, out_hl, out_kr, out_kl = unit_outputs(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7])

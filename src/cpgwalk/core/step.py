@@ -323,6 +323,15 @@ def phase_reset(u_rf, u_re, u_lf, u_le, strength, u0, t_r, t_l, prev_r, prev_l):
 
 
 @njit(cache=True, inline="always")
+def reset_hip_units(u, y, strength, u0, t_r, t_l, prev_r, prev_l):
+    """`phase_reset` on a CPG's state arrays, in place: the hip neurons' u moved (eq. 5.9) and their
+    outputs y = relu(u) at once (eq. 5.3)."""
+    u[0], u[1], u[2], u[3] = phase_reset(u[0], u[1], u[2], u[3], strength, u0, t_r, t_l, prev_r, prev_l)
+    for i in range(4):
+        y[i] = relu(u[i])
+
+
+@njit(cache=True, inline="always")
 def scored_from(score_x, hip_x, steps_done, score_step, touchdowns, score_touchdowns):
     """The hip x the fitness counts from after `steps_done` body steps and `touchdowns` alternating
     touchdowns (counted after the step): the hip's x while steps_done <= score_step

@@ -27,6 +27,7 @@ class WarmCpg:
         self.dt_tau_p = dt / (self.p[P_TAU_PRIME] * ratio)
         self.knee_other = cfg.cpg.knee_feedback == "other"
         self.balance = cfg.genome.layout in BALANCE_LAYOUTS
+        self._body = np.zeros(6)  # what advance_sensed hands the core: the sensed body and velocity
         self.reset()
 
     def reset(self) -> None:
@@ -45,7 +46,7 @@ class WarmCpg:
         body's horizontal velocity (m/s), for the balance layout's foot placement. False: the outputs
         stopped being finite."""
         p = self.p
-        body = np.empty(6)
+        body = self._body
         body[:5] = sensed[:5]
         body[5] = velocity
         return advance_sensed(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA],

@@ -67,6 +67,22 @@ def combined_result(results: list[EvaluationResult], fitness: np.ndarray) -> Eva
                             np.stack([r.hip_y_max for r in results]).max(axis=0), descriptors)
 
 
+def evaluate_each(inners: list[Evaluator], genes: np.ndarray, config: Config, progress: Progress | None = None,
+                  warm: np.ndarray | None = None) -> list[EvaluationResult]:
+    """The population evaluated by each inner evaluator in turn (progress counted over all of them).
+    With more than one and all of them taking precomputed warm-ups, the CPG warm-up under `config`
+    runs once for all (`warm`, when given, is used as it is): callers pass inner evaluators whose
+    configurations differ in nothing the warm-up depends on."""
+    n, k = len(genes), len(inners)
+    if warm is None and k > 1 and all(getattr(inner, "accepts_warm", False) for inner in inners):
+        warm = warm_states(decode(genes, config), config, getattr(inners[0], "threads", None))
+    results = []
+    for i, inner in enumerate(inners):
+        step = None if progress is None else (lambda done, _total, i=i: progress(i * n + done, k * n))
+        results.append(inner.evaluate(genes, step, warm=warm) if warm is not None else inner.evaluate(genes, step))
+    return results
+
+
 class ObjectiveEvaluator:
     """Evaluates on every terrain of the objective with one inner evaluator per terrain and combines."""
 
@@ -79,17 +95,10 @@ class ObjectiveEvaluator:
     def evaluate(self, genes: np.ndarray, progress: Progress | None = None,
                  warm: np.ndarray | None = None) -> EvaluationResult:
         """warm: the genomes' `simulate.warm_states` (None: computed here when more than one terrain)."""
-        n, k = len(genes), len(self.inners)
-        results = []
-        if warm is None and k > 1 and self.accepts_warm:
-            # one CPG warm-up for all terrains: it depends on no terrain (only the slope differs)
-            warm = warm_states(decode(genes, self.config), self.config, getattr(self.inners[0], "threads", None))
-        for i, inner in enumerate(self.inners):
-            step = None if progress is None else (lambda done, _total, i=i: progress(i * n + done, k * n))
-            result = inner.evaluate(genes, step, warm=warm) if warm is not None else inner.evaluate(genes, step)
-            if self.config.objective.survival:
-                result = survival_scaled(result, self.config.evaluation.duration)
-            results.append(result)
+        # one CPG warm-up for all terrains: it depends on no terrain (only the slope differs)
+        results = evaluate_each(self.inners, genes, self.config, progress, warm)
+        if self.config.objective.survival:
+            results = [survival_scaled(r, self.config.evaluation.duration) for r in results]
         if not self.config.objective.slopes:
             return results[0]
         return aggregate(results, self.config.objective.aggregate)

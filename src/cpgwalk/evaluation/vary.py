@@ -17,10 +17,8 @@ from typing import Any
 import numpy as np
 
 from ..config import VARIED, Config
-from ..cpg.genome import decode
-from .objective import combined_result
+from .objective import combined_result, evaluate_each
 from .protocol import EvaluationResult, Evaluator, Progress
-from .simulate import warm_states
 
 VARY_STREAM = 0x76617279  # "vary": the generator's third seed word, apart from every other stream
 
@@ -41,13 +39,21 @@ def widen_fraction(config: Config, generation: int) -> float:
     return v.widen_from + (1.0 - v.widen_from) * min(1.0, generation / v.widen_generations)
 
 
+# where each varied quantity (and the rough ground's coefficients) goes in a configuration; mass_scale
+# scales [body]'s masses and rough is drawn into fourier_a/b (`condition_config`)
+PLACES = {"slope": ("terrain", "slope"), "hold": ("start", "hold"), "hip_height": ("start", "hip_height"),
+          "hip_split": ("start", "hip_split"), "theta1": ("start", "theta1"),
+          "push_impulse": ("objective", "push_impulse"), "push_time": ("objective", "push_time"),
+          "mu": ("ground", "mu"), "fourier_a": ("terrain", "fourier_a"), "fourier_b": ("terrain", "fourier_b")}
+
+
 def nominal_conditions(config: Config) -> dict[str, float]:
     """The configured value of every quantity [vary] can vary (what a range widens from)."""
-    mu = config.ground.mu
-    return {"slope": config.terrain.slope, "hold": config.start.hold, "hip_height": config.start.hip_height,
-            "hip_split": config.start.hip_split, "theta1": config.start.theta1,
-            "push_impulse": config.objective.push_impulse, "push_time": config.objective.push_time,
-            "mu": mu if math.isfinite(mu) else 0.0, "mass_scale": 1.0, "rough": 0.0}
+    nominal = {name: getattr(getattr(config, section), key) for name, (section, key) in PLACES.items()
+               if name in VARIED}
+    if not math.isfinite(nominal["mu"]):
+        nominal["mu"] = 0.0
+    return {**nominal, "mass_scale": 1.0, "rough": 0.0}
 
 
 def draw_conditions(config: Config, seed: int, generation: int) -> list[dict[str, Any]]:
@@ -85,19 +91,15 @@ def draw_conditions(config: Config, seed: int, generation: int) -> list[dict[str
 
 def condition_config(config: Config, drawn: dict[str, Any]) -> Config:
     """The configuration of one condition set: `config` with the drawn values in place and [vary] off."""
-    sections: dict[str, dict[str, Any]] = {"vary": {"conditions": 0, **{name: () for name in VARIED}}}
-    where = {"slope": ("terrain", "slope"), "hold": ("start", "hold"), "hip_height": ("start", "hip_height"),
-             "hip_split": ("start", "hip_split"), "theta1": ("start", "theta1"),
-             "push_impulse": ("objective", "push_impulse"), "push_time": ("objective", "push_time"),
-             "mu": ("ground", "mu"), "fourier_a": ("terrain", "fourier_a"), "fourier_b": ("terrain", "fourier_b")}
+    sections: dict[str, dict[str, Any]] = {}
     for name, value in drawn.items():
-        if name in where:
-            section, key = where[name]
+        if name in PLACES:
+            section, key = PLACES[name]
             sections.setdefault(section, {})[key] = value
     if "mass_scale" in drawn:
         b, k = config.body, drawn["mass_scale"]
         sections["body"] = {"m": b.m * k, "m1": b.m1 * k, "m2": b.m2 * k, "link1_inertia": b.link1_inertia * k}
-    return config.replace(**sections)
+    return config.without_vary().replace(**sections)
 
 
 VALIDATED = ("slope", "hold", "hip_height", "hip_split", "theta1", "push_impulse", "mu", "mass_scale")
@@ -174,15 +176,8 @@ class VaryingEvaluator:
         self._key = key
 
     def evaluate(self, genes: np.ndarray, progress: Progress | None = None) -> EvaluationResult:
-        n, k = len(genes), len(self.inners)
-        warm = None
-        if all(getattr(inner, "accepts_warm", False) for inner in self.inners):
-            # the CPG warm-up depends on no condition varied here (it runs before the body is placed)
-            warm = warm_states(decode(genes, self.config), self.config, getattr(self.inners[0], "threads", None))
-        results = []
-        for i, inner in enumerate(self.inners):
-            step = None if progress is None else (lambda done, _total, i=i: progress(i * n + done, k * n))
-            results.append(inner.evaluate(genes, step, warm=warm) if warm is not None else inner.evaluate(genes, step))
+        # the CPG warm-up depends on no condition varied here (it runs before the body is placed)
+        results = evaluate_each(self.inners, genes, self.config, progress)
         v = self.config.vary
         return combine(results, v.aggregate, v.quantile)
 
@@ -192,11 +187,3 @@ class VaryingEvaluator:
                 inner.close()
         self.inners = []
 
-
-def describe_conditions(conditions: list[dict[str, Any]]) -> str:
-    """One line per condition set, e.g. 'slope 1.23 deg, hold 0.21 s' (for logs)."""
-    units = {"slope": "deg", "hold": "s", "hip_height": "m", "hip_split": "rad", "theta1": "rad",
-             "push_impulse": "N s", "push_time": "s", "mu": "", "mass_scale": "", "rough": "m"}
-    return "\n".join(", ".join(f"{name} {value:.4g}{' ' + units[name] if units[name] else ''}"
-                               for name, value in c.items() if name in units and not math.isnan(value))
-                     for c in conditions)

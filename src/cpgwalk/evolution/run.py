@@ -22,6 +22,7 @@ import numpy as np
 
 from .._version import __version__
 from ..config import Config, config_from_dict, config_to_dict, config_to_toml
+from ..core.step import N_DESCRIPTORS
 from ..cpg.genome import FEEDBACK_OFF_BELOW, P_A1, P_A2, Network, decode, save_genome
 from ..errors import ConfigError, RunDirError
 from ..evaluation.evaluators import ReusingEvaluator, make_evaluator
@@ -191,6 +192,22 @@ def load_run_config(run_dir: str | Path) -> Config:
         raise ConfigError(f"{path} is not valid TOML: {exc}") from None
 
 
+def resumed_config(out: Path, config: Config | None) -> Config:
+    """The stored configuration of the run directory `out` that --resume continues; `config`, if given,
+    must equal it (ConfigError otherwise)."""
+    stored = load_run_config(out)
+    if config is not None and config_to_dict(config) != config_to_dict(stored):
+        raise ConfigError(f"--resume continues {out} with its stored configuration; the configuration "
+                          "given differs (drop --preset/--config/--set or start a new run)")
+    return stored
+
+
+def check_seed(seed: object) -> None:
+    """A run's seed: a whole number >= 0 (ConfigError otherwise)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigError(f"seed = {seed!r} is invalid: must be a whole number >= 0")
+
+
 def check_run_dir(out_dir: str | Path, resume: bool, force: bool) -> Path:
     """Raise RunDirError if the run directory cannot be used as asked; touches nothing."""
     out = Path(out_dir)
@@ -240,8 +257,10 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
     (incremental.generations; `cpgwalk.evolution.stages`), whose stages evaluate differently.
     """
     out = Path(out_dir)
-    staged = (load_run_config(out) if resume else config)
-    if staged is not None and staged.incremental.generations:
+    if resume:
+        check_run_dir(out, True, False)
+        config = resumed_config(out, config)
+    if config is not None and config.incremental.generations:
         if initial is not None:
             raise ConfigError("--init goes with a run of one stage: the second stage of incremental.generations "
                               "starts from the first stage's genomes")
@@ -251,18 +270,12 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
         return evolve_stages(config, seed, out, resume, force, threads, evaluator_for, progress, on_generation)
     if resume:
         out = prepare_run_dir(out, True, False)
-        stored = load_run_config(out)
-        if config is not None and config_to_dict(config) != config_to_dict(stored):
-            raise ConfigError(f"--resume continues {out} with its stored configuration; the configuration "
-                              "given differs (drop --preset/--config/--set or start a new run)")
-        config = stored
         check_run_fits(config, threads or max_threads())
         optimizer, history, seed = _load_checkpoint(out, config)
     else:
         if config is None:
             raise ConfigError("evolve needs a configuration (or resume=True)")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ConfigError(f"seed = {seed!r} is invalid: must be a whole number >= 0")
+        check_seed(seed)
         check_run_fits(config, threads or max_threads())  # before anything is written
         _require_optimizer_library(config)
         out = prepare_run_dir(out, False, force)
@@ -294,7 +307,7 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
                     elites = optimizer.elites().genes
                     again = evaluator.evaluate(elites) if len(elites) else None
                     optimizer.conditions_changed(again.fitness if again else np.empty(0),
-                                                 again.descriptors if again else np.empty((0, 6)))
+                                                 again.descriptors if again else np.empty((0, N_DESCRIPTORS)))
                     evaluations += len(elites)
                 else:
                     optimizer.conditions_changed()

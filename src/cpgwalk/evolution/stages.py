@@ -20,10 +20,10 @@ from typing import Any
 import numpy as np
 
 from .._version import __version__
-from ..config import VARIED, Config, config_to_dict, config_to_toml
+from ..config import Config, config_to_toml
 from ..core.step import DESCRIPTORS
 from ..cpg.genome import Network, decode
-from ..errors import ConfigError, RunDirError
+from ..errors import RunDirError
 from ..evaluation.evaluators import make_evaluator
 from ..evaluation.protocol import Evaluator, Progress
 from ..evaluation.simulate import max_threads
@@ -37,7 +37,7 @@ def stage_configs(config: Config) -> tuple[Config, Config]:
     """The two stages' configurations: the first without [vary] and [incremental]; the second with
     incremental.optimizer for incremental.generations generations and [vary] as configured."""
     inc = config.incremental
-    first = config.replace(incremental={"generations": 0}, vary={"conditions": 0, **{n: () for n in VARIED}})
+    first = config.without_vary()
     second = config.replace(ga={"optimizer": inc.optimizer, "generations": inc.generations},
                             incremental={"generations": 0})
     return first, second
@@ -62,8 +62,8 @@ def select_seeds(genes: np.ndarray, fitness: np.ndarray, config: Config,
     taken, least slip per metre first, at most incremental.seeds of them; if there is none, the
     incremental.seeds fittest candidates of the first stage."""
     inc = config.incremental
-    flat = config.without_objective().replace(
-        terrain={"slope": 0.0}, vary={"conditions": 0, **{n: () for n in VARIED}}, incremental={"generations": 0},
+    flat = config.without_objective().without_vary().replace(
+        terrain={"slope": 0.0},
         objective={"min_hip_height": config.objective.min_hip_height, "max_tilt": config.objective.max_tilt})
     evaluator = evaluator_for(flat)
     try:
@@ -115,34 +115,29 @@ def _publish(out: Path, first_generations: int) -> list[dict[str, float]]:
     return history
 
 
-def evolve_stages(config: Config | None, seed: int, out: Path, resume: bool, force: bool, threads: int | None,
+def evolve_stages(config: Config, seed: int, out: Path, resume: bool, force: bool, threads: int | None,
                   evaluator_for: Callable[[Config], Evaluator] | None, progress: Progress | None,
                   on_generation: Callable[[dict[str, float]], None] | None):
-    """`cpgwalk.evolution.run.evolve` for a configuration with a second stage (incremental.generations)."""
+    """`cpgwalk.evolution.run.evolve` for a configuration with a second stage (incremental.generations);
+    with `resume`, `config` is the run directory's stored one (`run.resumed_config`)."""
     from .run import (
         EvolutionResult,
         _require_optimizer_library,
         _write_text,
+        check_seed,
         evolve,
-        load_run_config,
         prepare_run_dir,
     )
     if evaluator_for is None:
         def evaluator_for(cfg: Config) -> Evaluator:
             return make_evaluator("local", cfg, threads)
     if resume:
-        stored = load_run_config(out)
-        if config is not None and config_to_dict(config) != config_to_dict(stored):
-            raise ConfigError(f"--resume continues {out} with its stored configuration; the configuration "
-                              "given differs (drop --preset/--config/--set or start a new run)")
-        config = stored
         try:
             seed = int(json.loads((out / "run.json").read_text())["seed"])
         except (OSError, KeyError, ValueError) as exc:
             raise RunDirError(f"{out / 'run.json'} cannot be read: {exc}") from None
     else:
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ConfigError(f"seed = {seed!r} is invalid: must be a whole number >= 0")
+        check_seed(seed)
     first, second = stage_configs(config)
     for stage_config in (first, second):
         check_run_fits(stage_config, threads or max_threads())

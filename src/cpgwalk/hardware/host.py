@@ -35,7 +35,6 @@ class HostCpg:
         self.unsensed = [f"{name} = {p[i]:.3g} ({what})" for name, i, what in
                          (("a3", P_A3, "the tilt feedback: no tilt is sensed"),
                           ("a4", P_A4, "foot placement: no velocity is sensed")) if self.feedback and p[i] != 0.0]
-        self.prev_contacts = np.zeros(2)
         self.advance(0.0)  # compile before any deadline: the first frame must not wait for the JIT
 
     def initial_pose(self) -> np.ndarray:
@@ -50,7 +49,7 @@ class HostCpg:
                             p[P_U0], p[P_A1], p[P_A2], *c.connections, self.joints, self.limits,
                             b.omega_max * self.cfg.evaluation.dt,
                             b.l1, b.l2, n, self.speed_scale, self.feedback, self.cfg.cpg.knee_feedback == "other",
-                            self.CONTACT_TOLERANCE, p[P_RESET] if c.balance else 0.0, self.prev_contacts)
+                            self.CONTACT_TOLERANCE, p[P_RESET] if c.balance else 0.0, c.prev_contacts)
         if not ok:
             raise CpgwalkError("the CPG state is no longer finite: this network diverges")
         self.t += n * self.cfg.evaluation.dt
