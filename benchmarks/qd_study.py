@@ -1,7 +1,7 @@
 """Quality diversity against the GA: upright, planted 10 s walkers found per seed (docs/howto/qd.md).
 
     python benchmarks/qd_study.py [--presets paper robust] [--seeds 0-9] [--optimizers map-elites cma-me ga]
-        [--factor 1] [--out docs/study/qd]
+        [--factor 1] [--out docs/study/qd] [--figure docs/img/qd-coverage]
 
 Per preset, optimizer and seed: one run of 200 x (30 x factor) into a temporary folder; then every
 candidate — the archive's elites (quality diversity) or the final population (GA, CMA-ES) — is measured
@@ -9,7 +9,9 @@ on flat ground with the objective off (`cpgwalk.analysis.archive.measure_elite`)
 (no fall, >= 1 m, median stance slip < 1 cm, hip >= 0.12 m, |theta1| <= 0.6 rad) are counted, and the
 slopes of -5..+5 deg walked by every walker and by the five fittest candidates; the walker of the most
 slopes (then the longest distance) is kept with its genes. Writes OUT.jsonl
-(one line a run; rerunning skips the runs already there) and prints the table.
+(one line a run; rerunning skips the runs already there) and prints the table; --figure STEM draws the
+coverage and QD score over the iterations of every quality-diversity row of OUT.jsonl (median and range
+over the seeds, per preset, optimizer and budget) into STEM.png and STEM.pdf.
 """
 
 from __future__ import annotations
@@ -88,7 +90,11 @@ def main() -> None:
     ap.add_argument("--optimizers", nargs="+", default=["map-elites", "cma-me", "ga"])
     ap.add_argument("--factor", type=int, default=1, help="budget: 200 x (30 x factor)")
     ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study" / "qd"))
+    ap.add_argument("--figure", metavar="STEM", help="draw the coverage and QD score curves, run nothing")
     args = ap.parse_args()
+    if args.figure:
+        figure(read_rows(Path(args.out + ".jsonl")), Path(args.figure))
+        return
     seeds = seed_range(args.seeds)
     out = Path(args.out + ".jsonl")
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -125,6 +131,39 @@ def table(rows: list[dict]) -> str:
                    f" / {max(r['slopes_max'] for r in sel)} | {f'{np.median(cov):.2f}' if cov else '—'} | "
                    f"{np.median([r['wall_s'] for r in sel]):.0f} |")
     return "\n".join(out)
+
+def figure(rows: list[dict], stem: Path) -> None:
+    """Coverage and QD score against the iteration: per preset, optimizer and budget, the median over the
+    seeds (line) and their range (band)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    qd_rows = [r for r in rows if r["optimizer"] in ("map-elites", "cma-me")]
+    presets = sorted({r["preset"] for r in qd_rows})
+    fig, axes = plt.subplots(2, len(presets), figsize=(5.2 * len(presets), 6.4), squeeze=False, sharex="col")
+    for col, preset in enumerate(presets):
+        for key in sorted({(r["optimizer"], r["factor"]) for r in qd_rows if r["preset"] == preset}):
+            sel = [r for r in qd_rows if (r["preset"], r["optimizer"], r["factor"]) == (preset, *key)]
+            for row, field in enumerate(("coverage", "qd_score")):
+                curves = np.array([r[field] for r in sel], dtype=float)
+                x = np.arange(1, curves.shape[1] + 1)
+                color = "tab:orange" if key[0] == "map-elites" else "tab:blue"
+                axes[row, col].plot(x, np.median(curves, axis=0), color=color, linestyle="-" if key[1] == 1 else "--",
+                                    label=f"{key[0]}, 200 × {30 * key[1]} ({len(sel)} seeds)")
+                axes[row, col].fill_between(x, curves.min(axis=0), curves.max(axis=0), color=color, alpha=0.12,
+                                            linewidth=0)
+        axes[0, col].set_title(f"{preset}")
+        axes[0, col].set_ylabel("coverage (fraction of cells)")
+        axes[1, col].set_ylabel("QD score (m)")
+        axes[1, col].set_xlabel("iteration (200 genomes each)")
+        axes[0, col].legend(fontsize=8)
+    fig.tight_layout()
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    for ext in ("png", "pdf"):
+        fig.savefig(stem.with_suffix(f".{ext}"), dpi=130)
+    plt.close(fig)
+
 
 if __name__ == "__main__":
     main()

@@ -88,8 +88,11 @@ def test_results_do_not_depend_on_lane_group_or_threads():
     other = evaluate(genes[shuffled], cfg, threads=2)
     for name in ("fitness", "fell", "t_end", "hip_y_max", "descriptors"):
         assert np.array_equal(getattr(whole, name)[shuffled], getattr(other, name), equal_nan=name != "fell")
-    alone = evaluate(genes[:1], cfg, threads=1)
-    assert alone.fitness[0] == whole.fitness[0] and alone.t_end[0] == whole.t_end[0]
+    # one or two individuals run on exactly as many lanes (the scalar code of the stages' loops)
+    for few in (1, 2):
+        alone = evaluate(genes[:few], cfg, threads=1)
+        for name in ("fitness", "fell", "t_end", "hip_y_max", "descriptors"):
+            assert np.array_equal(getattr(alone, name), getattr(whole, name)[:few], equal_nan=name != "fell"), name
 
 
 VECTOR_WIDTH_CHECK = r"""

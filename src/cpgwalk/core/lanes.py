@@ -8,8 +8,8 @@ being constants, without run-time alias checks). When an individual ends (a fall
 diverging state, the end of the evaluation) its result is written and the next one of the
 group takes its lane, so a fall costs no idle lane while work is left. When none is left,
 the running individuals move to the lowest lanes and the stages run on as many lanes as
-they fill in whole vectors of 8 (`lanes_needed`): the group's last few individuals cost
-in proportion to their number, not a full round.
+they fill in whole vectors of 8 (`lanes_needed`), or on exactly one or two lanes: the group's
+last few individuals cost in proportion to their number, not a full round.
 
 Every stage calls the scalar arithmetic of `cpgwalk.core.step` element by element, so an
 individual's result does not depend on its lane, its group or the thread count, and equals
@@ -351,8 +351,11 @@ def _load(s, k, model, params, conn_w, b, warm_row, placed, active):
 
 @njit(cache=True, inline="always")
 def lanes_needed(running):
-    """Lanes to compute for this many running individuals: whole vectors of 8."""
-    return min(LANES, (running + 7) // 8 * 8)
+    """Lanes to compute for this many running individuals: whole vectors of 8, or exactly one or
+    two. A lone individual's step costs about half as much in the loops' scalar code (measured:
+    one 10 s walker 121 against 221 ns per step), two about the same as in a vector of 8; the
+    last of a group of random genomes is often a walker that runs alone for seconds."""
+    return running if running <= 2 else min(LANES, (running + 7) // 8 * 8)
 
 
 @njit(cache=True)
