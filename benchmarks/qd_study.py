@@ -135,13 +135,12 @@ def table(rows: list[dict]) -> str:
 def figure(rows: list[dict], stem: Path) -> None:
     """Coverage and QD score against the iteration: per preset, optimizer and budget, the median over the
     seeds (line) and their range (band)."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from cpgwalk.viz import new_figure, save_figure
 
     qd_rows = [r for r in rows if r["optimizer"] in ("map-elites", "cma-me")]
     presets = sorted({r["preset"] for r in qd_rows})
-    fig, axes = plt.subplots(2, len(presets), figsize=(5.2 * len(presets), 6.4), squeeze=False, sharex="col")
+    fig = new_figure(5.2 * len(presets), 6.4)
+    axes = fig.subplots(2, len(presets), squeeze=False, sharex="col")
     for col, preset in enumerate(presets):
         for key in sorted({(r["optimizer"], r["factor"]) for r in qd_rows if r["preset"] == preset}):
             sel = [r for r in qd_rows if (r["preset"], r["optimizer"], r["factor"]) == (preset, *key)]
@@ -159,10 +158,7 @@ def figure(rows: list[dict], stem: Path) -> None:
         axes[1, col].set_xlabel("iteration (200 genomes each)")
         axes[0, col].legend(fontsize=8)
     fig.tight_layout()
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    for ext in ("png", "pdf"):
-        fig.savefig(stem.with_suffix(f".{ext}"), dpi=130)
-    plt.close(fig)
+    save_figure(fig, stem)
 
 
 if __name__ == "__main__":
