@@ -52,6 +52,66 @@ def test_population_kernel_equals_scalar_simulation_bit_for_bit(preset, terrain)
         assert np.array_equal(list(one.descriptors.values()), batch.descriptors[i], equal_nan=True), i
 
 
+def test_lane_gait_counters_equal_counted_step_by_step():
+    """The lane kernel counts touchdowns, bounces and stance only at the steps where a contact changes
+    (`lanes._count_events`); `step.counted`, the scalar kernels' form, counts every step. Both on
+    contact sequences made to be hard: chatter (1-step spells), swings just below and at the touchdown
+    threshold, both feet changing at once, a start in the air; every counter equal after every step."""
+    from cpgwalk.core import lanes
+    from cpgwalk.core.layout import BODY_FIELDS
+    from cpgwalk.core.step import BodyState, counted, counters_start
+
+    min_swing = 5.0
+    rng = np.random.default_rng(7)
+    for trial in range(40):
+        n = 400
+        # spells of random lengths around the threshold, per foot
+        feet = []
+        for _ in range(2):
+            seq, on = [], bool(rng.integers(2))
+            while len(seq) < n:
+                seq += [on] * int(rng.choice([1, 2, 4, 5, 6, 20]))
+                on = not on
+            feet.append(seq[:n])
+        if trial % 2:
+            feet[1] = feet[0]  # both feet change at the same steps
+        s = np.zeros(lanes.CONN_W + 2 * lanes.LANES)
+        lanes._start_counters(s, 0)
+        c = counters_start()
+        for t in range(n):
+            values = dict.fromkeys(BODY_FIELDS, 0.0)
+            values.update(contact_r=feet[0][t], contact_l=feet[1][t], hip_y=0.2 + 0.01 * np.sin(t),
+                          theta1=0.3 * np.cos(0.1 * t))
+            st = BodyState(**values)
+            held = t < 3
+            c = counted(c, st, 0.01, held, min_swing)
+            s[lanes.CONTACT_R], s[lanes.CONTACT_L] = float(feet[0][t]), float(feet[1][t])
+            s[lanes.HIP_HEIGHT_SUM], s[lanes.TILT_MAX], changed = lanes._counted_posture(
+                s[lanes.HIP_HEIGHT_SUM], s[lanes.TILT_MAX], s[lanes.SEEN_R], s[lanes.SEEN_L], st, 0.01, held)
+            s[lanes.STEP] = t + 1.0
+            if changed:
+                lanes._count_events(s, 1, min_swing)
+            assert tuple(lanes._lane_counters(s, 0)) == tuple(c), (trial, t)
+        assert c.touchdowns > 0 and c.stance > 0
+
+
+def test_population_kernel_equals_scalar_for_walkers_descriptors():
+    """Walkers (the stored network, perturbed): many touchdowns and bounces, the descriptors bit for bit."""
+    from cpgwalk import networks
+    from cpgwalk.core.step import DESCRIPTORS
+    from cpgwalk.cpg.genome import encode_network
+
+    for terrain in ({}, {"terrain.slope": 1.0, "terrain.fourier_a": [0.004], "terrain.fourier_b": [0.002]}):
+        cfg = load_config(preset="original", overrides={"evaluation.duration": 2.0, **terrain})
+        base = encode_network(networks.original_best(), cfg)
+        genes = np.clip(base + np.random.default_rng(4).normal(0, 0.01, (LANES + 4, base.size)), 0, 1)
+        batch = evaluate(genes, cfg, threads=2)
+        assert np.median(batch.descriptors[:, DESCRIPTORS.index("touchdowns")]) >= 2
+        for i in range(len(genes)):
+            one = simulate(genes[i], cfg)
+            assert np.array_equal(list(one.descriptors.values()), batch.descriptors[i], equal_nan=True), i
+
+
 @pytest.mark.parametrize("template", [
     # a self-connection, a pair listed twice, neurons with 0..3 inputs
     [["RH-F", "RH-F", "w1"], ["RH-F", "LK-E", "w2"], ["LK-E", "RH-F", "w8"], ["RH-F", "LK-E", "w2"],

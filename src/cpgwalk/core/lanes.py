@@ -41,13 +41,14 @@ from .step import (
     body_advance,
     body_constants,
     body_prepare,
-    counted,
+    counted_posture,
     counters_start,
     final_fitness,
+    foot_event,
     has_fallen,
     individual_body,
     load_body,
-    load_counters,
+    open_stance,
     outputs_diverged,
     placed_body,
     pushed_body,
@@ -55,7 +56,6 @@ from .step import (
     relu,
     scored_from,
     store_body,
-    store_counters,
     time_constants,
     unit_outputs,
     write_descriptors,
@@ -73,8 +73,9 @@ _ROWS = (
     "hip_y_max", "step", "active", "ended", "fell", "diverged",
     # the contacts the last CPG step saw (phase reset, eq. 5.9) and the hip x the fitness counts from
     "prev_r", "prev_l", "score_x",
-    # the gait descriptors' counters, in GaitCounters order (step.load_counters / store_counters read them so)
-    *GaitCounters._fields,
+    # the gait descriptors' counters: `step.counted`'s, with each foot's contact and step count at its last
+    # change for `step.foot_event` in place of its air count (`_count_events`)
+    "hip_height_sum", "tilt_max", "stance", "last_side", "touchdowns", "seen_r", "seen_l", "mark_r", "mark_l",
     # between the stages of one step
     "com_rx", "com_ry", "h", "inv_inertia", "vr_x", "vr_y", "vl_x", "vl_y",
     "x_r", "y_r", "x_l", "y_l", "ground_r", "ground_l", "ground_hip",
@@ -86,18 +87,16 @@ _ROWS = (
 )
 # the body's rows come first, in BodyState order (step.load_body / store_body read them so)
 assert _ROWS[:len(BODY_FIELDS)] == BODY_FIELDS
-assert _ROWS[_ROWS.index("score_x") + 1:_ROWS.index("com_rx")] == GaitCounters._fields
 (THETA1, HIP_R, HIP_L, KNEE_R, KNEE_L, HIP_X, HIP_Y, COM_X, COM_Y, MOM_X, MOM_Y, ANG, VEL_X, VEL_Y,
  CONTACT_R, CONTACT_L, ANCHOR_RX, ANCHOR_RY, ANCHOR_LX, ANCHOR_LY,
  KNEE_RX, KNEE_RY, KNEE_LX, KNEE_LY, FOOT_RX, FOOT_RY, FOOT_LX, FOOT_LY, SLIP,
  HIP_Y_MAX, STEP, ACTIVE, ENDED, FELL, DIVERGED, PREV_R, PREV_L, SCORE_X,
- COUNTERS, *_,
+ HIP_HEIGHT_SUM, TILT_MAX, STANCE, LAST_SIDE, TOUCHDOWNS, SEEN_R, SEEN_L, MARK_R, MARK_L,
  COM_RX, COM_RY, H, INV_INERTIA, VR_X, VR_Y, VL_X, VL_Y, X_R, Y_R, X_L, Y_L, GROUND_R, GROUND_L, GROUND_HIP,
  BETA, U0, A1, A2, A3, DT_TAU_HIP, DT_TAU_KNEE, DT_TAU_P_HIP, DT_TAU_P_KNEE,
  A4_PER_MASS, RESET,
  L1, L2, MASS, INV_MASS, W_THIGH, W_SHANK, INERTIA_RODS, LEG_CROSS, THIGH_RATE, SHANK_RATE) = (
     i * LANES for i in range(len(_ROWS)))
-TOUCHDOWNS = COUNTERS + GaitCounters._fields.index("touchdowns") * LANES  # the alternating touchdowns' row
 # CPG: eight rows each (neuron i at +i*LANES); then the T connection weights (T rows)
 U = len(_ROWS) * LANES
 V = U + 8 * LANES
@@ -149,14 +148,50 @@ def _store_lane_body(s, k, bi):
 
 
 @njit(cache=True, inline="always")
-def _load_counters(s, k):
-    """Lane k's `step.GaitCounters`."""
-    return load_counters(s, COUNTERS + k, LANES)
+def _counted_posture(hip_height_sum, tilt_max, seen_r, seen_l, st, ground_hip, held):
+    """The counters every step updates (`step.counted_posture`), and 1 if a foot's contact changed since
+    its last change (`_count_events` then counts it), else 0. (It takes no state array: an inlined
+    helper that takes it and branches stops the lane loop's vectorisation, see above.)"""
+    hip_height_sum, tilt_max = counted_posture(hip_height_sum, tilt_max, st, ground_hip, held)
+    return hip_height_sum, tilt_max, int((_flag(st.contact_r) != seen_r) | (_flag(st.contact_l) != seen_l))
+
+
+@njit(cache=True, error_model="numpy")
+def _count_events(s, n_lanes, min_swing_steps):
+    """After a step in which some lane's foot changed contact (its steps done counted): touchdowns,
+    bounces and contact spells (`step.foot_event`), the alternating touchdowns as `step.counted`
+    counts them (left before right). A scalar loop, run on the few steps with a change."""
+    for k in range(n_lanes):
+        steps_done = s[STEP + k]
+        s[SEEN_R + k], s[MARK_R + k], down_r, stance_r = foot_event(s[SEEN_R + k], s[MARK_R + k], s[CONTACT_R + k],
+                                                                    steps_done, min_swing_steps)
+        s[SEEN_L + k], s[MARK_L + k], down_l, stance_l = foot_event(s[SEEN_L + k], s[MARK_L + k], s[CONTACT_L + k],
+                                                                    steps_done, min_swing_steps)
+        s[STANCE + k] += stance_r + stance_l
+        left_counts = down_l and s[LAST_SIDE + k] != 1.0
+        side = 1.0 if left_counts else s[LAST_SIDE + k]
+        right_counts = down_r and side != 0.0
+        s[LAST_SIDE + k] = 0.0 if right_counts else side
+        s[TOUCHDOWNS + k] += _flag(left_counts) + _flag(right_counts)
 
 
 @njit(cache=True, inline="always")
-def _store_counters(s, k, c):
-    store_counters(s, COUNTERS + k, LANES, c)
+def _start_counters(s, k):
+    """Lane k's counters at placing (`step.counters_start`; no contact seen yet)."""
+    c = counters_start()
+    s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k], s[STANCE + k] = c.hip_height_sum, c.tilt_max, c.stance
+    s[LAST_SIDE + k], s[TOUCHDOWNS + k] = c.last_side, c.touchdowns
+    s[SEEN_R + k], s[SEEN_L + k], s[MARK_R + k], s[MARK_L + k] = 0.0, 0.0, np.inf, np.inf
+
+
+@njit(cache=True, inline="always")
+def _lane_counters(s, k):
+    """Lane k's `step.GaitCounters` after its steps done, as `step.counted` has them."""
+    steps_done = s[STEP + k]
+    open_r, air_r = open_stance(s[SEEN_R + k], s[MARK_R + k], steps_done)
+    open_l, air_l = open_stance(s[SEEN_L + k], s[MARK_L + k], steps_done)
+    return GaitCounters(s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k], s[STANCE + k] + (open_r + open_l), air_r, air_l,
+                        s[LAST_SIDE + k], s[TOUCHDOWNS + k])
 
 
 @njit(cache=True, inline="always")
@@ -245,14 +280,19 @@ def _stage_advance(s, n_lanes, b, multibody, bodies):
 def _stage_end(s, n_lanes, b):
     """Count the step; mark the lanes whose individual ended. Returns how many ended."""
     ended_count = 0
+    events = 0
     for k in range(n_lanes):
         st = _load_body(s, k)
         held = s[STEP + k] <= b.hold_steps
-        _store_counters(s, k, counted(_load_counters(s, k), st, s[GROUND_HIP + k], held, b.min_swing_steps))
+        s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k], changed = _counted_posture(
+            s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k], s[SEEN_R + k], s[SEEN_L + k], st, s[GROUND_HIP + k], held)
+        events += changed
         fell = has_fallen(st, s[GROUND_HIP + k], b.limits)
         s[STEP + k], s[FELL + k], s[ENDED + k] = _end_flags(s[STEP + k], s[ACTIVE + k], fell,
                                                             s[DIVERGED + k] != 0.0, b.n_steps)
         ended_count += int(s[ENDED + k])
+    if events > 0:
+        _count_events(s, n_lanes, b.min_swing_steps)
     return ended_count
 
 
@@ -272,6 +312,7 @@ def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies):
     without Fourier terms or steps (p(x) = x tan(slope)): the step's intermediate values stay
     in registers. The same operations as the separate stages. Returns how many lanes ended."""
     ended_count = 0
+    events = 0
     for k in range(n_lanes):
         if bodies:
             bk = _lane_body(b, s, k)
@@ -287,10 +328,14 @@ def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies):
         _store_body(s, k, st)
         s[HIP_Y_MAX + k] = raised_peak(s[HIP_Y_MAX + k], st, diverged)
         ground_hip = st.hip_x * slope_tan
-        _store_counters(s, k, counted(_load_counters(s, k), st, ground_hip, held, b.min_swing_steps))
+        s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k], changed = _counted_posture(
+            s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k], s[SEEN_R + k], s[SEEN_L + k], st, ground_hip, held)
+        events += changed
         fell = has_fallen(st, ground_hip, b.limits)
         s[STEP + k], s[FELL + k], s[ENDED + k] = _end_flags(s[STEP + k], s[ACTIVE + k], fell, diverged, n_steps)
         ended_count += int(s[ENDED + k])
+    if events > 0:
+        _count_events(s, n_lanes, b.min_swing_steps)
     return ended_count
 
 
@@ -341,7 +386,7 @@ def _load(s, k, model, params, conn_w, b, warm_row, placed, active):
         s[V + i * LANES + k] = warm_row[_WARM_V + i]
         s[Y + i * LANES + k] = warm_row[_WARM_Y + i]
     _store_body(s, k, placed)
-    _store_counters(s, k, counters_start())
+    _start_counters(s, k)
     for row in (STEP, ENDED, FELL, DIVERGED, PREV_R, PREV_L):
         s[row + k] = 0.0
     s[SCORE_X + k] = placed.hip_x
@@ -493,7 +538,7 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
             _placed_results(b, placed, i, i + 1, fitness, fell, t_end, hip_y_max, desc, done)
         return
 
-    s = np.zeros(CONN_W + conn_w.shape[1] * LANES)
+    s = _aligned_zeros(CONN_W + conn_w.shape[1] * LANES)
     warm = warm_all[first:last]
     if not warm_ready:
         _warm_up(s, cpg, model, params, conn_w, first, last, b, warm)
@@ -557,6 +602,16 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
 
 # Helpers of the group loop that run once per individual, not per step: compiled as functions of
 # their own (called, not inlined into the loop's IR), which keeps the first compilation short.
+@njit(cache=True)
+def _aligned_zeros(n):
+    """n float64 zeros starting on a 64-byte boundary. Numba's own arrays start 32 bytes past one, so
+    that every 512-bit load and store of a lane row would straddle two cache lines (measured: 3-7 %
+    of a walker's step)."""
+    buf = np.zeros(n + 8)
+    skip = ((64 - buf.ctypes.data % 64) % 64) // 8
+    return buf[skip:skip + n]
+
+
 @njit(cache=True, error_model="numpy")
 def _body_constants(model):
     return body_constants(model)
@@ -586,7 +641,7 @@ def _finish_lane(s, k, i, b, hip_x_start, fitness, fell, t_end, hip_y_max, desc,
     """Lane k's individual i has ended: its results and gait descriptors."""
     st = _load_body(s, k)
     f, diverged = final_fitness(b, st, s[SCORE_X + k], s[DIVERGED + k] == 0.0)
-    write_descriptors(desc[i], _load_counters(s, k), st, hip_x_start, s[STEP + k], b.dt, b.hold_steps, diverged)
+    write_descriptors(desc[i], _lane_counters(s, k), st, hip_x_start, s[STEP + k], b.dt, b.hold_steps, diverged)
     fitness[i] = f
     fell[i] = s[FELL + k] != 0.0 or diverged
     t_end[i] = s[STEP + k] * b.dt
@@ -663,7 +718,7 @@ def warm_group(model, params, cpg, conn_w, first, last, warm_all):
     """The CPG warm-up (docs/model.md §5) of individuals first..last-1 into rows first..last-1 of
     warm_all (N, WARM_SIZE), as `_run_group` does it: it depends on no terrain."""
     b = _body_constants(model)
-    s = np.zeros(CONN_W + conn_w.shape[1] * LANES)
+    s = _aligned_zeros(CONN_W + conn_w.shape[1] * LANES)
     _warm_up(s, cpg, model, params, conn_w, first, last, b, warm_all[first:last])
 
 

@@ -718,30 +718,12 @@ def counters_start():
 
 
 @njit(cache=True, inline="always")
-def load_counters(buf, base, stride):
-    """The `GaitCounters` at buf[base], buf[base + stride], ... (a lane of the lane kernel's rows)."""
-    return GaitCounters(buf[base], buf[base + stride], buf[base + 2 * stride], buf[base + 3 * stride],
-                        buf[base + 4 * stride], buf[base + 5 * stride], buf[base + 6 * stride])
-
-
-@njit(cache=True, inline="always")
-def store_counters(buf, base, stride, c):
-    """`load_counters`' inverse."""
-    buf[base] = c.hip_height_sum
-    buf[base + stride] = c.tilt_max
-    buf[base + 2 * stride] = c.stance
-    buf[base + 3 * stride] = c.air_r
-    buf[base + 4 * stride] = c.air_l
-    buf[base + 5 * stride] = c.last_side
-    buf[base + 6 * stride] = c.touchdowns
-
-
-@njit(cache=True, inline="always")
 def counted(c, st, ground_hip, held, min_swing_steps):
     """The gait counters after a body step that reached `st` (held: the step was in the hold).
     A touchdown: a foot's contact after at least min_swing_steps in the air, once the foot has
     landed; touchdowns count only when they alternate (left before right within a step, as
-    `analysis.gait.measure` orders them). Branch-free: selects only, so the lanes vectorise."""
+    `analysis.gait.measure` orders them). The scalar kernels' form (`run_one`, CUDA); the lane kernel
+    counts the same in two parts (`counted_posture` every step, `foot_event` when a contact changes)."""
     down_r = st.contact_r and c.air_r >= min_swing_steps
     down_l = st.contact_l and c.air_l >= min_swing_steps
     # a bounce (back in contact after less than min_swing_steps in the air) belongs to the stance
@@ -752,11 +734,44 @@ def counted(c, st, ground_hip, held, min_swing_steps):
     side = 1.0 if left_counts else c.last_side
     right_counts = down_r and side != 0.0
     steps = c.touchdowns + (1.0 if left_counts else 0.0) + (1.0 if right_counts else 0.0)
+    hip_height_sum, tilt_max = counted_posture(c.hip_height_sum, c.tilt_max, st, ground_hip, held)
     return GaitCounters(
-        c.hip_height_sum + (0.0 if held else st.hip_y - ground_hip), max(c.tilt_max, abs(st.theta1)),
-        c.stance + (on + (bounce_r + bounce_l)),
+        hip_height_sum, tilt_max, c.stance + (on + (bounce_r + bounce_l)),
         0.0 if st.contact_r else c.air_r + 1.0, 0.0 if st.contact_l else c.air_l + 1.0,
         0.0 if right_counts else side, steps)
+
+
+@njit(cache=True, inline="always")
+def counted_posture(hip_height_sum, tilt_max, st, ground_hip, held):
+    """The hip-height sum and the largest |theta1| after a body step that reached `st` (`counted`'s)."""
+    return hip_height_sum + (0.0 if held else st.hip_y - ground_hip), max(tilt_max, abs(st.theta1))
+
+
+@njit(cache=True, inline="always")
+def foot_event(seen, mark, contact, steps_done, min_swing_steps):
+    """A foot's part of `counted` at the steps where its contact changes, for the lane kernel, whose
+    every other step then costs nothing: the same counts, as whole numbers of steps. seen: the
+    foot's contact (0.0 / 1.0) at its last change; mark: the step its contact began while in
+    contact, else its last step in contact (inf before its first contact); contact: after step
+    steps_done. Returns (seen, mark, touched down, stance steps to add): a contact spell adds its
+    steps when it ends (`open_stance` adds the one still running at the end), a bounce (back in
+    contact after less than min_swing_steps in the air) its air steps."""
+    if contact == seen:
+        return seen, mark, False, 0.0
+    if contact != 0.0:
+        air = (steps_done - 1.0) - mark  # `counted`'s air count before this step (-inf: the landing)
+        if air >= min_swing_steps:
+            return contact, steps_done, True, 0.0
+        return contact, steps_done, False, air if air >= 0.0 else 0.0
+    return contact, steps_done - 1.0, False, steps_done - mark  # lifted off: in contact mark..steps_done-1
+
+
+@njit(cache=True, inline="always")
+def open_stance(seen, mark, steps_done):
+    """(the stance steps of a contact spell still running after steps_done steps, `counted`'s air count)."""
+    if seen != 0.0:
+        return steps_done + 1.0 - mark, 0.0
+    return 0.0, steps_done - mark
 
 
 @njit(cache=True, inline="always")
