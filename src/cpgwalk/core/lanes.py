@@ -38,6 +38,7 @@ from .step import (
     Between,
     Body,
     GaitCounters,
+    alternating_touchdowns,
     body_advance,
     body_constants,
     body_prepare,
@@ -160,7 +161,7 @@ def _counted_posture(hip_height_sum, tilt_max, seen_r, seen_l, st, ground_hip, h
 def _count_events(s, n_lanes, min_swing_steps):
     """After a step in which some lane's foot changed contact (its steps done counted): touchdowns,
     bounces and contact spells (`step.foot_event`), the alternating touchdowns as `step.counted`
-    counts them (left before right). A scalar loop, run on the few steps with a change."""
+    counts them (`step.alternating_touchdowns`). A scalar loop, run on the few steps with a change."""
     for k in range(n_lanes):
         steps_done = s[STEP + k]
         s[SEEN_R + k], s[MARK_R + k], down_r, stance_r = foot_event(s[SEEN_R + k], s[MARK_R + k], s[CONTACT_R + k],
@@ -168,11 +169,8 @@ def _count_events(s, n_lanes, min_swing_steps):
         s[SEEN_L + k], s[MARK_L + k], down_l, stance_l = foot_event(s[SEEN_L + k], s[MARK_L + k], s[CONTACT_L + k],
                                                                     steps_done, min_swing_steps)
         s[STANCE + k] += stance_r + stance_l
-        left_counts = down_l and s[LAST_SIDE + k] != 1.0
-        side = 1.0 if left_counts else s[LAST_SIDE + k]
-        right_counts = down_r and side != 0.0
-        s[LAST_SIDE + k] = 0.0 if right_counts else side
-        s[TOUCHDOWNS + k] += _flag(left_counts) + _flag(right_counts)
+        s[LAST_SIDE + k], s[TOUCHDOWNS + k] = alternating_touchdowns(down_r, down_l, s[LAST_SIDE + k],
+                                                                     s[TOUCHDOWNS + k])
 
 
 @njit(cache=True, inline="always")

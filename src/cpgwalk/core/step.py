@@ -118,8 +118,8 @@ BodyState = namedtuple("BodyState", (
 # were in stance (in contact, or in the air between a contact and a bounce), both feet together; the
 # steps each foot has been in the air (-inf until its first contact: that stance is the landing, not
 # a step); the side of the last counted touchdown (-1 none, 0 right, 1 left) and the alternating
-# touchdowns. All float64, a lane row each in the lane kernel (few rows: each costs a load and a
-# store per lane-step).
+# touchdowns. All float64. (The lane kernel keeps the air counts as step numbers of each foot's
+# last contact change instead: `foot_event`.)
 GaitCounters = namedtuple("GaitCounters", (
     "hip_height_sum", "tilt_max", "stance", "air_r", "air_l", "last_side", "touchdowns",
 ))
@@ -730,15 +730,22 @@ def counted(c, st, ground_hip, held, min_swing_steps):
     bounce_r = c.air_r if st.contact_r and 0.0 <= c.air_r < min_swing_steps else 0.0
     bounce_l = c.air_l if st.contact_l and 0.0 <= c.air_l < min_swing_steps else 0.0
     on = (1.0 if st.contact_r else 0.0) + (1.0 if st.contact_l else 0.0)
-    left_counts = down_l and c.last_side != 1.0
-    side = 1.0 if left_counts else c.last_side
-    right_counts = down_r and side != 0.0
-    steps = c.touchdowns + (1.0 if left_counts else 0.0) + (1.0 if right_counts else 0.0)
+    last_side, touchdowns = alternating_touchdowns(down_r, down_l, c.last_side, c.touchdowns)
     hip_height_sum, tilt_max = counted_posture(c.hip_height_sum, c.tilt_max, st, ground_hip, held)
     return GaitCounters(
         hip_height_sum, tilt_max, c.stance + (on + (bounce_r + bounce_l)),
-        0.0 if st.contact_r else c.air_r + 1.0, 0.0 if st.contact_l else c.air_l + 1.0,
-        0.0 if right_counts else side, steps)
+        0.0 if st.contact_r else c.air_r + 1.0, 0.0 if st.contact_l else c.air_l + 1.0, last_side, touchdowns)
+
+
+@njit(cache=True, inline="always")
+def alternating_touchdowns(down_r, down_l, last_side, touchdowns):
+    """(the side of the last counted touchdown, the alternating touchdowns) after a step in which the
+    right / left foot touched down (down_r, down_l): a touchdown counts only when its side differs
+    from the last one counted, the left before the right within a step."""
+    left_counts = down_l and last_side != 1.0
+    side = 1.0 if left_counts else last_side
+    right_counts = down_r and side != 0.0
+    return 0.0 if right_counts else side, touchdowns + (1.0 if left_counts else 0.0) + (1.0 if right_counts else 0.0)
 
 
 @njit(cache=True, inline="always")
