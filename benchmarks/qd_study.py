@@ -1,6 +1,6 @@
-"""Quality diversity against the GA: upright, planted 10 s walkers found per seed (docs/howto/qd.md).
+"""Quality diversity against the GA and CMA-ES: upright, planted 10 s walkers found per seed (docs/howto/qd.md).
 
-    python benchmarks/qd_study.py [--presets paper robust] [--seeds 0-9] [--optimizers map-elites cma-me ga]
+    python benchmarks/qd_study.py [--presets paper robust] [--seeds 0-9] [--optimizers map-elites cma-me ga cmaes]
         [--factor 1] [--out docs/study/qd] [--figure docs/img/qd-coverage]
 
 Per preset, optimizer and seed: one run of 200 x (30 x factor) into a temporary folder; then every
@@ -87,7 +87,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--presets", nargs="+", default=["paper", "robust"])
     ap.add_argument("--seeds", default="0-9")
-    ap.add_argument("--optimizers", nargs="+", default=["map-elites", "cma-me", "ga"])
+    ap.add_argument("--optimizers", nargs="+", default=["map-elites", "cma-me", "ga", "cmaes"])
     ap.add_argument("--factor", type=int, default=1, help="budget: 200 x (30 x factor)")
     ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study" / "qd"))
     ap.add_argument("--figure", metavar="STEM", help="draw the coverage and QD score curves, run nothing")
@@ -125,7 +125,8 @@ def table(rows: list[dict]) -> str:
         w = [r["walkers"] for r in sel]
         st = [r.get("stepping_walkers", 0) for r in sel]
         cov = [r["coverage"][-1] for r in sel if r["coverage"][-1] == r["coverage"][-1]]
-        out.append(f"| {preset} | {optimizer} | 200 × {30 * factor} | {len(sel)} | {sum(x > 0 for x in w)} | "
+        label = optimizer if optimizer in ("map-elites", "cma-me") else f"{optimizer} (final population)"
+        out.append(f"| {preset} | {label} | 200 × {30 * factor} | {len(sel)} | {sum(x > 0 for x in w)} | "
                    f"{np.median(w):g}, {max(w)} | {sum(x > 0 for x in st)} | {np.median(st):g}, {max(st)} | "
                    f"{max(r.get('stepping_slopes_max', 0) for r in sel)} / {max(r['walker_slopes_max'] for r in sel)}"
                    f" / {max(r['slopes_max'] for r in sel)} | {f'{np.median(cov):.2f}' if cov else '—'} | "
