@@ -28,6 +28,7 @@ from jsonl import read_rows, seed_range
 from cpgwalk import load_config
 from cpgwalk.analysis.archive import measure_elite
 from cpgwalk.evaluation.simulate import parallel_map
+from cpgwalk.evolution.qd import QD_OPTIMIZERS
 from cpgwalk.evolution.run import evolve
 
 STEPPING = 10  # alternating steps in 10 s on flat ground: a walker that steps, not a shuffle with both feet down
@@ -35,7 +36,7 @@ STEPPING = 10  # alternating steps in 10 s on flat ground: a walker that steps, 
 
 def candidates(run: Path, optimizer: str) -> tuple[np.ndarray, np.ndarray]:
     """(genes, fitness) of the archive's elites, or of the last evaluated population."""
-    if optimizer in ("map-elites", "cma-me"):
+    if optimizer in QD_OPTIMIZERS:
         with np.load(run / "archive.npz") as z:
             return z["genes"].copy(), z["fitness"].copy()
     with np.load(run / "checkpoint.npz") as z:
@@ -125,7 +126,7 @@ def table(rows: list[dict]) -> str:
         w = [r["walkers"] for r in sel]
         st = [r.get("stepping_walkers", 0) for r in sel]
         cov = [r["coverage"][-1] for r in sel if r["coverage"][-1] == r["coverage"][-1]]
-        label = optimizer if optimizer in ("map-elites", "cma-me") else f"{optimizer} (final population)"
+        label = optimizer if optimizer in QD_OPTIMIZERS else f"{optimizer} (final population)"
         out.append(f"| {preset} | {label} | 200 × {30 * factor} | {len(sel)} | {sum(x > 0 for x in w)} | "
                    f"{np.median(w):g}, {max(w)} | {sum(x > 0 for x in st)} | {np.median(st):g}, {max(st)} | "
                    f"{max(r.get('stepping_slopes_max', 0) for r in sel)} / {max(r['walker_slopes_max'] for r in sel)}"
@@ -138,7 +139,7 @@ def figure(rows: list[dict], stem: Path) -> None:
     seeds (line) and their range (band)."""
     from cpgwalk.viz import new_figure, save_figure
 
-    qd_rows = [r for r in rows if r["optimizer"] in ("map-elites", "cma-me")]
+    qd_rows = [r for r in rows if r["optimizer"] in QD_OPTIMIZERS]
     presets = sorted({r["preset"] for r in qd_rows})
     fig = new_figure(5.2 * len(presets), 6.4)
     axes = fig.subplots(2, len(presets), squeeze=False, sharex="col")
