@@ -56,10 +56,11 @@ def test_lane_gait_counters_equal_counted_step_by_step():
     """The lane kernel counts touchdowns, bounces and stance only at the steps where a contact changes
     (`lanes._count_events`); `step.counted`, the scalar kernels' form, counts every step. Both on
     contact sequences made to be hard: chatter (1-step spells), swings just below and at the touchdown
-    threshold, both feet changing at once, a start in the air; every counter equal after every step."""
+    threshold, both feet changing at once, a start in the air; every counter equal after every step. And
+    the plane stage's change test (against the contact before the step) flags the same steps."""
     from cpgwalk.core import lanes
     from cpgwalk.core.layout import BODY_FIELDS
-    from cpgwalk.core.step import BodyState, counted, counters_start
+    from cpgwalk.core.step import BodyState, counted, counters_start, posture_terms
 
     min_swing = 5.0
     rng = np.random.default_rng(7)
@@ -85,9 +86,14 @@ def test_lane_gait_counters_equal_counted_step_by_step():
             st = BodyState(**values)
             held = t < 3
             c = counted(c, st, 0.01, held, min_swing)
+            changed = lanes._contact_changed(s[lanes.SEEN_R], s[lanes.SEEN_L], st)
+            # the plane stage's form of the test (no load): the contact differs from the step before; a first
+            # step it counts as changed, whatever the seen form says (`_count_events` then changes nothing)
+            before = (s[lanes.CONTACT_R], s[lanes.CONTACT_L])
+            assert t == 0 or bool(changed) == (before != (float(feet[0][t]), float(feet[1][t]))), (trial, t)
             s[lanes.CONTACT_R], s[lanes.CONTACT_L] = float(feet[0][t]), float(feet[1][t])
-            s[lanes.HIP_HEIGHT_SUM], s[lanes.TILT_MAX], changed = lanes._counted_posture(
-                s[lanes.HIP_HEIGHT_SUM], s[lanes.TILT_MAX], s[lanes.SEEN_R], s[lanes.SEEN_L], st, 0.01, held)
+            s[lanes.HIP_HEIGHT_SUM], s[lanes.TILT_MAX] = posture_terms(
+                s[lanes.HIP_HEIGHT_SUM], s[lanes.TILT_MAX], st.hip_y, st.theta1, 0.01, held)
             s[lanes.STEP] = t + 1.0
             if changed:
                 lanes._count_events(s, 1, min_swing)

@@ -42,7 +42,6 @@ from .step import (
     body_advance,
     body_constants,
     body_prepare,
-    counted_posture,
     counters_start,
     final_fitness,
     foot_event,
@@ -52,6 +51,7 @@ from .step import (
     open_stance,
     outputs_diverged,
     placed_body,
+    posture_terms,
     pushed_body,
     raised_peak,
     relu,
@@ -149,12 +149,21 @@ def _store_lane_body(s, k, bi):
 
 
 @njit(cache=True, inline="always")
-def _counted_posture(hip_height_sum, tilt_max, seen_r, seen_l, st, ground_hip, held):
-    """The counters every step updates (`step.counted_posture`), and 1 if a foot's contact changed since
-    its last change (`_count_events` then counts it), else 0. (It takes no state array: an inlined
-    helper that takes it and branches stops the lane loop's vectorisation, see above.)"""
-    hip_height_sum, tilt_max = counted_posture(hip_height_sum, tilt_max, st, ground_hip, held)
-    return hip_height_sum, tilt_max, int((_flag(st.contact_r) != seen_r) | (_flag(st.contact_l) != seen_l))
+def _contact_changed(seen_r, seen_l, st):
+    """1 if a foot's contact changed since its last change (`_count_events` then counts it), else 0.
+    (It takes no state array: an inlined helper that takes it and branches stops the lane loop's
+    vectorisation, see above.)"""
+    return int((_flag(st.contact_r) != seen_r) | (_flag(st.contact_l) != seen_l))
+
+
+@njit(cache=True, inline="always")
+def _settle_posture(s, k, b, plane, slope_tan):
+    """Lane k's hip-height sum and largest tilt with the state its last body step reached, which
+    the next CPG stage would have counted (`cpgcode`'s stage counts them, `step.posture_terms`, the
+    same operations): for a lane whose individual ended."""
+    ground_hip = s[HIP_X + k] * slope_tan if plane else s[GROUND_HIP + k]
+    s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k] = posture_terms(s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k], s[HIP_Y + k],
+                                                           s[THETA1 + k], ground_hip, s[STEP + k] - 1.0 <= b.hold_steps)
 
 
 @njit(cache=True, error_model="numpy")
@@ -281,10 +290,7 @@ def _stage_end(s, n_lanes, b):
     events = 0
     for k in range(n_lanes):
         st = _load_body(s, k)
-        held = s[STEP + k] <= b.hold_steps
-        s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k], changed = _counted_posture(
-            s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k], s[SEEN_R + k], s[SEEN_L + k], st, s[GROUND_HIP + k], held)
-        events += changed
+        events += _contact_changed(s[SEEN_R + k], s[SEEN_L + k], st)
         fell = has_fallen(st, s[GROUND_HIP + k], b.limits)
         s[STEP + k], s[FELL + k], s[ENDED + k] = _end_flags(s[STEP + k], s[ACTIVE + k], fell,
                                                             s[DIVERGED + k] != 0.0, b.n_steps)
@@ -308,33 +314,35 @@ def stage_score(s, n_lanes, score_step, score_touchdowns):
 def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies):
     """`_stage_prepare`, the ground, `_stage_advance` and `_stage_end` in one loop, for ground
     without Fourier terms or steps (p(x) = x tan(slope)): the step's intermediate values stay
-    in registers. The same operations as the separate stages. Returns how many lanes ended."""
-    ended_count = 0
-    events = 0
+    in registers. The same operations as the separate stages. Returns how many lanes ended.
+    A foot's contact changed since its last change (`_contact_changed`) exactly when it differs
+    from the contact before this step, or this is the lane's first step (its last change is the
+    placing's "none seen"): so the test needs no load; ended and changed lanes share one sum."""
+    tally = 0  # the ended lanes, + 64 for each lane whose contact changed (or that took its first step)
     for k in range(n_lanes):
         if bodies:
             bk = _lane_body(b, s, k)
         else:
             bk = b
-        held = s[STEP + k] <= b.hold_steps
+        step0 = s[STEP + k]
+        held = step0 <= b.hold_steps
         out_hr, out_hl, out_kr, out_kl = _outputs(s, k)
         diverged = outputs_diverged(out_hr, out_hl, out_kr, out_kl)
         s[DIVERGED + k] = _flag(diverged)
-        st, between = body_prepare(bk, multibody, held, _load_body(s, k), out_hr, out_hl, out_kr, out_kl)
+        st0 = _load_body(s, k)
+        st, between = body_prepare(bk, multibody, held, st0, out_hr, out_hl, out_kr, out_kl)
         st = body_advance(bk, multibody, held, st, between, between.x_r * slope_tan, between.x_l * slope_tan)
         st = pushed_body(bk, multibody, st, int(s[STEP + k]) + 1)
         _store_body(s, k, st)
         s[HIP_Y_MAX + k] = raised_peak(s[HIP_Y_MAX + k], st, diverged)
         ground_hip = st.hip_x * slope_tan
-        s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k], changed = _counted_posture(
-            s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k], s[SEEN_R + k], s[SEEN_L + k], st, ground_hip, held)
-        events += changed
+        changed = (st.contact_r != st0.contact_r) | (st.contact_l != st0.contact_l) | (step0 == 0.0)
         fell = has_fallen(st, ground_hip, b.limits)
-        s[STEP + k], s[FELL + k], s[ENDED + k] = _end_flags(s[STEP + k], s[ACTIVE + k], fell, diverged, n_steps)
-        ended_count += int(s[ENDED + k])
-    if events > 0:
+        s[STEP + k], s[FELL + k], s[ENDED + k] = _end_flags(step0, s[ACTIVE + k], fell, diverged, n_steps)
+        tally += int(s[ENDED + k]) + (64 if changed else 0)
+    if tally >= 64:
         _count_events(s, n_lanes, b.min_swing_steps)
-    return ended_count
+    return tally % 64
 
 
 @njit(cache=True, inline="always")
@@ -367,7 +375,7 @@ def _warm_up(s, cpg, model, params, conn_w, first, last, b, warm):
             _load_cpg(s, k, model, params[i], conn_w[i], b)
         n_lanes = lanes_needed(last - start)
         for _ in range(int(model[M_WARM_STEPS])):
-            cpg(s.ctypes, s.size, n_lanes, b.knee_other, False)
+            cpg(s.ctypes, s.size, n_lanes, b.knee_other, False, b.hold_steps, True, 0.0)
         for k in range(min(LANES, last - start)):
             for i in range(8):
                 warm[start + k - first, _WARM_U + i] = s[U + i * LANES + k]
@@ -550,7 +558,7 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
 
     n_lanes = lanes_needed(running)  # (a run-time value: a constant would compile every stage twice)
     while running > 0:
-        cpg(s.ctypes, s.size, n_lanes, b.knee_other, True)
+        cpg(s.ctypes, s.size, n_lanes, b.knee_other, True, b.hold_steps, plane, slope_tan)
         if plane and multibody and bodies:
             ended = stage_body_on_plane_multibody_bodies(s, n_lanes, b, slope_tan, b.n_steps)
         elif plane and multibody:
@@ -589,7 +597,7 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
             if s[ENDED + k] == 0.0:
                 continue
             i = lane_of[k]
-            _finish_lane(s, k, i, b, placed.hip_x, fitness, fell, t_end, hip_y_max, desc, done)
+            _finish_lane(s, k, i, b, placed.hip_x, fitness, fell, t_end, hip_y_max, desc, done, plane, slope_tan)
             next_individual = _start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b,
                                           warm, placed, fourier_a, fourier_b, step_x, step_height, bodies)
             if lane_of[k] < 0:
@@ -635,9 +643,10 @@ def _placed_results(b, placed, first, last, fitness, fell, t_end, hip_y_max, des
 
 
 @njit(cache=True, error_model="numpy")
-def _finish_lane(s, k, i, b, hip_x_start, fitness, fell, t_end, hip_y_max, desc, done):
+def _finish_lane(s, k, i, b, hip_x_start, fitness, fell, t_end, hip_y_max, desc, done, plane, slope_tan):
     """Lane k's individual i has ended: its results and gait descriptors."""
     st = _load_body(s, k)
+    _settle_posture(s, k, b, plane, slope_tan)
     f, diverged = final_fitness(b, st, s[SCORE_X + k], s[DIVERGED + k] == 0.0)
     write_descriptors(desc[i], _lane_counters(s, k), st, hip_x_start, s[STEP + k], b.dt, b.hold_steps, diverged)
     fitness[i] = f

@@ -723,7 +723,8 @@ def counted(c, st, ground_hip, held, min_swing_steps):
     A touchdown: a foot's contact after at least min_swing_steps in the air, once the foot has
     landed; touchdowns count only when they alternate (left before right within a step, as
     `analysis.gait.measure` orders them). The scalar kernels' form (`run_one`, CUDA); the lane kernel
-    counts the same in two parts (`counted_posture` every step, `foot_event` when a contact changes)."""
+    counts the same in two parts (`posture_terms` in the next step's CPG stage, `foot_event` when a
+    contact changes)."""
     down_r = st.contact_r and c.air_r >= min_swing_steps
     down_l = st.contact_l and c.air_l >= min_swing_steps
     # a bounce (back in contact after less than min_swing_steps in the air) belongs to the stance
@@ -751,7 +752,14 @@ def alternating_touchdowns(down_r, down_l, last_side, touchdowns):
 @njit(cache=True, inline="always")
 def counted_posture(hip_height_sum, tilt_max, st, ground_hip, held):
     """The hip-height sum and the largest |theta1| after a body step that reached `st` (`counted`'s)."""
-    return hip_height_sum + (0.0 if held else st.hip_y - ground_hip), max(tilt_max, abs(st.theta1))
+    return posture_terms(hip_height_sum, tilt_max, st.hip_y, st.theta1, ground_hip, held)
+
+
+@njit(cache=True, inline="always")
+def posture_terms(hip_height_sum, tilt_max, hip_y, theta1, ground_hip, held):
+    """`counted_posture` of the state's hip height hip_y and tilt theta1 (m, rad): the lane kernel's CPG
+    stage counts them so, from the state the last body step stored."""
+    return hip_height_sum + (0.0 if held else hip_y - ground_hip), max(tilt_max, abs(theta1))
 
 
 @njit(cache=True, inline="always")
