@@ -151,6 +151,13 @@ def main() -> None:
                     cells.append(f"{mode} {np.median(r):.3f} ({min(r):.3f}-{max(r):.3f}, {len(r)})")
             pooled = ratios.get((preset, n, "main"), []) + ratios.get((preset, n, "worker"), [])
             print(f"  {preset:9} {version:>12}: pooled {np.median(pooled):.3f} | " + " | ".join(cells))
+        for i in range(1, len(names)):  # the later versions against each other, paired within each process
+            for j in range(i + 1, len(names)):
+                paired = [b / a for mode in ("main", "worker")
+                          for a, b in zip(ratios.get((preset, names[i], mode), []),
+                                          ratios.get((preset, names[j], mode), []), strict=True)]
+                print(f"  {preset:9} {args.versions[j]:>12} / {args.versions[i]}: pooled {np.median(paired):.3f} "
+                      f"({min(paired):.3f}-{max(paired):.3f})")
 
 
 if __name__ == "__main__":
