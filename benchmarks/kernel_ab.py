@@ -3,6 +3,7 @@
     python benchmarks/kernel_ab.py 322fd22 HEAD                  # before / after, git revisions
     python benchmarks/kernel_ab.py HEAD /path/to/cpgwalk-copy    # or a folder holding a cpgwalk package
     python benchmarks/kernel_ab.py 322fd22 HEAD --processes 16 --presets original,paper
+    python benchmarks/kernel_ab.py 611c31b HEAD --workload random --presets paper,robust
 
 On this project's VMs the same compiled code runs up to 10-20 % faster or slower from one process to
 the next (where its code, stack and buffers land), and the machine's speed drifts within minutes: two
@@ -14,8 +15,10 @@ kernel on the main thread and on a worker thread (as `threads >= 2` does: a work
 elsewhere, and measured ratios differ between the two). Printed: per version and preset, the median
 and range of the per-process ratios, per mode and pooled.
 
-The workload is `bench.py`'s: 200 walkers (the preset's, perturbed slightly), one thread, the warm-up
-cut to 0.01 s so that the body step dominates; every version must give the same fitness.
+The workload is one of `bench.py`'s, on one thread: `--workload walkers` (the default), 200 walkers (the
+preset's, perturbed slightly) for `--duration` s, the warm-up cut to 0.01 s so that the body step
+dominates; `--workload random`, its 200 random genomes (seed 0, the preset's evaluation, flat ground, no
+survival scaling; most fall early, the 1 s warm-up included). Every version must give the same fitness.
 """
 
 from __future__ import annotations
@@ -59,7 +62,8 @@ def _copy_package(source: str, index: int, folder: Path) -> str:
     return name
 
 
-def _worker(names: list[str], presets: list[str], rounds: int, duration: float, in_thread: bool) -> dict:
+def _worker(names: list[str], presets: list[str], rounds: int, duration: float, in_thread: bool,
+            workload: str) -> dict:
     """One process's paired ratios: {preset: {name: median of time / the first name's time}}."""
     import importlib
     from concurrent.futures import ThreadPoolExecutor
@@ -77,10 +81,16 @@ def _worker(names: list[str], presets: list[str], rounds: int, duration: float, 
     mods = {n: importlib.import_module(n) for n in names}
     result = {}
     for preset in presets:
-        genes = walker_genes(cpgwalk.load_config(preset=preset, overrides={"evaluation.duration": duration}), 200)
+        if workload == "random":
+            genes = np.random.default_rng(0).random((200, cpgwalk.load_config(preset=preset).n_genes))
+        else:
+            genes = walker_genes(cpgwalk.load_config(preset=preset, overrides={"evaluation.duration": duration}), 200)
         setup = {}
         for n, mod in mods.items():
-            cfg = mod.load_config(preset=preset, overrides={"evaluation.duration": duration, "cpg.warmup": 0.01})
+            if workload == "random":
+                cfg = mod.load_config(preset=preset).replace(objective={"slopes": [], "survival": False})
+            else:
+                cfg = mod.load_config(preset=preset, overrides={"evaluation.duration": duration, "cpg.warmup": 0.01})
             params = mod.cpg.genome.decode(genes, cfg)
             evaluate = mod.evaluation.simulate.evaluate_params
             run(evaluate, params[:2], cfg.replace(evaluation={"duration": 0.01}), 1)  # compile / load
@@ -113,12 +123,13 @@ def main() -> None:
     parser.add_argument("--processes", type=int, default=8, help="processes, half on the main thread, half on a worker")
     parser.add_argument("--rounds", type=int, default=6, help="rounds of every version in each process")
     parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds per evaluation")
+    parser.add_argument("--workload", choices=("walkers", "random"), default="walkers")
     parser.add_argument("--worker", help=argparse.SUPPRESS)
     args = parser.parse_args()
     presets = args.presets.split(",")
     if args.worker:
         names, mode = json.loads(args.worker)
-        print(json.dumps(_worker(names, presets, args.rounds, args.duration, mode == "worker")))
+        print(json.dumps(_worker(names, presets, args.rounds, args.duration, mode == "worker", args.workload)))
         return
     if len(args.versions) < 2:
         sys.exit("versions: give at least two to compare")
@@ -132,6 +143,7 @@ def main() -> None:
             mode = "worker" if p % 2 else "main"
             out = subprocess.run([sys.executable, __file__, *args.versions, "--presets", args.presets,
                                   "--rounds", str(args.rounds), "--duration", str(args.duration),
+                                  "--workload", args.workload,
                                   "--worker", json.dumps([names, mode])], capture_output=True, text=True, env=env)
             if out.returncode:
                 sys.exit(out.stderr.strip().splitlines()[-1] if out.stderr.strip() else f"process {p} failed")
@@ -139,8 +151,8 @@ def main() -> None:
                 for n, v in by_name.items():
                     ratios.setdefault((preset, n, mode), []).append(v["ratio"])
             print(f"process {p + 1}/{args.processes} ({mode} thread) done", file=sys.stderr, flush=True)
-    print(f"paired time ratios to {args.versions[0]} (median over processes, range), 200 walkers x "
-          f"{args.duration} s, one thread")
+    what = "200 random genomes" if args.workload == "random" else f"200 walkers x {args.duration} s"
+    print(f"paired time ratios to {args.versions[0]} (median over processes, range), {what}, one thread")
     for preset in presets:
         for i, version in enumerate(args.versions[1:], start=1):
             n = names[i]
