@@ -41,6 +41,13 @@ def walker_genes(cfg, n, seed=0):
     return np.clip(base + rng.normal(0, 0.002, (n, base.size)) * (base > 0) * (base < 1), 0, 1)
 
 
+def random_workload(cfg, n, seed=0):
+    """n uniform genomes (seed) and the configuration they are timed under: cfg's, on flat ground and
+    without survival scaling (the random-genome workload; most fall early)."""
+    return (np.random.default_rng(seed).random((n, cfg.n_genes)),
+            cfg.replace(objective={"slopes": [], "survival": False}))
+
+
 def walkers(cfg, n, seed=0):
     return decode(walker_genes(cfg, n, seed), cfg)
 
@@ -83,8 +90,8 @@ def main() -> None:
     # 1 s CPG warm-up (counted in the time, not in the steps) weighs more per body step
     print(f"\n{'random genomes':14} {'threads':>7} {'ns/body step':>13} {'body steps/genome':>18} {'s/200':>7}")
     for preset in ("paper", "robust"):
-        cfg = load_config(preset=preset).replace(objective={"slopes": [], "survival": False})
-        params = decode(np.random.default_rng(0).random((args.population, cfg.n_genes)), cfg)
+        genes, cfg = random_workload(load_config(preset=preset), args.population)
+        params = decode(genes, cfg)
         for threads in sorted({1, max_threads()}):
             wall, steps, _ = measure(cfg, params, threads, args.repeat)
             print(f"{preset:14} {threads:7d} {wall / steps * 1e9:13.1f} {steps / args.population:18.0f} "

@@ -69,7 +69,7 @@ def _worker(names: list[str], presets: list[str], rounds: int, duration: float, 
     from concurrent.futures import ThreadPoolExecutor
 
     sys.path.insert(0, str(Path(__file__).parent))
-    from bench import walker_genes
+    from bench import random_workload, walker_genes
 
     import cpgwalk
 
@@ -82,13 +82,13 @@ def _worker(names: list[str], presets: list[str], rounds: int, duration: float, 
     result = {}
     for preset in presets:
         if workload == "random":
-            genes = np.random.default_rng(0).random((200, cpgwalk.load_config(preset=preset).n_genes))
+            genes, _ = random_workload(cpgwalk.load_config(preset=preset), 200)
         else:
             genes = walker_genes(cpgwalk.load_config(preset=preset, overrides={"evaluation.duration": duration}), 200)
         setup = {}
         for n, mod in mods.items():
             if workload == "random":
-                cfg = mod.load_config(preset=preset).replace(objective={"slopes": [], "survival": False})
+                _, cfg = random_workload(mod.load_config(preset=preset), 0)
             else:
                 cfg = mod.load_config(preset=preset, overrides={"evaluation.duration": duration, "cpg.warmup": 0.01})
             params = mod.cpg.genome.decode(genes, cfg)

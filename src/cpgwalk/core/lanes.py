@@ -157,13 +157,28 @@ def _contact_changed(seen_r, seen_l, st):
 
 
 @njit(cache=True, inline="always")
+def lane_posture(hip_height_sum, tilt_max, hip_y, theta1, hip_x, ground_hip_row, steps_done, hold_steps, plane,
+                 slope_tan):
+    """A lane's hip-height sum and largest tilt with the state its last body step stored
+    (`step.posture_terms`; that step was held if it began at steps_done - 1 <= hold_steps),
+    unchanged before its first step. The ground under the hip: hip_x * slope_tan if plane, else
+    the row the ground stage wrote. The CPG stage (`cpgcode`) counts each step so, and
+    `_settle_posture` a lane's last."""
+    ground_hip = hip_x * slope_tan if plane else ground_hip_row
+    counted_sum, counted_tilt = posture_terms(hip_height_sum, tilt_max, hip_y, theta1, ground_hip,
+                                              steps_done - 1.0 <= hold_steps)
+    if steps_done >= 1.0:
+        return counted_sum, counted_tilt
+    return hip_height_sum, tilt_max
+
+
+@njit(cache=True, inline="always")
 def _settle_posture(s, k, b, plane, slope_tan):
-    """Lane k's hip-height sum and largest tilt with the state its last body step reached, which
-    the next CPG stage would have counted (`cpgcode`'s stage counts them, `step.posture_terms`, the
-    same operations): for a lane whose individual ended."""
-    ground_hip = s[HIP_X + k] * slope_tan if plane else s[GROUND_HIP + k]
-    s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k] = posture_terms(s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k], s[HIP_Y + k],
-                                                           s[THETA1 + k], ground_hip, s[STEP + k] - 1.0 <= b.hold_steps)
+    """Lane k's posture counters with the state its last body step reached, which the next CPG
+    stage would have counted (`lane_posture`): for a lane whose individual ended."""
+    s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k] = lane_posture(
+        s[HIP_HEIGHT_SUM + k], s[TILT_MAX + k], s[HIP_Y + k], s[THETA1 + k], s[HIP_X + k], s[GROUND_HIP + k],
+        s[STEP + k], b.hold_steps, plane, slope_tan)
 
 
 @njit(cache=True, error_model="numpy")
