@@ -9,7 +9,7 @@ import cpgwalk
 
 
 def test_evolve_can_be_called_twice(tmp_path):
-    cfg = cpgwalk.load_config(overrides={"ga.population": 8, "ga.generations": 1, "evaluation.duration": 0.2})
+    cfg = cpgwalk.load_config(overrides={"ga.population": 8, "ga.generations": 1, "evaluation.duration": 0.3})
     first = cpgwalk.evolve(cfg, seed=0, out_dir=tmp_path / "a")
     importlib.import_module("cpgwalk.evolution.run")  # importing the subpackage must not replace the function
     second = cpgwalk.evolve(cfg, seed=0, out_dir=tmp_path / "b")

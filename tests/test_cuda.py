@@ -49,7 +49,7 @@ def test_no_gpu_is_a_one_line_error(tmp_path):
     env.pop("NUMBA_ENABLE_CUDASIM", None)
     code = ("import sys; from cpgwalk.cli import main; "
             "sys.exit(main(['evolve', '--backend', 'cuda', '--population', '4', '--generations', '1', "
-            "'--duration', '0.1', '--out', sys.argv[1]]))")
+            "'--duration', '0.3', '--out', sys.argv[1]]))")
     out = tmp_path / "run"
     res = subprocess.run([sys.executable, "-c", code, str(out)], env=env, capture_output=True, text=True,
                          timeout=300)

@@ -72,9 +72,9 @@ def test_a_fall_terminates_and_the_duration_truncates():
     env = envs.FiveLinkEnv(preset="paper", control_hz=100)
     obs, rewards, terminated, truncated, info = episode(env, lambda obs: np.array([0.0, 0.0, 1.0, 1.0]))
     assert terminated and not truncated and info["fell"] and info["t"] < 2.0
-    short = envs.FiveLinkEnv(preset="paper", overrides={"evaluation.duration": 0.1})
+    short = envs.FiveLinkEnv(preset="paper", overrides={"evaluation.duration": 0.3})
     _, _, terminated, truncated, info = episode(short, lambda obs: np.zeros(4))
-    assert truncated and not terminated and info["t"] == pytest.approx(0.1)
+    assert truncated and not terminated and info["t"] == pytest.approx(0.3)
     with pytest.raises(RuntimeError, match="reset"):
         short.step(np.zeros(4))
 

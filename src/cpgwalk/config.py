@@ -9,9 +9,11 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
+import itertools
 import math
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NoReturn
@@ -518,6 +520,12 @@ def optional_range(check: Check) -> Check:
 
 VARIED = ("slope", "hold", "hip_height", "hip_split", "theta1", "push_impulse", "push_time", "mu", "mass_scale",
           "rough")  # vary's ranges, in the order they are drawn (cpgwalk.evaluation.vary)
+# where each varied quantity (and the rough ground's coefficients) goes in a configuration; mass_scale
+# scales [body]'s masses and rough is drawn into fourier_a/b (`Config.under_conditions`)
+VARY_PLACES = {"slope": ("terrain", "slope"), "hold": ("start", "hold"), "hip_height": ("start", "hip_height"),
+               "hip_split": ("start", "hip_split"), "theta1": ("start", "theta1"),
+               "push_impulse": ("objective", "push_impulse"), "push_time": ("objective", "push_time"),
+               "mu": ("ground", "mu"), "fourier_a": ("terrain", "fourier_a"), "fourier_b": ("terrain", "fourier_b")}
 
 
 @dataclass(frozen=True)
@@ -613,8 +621,22 @@ class Config:
     def without_vary(self) -> Config:
         """This configuration with [vary] off (no condition sets, no ranges) and one stage (no
         [incremental]): the fixed conditions it was configured with."""
-        return _apply(self, {"vary": {"conditions": 0, **{name: () for name in VARIED}},
+        return _apply(self, {"vary": {"conditions": 0, "validate": False, **{name: () for name in VARIED}},
                              "incremental": {"generations": 0}}, "replace")
+
+    def under_conditions(self, drawn: Mapping[str, Any]) -> Config:
+        """This configuration under one of [vary]'s condition sets, {quantity: value} (VARIED, and a rough
+        ground's "fourier_a", "fourier_b"): the drawn values in place (mass_scale scales [body]'s masses
+        and Link 1's inertia) and [vary] off."""
+        sections: dict[str, dict[str, Any]] = {}
+        for name, value in drawn.items():
+            if name in VARY_PLACES:
+                section, key = VARY_PLACES[name]
+                sections.setdefault(section, {})[key] = value
+        if "mass_scale" in drawn:
+            b, k = self.body, drawn["mass_scale"]
+            sections["body"] = {"m": b.m * k, "m1": b.m1 * k, "m2": b.m2 * k, "link1_inertia": b.link1_inertia * k}
+        return self.without_vary().replace(**sections)
 
     @property
     def n_genes(self) -> int:
@@ -707,6 +729,12 @@ def _check_whole(cfg: Config) -> None:
     if ev.score_from_touchdown > 0 and ev.fitness != "hip":
         raise ConfigError(f"evaluation.score_from_touchdown = {ev.score_from_touchdown!r} is invalid with "
                           f"evaluation.fitness = {ev.fitness!r}: it counts the hip's progress (fitness = hip)")
+    most = max_touchdowns(ev.duration - cfg.start.hold)
+    if ev.score_from_touchdown > most:
+        from .core.step import MIN_SWING
+        raise ConfigError(f"evaluation.score_from_touchdown = {ev.score_from_touchdown!r} is invalid: at most {most} "
+                          f"alternating touchdowns fit in the {ev.duration - cfg.start.hold:g} s after the hold "
+                          f"(a touchdown follows at least {MIN_SWING} s in the air)")
     if ev.score_after > 0:
         if ev.fitness != "hip":
             raise ConfigError(f"evaluation.score_after = {ev.score_after!r} is invalid with evaluation.fitness = "
@@ -746,11 +774,15 @@ def _check_whole(cfg: Config) -> None:
             raise ConfigError(f"genome.body = true needs the feet above the ground at placing: start.hip_height "
                               f"({cfg.start.hip_height} m) must exceed body.l1 + body.l2 "
                               f"({cfg.body.l1 + cfg.body.l2:.4g} m), the gap every evolved body is placed with")
-        if g.body_l1_range[0] + g.body_l2_range[0] < 0.5 * (cfg.body.l1 + cfg.body.l2):
+        # against the [body] leg and the longest evolved one: an evolved body becomes the [body] of the
+        # configuration it is measured under (cpg.genome.evolved_config), which must pass this check too
+        shortest = g.body_l1_range[0] + g.body_l2_range[0]
+        longest = max(cfg.body.l1 + cfg.body.l2, g.body_l1_range[1] + g.body_l2_range[1])
+        if shortest < 0.5 * longest:
             raise ConfigError(f"genome.body_l1_range = {list(g.body_l1_range)!r} and genome.body_l2_range = "
-                              f"{list(g.body_l2_range)!r} are invalid: the shortest leg "
-                              f"({g.body_l1_range[0] + g.body_l2_range[0]:.4g} m) must be at least half the [body] "
-                              f"leg ({cfg.body.l1 + cfg.body.l2:.4g} m) to stand over the posture limits")
+                              f"{list(g.body_l2_range)!r} are invalid: the shortest leg ({shortest:.4g} m) must be "
+                              f"at least half the longest, of the ranges and the [body] leg ({longest:.4g} m), "
+                              "to stand over the posture limits")
     cells = math.prod(qd.bins)
     if cells > MAX_CELLS:
         raise ConfigError(f"qd.bins = {list(qd.bins)!r} is invalid: {cells} cells, at most {MAX_CELLS}")
@@ -764,6 +796,9 @@ def _check_vary(cfg: Config) -> None:
         if varied:
             raise ConfigError(f"vary.{varied[0]} = {_plain(getattr(v, varied[0]))!r} is set but vary.conditions = 0: "
                               f"set vary.conditions >= 1 (or vary.{varied[0]} = [])")
+        if v.validate:
+            raise ConfigError("vary.validate = true is invalid with vary.conditions = 0: it validates a run under "
+                              "varied conditions (set vary.conditions >= 1 and a range, or vary.validate = false)")
         return
     if not varied:
         raise ConfigError(f"vary.conditions = {v.conditions} is invalid: no range of vary is set (one of "
@@ -780,6 +815,68 @@ def _check_vary(cfg: Config) -> None:
         lo, hi = cfg.body.hip_range
         raise ConfigError(f"vary.hip_split = {list(v.hip_split)!r} is invalid: both hips (start.hip_angle +- "
                           f"split/2) must lie in body.hip_range [{lo}, {hi}]")
+    _check_vary_corners(cfg)
+
+
+def _vary_corners(cfg: Config) -> Iterator[tuple[dict[str, float], Callable[[], Config]]]:
+    """Every corner of the box of [vary]'s ranges (each varied quantity at either end; drawn values never
+    leave the box: `cpgwalk.evaluation.vary.draw_conditions`): (the drawn values, a function that gives
+    that condition set's configuration or raises its ConfigError)."""
+    v = cfg.vary
+    varied = [name for name in VARIED if getattr(v, name)]
+    for ends in itertools.product((0, 1), repeat=len(varied)):
+        drawn = {name: getattr(v, name)[e] for name, e in zip(varied, ends, strict=True)}
+        full = dict(drawn)
+        if "rough" in drawn:  # its harmonics' coefficients: only their count matters to the checks
+            full.update(fourier_a=(0.0,) * v.rough_harmonics, fourier_b=(0.0,) * v.rough_harmonics)
+        yield drawn, functools.partial(cfg.under_conditions, full)
+
+
+def _corner_error(cfg: Config, drawn: dict[str, float], exc: ConfigError) -> ConfigError:
+    """The one-line error of a condition set at a corner of [vary]'s box: naming the range when one varies."""
+    if len(drawn) == 1:
+        (name, value), = drawn.items()
+        return ConfigError(f"vary.{name} = {_plain(getattr(cfg.vary, name))!r} is invalid: at its end {value:g} the "
+                           f"conditions are not a valid configuration: {exc}")
+    where = ", ".join(f"vary.{name} at {value:g}" for name, value in drawn.items())
+    return ConfigError(f"vary's ranges are invalid together: with {where} the conditions are not a valid "
+                       f"configuration: {exc}")
+
+
+@functools.lru_cache(maxsize=64)
+def _check_vary_corners(cfg: Config) -> None:
+    """Every condition set [vary] can draw is a valid configuration, checked at every corner of the box of
+    ranges: enough for the checks of `_check_whole`, each of which holds on a box when it holds at its
+    corners (bounds on a value, a sum or a difference)."""
+    for drawn, config_at in _vary_corners(cfg):
+        try:
+            config_at()
+        except ConfigError as exc:
+            raise _corner_error(cfg, drawn, exc) from None
+
+
+def check_scorable(cfg: Config) -> None:
+    """A configuration a search can score (`cpgwalk evolve` checks it before a run directory is made):
+    its hold, and every hold [vary] can draw, leaves time to score. A configuration held all along is
+    still a valid one to simulate."""
+    def check(c: Config) -> None:
+        if not c.start.hold < c.evaluation.duration:
+            raise ConfigError(f"start.hold = {c.start.hold!r} is invalid: it leaves nothing to score; must be < "
+                              f"evaluation.duration ({c.evaluation.duration} s)")
+    check(cfg)
+    if cfg.vary.conditions:
+        for drawn, config_at in _vary_corners(cfg):
+            try:
+                check(config_at())
+            except ConfigError as exc:
+                raise _corner_error(cfg, drawn, exc) from None
+
+
+def max_touchdowns(seconds: float) -> int:
+    """The most alternating touchdowns there can be in `seconds`: each foot's touchdowns are at least
+    MIN_SWING s apart (a touchdown ends that long in the air: `cpgwalk.core.step`), both feet count."""
+    from .core.step import MIN_SWING
+    return 2 * (int(max(seconds, 0.0) / MIN_SWING) + 1)
 
 
 def _hips_in_range(cfg: Config, split: float) -> bool:

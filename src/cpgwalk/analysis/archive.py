@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
-from ..errors import ConfigError
+from ..errors import ConfigError, RunDirError
 from .gait import UPRIGHT_HIP, UPRIGHT_THETA1, measure
 from .stats import slope_sweep
 
@@ -91,9 +91,13 @@ def measure_elites(rows: list[dict[str, Any]], genes: np.ndarray, config: Config
     return [{**row, **m} for row, m in zip(rows, measured, strict=True)]
 
 
+BOOLEAN = ("fell", "upright", "walker")  # the yes/no fields; every other field is a number
+
+
 def parse_where(text: str, fields: Sequence[str]) -> list[tuple[str, str, Any]]:
     """Conditions like ``"slip<0.01 hip_min>=0.12 fell=no"``: NAME OP VALUE separated by spaces, OP one
-    of < <= > >= = !=, VALUE a number or yes/no. Raises ConfigError naming the bad part."""
+    of < <= > >= = !=, VALUE a number (not nan) for a number field or yes/no for a yes/no field (BOOLEAN).
+    Raises ConfigError naming the bad part."""
     out = []
     for part in text.split():
         m = _CONDITION.match(part)
@@ -103,15 +107,21 @@ def parse_where(text: str, fields: Sequence[str]) -> list[tuple[str, str, Any]]:
         name, op, raw = m.groups()
         if name not in fields:
             raise ConfigError(f"--where field {name!r} is invalid: allowed: {', '.join(fields)}")
-        if raw in ("yes", "no", "true", "false"):
-            value: Any = raw in ("yes", "true")
+        if raw[0] in "<>=!":
+            raise ConfigError(f"--where operator {op + raw[0]!r} in {part!r} is invalid: allowed: < <= > >= = !=")
+        if name in BOOLEAN:
+            if raw not in ("yes", "no", "true", "false"):
+                raise ConfigError(f"--where value {raw!r} in {part!r} is invalid: {name} is yes or no")
             if op not in ("=", "!="):
                 raise ConfigError(f"--where condition {part!r} is invalid: yes/no take = or !=")
+            value: Any = raw in ("yes", "true")
         else:
             try:
                 value = float(raw)
             except ValueError:
-                raise ConfigError(f"--where value {raw!r} in {part!r} is invalid: a number or yes/no") from None
+                raise ConfigError(f"--where value {raw!r} in {part!r} is invalid: {name} is a number") from None
+            if math.isnan(value):
+                raise ConfigError(f"--where value {raw!r} in {part!r} is invalid: a number, not nan")
         out.append((name, op, value))
     return out
 
@@ -144,10 +154,20 @@ def cell_grid(archive: dict[str, np.ndarray], values: np.ndarray) -> np.ndarray:
 
 
 def run_archive(run_dir: str | Path) -> dict[str, np.ndarray]:
-    """RUN_DIR/archive.npz, checked."""
+    """RUN_DIR/archive.npz, checked; one-line errors for a missing folder, a run of two stages (whose
+    archive is its first stage's) and a run that is not quality diversity."""
     from ..evolution.qd import load_archive
-    path = Path(run_dir) / "archive.npz"
+    run = Path(run_dir)
+    path = run / "archive.npz"
+    if not run.is_dir():
+        raise RunDirError(f"run directory {str(run)!r} does not exist" if not run.exists() else
+                          f"{str(run)!r} is not a run directory: it is a file")
     if not path.exists():
-        raise ConfigError(f"{run_dir} has no archive.npz: it is not a quality-diversity run "
+        if (run / "stage1" / "archive.npz").exists():
+            raise RunDirError(f"{run} is a run of two stages: its archive is its first stage's, "
+                              f"cpgwalk archive {run / 'stage1'}")
+        if not (run / "config.toml").exists():
+            raise RunDirError(f"{run} has no archive.npz: it is not a run directory (no config.toml)")
+        raise RunDirError(f"{run} has no archive.npz: it is not a quality-diversity run "
                           "(ga.optimizer = map-elites or cma-me)")
     return load_archive(path)

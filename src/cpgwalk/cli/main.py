@@ -16,6 +16,7 @@ import numpy as np
 from .._version import __version__
 from ..config import PRESETS, Config, config_to_toml, load_config
 from ..errors import ConfigError, CpgwalkError
+from ..files import check_output, write_text
 
 DESCRIPTION = ("Evolve Matsuoka CPG controllers for a five-link planar biped "
                "(Baydin, 'Evolution of central pattern generators ...').")
@@ -44,7 +45,8 @@ def build_parser() -> argparse.ArgumentParser:
                         description="Evolve CPG networks with the GA of docs/model.md §8 (or CMA-ES) on all local "
                                     "cores, a Ray cluster or a GPU. Fitness is maximised.")
     _add_config_options(ev)
-    ev.add_argument("--seed", type=int, default=0, help="random seed (default 0); a seed reproduces a run exactly")
+    ev.add_argument("--seed", type=int, help="random seed (default 0); a seed reproduces a run exactly (--resume: "
+                    "the run's own)")
     ev.add_argument("--population", type=int, help="individuals per generation (ga.population, default 200)")
     ev.add_argument("--generations", type=int, help="generations (ga.generations, default 30)")
     ev.add_argument("--optimizer", choices=("ga", "cmaes", "map-elites", "cma-me"),
@@ -163,6 +165,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_config_options(mjcf, duration=False)
     mjcf.add_argument("--out", metavar="FILE.xml", default="walker.xml", help="output file (walker.xml)")
     mjcf.add_argument("--timestep", type=float, default=1e-4, help="MuJoCo's time step in s (1e-4)")
+    mjcf.add_argument("--force", action="store_true", help="replace --out if it exists")
 
     mj = sub.add_parser("mujoco", help="run a genome's CPG in closed loop with MuJoCo as the body and ground",
                         description="The CPG, warm-up, start and hold of simulate, the body and contacts simulated "
@@ -268,15 +271,26 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     from ..evaluation.simulate import max_threads
     if args.threads is not None and not 1 <= args.threads <= max_threads():
         raise ConfigError(f"--threads {args.threads} is invalid: must be in 1..{max_threads()}")
-    out = Path(args.out) if args.out else Path("runs") / f"{args.preset or 'paper'}-seed{args.seed}"
+    if args.seed is not None and args.seed < 0:
+        raise ConfigError(f"--seed {args.seed} is invalid: must be a whole number >= 0")
+    if args.seed is None and not args.resume:
+        args.seed = 0
+    out = Path(args.out) if args.out else Path("runs") / f"{args.preset or 'paper'}-seed{args.seed or 0}"
     check_run_dir(out, args.resume, args.force)
+    if args.resume:
+        from ..evolution.run import run_seed
+        seed = run_seed(out)
+        if args.seed is not None and args.seed != seed:
+            raise ConfigError(f"--seed {args.seed} is invalid with --resume: the run in {out} has seed {seed}, "
+                              "which it continues with (drop --seed)")
+        args.seed = seed
     if args.init and args.resume:
         raise ConfigError("--init starts a new run; --resume continues one from its checkpoint: choose one")
     given = bool(args.config or args.set or extra or args.duration or args.dt or args.terrain or args.preset)
     start_gen = 0
     if args.resume:
         # the run's stored configuration; one given here must equal it (evolve checks)
-        cfg = resolve_config(args, extra) if given else None
+        cfg = resolve_config(args, extra, base=None if args.preset else load_run_config(out)) if given else None
         total_gens = load_run_config(out).ga.generations
         start_gen = len(read_history(out)) if (out / "history.csv").exists() else 0
     else:
@@ -391,11 +405,9 @@ def _analyse_best(genes: np.ndarray, cfg: Config, out: Path) -> list[str]:
     """`analyze` of the best genome on the run's body and terrain without the objective, written to
     out/analysis.json; returns its summary lines."""
     from ..analysis.gait import analyze
-    from ..files import atomic_write
     plain = cfg.without_objective()
     result = analyze(genes, plain, roughness=False)
-    text = json.dumps(result.to_dict(), indent=2, allow_nan=False) + "\n"
-    atomic_write(out / "analysis.json", lambda p: Path(p).write_text(text))
+    write_text(out / "analysis.json", json.dumps(result.to_dict(), indent=2, allow_nan=False) + "\n")
     return result.lines()
 
 
@@ -426,15 +438,22 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def _check_save(save: str | None) -> None:
     if save and not save.endswith((".csv", ".npz")):
         raise ConfigError(f"--save {save!r} is invalid: the file must end in .csv or .npz")
+    if save:
+        check_output(save, "--save")
 
 
 def _save_rollout(r: Any, path: str) -> None:
     from ..core.layout import CHANNELS
-    if path.endswith(".npz"):
-        np.savez(path, **r.data)
-    else:
-        np.savetxt(path, np.column_stack([r.data[c] for c in CHANNELS]), delimiter=",",
-                   header=",".join(CHANNELS), comments="", fmt="%.10g")
+    from ..files import atomic_write
+
+    def write(tmp: Path) -> None:
+        with open(tmp, "wb") as fh:
+            if path.endswith(".npz"):
+                np.savez(fh, **r.data)
+            else:
+                np.savetxt(fh, np.column_stack([r.data[c] for c in CHANNELS]), delimiter=",",
+                           header=",".join(CHANNELS), comments="", fmt="%.10g")
+    atomic_write(Path(path), write)
 
 
 def genome_path(given: str) -> Path:
@@ -485,14 +504,18 @@ def cmd_plot(args: argparse.Namespace) -> int:
             raise ConfigError(f"{d} is not a run directory: no history.csv")
         runs.append((Path(d).name, read_history(d)))
     stem = Path(args.out) if args.out else Path(args.run_dirs[0]) / "evolution"
-    for path in save_figure(evolution_figure(runs), stem):
-        print(path)
     first = Path(args.run_dirs[0])
+    archive = None
     if len(args.run_dirs) == 1 and (first / "archive.npz").exists():  # a quality-diversity run: its archive too
         from ..analysis.archive import run_archive
+        archive = run_archive(first)  # read (and checked) before any figure is written
+    figures = [(evolution_figure(runs), stem)]
+    if archive is not None:
         from ..viz.archive import archive_figure, archive_history_figure
-        for path in save_figure(archive_figure(run_archive(first)), stem.with_name(stem.name + "-archive")) + \
-                save_figure(archive_history_figure(runs[0][1]), stem.with_name(stem.name + "-coverage")):
+        figures += [(archive_figure(archive), stem.with_name(stem.name + "-archive")),
+                    (archive_history_figure(runs[0][1]), stem.with_name(stem.name + "-coverage"))]
+    for figure, path_stem in figures:
+        for path in save_figure(figure, path_stem):
             print(path)
     return 0
 
@@ -612,9 +635,10 @@ def cmd_export(args: argparse.Namespace) -> int:
     from ..mujoco.mjcf import to_mjcf
     _check_timestep(args.timestep)
     # a genome or run directory: its configuration, with the evolved body of genome.body
+    out = check_output(args.out, "--out", overwrite=args.force)
     cfg = resolve_subject(args)[1] if args.genome else resolve_config(args)
     text = to_mjcf(cfg, timestep=args.timestep)
-    Path(args.out).write_text(text)
+    write_text(out, text)
     print(args.out)
     return 0
 
@@ -727,21 +751,25 @@ def _cell(v: Any) -> str:
 
 
 def _check_export_dir(out: Path) -> None:
-    if out.exists() and (not out.is_dir() or any(out.glob("elite-*.json"))):
-        raise ConfigError(f"--export {str(out)!r} is invalid: it holds elite files already (or is not a folder)")
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        what = "a file" if not out.is_dir() else (
+            "a run directory" if (out / "run.json").exists() or (out / "history.csv").exists() else "not empty")
+        raise ConfigError(f"--export {str(out)!r} is invalid: it is {what}; give a new or empty folder")
 
 
 def _export_elites(out: Path, rows: list[dict[str, Any]], archive: dict[str, np.ndarray], cfg: Config,
                    run_dir: Path) -> None:
+    """The elites' genome files and the run's config.toml in a new folder `out`, all or nothing."""
     from ..cpg.genome import save_genome
-    from ..files import atomic_write
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write(out / "config.toml", lambda p: p.write_text(config_to_toml(cfg)))
-    for row in rows:
-        extra = {"fitness": row["fitness"], "cell": row["cell"], "run": str(run_dir),
-                 "descriptors": {k: row[k] if row[k] == row[k] else None for k in map(str, archive["gait_names"])}}
-        path = out / f"elite-{row['cell']}.json"
-        atomic_write(path, lambda p, g=archive["genes"][row["elite"]], e=extra: save_genome(p, g, cfg, e))
+    from ..files import atomic_folder
+
+    def fill(folder: Path) -> None:
+        (folder / "config.toml").write_text(config_to_toml(cfg))
+        for row in rows:
+            extra = {"fitness": row["fitness"], "cell": row["cell"], "run": str(run_dir),
+                     "descriptors": {k: row[k] if row[k] == row[k] else None for k in map(str, archive["gait_names"])}}
+            save_genome(folder / f"elite-{row['cell']}.json", archive["genes"][row["elite"]], cfg, extra)
+    atomic_folder(out, fill)
     print(f"exported {len(rows)} elites to {out}", file=sys.stderr)
 
 
@@ -778,6 +806,8 @@ def cmd_hardware(args: argparse.Namespace) -> int:
         raise ConfigError(f"--ramp {args.ramp} is invalid: must be >= 0 seconds")
     if not args.dry_run and not args.port:
         raise ConfigError("--port is required (or --dry-run OUT.csv)")
+    if args.dry_run:
+        check_output(args.dry_run, "--dry-run")
     subject, cfg, label = resolve_subject(args, evolved_body=False)
     if cfg.genome.body and not isinstance(subject, Network):
         from ..cpg.genome import decoded_body

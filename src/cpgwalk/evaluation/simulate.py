@@ -300,7 +300,8 @@ def prepare_kernels(config: Config) -> None:
     by running one individual for ten steps. Only the variant for the configured dynamics and
     ground kind is compiled: about 20 s the first time on a machine (measured on a 2-core VM);
     later runs load the cached machine code in about a second."""
-    quick = config.replace(evaluation={"duration": 10 * config.evaluation.dt}, cpg={"warmup": 0.0})
+    quick = config.replace(evaluation={"duration": 10 * config.evaluation.dt}, cpg={"warmup": 0.0},
+                           start={"hold": 0.0})
     params = np.zeros((1, N_PARAMS))
     params[0, :4] = 0.1  # tau, tau', beta, u0: any finite network
     evaluate_params(params, quick, threads=1)

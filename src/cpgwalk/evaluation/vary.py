@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import VARIED, Config
+from ..config import VARIED, VARY_PLACES, Config
 from .objective import combined_result, evaluate_each
 from .protocol import EvaluationResult, Evaluator, Progress
 
@@ -39,17 +39,9 @@ def widen_fraction(config: Config, generation: int) -> float:
     return v.widen_from + (1.0 - v.widen_from) * min(1.0, generation / v.widen_generations)
 
 
-# where each varied quantity (and the rough ground's coefficients) goes in a configuration; mass_scale
-# scales [body]'s masses and rough is drawn into fourier_a/b (`condition_config`)
-PLACES = {"slope": ("terrain", "slope"), "hold": ("start", "hold"), "hip_height": ("start", "hip_height"),
-          "hip_split": ("start", "hip_split"), "theta1": ("start", "theta1"),
-          "push_impulse": ("objective", "push_impulse"), "push_time": ("objective", "push_time"),
-          "mu": ("ground", "mu"), "fourier_a": ("terrain", "fourier_a"), "fourier_b": ("terrain", "fourier_b")}
-
-
 def nominal_conditions(config: Config) -> dict[str, float]:
     """The configured value of every quantity [vary] can vary (what a range widens from)."""
-    nominal = {name: getattr(getattr(config, section), key) for name, (section, key) in PLACES.items()
+    nominal = {name: getattr(getattr(config, section), key) for name, (section, key) in VARY_PLACES.items()
                if name in VARIED}
     if not math.isfinite(nominal["mu"]):
         nominal["mu"] = 0.0
@@ -90,16 +82,9 @@ def draw_conditions(config: Config, seed: int, generation: int) -> list[dict[str
 
 
 def condition_config(config: Config, drawn: dict[str, Any]) -> Config:
-    """The configuration of one condition set: `config` with the drawn values in place and [vary] off."""
-    sections: dict[str, dict[str, Any]] = {}
-    for name, value in drawn.items():
-        if name in PLACES:
-            section, key = PLACES[name]
-            sections.setdefault(section, {})[key] = value
-    if "mass_scale" in drawn:
-        b, k = config.body, drawn["mass_scale"]
-        sections["body"] = {"m": b.m * k, "m1": b.m1 * k, "m2": b.m2 * k, "link1_inertia": b.link1_inertia * k}
-    return config.without_vary().replace(**sections)
+    """The configuration of one condition set: `config` with the drawn values in place and [vary] off
+    (`Config.under_conditions`)."""
+    return config.under_conditions(drawn)
 
 
 VALIDATED = ("slope", "hold", "hip_height", "hip_split", "theta1", "push_impulse", "mu", "mass_scale")

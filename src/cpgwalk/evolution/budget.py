@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
-from ..config import Config
+from ..config import Config, check_scorable
 from ..errors import ConfigError
 
 BYTES_PER_INDIVIDUAL = 4096  # measured 1.7 kB (tracemalloc peak of a GA run, per individual), doubled for headroom
@@ -71,7 +71,9 @@ def estimate_run(cfg: Config, threads: int) -> RunEstimate:
 
 
 def check_run_fits(cfg: Config, threads: int) -> RunEstimate:
-    """The run's estimate; ConfigError in one line when its memory exceeds what this machine has."""
+    """The run's estimate; ConfigError in one line when its memory exceeds what this machine has, or its
+    evaluations leave nothing to score (`config.check_scorable`)."""
+    check_scorable(cfg)
     est = estimate_run(cfg, threads)
     free = available_memory()
     if free is not None and est.bytes > free:

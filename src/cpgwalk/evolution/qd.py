@@ -26,6 +26,7 @@ import numpy as np
 from ..config import Config
 from ..core.step import DESCRIPTORS
 from ..errors import CpgwalkError, RunDirError
+from ..files import read_npz
 from .counted import Counted
 from .ga import seeded_population
 
@@ -223,14 +224,45 @@ def save_archive(path, optimizer: QualityDiversity) -> None:
                  ranges=np.array(qd.ranges, dtype=np.float64), bins=np.array(qd.bins, dtype=np.int64))
 
 
+ARCHIVE_KEYS = ("genes", "fitness", "descriptors", "cells", "gait", "gait_names", "names", "ranges", "bins")
+
+
 def load_archive(path) -> dict[str, np.ndarray]:
-    """archive.npz as a dict of arrays (no pickle is read)."""
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            out = {k: z[k].copy() for k in z.files}
-    except (OSError, ValueError) as exc:
-        raise RunDirError(f"archive {path} cannot be read: {exc}") from None
-    missing = {"genes", "fitness", "descriptors", "cells", "gait", "gait_names", "names", "ranges", "bins"} - set(out)
+    """archive.npz as a dict of arrays (no pickle is read), checked: one row per elite in every
+    per-elite array, the axes' names, ranges and bins of one length, and every cell on the grid
+    (RunDirError naming the array that disagrees otherwise)."""
+    out = read_npz(path, "archive")
+    missing = set(ARCHIVE_KEYS) - set(out)
     if missing:
         raise RunDirError(f"archive {path} lacks {', '.join(sorted(missing))}")
+    _check_archive(path, out)
     return out
+
+
+def _check_archive(path, a: dict[str, np.ndarray]) -> None:
+    def bad(what: str) -> RunDirError:
+        return RunDirError(f"archive {path} is inconsistent: {what}")
+
+    for key in ("genes", "fitness", "descriptors", "gait", "ranges"):
+        if a[key].dtype.kind != "f":
+            raise bad(f"{key} has type {a[key].dtype}, expected floating point")
+    for key in ("cells", "bins"):
+        if a[key].dtype.kind not in "iu":
+            raise bad(f"{key} has type {a[key].dtype}, expected whole numbers")
+    for key in ("gait_names", "names"):
+        if a[key].dtype.kind != "U" or a[key].ndim != 1:
+            raise bad(f"{key} must be a list of names")
+    axes = a["names"].shape[0]
+    if not 1 <= axes <= 3 or a["bins"].shape != (axes,) or a["ranges"].shape != (axes, 2):
+        raise bad(f"{axes} axes named but bins of shape {a['bins'].shape} and ranges of shape {a['ranges'].shape}")
+    if a["genes"].ndim != 2:
+        raise bad(f"genes has shape {a['genes'].shape}, expected (elites, genes)")
+    n = a["genes"].shape[0]
+    shapes = {"fitness": (n,), "cells": (n,), "descriptors": (n, axes), "gait": (n, a["gait_names"].shape[0])}
+    for key, shape in shapes.items():
+        if a[key].shape != shape:
+            raise bad(f"{n} elites' genes but {key} of shape {a[key].shape} (expected {shape})")
+    if (a["bins"] < 1).any():
+        raise bad(f"bins {a['bins'].tolist()} must all be >= 1")
+    if n and (a["cells"].min() < 0 or a["cells"].max() >= int(np.prod(a["bins"]))):
+        raise bad(f"a cell index outside the grid of {int(np.prod(a['bins']))} cells")

@@ -29,7 +29,16 @@ from ..evaluation.evaluators import ReusingEvaluator, make_evaluator
 from ..evaluation.protocol import Evaluator, Progress
 from ..evaluation.simulate import max_threads
 from ..evaluation.vary import conditions_change
-from ..files import atomic_write
+from ..files import (
+    LOCK_NAME,
+    atomic_write,
+    in_use_message,
+    lock_run_dir,
+    read_npz,
+    run_in_use,
+    unlock_run_dir,
+    write_text,
+)
 from .budget import check_run_fits
 from .ga import GeneticAlgorithm
 from .qd import QD_OPTIMIZERS, QualityDiversity, save_archive
@@ -37,7 +46,6 @@ from .qd import QD_OPTIMIZERS, QualityDiversity, save_archive
 HISTORY_FIELDS = ("generation", "best", "best_so_far", "mean", "median", "best_walker", "fraction_fallen",
                   "feedback_off_walkers", "evaluations", "wall_seconds", "coverage", "qd_score", "elites")
 QD_FIELDS = ("coverage", "qd_score", "elites")  # the archive's, after the generation (nan for the GA and CMA-ES)
-RUN_FILES = ("config.toml", "run.json", "history.csv", "best.json", "checkpoint.npz")
 
 
 @dataclass
@@ -107,10 +115,6 @@ def initial_genomes(source: str | Path, config: Config) -> np.ndarray:
     return np.stack([load_genome(p, config) for p in files])
 
 
-def _write_text(path: Path, text: str) -> None:
-    atomic_write(path, lambda p: p.write_text(text))
-
-
 def _require_optimizer_library(config: Config) -> None:
     """The one-line error of a missing optimizer library (pycma, pyribs), before a run directory is made."""
     if config.ga.optimizer in QD_OPTIMIZERS:
@@ -150,18 +154,38 @@ def _save_checkpoint(out: Path, optimizer, history: list[dict[str, float]], seed
     atomic_write(out / "checkpoint.npz", write)
 
 
+CHECKPOINT_KEYS = ("optimizer", "seed", "history", "evaluated_population", "evaluated_fitness")
+
+
+def read_checkpoint(out: Path) -> dict[str, np.ndarray]:
+    """RUN/checkpoint.npz's arrays, checked to hold what every checkpoint holds (RunDirError otherwise)."""
+    path = out / "checkpoint.npz"
+    z = read_npz(path, "checkpoint")
+    missing = [k for k in CHECKPOINT_KEYS if k not in z]
+    if missing:
+        raise RunDirError(f"checkpoint {path} cannot be read: it lacks {', '.join(missing)}")
+    pop, fit = z["evaluated_population"], z["evaluated_fitness"]
+    if pop.ndim != 2 or fit.shape != (pop.shape[0],) or pop.dtype.kind != "f" or fit.dtype.kind != "f":
+        raise RunDirError(f"checkpoint {path} is inconsistent: evaluated_population of shape {pop.shape} and "
+                          f"evaluated_fitness of shape {fit.shape}")
+    return z
+
+
 def _load_checkpoint(out: Path, config: Config):
+    z = read_checkpoint(out)
+    path = out / "checkpoint.npz"
     try:
-        with np.load(out / "checkpoint.npz", allow_pickle=False) as z:
-            name = str(z["optimizer"])
-            seed = int(z["seed"])
-            history = json.loads(str(z["history"]))
-            arrays = {k[4:]: z[k].copy() for k in z.files if k.startswith("opt_")}
-    except (OSError, KeyError, ValueError) as exc:
-        raise RunDirError(f"checkpoint {out / 'checkpoint.npz'} cannot be read: {exc}") from None
+        name = str(z["optimizer"])
+        seed = int(z["seed"])
+        history = json.loads(str(z["history"]))
+        arrays = {k[4:]: v for k, v in z.items() if k.startswith("opt_")}
+    except (KeyError, ValueError, TypeError) as exc:
+        raise RunDirError(f"checkpoint {path} cannot be read: {exc}") from None
     if name != config.ga.optimizer:
-        raise RunDirError(f"checkpoint {out / 'checkpoint.npz'} is of optimizer {name!r} but the run's "
+        raise RunDirError(f"checkpoint {path} is of optimizer {name!r} but the run's "
                           f"configuration says {config.ga.optimizer!r}")
+    if not isinstance(history, list) or not all(isinstance(row, dict) for row in history):
+        raise RunDirError(f"checkpoint {path} cannot be read: its history is not a list of rows")
     return make_optimizer(config, seed, arrays), history, seed
 
 
@@ -177,8 +201,23 @@ def _write_history(out: Path, history: list[dict[str, float]]) -> None:
 
 def read_history(run_dir: str | Path) -> list[dict[str, float]]:
     """history.csv of a run directory as a list of dicts of numbers."""
-    with open(Path(run_dir) / "history.csv", newline="") as fh:
-        return [{k: float(v) if v != "" else math.nan for k, v in row.items()} for row in csv.DictReader(fh)]
+    path = Path(run_dir) / "history.csv"
+    try:
+        with open(path, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except FileNotFoundError:
+        raise RunDirError(f"{run_dir} is not a run directory: no history.csv") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise RunDirError(f"{path} cannot be read: {exc}") from None
+    out = []
+    for line, row in enumerate(rows, start=2):
+        try:
+            if None in row or None in row.values() or "generation" not in row:
+                raise ValueError("its columns do not match the header")
+            out.append({k: float(v) if v != "" else math.nan for k, v in row.items()})
+        except ValueError as exc:
+            raise RunDirError(f"{path} cannot be read: line {line}: {exc}") from None
+    return out
 
 
 def load_run_config(run_dir: str | Path) -> Config:
@@ -196,9 +235,17 @@ def resumed_config(out: Path, config: Config | None) -> Config:
     """The stored configuration of the run directory `out` that --resume continues; `config`, if given,
     must equal it (ConfigError otherwise)."""
     stored = load_run_config(out)
-    if config is not None and config_to_dict(config) != config_to_dict(stored):
-        raise ConfigError(f"--resume continues {out} with its stored configuration; the configuration "
-                          "given differs (drop --preset/--config/--set or start a new run)")
+    if config is None:
+        return stored
+    given, kept = config_to_dict(config), config_to_dict(stored)
+    differ = [(key, given[key], kept[key]) for key in ("preset",) if given[key] != kept[key]]
+    differ += [(f"{section}.{key}", given[section][key], value) for section, values in kept.items()
+               if isinstance(values, dict) for key, value in values.items() if given[section][key] != value]
+    if differ:
+        key, new, old = differ[0]
+        more = f" (and {len(differ) - 1} more)" if len(differ) > 1 else ""
+        raise ConfigError(f"--resume continues {out} with its stored configuration, but {key} = {new!r} was given "
+                          f"where the run has {old!r}{more}: drop the option or start a new run")
     return stored
 
 
@@ -208,16 +255,28 @@ def check_seed(seed: object) -> None:
         raise ConfigError(f"seed = {seed!r} is invalid: must be a whole number >= 0")
 
 
+def _entries(out: Path) -> list[Path]:
+    """What a run directory holds besides its lock."""
+    return [p for p in out.iterdir() if p.name != LOCK_NAME]
+
+
 def check_run_dir(out_dir: str | Path, resume: bool, force: bool) -> Path:
-    """Raise RunDirError if the run directory cannot be used as asked; touches nothing."""
+    """Raise RunDirError if the run directory cannot be used as asked (another process is writing it,
+    it exists without --resume or --force, ...); touches nothing."""
     out = Path(out_dir)
     if resume and force:
         raise RunDirError("--resume and --force exclude each other: choose one")
+    if out.exists() and not out.is_dir():
+        raise RunDirError(f"run directory {out} is a file: give a folder")
+    pid = run_in_use(out) if out.is_dir() else None
+    if pid is not None:
+        raise RunDirError(in_use_message(out, pid))
     if resume:
-        if not (out / "checkpoint.npz").exists() and not (out / "stage1" / "checkpoint.npz").exists():
-            raise RunDirError(f"cannot resume: {out} holds no checkpoint.npz")
+        if not any((out / name).exists() for name in ("checkpoint.npz", "stage1/checkpoint.npz", "run.json")):
+            why = "" if out.is_dir() else " (the folder does not exist)"
+            raise RunDirError(f"cannot resume: {out} holds no checkpoint.npz and no run.json{why}")
         return out
-    if out.exists() and any(out.iterdir()):
+    if out.exists() and _entries(out):
         if not force:
             raise RunDirError(f"run directory {out} already exists: pass --resume to continue it or --force "
                               "to overwrite it")
@@ -227,16 +286,20 @@ def check_run_dir(out_dir: str | Path, resume: bool, force: bool) -> Path:
 
 
 def prepare_run_dir(out_dir: str | Path, resume: bool, force: bool) -> Path:
-    """Check and, for a new run, create the run directory; never overwrite silently."""
+    """Check the run directory, take its lock for this process (`files.lock_run_dir`; given back by
+    `unlock_run_dir` or the process's end) and, for a new run, empty it; never overwrite silently."""
     out = check_run_dir(out_dir, resume, force)
+    lock_run_dir(out)
     if resume:
         # temp files of a writer killed mid-write (the files they were to replace are intact)
         for stale in out.glob(".*.tmp"):
             stale.unlink()
         return out
-    if out.exists() and any(out.iterdir()):
-        shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
+    for entry in _entries(out):
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry)
+        else:
+            entry.unlink()
     return out
 
 
@@ -256,7 +319,17 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
     evaluator_for(config): the evaluator of a configuration, for a run of two stages
     (incremental.generations; `cpgwalk.evolution.stages`), whose stages evaluate differently.
     """
-    out = Path(out_dir)
+    try:
+        return _evolve(config, seed, Path(out_dir), resume, force, threads, evaluator, progress, on_generation,
+                       initial, evaluator_for)
+    finally:
+        unlock_run_dir(out_dir)
+
+
+def _evolve(config: Config | None, seed: int, out: Path, resume: bool, force: bool, threads: int | None,
+            evaluator: Evaluator | None, progress: Progress | None,
+            on_generation: Callable[[dict[str, float]], None] | None, initial: np.ndarray | None,
+            evaluator_for: Callable[[Config], Evaluator] | None) -> EvolutionResult:
     if resume:
         check_run_dir(out, True, False)
         config = resumed_config(out, config)
@@ -268,30 +341,35 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
         if evaluator_for is None and evaluator is not None:
             raise ConfigError("a run of two stages (incremental.generations) takes evaluator_for, not one evaluator")
         return evolve_stages(config, seed, out, resume, force, threads, evaluator_for, progress, on_generation)
+    if config is None:
+        raise ConfigError("evolve needs a configuration (or resume=True)")
+    check_run_fits(config, threads or max_threads())  # before anything is written
     if resume:
         out = prepare_run_dir(out, True, False)
-        check_run_fits(config, threads or max_threads())
-        optimizer, history, seed = _load_checkpoint(out, config)
+        if (out / "checkpoint.npz").exists():
+            optimizer, history, seed = _load_checkpoint(out, config)
+        else:  # killed before its first generation ended: it starts again from its seed (and --init genomes)
+            seed = run_seed(out)
+            initial = read_npz(out / "init.npz", "init")["genes"] if (out / "init.npz").exists() else None
+            optimizer, history = make_optimizer(config, seed, initial=initial), []
+        base = evaluator or make_evaluator("local", config, threads)
+        _check_evaluator(config, base)
     else:
-        if config is None:
-            raise ConfigError("evolve needs a configuration (or resume=True)")
         check_seed(seed)
-        check_run_fits(config, threads or max_threads())  # before anything is written
         _require_optimizer_library(config)
-        out = prepare_run_dir(out, False, force)
-        _write_text(out / "config.toml", config_to_toml(config))
-        _write_text(out / "run.json", json.dumps({"seed": int(seed), "cpgwalk_version": __version__,
-                                                  "preset": config.preset}, indent=2) + "\n")
-        history = []
         if initial is not None:
             from ..cpg.genome import check_genes
             initial = check_genes(initial, config)
+        optimizer, history = make_optimizer(config, int(seed), initial=initial), []
+        base = evaluator or make_evaluator("local", config, threads)
+        _check_evaluator(config, base)
+        out = prepare_run_dir(out, False, force)
+        write_text(out / "config.toml", config_to_toml(config))
+        if initial is not None:
             atomic_write(out / "init.npz", lambda p, g=initial: _save_genes(p, g))
-        optimizer = make_optimizer(config, int(seed), initial=initial)
-    base = evaluator or make_evaluator("local", config, threads)
-    if config.vary.conditions and not hasattr(base, "at"):
-        raise ConfigError("vary.conditions needs an evaluator from make_evaluator (one that takes the generation's "
-                          "conditions); the evaluator given does not")
+        # written last: a directory with run.json is a whole run's start, which --resume can continue
+        write_text(out / "run.json", json.dumps({"seed": int(seed), "cpgwalk_version": __version__,
+                                                 "preset": config.preset}, indent=2) + "\n")
     evaluator = ReusingEvaluator(base)
     evaluations = int(history[-1]["evaluations"]) if history else 0
     while not optimizer.stop():
@@ -339,6 +417,22 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
     return EvolutionResult(out, history, best_genes, best_fitness, best, int(seed), optimizer.stop())
 
 
+def _check_evaluator(config: Config, evaluator: Evaluator) -> None:
+    if config.vary.conditions and not hasattr(evaluator, "at"):
+        raise ConfigError("vary.conditions needs an evaluator from make_evaluator (one that takes the generation's "
+                          "conditions); the evaluator given does not")
+
+
+def run_seed(out: Path) -> int:
+    """The seed in RUN/run.json (RunDirError if it cannot be read)."""
+    try:
+        seed = json.loads((out / "run.json").read_text())["seed"]
+    except (OSError, KeyError, TypeError, ValueError) as exc:
+        raise RunDirError(f"{out / 'run.json'} cannot be read: {exc}") from None
+    check_seed(seed)
+    return int(seed)
+
+
 def _validated_best(out: Path, config: Config, optimizer, base, seed: int) -> tuple[np.ndarray, float]:
     """vary.validate: best.json becomes the genome of the last evaluated population (a quality-diversity
     archive's elites), with the best so far, that survives the most of the fixed battery of
@@ -348,8 +442,7 @@ def _validated_best(out: Path, config: Config, optimizer, base, seed: int) -> tu
     if isinstance(optimizer, QualityDiversity):
         genes = optimizer.elites().genes
     else:
-        with np.load(out / "checkpoint.npz", allow_pickle=False) as z:
-            genes = z["evaluated_population"].copy()
+        genes = read_checkpoint(out)["evaluated_population"]
     genes = np.unique(np.vstack([optimizer.best_genes[None, :], genes]), axis=0)
     index, record = validated_choice(genes, config, base.inner_for)
     extra = {"fitness": record["mean_fitness"], "seed": seed, "generation": optimizer.generation - 1,

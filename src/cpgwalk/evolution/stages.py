@@ -23,11 +23,10 @@ from .._version import __version__
 from ..config import Config, config_to_toml
 from ..core.step import DESCRIPTORS
 from ..cpg.genome import Network, decode
-from ..errors import RunDirError
 from ..evaluation.evaluators import make_evaluator
 from ..evaluation.protocol import Evaluator, Progress
 from ..evaluation.simulate import max_threads
-from ..files import atomic_write
+from ..files import atomic_write, write_text
 from .budget import check_run_fits
 
 STAGES = ("stage1", "stage2")
@@ -50,8 +49,9 @@ def first_stage_genomes(stage_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     if (stage_dir / "archive.npz").exists():
         archive = load_archive(stage_dir / "archive.npz")
         return archive["genes"], archive["fitness"]
-    with np.load(stage_dir / "checkpoint.npz", allow_pickle=False) as z:
-        return z["evaluated_population"].copy(), z["evaluated_fitness"].copy()
+    from .run import read_checkpoint
+    z = read_checkpoint(stage_dir)
+    return z["evaluated_population"], z["evaluated_fitness"]
 
 
 def select_seeds(genes: np.ndarray, fitness: np.ndarray, config: Config,
@@ -123,30 +123,25 @@ def evolve_stages(config: Config, seed: int, out: Path, resume: bool, force: boo
     from .run import (
         EvolutionResult,
         _require_optimizer_library,
-        _write_text,
         check_seed,
         evolve,
         prepare_run_dir,
+        run_seed,
     )
     if evaluator_for is None:
         def evaluator_for(cfg: Config) -> Evaluator:
             return make_evaluator("local", cfg, threads)
-    if resume:
-        try:
-            seed = int(json.loads((out / "run.json").read_text())["seed"])
-        except (OSError, KeyError, ValueError) as exc:
-            raise RunDirError(f"{out / 'run.json'} cannot be read: {exc}") from None
-    else:
-        check_seed(seed)
+    seed = run_seed(out) if resume else seed
+    check_seed(seed)
     first, second = stage_configs(config)
     for stage_config in (first, second):
         check_run_fits(stage_config, threads or max_threads())
         _require_optimizer_library(stage_config)
+    out = prepare_run_dir(out, resume, force)  # and this process holds its lock (evolve gives it back)
     if not resume:
-        out = prepare_run_dir(out, False, force)
-        _write_text(out / "config.toml", config_to_toml(config))
-        _write_text(out / "run.json", json.dumps({"seed": int(seed), "cpgwalk_version": __version__,
-                                                  "preset": config.preset, "stages": list(STAGES)}, indent=2) + "\n")
+        write_text(out / "config.toml", config_to_toml(config))
+        write_text(out / "run.json", json.dumps({"seed": int(seed), "cpgwalk_version": __version__,
+                                                 "preset": config.preset, "stages": list(STAGES)}, indent=2) + "\n")
     g1 = first.ga.generations
 
     def relay(stage_offset: int):
