@@ -47,6 +47,19 @@ def test_ray_backend_equals_local(tmp_path):
     assert np.array_equal(a.fitness, b.fitness) and np.array_equal(a.fell, b.fell)
 
 
+def test_ray_backend_equals_local_at_a_coarse_step(tmp_path):
+    cfg = load_config(overrides={"ga.population": 12, "ga.generations": 2, "evaluation.duration": 2.0,
+                                 "evaluation.dt": 1e-4})
+    local = evolve(cfg, seed=6, out_dir=tmp_path / "local")
+    remote = evolve(cfg, seed=6, out_dir=tmp_path / "ray", evaluator=RayEvaluator(cfg, chunk_size=4))
+    assert str(_strip(remote.history)) == str(_strip(local.history))
+    assert np.array_equal(remote.best_genes, local.best_genes)
+    # best.json judged at the fine step alike
+    import json
+    a, b = (json.loads((tmp_path / d / "best.json").read_text()) for d in ("local", "ray"))
+    assert a["fine_dt"] == b["fine_dt"] and a["fine_dt"]["dt"] == 1e-5
+
+
 def _worker_pids(name: str) -> list[int]:
     pids = []
     for entry in Path("/proc").iterdir():

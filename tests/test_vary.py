@@ -61,9 +61,9 @@ def test_a_varied_evaluation_equals_separate_evaluations_under_the_drawn_conditi
     got = ev.evaluate(genes)
     drawn = draw_conditions(cfg, 7, 3)
     fitness, fell = [], []
-    for c in drawn:  # each condition set written out by hand as plain overrides
+    for c in drawn:  # each condition set written out by hand as plain overrides (the hold in whole steps, as counted)
         plain = load_config(overrides={"evaluation.duration": 2.0, "terrain.slope": c["slope"],
-                                       "start.hold": c["hold"], "ground.mu": c["mu"],
+                                       "start.hold": round(c["hold"] / 1e-5) * 1e-5, "ground.mu": c["mu"],
                                        "body.m": 0.1 * c["mass_scale"], "body.m1": 0.01 * c["mass_scale"],
                                        "body.m2": 0.06 * c["mass_scale"], "objective.push_impulse": c["push_impulse"],
                                        "objective.push_time": c["push_time"]})

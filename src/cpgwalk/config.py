@@ -393,6 +393,9 @@ class Evaluation:
     """docs/model.md §7: one evaluation."""
 
     dt: float = _spec(1e-5, "time step (body and CPG)", "s", positive)
+    fine_dt: float = _spec(1e-5, "the fine step a gait is judged at when evaluation.dt is coarser: a search's best "
+                           "is evaluated again at it (best.json's fine_dt), and analyze, archive --measure and "
+                           "reproduce measure at it (docs/model.md, The time step)", "s", positive)
     duration: float = _spec(10.0, "longest evaluation, hold included", "s", positive)
     fitness: str = _spec("hip", "hip: hip displacement; rearmost: max(x of rearmost point, 0.001)",
                          "", one_of("hip", "rearmost"))
@@ -519,13 +522,25 @@ def optional_range(check: Check) -> Check:
 
 
 VARIED = ("slope", "hold", "hip_height", "hip_split", "theta1", "push_impulse", "push_time", "mu", "mass_scale",
-          "rough")  # vary's ranges, in the order they are drawn (cpgwalk.evaluation.vary)
+          "rough", "dt")  # vary's ranges, in the order they are drawn (cpgwalk.evaluation.vary)
+# the coarsest step vary.dt may draw: the time-step study's (docs/model.md, The time step)
+VARY_DT_MAX = 2e-4
 # where each varied quantity (and the rough ground's coefficients) goes in a configuration; mass_scale
 # scales [body]'s masses and rough is drawn into fourier_a/b (`Config.under_conditions`)
 VARY_PLACES = {"slope": ("terrain", "slope"), "hold": ("start", "hold"), "hip_height": ("start", "hip_height"),
                "hip_split": ("start", "hip_split"), "theta1": ("start", "theta1"),
                "push_impulse": ("objective", "push_impulse"), "push_time": ("objective", "push_time"),
-               "mu": ("ground", "mu"), "fourier_a": ("terrain", "fourier_a"), "fourier_b": ("terrain", "fourier_b")}
+               "mu": ("ground", "mu"), "fourier_a": ("terrain", "fourier_a"), "fourier_b": ("terrain", "fourier_b"),
+               "dt": ("evaluation", "dt")}
+
+
+def studied_step(key: str, value: Any) -> float:
+    """A time step > 0 and at most VARY_DT_MAX s."""
+    value = positive(key, value)
+    if value > VARY_DT_MAX * (1 + 1e-12):
+        _fail(key, value, f"must be at most {VARY_DT_MAX:g} s, the coarsest step the time-step study supports "
+                          "(docs/model.md, The time step)")
+    return value
 
 
 @dataclass(frozen=True)
@@ -555,6 +570,8 @@ class Vary:
                          "harmonics of terrain.wavelength whose amplitudes sum to this", "m",
                          optional_range(nonnegative))
     rough_harmonics: int = _spec(4, "harmonics of a vary.rough ground", "", whole(1))
+    dt: tuple = _spec((), "evaluation.dt: the time step as a condition (a gait that exists at one step only is "
+                      "no gait); from evaluation.fine_dt up to the study's coarsest", "s", optional_range(studied_step))
     widen_generations: int = _spec(0, "the ranges widen from the configured value (e.g. terrain.slope; 0 for "
                                    "rough, 1 for mass_scale), vary.widen_from of the way to their ends at generation "
                                    "0, all the way at this generation (0: the whole ranges from the start)",
@@ -726,6 +743,9 @@ def _check_whole(cfg: Config) -> None:
             f"{cfg.cpg.warmup!r} s) + {body_steps:.3g} body steps (evaluation.duration = {ev.duration!r} s): "
             f"at most {MAX_STEPS_PER_EVALUATION:.0e} steps in all (about 20 s of one core); raise evaluation.dt "
             "or shorten cpg.warmup / evaluation.duration")
+    if ev.fine_dt > ev.dt * (1 + 1e-12):
+        raise ConfigError(f"evaluation.fine_dt = {ev.fine_dt!r} is invalid: must be <= evaluation.dt ({ev.dt!r} s), "
+                          "the step it judges (set both, e.g. --dt 5e-6 --set evaluation.fine_dt=5e-6)")
     if ev.score_from_touchdown > 0 and ev.fitness != "hip":
         raise ConfigError(f"evaluation.score_from_touchdown = {ev.score_from_touchdown!r} is invalid with "
                           f"evaluation.fitness = {ev.fitness!r}: it counts the hip's progress (fitness = hip)")
@@ -941,7 +961,21 @@ def load_config(path: str | Path | None = None, preset: str = "paper",
             section, key = name.split(".", 1)
             nested.setdefault(section, {})[key] = value
         cfg = _apply(cfg, nested, "overrides")
+    _check_whole_steps(cfg)
     return cfg
+
+
+def _check_whole_steps(cfg: Config) -> None:
+    """A configuration given (`load_config`): evaluation.duration and start.hold whole numbers of both
+    evaluation.dt and evaluation.fine_dt, so that the search and the judging run the same body time. (The
+    holds [vary] draws are rounded to the nearest step.)"""
+    ev = cfg.evaluation
+    for key, seconds in (("evaluation.duration", ev.duration), ("start.hold", cfg.start.hold)):
+        for step_key, step in (("evaluation.dt", ev.dt), ("evaluation.fine_dt", ev.fine_dt)):
+            n = seconds / step
+            if abs(n - round(n)) > 1e-6 * max(1.0, n):
+                raise ConfigError(f"{key} = {seconds!r} is invalid: must be a whole number of {step_key} "
+                                  f"({step!r} s): {n:.6g} steps")
 
 
 def config_to_dict(cfg: Config) -> dict[str, Any]:

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..config import Config
 from ..errors import ConfigError, RunDirError
-from .gait import UPRIGHT_HIP, UPRIGHT_THETA1, measure
+from .gait import RECORD_INTERVAL, UPRIGHT_HIP, UPRIGHT_THETA1, measure
 from .stats import slope_sweep
 
 # the real-walker test of the robust-walking target (docs/howto/qd.md): no fall in 10 s on flat ground,
@@ -49,15 +49,17 @@ def archive_rows(archive: dict[str, np.ndarray]) -> list[dict[str, Any]]:
 
 
 def flat_config(config: Config) -> Config:
-    """The run's body and ground on flat terrain with the objective off: where an elite is measured."""
-    return config.without_objective().replace(terrain={"slope": 0.0})
+    """The run's body and ground on flat terrain with the objective off, at the fine step
+    (evaluation.fine_dt): where an elite is measured."""
+    from ..evaluation.judge import fine_config
+    return fine_config(config.without_objective().replace(terrain={"slope": 0.0}))
 
 
 def measure_elite(genes: np.ndarray, config: Config, slopes: bool = False) -> dict[str, Any]:
     """What one elite does on flat ground with the objective off (and on the slopes, if asked)."""
-    from ..evaluation.simulate import simulate
+    from ..evaluation.simulate import record_interval, simulate
     flat = flat_config(config)
-    r = simulate(genes, flat, record_every=10)
+    r = simulate(genes, flat, record_every=record_interval(flat, RECORD_INTERVAL))
     a = measure(r.data, flat, r.fell, r.t_end)
     tilt = max(abs(a.theta1_min), abs(a.theta1_max))
     out: dict[str, Any] = {"fell": a.fell, "distance": a.distance, "steps": a.steps, "slip": a.slip_median,

@@ -197,8 +197,8 @@ def rough_terrain(amplitude: float, terms: int = ROUGH_TERMS, wavelength: float 
 
 def walks(subject, config: Config) -> bool:
     """`stats.walked`: no fall in the evaluation and at least WALK_DISTANCE m of hip progress."""
-    from ..evaluation.simulate import simulate
-    r = simulate(subject, config, record_every=1000)
+    from ..evaluation.simulate import record_interval, simulate
+    r = simulate(subject, config, record_every=record_interval(config, 0.01))
     return walked(r.fell, r.distance)
 
 

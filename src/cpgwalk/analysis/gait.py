@@ -24,6 +24,7 @@ PERIOD_TOLERANCE = 0.05  # the return map's mismatch (norm, m and rad) below whi
 MAX_PERIOD = 4           # orbits of period 1..MAX_PERIOD are looked for
 UPRIGHT_HIP = 0.12       # m: "upright" means the hip never lower than this above the ground...
 UPRIGHT_THETA1 = 0.6     # rad: ... and |theta1| never above this
+RECORD_INTERVAL = 1e-4   # s of body time between the recorded states the measurements read
 
 
 def stances(t: np.ndarray, contact: np.ndarray, min_swing: float = MIN_SWING) -> list[tuple[int, int]]:
@@ -133,6 +134,13 @@ class GaitAnalysis:
     push_forward: float | None = None          # N s: the largest forward push at the hip survived at every phase
     push_backward: float | None = None         # N s: likewise backward
     roughness: float | None = None             # m: the largest rough-terrain amplitude walked
+    dt: float | None = None                    # s: the step the gait was measured at (evaluation.fine_dt)
+    # when the configuration searches at a coarser evaluation.dt: that step, the fall and distance there,
+    # and whether they agree with the fine step's (false: the gait depends on the time step)
+    search_dt: float | None = None
+    search_fell: bool | None = None
+    search_distance: float | None = None
+    same_at_search_dt: bool | None = None
 
     @property
     def slopes_walked(self) -> int:
@@ -148,7 +156,16 @@ class GaitAnalysis:
         """A human-readable summary, one quantity a line."""
         def f(x: float, unit: str = "", digits: int = 3) -> str:
             return "—" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}f}{unit}"
-        out = [
+        out = []
+        if self.dt is not None:
+            line = f"time step       measured at {self.dt:g} s"
+            if self.search_dt is not None:
+                there = f"falls at {self.search_dt:g} s" if self.search_fell else \
+                    f"{f(self.search_distance, ' m')} without a fall at {self.search_dt:g} s"
+                line += (f"; the search's {self.search_dt:g} s gives the same outcome" if self.same_at_search_dt
+                         else f"; DEPENDS ON THE TIME STEP: it {there}")
+            out.append(line)
+        out += [
             f"fell            {'yes, at ' + f(self.t_end, ' s') if self.fell else 'no'}",
             f"distance        {f(self.distance, ' m')}   mean speed {f(self.mean_speed, ' m/s')}   "
             f"Froude {f(self.froude, '', 4)}",
@@ -258,22 +275,36 @@ def measure(data: Mapping[str, np.ndarray], config: Config, fell: bool, t_end: f
 
 
 def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple(range(-5, 6)),
-            record_every: int = 10, stability: bool = True, pushes: bool = True,
+            record_every: int | None = None, stability: bool = True, pushes: bool = True,
             roughness: bool = True, rollout=None) -> GaitAnalysis:
-    """Record one evaluation of `subject` (a `Network` or genes) under `config` and measure it.
+    """Record one evaluation of `subject` (a `Network` or genes) under `config` at its fine step
+    (evaluation.fine_dt: `cpgwalk.evaluation.judge.fine_config`) and measure it. When `config` searches
+    at a coarser evaluation.dt, the evaluation there is compared with the fine one and a gait whose
+    fall or distance differs is flagged (`same_at_search_dt` false: it depends on the time step).
     `slopes` (degrees; None for none) are each simulated as well (a slope is walked with no fall and
     at least `stats.WALK_DISTANCE` m of hip progress); `stability`: the Floquet multipliers of the return map
     at right touchdown; `pushes`: the largest horizontal pushes at the hip survived; `roughness`: the
-    largest rough-terrain amplitude walked (`cpgwalk.analysis.floquet`). `rollout`: the recorded
-    evaluation of `subject` under `config`, if the caller has it already (it is not simulated again)."""
+    largest rough-terrain amplitude walked (`cpgwalk.analysis.floquet`). record_every: steps between
+    recorded states (None: RECORD_INTERVAL of body time). `rollout`: the recorded evaluation of
+    `subject` at the fine step, if the caller has it already (it is not simulated again)."""
     from ..cpg.genome import Network, evolved_config
-    from ..evaluation.simulate import simulate
+    from ..evaluation.judge import coarser, fine_config, same_outcome
+    from ..evaluation.simulate import record_interval, simulate
     from . import floquet as fl
     from .stats import slope_sweep
     if config.genome.body and not isinstance(subject, Network):
         config = evolved_config(subject, config)  # the measures that use the body (standing height) see its own
-    r = rollout if rollout is not None else simulate(subject, config, record_every=record_every)
+    search = config
+    config = fine_config(config)
+    every = record_every or record_interval(config, RECORD_INTERVAL)
+    r = rollout if rollout is not None else simulate(subject, config, record_every=every)
     result = measure(r.data, config, r.fell, r.t_end)
+    result.dt = config.evaluation.dt
+    if coarser(search):
+        there = simulate(subject, search, record_every=record_interval(search, RECORD_INTERVAL))
+        result.search_dt, result.search_fell = search.evaluation.dt, there.fell
+        result.search_distance = there.distance
+        result.same_at_search_dt = same_outcome(there.fell, there.distance, r.fell, result.distance)
     if slopes is not None:
         result.slopes = [{key: row[key] for key in ("slope", "fell", "distance", "walked")}
                          for row in slope_sweep(subject, config, list(slopes))]

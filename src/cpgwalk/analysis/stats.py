@@ -59,13 +59,15 @@ def walked(fell: bool, distance: float) -> bool:
     return (not fell) and distance >= WALK_DISTANCE
 
 
-def slope_sweep(subject, cfg, slopes: Sequence[float], record_every: int = 1000) -> list[dict[str, Any]]:
+def slope_sweep(subject, cfg, slopes: Sequence[float], record_every: int | None = None) -> list[dict[str, Any]]:
     """Distance (hip displacement, m), fitness, fall and whether it was `walked`, of `subject` (Network
-    or genes) per slope (deg), the slopes simulated in parallel on this machine's threads."""
-    from ..evaluation.simulate import parallel_map, simulate
+    or genes) per slope (deg), the slopes simulated in parallel on this machine's threads (a state
+    recorded every record_every steps; None: every 0.01 s of body time)."""
+    from ..evaluation.simulate import parallel_map, record_interval, simulate
+    every = record_every or record_interval(cfg, 0.01)
 
     def run(slope: float) -> dict[str, Any]:
-        r = simulate(subject, cfg.replace(terrain={"slope": float(slope)}), record_every=record_every)
+        r = simulate(subject, cfg.replace(terrain={"slope": float(slope)}), record_every=every)
         return {"slope": float(slope), "distance": r.distance, "fitness": r.fitness, "fell": r.fell,
                 "t_fall": r.t_fall, "t_end": r.t_end, "walked": walked(r.fell, r.distance)}
     return parallel_map(run, slopes)

@@ -577,7 +577,10 @@ def cmd_report(args: argparse.Namespace) -> int:
         raise ConfigError(f"{run_dir} is not a finished run directory: it needs history.csv and best.json")
     cfg = load_run_config(run_dir)
     genes = load_genome(run_dir / "best.json", cfg)
-    rollout = simulate(genes, cfg, record_every=10)
+    from ..evaluation.judge import fine_config
+    from ..evaluation.simulate import record_interval
+    fine = fine_config(cfg)  # the gait at the fine step, as analyze measures it
+    rollout = simulate(genes, fine, record_every=record_interval(fine, 1e-4))
     net = Network.from_params(decode(genes, cfg)[0])
     from ..analysis.gait import analyze
     analysis = analyze(genes, cfg, rollout=rollout)
@@ -735,7 +738,10 @@ def cmd_archive(args: argparse.Namespace) -> int:
         print(json.dumps(rows, indent=1, allow_nan=True).replace("NaN", "null"))
         return 0
     shown = [c for c in fields if rows and c in rows[0]]
-    print(f"{len(rows)} of {len(archive['fitness'])} elites  ({run_dir}; axes {', '.join(map(str, archive['names']))})")
+    from ..evaluation.judge import fine_config
+    step = f"; measured at dt = {fine_config(cfg).evaluation.dt:g} s" if measure else ""
+    print(f"{len(rows)} of {len(archive['fitness'])} elites  ({run_dir}; axes {', '.join(map(str, archive['names']))}"
+          f"{step})")
     print("  ".join(f"{c:>10}" for c in shown))
     for row in rows:
         print("  ".join(f"{_cell(row[c]):>10}" for c in shown))

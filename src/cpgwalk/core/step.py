@@ -75,6 +75,10 @@ P_BODY = 18  # genome.body: m, m1, l1, m2, l2, link1_inertia at 18..23 (cpgwalk.
 
 # |state| beyond this is a diverging state: the evaluation ends as a fall
 DIVERGED = 1e6
+# Link 1 turning faster than this is a diverging state too (rad/s): pi/4 in one step of the coarsest step
+# the time-step study covers, 5e-4 s, so that the test is the same rate at every step up to it; beyond
+# it, pi/4 in one step (the rotation's sin/cos kernel holds up to pi/4) is the tighter bound
+MAX_SPIN = 0.25 * math.pi / 5e-4
 
 # the gait descriptors (docs/analysis.md, "Descriptors"): a foot's contact after at least MIN_SWING s
 # in the air is a touchdown (shorter spells are bounces); the slip per metre divides by at least
@@ -593,9 +597,9 @@ def body_advance(b, multibody, held, st, between, ground_r, ground_l):
             com_x = fma(mom_x * b.inv_mass, dt, com_x)
             com_y = fma(mom_y * b.inv_mass, dt, com_y)
             delta = (ang - h) * inv_inertia * dt  # eq. 2.6 with the new L: dt (L - h) / I_C
-            # the hip and the relative points after the rotation by delta; beyond pi/4 in one
-            # step (78 500 rad/s at dt = 1e-5) the state has diverged: theta1 becomes NaN
-            theta1 = theta1 + delta if abs(delta) <= QUARTER_PI else np.nan
+            # the hip and the relative points after the rotation by delta; beyond MAX_SPIN (1571 rad/s),
+            # or pi/4 in one step, the state has diverged: theta1 becomes NaN
+            theta1 = theta1 + delta if abs(delta) <= min(QUARTER_PI, MAX_SPIN * dt) else np.nan
             sin_d, cos_d = sincos_kernel(delta)
             com_rx, com_ry = rotate(cos_d, sin_d, com_rx, com_ry)
             knee_rx, knee_ry = rotate(cos_d, sin_d, knee_rx, knee_ry)

@@ -68,13 +68,13 @@ def combined_result(results: list[EvaluationResult], fitness: np.ndarray) -> Eva
 
 
 def evaluate_each(inners: list[Evaluator], genes: np.ndarray, config: Config, progress: Progress | None = None,
-                  warm: np.ndarray | None = None) -> list[EvaluationResult]:
+                  warm: np.ndarray | None = None, share_warm: bool = True) -> list[EvaluationResult]:
     """The population evaluated by each inner evaluator in turn (progress counted over all of them).
     With more than one and all of them taking precomputed warm-ups, the CPG warm-up under `config`
     runs once for all (`warm`, when given, is used as it is): callers pass inner evaluators whose
-    configurations differ in nothing the warm-up depends on."""
+    configurations differ in nothing the warm-up depends on, or share_warm False (each its own)."""
     n, k = len(genes), len(inners)
-    if warm is None and k > 1 and all(getattr(inner, "accepts_warm", False) for inner in inners):
+    if share_warm and warm is None and k > 1 and all(getattr(inner, "accepts_warm", False) for inner in inners):
         warm = warm_states(decode(genes, config), config, getattr(inners[0], "threads", None))
     results = []
     for i, inner in enumerate(inners):

@@ -202,6 +202,12 @@ def rollout_from_rows(config: Config, fitness: float, fell: bool, t_end: float, 
                    float(hip_y_max), data, named)
 
 
+def record_interval(config: Config, seconds: float) -> int:
+    """`record_every` for a record about every `seconds` of body time at `config`'s step (at least 1):
+    what a measurement records must not depend on the time step."""
+    return max(1, round(seconds / config.evaluation.dt))
+
+
 def checked_record_every(record_every: int | None) -> int:
     """record_every checked (None: 0, record nothing)."""
     if record_every is not None and (int(record_every) != record_every or record_every < 1):

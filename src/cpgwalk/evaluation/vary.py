@@ -21,6 +21,10 @@ from .objective import combined_result, evaluate_each
 from .protocol import EvaluationResult, Evaluator, Progress
 
 VARY_STREAM = 0x76617279  # "vary": the generator's third seed word, apart from every other stream
+# the quantities drawn from the main stream, the first of VARIED; each one added later (dt) draws from a
+# stream of its own, so that adding it left the draws of every earlier configuration as they were
+MAIN_DRAWS = VARIED[:VARIED.index("dt")]
+APART = {"dt": 1}  # quantity: its stream's fourth seed word
 
 
 def conditions_change(config: Config, generation: int) -> bool:
@@ -57,10 +61,13 @@ def draw_conditions(config: Config, seed: int, generation: int) -> list[dict[str
     block = generation // v.every
     fraction = widen_fraction(config, block * v.every)
     rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), int(block), VARY_STREAM])))
+    apart = {name: np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), int(block), VARY_STREAM,
+                                                                                word]))).random(v.conditions)
+             for name, word in APART.items()}
     nominal = nominal_conditions(config)
     sets = []
-    for _ in range(v.conditions):
-        uniform = rng.random(len(VARIED))
+    for i in range(v.conditions):
+        uniform = [*rng.random(len(MAIN_DRAWS)), *(apart[name][i] for name in APART)]
         normal = rng.standard_normal(2 * v.rough_harmonics)
         drawn: dict[str, Any] = {}
         for name, u in zip(VARIED, uniform, strict=True):
@@ -161,8 +168,8 @@ class VaryingEvaluator:
         self._key = key
 
     def evaluate(self, genes: np.ndarray, progress: Progress | None = None) -> EvaluationResult:
-        # the CPG warm-up depends on no condition varied here (it runs before the body is placed)
-        results = evaluate_each(self.inners, genes, self.config, progress)
+        # the CPG warm-up (before the body is placed) depends on no condition varied here but the step
+        results = evaluate_each(self.inners, genes, self.config, progress, share_warm=not self.config.vary.dt)
         v = self.config.vary
         return combine(results, v.aggregate, v.quantile)
 

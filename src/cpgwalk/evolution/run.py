@@ -26,6 +26,7 @@ from ..core.step import N_DESCRIPTORS
 from ..cpg.genome import FEEDBACK_OFF_BELOW, P_A1, P_A2, Network, decode, save_genome
 from ..errors import ConfigError, RunDirError
 from ..evaluation.evaluators import ReusingEvaluator, make_evaluator
+from ..evaluation.judge import coarser, fine_config, fine_record
 from ..evaluation.protocol import Evaluator, Progress
 from ..evaluation.simulate import max_threads
 from ..evaluation.vary import conditions_change
@@ -411,8 +412,8 @@ def _evolve(config: Config | None, seed: int, out: Path, resume: bool, force: bo
         if on_generation is not None:
             on_generation(row)
     best_genes, best_fitness = optimizer.best_genes.copy(), optimizer.best_fitness
-    if config.vary.conditions and config.vary.validate:
-        best_genes, best_fitness = _validated_best(out, config, optimizer, base, int(seed))
+    if (config.vary.conditions and config.vary.validate) or coarser(config):
+        best_genes, best_fitness = _judged_best(out, config, optimizer, base, int(seed))
     best = Network.from_params(decode(best_genes, config)[0])
     return EvolutionResult(out, history, best_genes, best_fitness, best, int(seed), optimizer.stop())
 
@@ -433,19 +434,38 @@ def run_seed(out: Path) -> int:
     return int(seed)
 
 
-def _validated_best(out: Path, config: Config, optimizer, base, seed: int) -> tuple[np.ndarray, float]:
-    """vary.validate: best.json becomes the genome of the last evaluated population (a quality-diversity
-    archive's elites), with the best so far, that survives the most of the fixed battery of
-    `cpgwalk.evaluation.vary.validation_conditions`, then scores the highest mean over it. Deterministic:
-    a resumed run that had finished its generations chooses the same."""
+def _judged_best(out: Path, config: Config, optimizer, base, seed: int) -> tuple[np.ndarray, float]:
+    """best.json of a finished run that is judged, chosen deterministically (a resumed run that had
+    finished its generations chooses the same):
+
+    - vary.validate: the genome of the last evaluated population (a quality-diversity archive's
+      elites), with the best so far, that survives the most of the fixed battery of
+      `cpgwalk.evaluation.vary.validation_conditions`, then scores the highest mean over it;
+    - else, a quality-diversity run searched at a coarse step: the archive's elite of the highest
+      fitness at the fine step (evaluation.fine_dt);
+    - else the best so far.
+
+    At a coarse step the battery and the elites are evaluated at the fine step, and best.json gets the
+    chosen genome's `fine_dt` record (`cpgwalk.evaluation.judge.fine_record`) beside the search's fitness."""
+    from ..evaluation.evaluators import evaluate
     from ..evaluation.vary import validated_choice
-    if isinstance(optimizer, QualityDiversity):
-        genes = optimizer.elites().genes
-    else:
-        genes = read_checkpoint(out)["evaluated_population"]
-    genes = np.unique(np.vstack([optimizer.best_genes[None, :], genes]), axis=0)
-    index, record = validated_choice(genes, config, base.inner_for)
-    extra = {"fitness": record["mean_fitness"], "seed": seed, "generation": optimizer.generation - 1,
-             "optimizer": optimizer.name, "validated": record}
-    atomic_write(out / "best.json", lambda p: save_genome(p, genes[index], config, extra))
-    return genes[index].copy(), record["mean_fitness"]
+    extra: dict = {"seed": seed, "generation": optimizer.generation - 1, "optimizer": optimizer.name}
+    quality_diversity = isinstance(optimizer, QualityDiversity)
+    chosen, fitness = optimizer.best_genes.copy(), float(optimizer.best_fitness)
+    if config.vary.conditions and config.vary.validate:
+        genes = optimizer.elites().genes if quality_diversity else read_checkpoint(out)["evaluated_population"]
+        genes = np.unique(np.vstack([optimizer.best_genes[None, :], genes]), axis=0)
+        index, record = validated_choice(genes, fine_config(config), base.inner_for)
+        chosen, fitness = genes[index].copy(), record["mean_fitness"]
+        extra["validated"] = record
+    elif quality_diversity and len(optimizer.elites().genes):
+        elites = optimizer.elites()
+        judged = evaluate(elites.genes, fine_config(config.without_vary())).fitness
+        index = int(np.argmax(np.where(np.isfinite(judged), judged, -np.inf)))
+        chosen, fitness = elites.genes[index].copy(), float(elites.fitness[index])
+        extra["fine_choice"] = {"candidates": int(len(elites.genes)), "fine_fitness": float(judged[index])}
+    extra["fitness"] = fitness
+    if coarser(config):
+        extra["fine_dt"] = fine_record(chosen, config)
+    atomic_write(out / "best.json", lambda p: save_genome(p, chosen, config, extra))
+    return chosen, fitness
