@@ -3,6 +3,8 @@
     python benchmarks/bench.py            # both presets, 1 thread and all threads
     python benchmarks/bench.py --quick    # shorter
 
+Then the cost of one 10 s evaluation as the user sees it, at each preset's own time step and at 1e-4 s
+(core-milliseconds per evaluation and evaluations per second per core, one thread, walkers).
 Then random genomes (seed 0) of the paper and robust presets (10 s, the robust preset's posture
 constraints on, on flat ground), ns per body step with the warm-up included; last, genome.body: the
 paper walkers each with its own body (the paper's, perturbed by up to 2 %) against one shared body.
@@ -64,6 +66,39 @@ def measure(cfg, params, threads, repeat):
     return wall, body_steps, res
 
 
+STUDY_BESTS = Path(__file__).resolve().parent.parent / "docs" / "study" / "qd+vary4+validate.jsonl"
+
+
+def preset_walkers(cfg, n, seed=0):
+    """n genomes near walkers of the preset: the paper walker, the stored network, or (robust) round two's
+    study bests in turn, perturbed slightly."""
+    if cfg.preset != "robust":
+        return walker_genes(cfg, n, seed)
+    import json
+    bests = np.array([json.loads(line)["genes"] for line in open(STUDY_BESTS)])
+    base = bests[np.arange(n) % len(bests)]
+    rng = np.random.default_rng(seed)
+    return np.clip(base + rng.normal(0, 0.002, base.shape) * (base > 0) * (base < 1), 0, 1)
+
+
+def at_each_step(duration: float, population: int, repeat: int) -> None:
+    """The cost of one evaluation as the user sees it, at each preset's own step and at 1e-4 s: core-
+    milliseconds per 10 s evaluation of a walker (one thread; an evaluation that falls counts as the
+    fraction it ran) and 10 s evaluations per second per core."""
+    print(f"\n{'at the step':11} {'dt (s)':>8} {'ns/ind-step':>12} {'ms per 10 s evaluation':>23} "
+          f"{'10 s evaluations/s/core':>24} {'walked':>7}")
+    for preset in ("paper", "original", "robust"):
+        base = load_config(preset=preset).without_vary()
+        for dt in dict.fromkeys((base.evaluation.dt, 1e-4)):
+            cfg = base.replace(evaluation={"duration": duration, "dt": dt, "fine_dt": min(dt, 1e-5)},
+                               objective={"survival": False})
+            params = decode(preset_walkers(cfg, population), cfg)
+            wall, steps, res = measure(cfg, params, 1, repeat)
+            evaluations = steps * dt / 10.0  # 10 s evaluations' worth of body time
+            print(f"{preset:11} {dt:8.0e} {wall / steps * 1e9:12.1f} {1e3 * wall / evaluations:23.1f} "
+                  f"{evaluations / wall:24.1f} {int((~res.fell).sum()):4d}/{population:<3d}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="2 s evaluations instead of 10 s")
@@ -96,6 +131,7 @@ def main() -> None:
             wall, steps, _ = measure(cfg, params, threads, args.repeat)
             print(f"{preset:14} {threads:7d} {wall / steps * 1e9:13.1f} {steps / args.population:18.0f} "
                   f"{wall * 200 / args.population:7.2f}")
+    at_each_step(duration, args.population, args.repeat)
     # genome.body: the paper walkers, each with its own body (the paper's lengths and masses, perturbed by up to
     # 2 %), against the same walkers with one shared body: the cost of a body per lane
     print(f"\n{'a body per lane':16} {'threads':>7} {'ns/ind-step':>12} {'shared body':>12} {'walked':>7}")

@@ -42,6 +42,9 @@ DTS = (1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4)
 FINER = 5e-6
 SLOPES = tuple(range(-5, 6))
 KEEP = 0.95                     # the fraction of genomes a step must keep the outcome of
+# how far below the floor's (FINER's) rank agreement a step may fall. 0.05 is about the noise between
+# neighbouring steps (robust: 0.941 at 5e-5 s, 0.949 at 1e-4 s); with 0.03, robust's largest would be 2e-5 s
+RANK_MARGIN = 0.05
 DISTANCE_TOLERANCE = (0.02, 0.01)  # relative, absolute (m): flat distance kept within the larger
 STUDY_BESTS = {"paper": "paper.jsonl", "robust": "qd+vary4+validate.jsonl"}  # round two's robust preset
 
@@ -126,58 +129,91 @@ def kept(fine: dict[str, list], coarse: dict[str, list]) -> np.ndarray:
     return same_fall & near & same_slopes
 
 
+def _ranks(x: np.ndarray) -> np.ndarray:
+    from scipy.stats import rankdata
+    return rankdata(x)
+
+
+def rank_agreement(a: np.ndarray, b: np.ndarray) -> float:
+    """Spearman's rank correlation of two samples (what a selection by rank sees of a change of step)."""
+    return float(np.corrcoef(_ranks(a), _ranks(b))[0, 1])
+
+
 def summarise(rows: list[dict], dts: tuple[float, ...]) -> dict[str, dict]:
-    """Per preset: per step the fraction that keeps its outcome (all genomes, 10 s walkers at 10^-5 s),
-    the median |change| of each descriptor over the walkers, and the largest step keeping >= KEEP."""
-    out: dict[str, dict] = {}
-    for preset in dict.fromkeys(r["preset"] for r in rows):
-        by = {(r["source"], r["dt"]): r for r in rows if r["preset"] == preset}
-        sources = list(dict.fromkeys(r["source"] for r in rows if r["preset"] == preset))
-        table = []
-        for dt in dts:
-            keep, walkers, n, n_walkers, changes = 0, 0, 0, 0, []
-            for source in sources:
-                fine, coarse = by[(source, REFERENCE)], by[(source, dt)]
-                k = kept(fine, coarse)
-                w = ~np.array(fine["fell"])
-                keep += int(k.sum())
-                walkers += int(k[w].sum())
-                n += len(k)
-                n_walkers += int(w.sum())
-                if w.any():
-                    changes.append(np.abs(np.array(coarse["descriptors"])[w] - np.array(fine["descriptors"])[w]))
-            change = np.nanmedian(np.vstack(changes), axis=0) if changes else np.full(len(DESCRIPTORS), np.nan)
-            table.append({"dt": dt, "genomes": n, "kept": keep / n, "walkers": n_walkers,
-                          "walkers_kept": walkers / n_walkers if n_walkers else float("nan"),
-                          "descriptor_change": dict(zip(DESCRIPTORS, np.round(change, 5).tolist(), strict=True))})
-        ok = {t["dt"] for t in table if t["kept"] >= KEEP and (t["walkers_kept"] >= KEEP or not t["walkers"])}
-        coarser = [dt for dt in dts if dt >= REFERENCE]
-        largest = REFERENCE
-        for dt in coarser:  # the largest step up to which every step keeps >= KEEP
-            if dt not in ok:
-                break
-            largest = dt
-        out[preset] = {"steps": table, "largest_kept": largest}
-    return out
+    """Per preset, `summarise_preset` of its rows."""
+    return {preset: summarise_preset([r for r in rows if r["preset"] == preset], dts)
+            for preset in dict.fromkeys(r["preset"] for r in rows)}
+
+
+def summarise_preset(rows: list[dict], dts: tuple[float, ...]) -> dict:
+    """Per step, against REFERENCE: the fraction of genomes that keep their outcome (`kept`: all genomes,
+    and the 10 s walkers at REFERENCE), the same among the genomes whose outcome is converged at REFERENCE
+    (it equals FINER's), Spearman's rank agreement of the flat distance and of the count of slopes walked,
+    and the median |change| of each descriptor over the walkers. Two conclusions: the largest step up to
+    which every step keeps >= KEEP of the outcomes (the strict test), and the largest up to which the rank
+    agreements stay within RANK_MARGIN of FINER's (the floor: how much the reference's own ranking moves
+    under a smaller step)."""
+    by = {(r["source"], r["dt"]): r for r in rows}
+    sources = list(dict.fromkeys(r["source"] for r in rows))
+    pooled = {dt: {key: np.concatenate([np.array(by[(source, dt)][key]) for source in sources])
+                   for key in ("fell", "distance", "slopes", "descriptors")} for dt in dts}
+    fine = pooled[REFERENCE]
+    walkers = ~fine["fell"].astype(bool)
+    converged = kept(fine, pooled[FINER]) if FINER in dts else np.ones_like(walkers)
+    table = []
+    for dt in dts:
+        k = kept(fine, pooled[dt])
+        change = np.nanmedian(np.abs(pooled[dt]["descriptors"][walkers] - fine["descriptors"][walkers]), axis=0)
+        table.append({
+            "dt": dt, "genomes": int(k.size), "kept": float(k.mean()), "walkers": int(walkers.sum()),
+            "walkers_kept": float(k[walkers].mean()) if walkers.any() else float("nan"),
+            "converged": int(converged.sum()), "converged_kept": float(k[converged].mean()),
+            "rank_distance": rank_agreement(fine["distance"], pooled[dt]["distance"]),
+            "rank_slopes": rank_agreement(fine["slopes"].sum(axis=1), pooled[dt]["slopes"].sum(axis=1)),
+            "descriptor_change": dict(zip(DESCRIPTORS, np.round(change, 5).tolist(), strict=True))})
+    coarser = [t for t in table if t["dt"] >= REFERENCE]
+    strict = REFERENCE
+    for t in coarser:  # the largest step up to which every step keeps >= KEEP
+        if not (t["kept"] >= KEEP and (t["walkers_kept"] >= KEEP or not t["walkers"])):
+            break
+        strict = t["dt"]
+    floor = next((t for t in table if t["dt"] == FINER), None)
+    ranked = REFERENCE
+    for t in coarser if floor is not None else []:
+        if not (t["rank_distance"] >= floor["rank_distance"] - RANK_MARGIN
+                and t["rank_slopes"] >= floor["rank_slopes"] - RANK_MARGIN):
+            break
+        ranked = t["dt"]
+    return {"steps": table, "largest_kept": strict, "largest_ranked": ranked}
 
 
 def figure(summary: dict[str, dict], stem: Path) -> None:
+    """(a) the fraction of outcomes kept against REFERENCE (all genomes; dashed: the genomes converged at
+    it), (b) the rank agreement of the flat distance (dashed: of the slopes walked), per preset and step."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(6.4, 3.8))
+    fig, (ax_k, ax_r) = plt.subplots(1, 2, figsize=(9.6, 3.8))
     for preset, s in summary.items():
-        dts = [t["dt"] for t in s["steps"]]
-        line, = ax.plot(dts, [100 * t["kept"] for t in s["steps"]], "o-", label=f"{preset}: all genomes")
-        ax.plot(dts, [100 * t["walkers_kept"] for t in s["steps"]], "s--", color=line.get_color(),
-                label=f"{preset}: 10 s walkers")
-    ax.axhline(100 * KEEP, color="0.5", lw=0.8, ls=":")
-    ax.set_xscale("log")
-    ax.set_xlabel("time step Δt (s)")
-    ax.set_ylabel("outcome kept against 10⁻⁵ s (%)")
-    ax.set_ylim(0, 102)
-    ax.legend(fontsize=7, loc="lower left")
-    ax.grid(alpha=0.3)
+        steps = [t for t in s["steps"] if t["dt"] != REFERENCE]
+        dts = [t["dt"] for t in steps]
+        line, = ax_k.plot(dts, [100 * t["kept"] for t in steps], "o-", label=preset)
+        ax_k.plot(dts, [100 * t["converged_kept"] for t in steps], "s--", color=line.get_color())
+        ax_r.plot(dts, [t["rank_distance"] for t in steps], "o-", color=line.get_color(), label=preset)
+        ax_r.plot(dts, [t["rank_slopes"] for t in steps], "s--", color=line.get_color())
+    ax_k.axhline(100 * KEEP, color="0.5", lw=0.8, ls=":")
+    ax_k.set_ylabel("outcome kept against 10⁻⁵ s (%)")
+    ax_k.set_ylim(0, 102)
+    ax_k.set_title("(a) fall, distance ±2 %, slopes walked; dashed: converged genomes", fontsize=8)
+    ax_r.set_ylabel("Spearman rank agreement with 10⁻⁵ s")
+    ax_r.set_ylim(0, 1.02)
+    ax_r.set_title("(b) flat distance; dashed: slopes walked", fontsize=8)
+    for ax in (ax_k, ax_r):
+        ax.set_xscale("log")
+        ax.axvline(REFERENCE, color="0.7", lw=0.8)
+        ax.set_xlabel("time step Δt (s)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="lower left")
     fig.tight_layout()
     for ext in ("png", "pdf"):
         fig.savefig(f"{stem}.{ext}", dpi=150)
@@ -193,12 +229,13 @@ def main() -> None:
     parser.add_argument("--work", default="/tmp/cpgwalk-dt-study")
     parser.add_argument("--figure", default=str(ROOT / "docs" / "img" / "dt-study"))
     parser.add_argument("--quick", action="store_true", help="short evolutions (a check of the script)")
+    parser.add_argument("--summary", action="store_true", help="only the table and figure of the stored OUT.jsonl")
     args = parser.parse_args()
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     dts = tuple(sorted(args.dts))
     rows = []
-    for preset in args.presets:
+    for preset in ([] if args.summary else args.presets):
         seeds = args.seeds if args.seeds is not None else ([0, 1] if preset == "robust" else [0, 1, 2])
         started = time.perf_counter()
         sets = genome_sets(preset, work, seeds, args.quick)
@@ -210,19 +247,25 @@ def main() -> None:
                 rows.append({"preset": preset, "source": source, "dt": dt, **outcomes(genes, preset, dt)})
             print(f"  dt {dt:g}: {time.perf_counter() - started:.1f} s", flush=True)
     out = Path(args.out)
-    with open(out.with_suffix(".jsonl"), "w") as fh:
-        for row in rows:
-            fh.write(json.dumps(row) + "\n")
+    if rows:
+        with open(out.with_suffix(".jsonl"), "w") as fh:
+            for row in rows:
+                fh.write(json.dumps(row) + "\n")
+    else:  # --summary: the stored outcomes
+        rows = [json.loads(line) for line in open(out.with_suffix(".jsonl"))]
+        dts = tuple(sorted({r["dt"] for r in rows}))
     summary = summarise(rows, dts)
     out.with_name(out.name + "-summary.json").write_text(json.dumps(summary, indent=1) + "\n")
     for preset, s in summary.items():
-        print(f"\n{preset}: largest step keeping >= {KEEP:.0%} of the outcomes: {s['largest_kept']:g} s")
-        print(f"{'dt (s)':>8} {'genomes':>8} {'kept':>6} {'walkers':>8} {'kept':>6}  median |change| of the "
-              "walkers' descriptors")
+        print(f"\n{preset}: largest step keeping >= {KEEP:.0%} of the outcomes: {s['largest_kept']:g} s; largest whose "
+              f"ranking stays within {RANK_MARGIN} of {FINER:g} s's: {s['largest_ranked']:g} s")
+        print(f"{'dt (s)':>8} {'genomes':>8} {'kept':>6} {'walkers':>8} {'kept':>6} {'converged':>10} {'kept':>6} "
+              f"{'rank dist':>9} {'rank slopes':>11}  median |change| of the walkers' descriptors")
         for t in s["steps"]:
             change = "  ".join(f"{k} {v:.3g}" for k, v in t["descriptor_change"].items())
-            print(f"{t['dt']:8.0e} {t['genomes']:8d} {t['kept']:6.1%} {t['walkers']:8d} {t['walkers_kept']:6.1%}  "
-                  f"{change}")
+            print(f"{t['dt']:8.0e} {t['genomes']:8d} {t['kept']:6.1%} {t['walkers']:8d} {t['walkers_kept']:6.1%} "
+                  f"{t['converged']:10d} {t['converged_kept']:6.1%} {t['rank_distance']:9.3f} {t['rank_slopes']:11.3f}"
+                  f"  {change}")
     if args.figure:
         figure(summary, Path(args.figure))
 

@@ -123,6 +123,26 @@ CANDIDATES.update({
                                    "vary.validate": True}, dict(BALANCE_BODY)),
 })
 
+# the time-step issue (docs/model.md, The time step): search at a coarser step, judge at 1e-5 s (the fine
+# record, the validation battery), the saved work given to the search: stage 1 five times round two's
+# budget (200 x 150), stage 2 as round two's or twice as long (60 generations, the slope widening over 40)
+STAGE2_X2 = {"incremental.generations": 60, "vary.widen_generations": 40}
+CANDIDATES.update({
+    "qd5x+vary4+validate@2e-5": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
+                                  "vary.validate": True, "ga.generations": 150, "evaluation.dt": 2e-5},
+                                 dict(ROBUST_BODY)),
+    "qd5x+vary4x2+validate@5e-5": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
+                                    "vary.validate": True, "ga.generations": 150, **STAGE2_X2,
+                                    "evaluation.dt": 5e-5}, dict(ROBUST_BODY)),
+    "qd5x+vary4x2+validate@1e-4": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
+                                    "vary.validate": True, "ga.generations": 150, **STAGE2_X2,
+                                    "evaluation.dt": 1e-4}, dict(ROBUST_BODY)),
+    # and the step itself varied in stage 2 (vary.dt), between the fine step's double and 1e-4 s
+    "qd5x+vary4x2+vdt+validate@1e-4": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
+                                        "vary.validate": True, "ga.generations": 150, **STAGE2_X2,
+                                        "evaluation.dt": 1e-4, "vary.dt": [2e-5, 1e-4]}, dict(ROBUST_BODY)),
+})
+
 MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shuffles or slides
 
 # the issue's target for one seed

@@ -199,9 +199,9 @@ def test_vary_draws_the_step_and_evaluates_at_it():
     from cpgwalk.evaluation.evaluators import LocalEvaluator
     from cpgwalk.evaluation.vary import VaryingEvaluator, condition_config, draw_conditions
     cfg = load_config(overrides={"evaluation.duration": 1.0, "evaluation.dt": 5e-5, "vary.conditions": 3,
-                                 "vary.dt": [1e-5, 2e-4], "vary.slope": [-1.0, 1.0]})
+                                 "vary.dt": [1e-5, 1e-4], "vary.slope": [-1.0, 1.0]})
     sets = draw_conditions(cfg, 7, 0)
-    assert all(1e-5 <= c["dt"] <= 2e-4 for c in sets) and len({c["dt"] for c in sets}) == 3
+    assert all(1e-5 <= c["dt"] <= 1e-4 for c in sets) and len({c["dt"] for c in sets}) == 3
     assert sets == draw_conditions(cfg, 7, 0) and sets != draw_conditions(cfg, 8, 0)
     # the other quantities draw what they drew before vary.dt existed
     without = cfg.replace(vary={"dt": []})
@@ -221,7 +221,7 @@ def test_vary_draws_the_step_and_evaluates_at_it():
     ({"evaluation.dt": 3e-5}, "whole number of evaluation.dt"),
     ({"evaluation.dt": 1e-4, "evaluation.duration": 1.00005}, "evaluation.duration"),
     ({"evaluation.dt": 1e-4, "evaluation.fine_dt": 3e-5}, "whole number of evaluation.fine_dt"),
-    ({"vary.conditions": 2, "vary.dt": [1e-5, 5e-4]}, "coarsest step"),
+    ({"vary.conditions": 2, "vary.dt": [1e-5, 2e-4]}, "coarsest step"),
     ({"vary.conditions": 2, "vary.dt": [5e-6, 1e-4]}, "vary.dt"),
 ])
 def test_bad_time_steps_are_one_line_errors(overrides, words, tmp_path, capsys):

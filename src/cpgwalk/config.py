@@ -523,8 +523,9 @@ def optional_range(check: Check) -> Check:
 
 VARIED = ("slope", "hold", "hip_height", "hip_split", "theta1", "push_impulse", "push_time", "mu", "mass_scale",
           "rough", "dt")  # vary's ranges, in the order they are drawn (cpgwalk.evaluation.vary)
-# the coarsest step vary.dt may draw: the time-step study's (docs/model.md, The time step)
-VARY_DT_MAX = 2e-4
+# the coarsest step vary.dt may draw: the largest the time-step study supports for any preset (robust's: the
+# ranking of its genomes by distance and slopes walked kept within 0.05 of a finer step's; docs/model.md §10)
+VARY_DT_MAX = 1e-4
 # where each varied quantity (and the rough ground's coefficients) goes in a configuration; mass_scale
 # scales [body]'s masses and rough is drawn into fourier_a/b (`Config.under_conditions`)
 VARY_PLACES = {"slope": ("terrain", "slope"), "hold": ("start", "hold"), "hip_height": ("start", "hip_height"),

@@ -653,10 +653,12 @@ def _check_timestep(timestep: float) -> None:
 
 def cmd_mujoco(args: argparse.Namespace) -> int:
     from ..analysis.gait import measure
+    from ..evaluation.judge import fine_config
     from ..evaluation.simulate import simulate
     from ..mujoco.replay import run
     _check_timestep(args.timestep)
     subject, cfg, label = resolve_subject(args)
+    cfg = fine_config(cfg)  # the CPG (and cpgwalk's own model beside it) at the fine step, where gaits are judged
     _check_save(args.save)
     if args.video and not args.video.endswith(".mp4"):
         raise ConfigError(f"--video {args.video!r} is invalid: the file must end in .mp4")
@@ -670,7 +672,8 @@ def cmd_mujoco(args: argparse.Namespace) -> int:
         r = run(subject, cfg, timestep=args.timestep, record_every=max(1, round(1e-3 / args.timestep)))
     wall = time.perf_counter() - started
     own = simulate(subject, cfg)
-    print(f"network      {label}  (preset {cfg.preset}; body and ground by MuJoCo, timestep {args.timestep:g} s)")
+    print(f"network      {label}  (preset {cfg.preset}; body and ground by MuJoCo, timestep {args.timestep:g} s; "
+          f"the CPG at {cfg.evaluation.dt:g} s)")
     print(f"fitness      {r.fitness:.4f} m  ({cfg.evaluation.fitness}; cpgwalk's own model: {own.fitness:.4f} m)")
     print(f"distance     {r.distance:.4f} m  (hip displacement)")
     print(f"mean speed   {r.mean_speed:.4f} m/s")
