@@ -25,7 +25,7 @@ from cpgwalk import load_config, simulate
 from cpgwalk.analysis.stats import WALK_DISTANCE
 from cpgwalk.envs import FiveLinkEnv, FiveLinkVectorEnv  # noqa: F401  (registers cpgwalk/FiveLink-v0)
 from cpgwalk.evaluation.evaluators import make_evaluator
-from cpgwalk.evolution.run import make_optimizer
+from cpgwalk.evolution.optimizer import make_optimizer
 
 SLOPES = range(-5, 6)
 
@@ -38,7 +38,7 @@ def evolution(method: str, preset: str, seed: int, budget: float) -> tuple[list[
     while steps < budget:
         genes = optimizer.ask()
         result = evaluator.evaluate(genes)
-        optimizer.tell(result.fitness)
+        optimizer.tell(result)
         steps += float(np.sum(np.round(result.t_end / cfg.evaluation.dt)))
         curve.append((steps, optimizer.best_fitness))
     return curve, optimizer.best_genes

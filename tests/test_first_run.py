@@ -61,7 +61,8 @@ def _config_shown(genome: Path, extra: list[str], capsys) -> dict:
     """The configuration `analyze GENOME OPTIONS` resolves, as the TOML tables `config show` prints."""
     import tomllib
 
-    from cpgwalk.cli.main import build_parser, resolve_subject
+    from cpgwalk.cli.common import resolve_subject
+    from cpgwalk.cli.main import build_parser
     from cpgwalk.config import config_to_toml
     args = build_parser().parse_args(["analyze", str(genome), *extra])
     _, cfg, _ = resolve_subject(args)

@@ -3,6 +3,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cpgwalk.config import Ga
+from cpgwalk.evaluation.protocol import EvaluationResult
 from cpgwalk.evolution.ga import GeneticAlgorithm, mutate, tournament, two_point_crossover
 
 
@@ -54,7 +55,7 @@ def test_best_never_worse_and_converges_on_a_toy_problem():
     best = []
     while not ga.stop():
         pop = ga.ask()
-        ga.tell(-((pop - target) ** 2).sum(axis=1))
+        ga.tell(EvaluationResult.from_fitness(-((pop - target) ** 2).sum(axis=1)))
         best.append(ga.state.best_fitness)
     assert all(b2 >= b1 for b1, b2 in zip(best, best[1:], strict=False))
     assert best[-1] > -2e-3
@@ -64,7 +65,7 @@ def test_elitism_keeps_the_best_in_slot_zero():
     ga = GeneticAlgorithm(5, Ga(population=10, generations=3), seed=1)
     pop = ga.ask()
     fit = pop.sum(axis=1)
-    ga.tell(fit)
+    ga.tell(EvaluationResult.from_fitness(fit))
     assert np.array_equal(ga.ask()[0], pop[fit.argmax()])
 
 
@@ -76,7 +77,7 @@ def test_cmaes_converges_on_a_toy_problem_within_bounds():
     while not es.stop():
         pop = es.ask()
         assert pop.min() >= 0 and pop.max() <= 1
-        es.tell(-((pop - target) ** 2).sum(axis=1))
+        es.tell(EvaluationResult.from_fitness(-((pop - target) ** 2).sum(axis=1)))
         best.append(es.best_fitness)
     assert all(b2 >= b1 for b1, b2 in zip(best, best[1:], strict=False))
     assert best[-1] > -1e-6
@@ -86,5 +87,5 @@ def test_cmaes_worst_score_for_non_finite_fitness():
     from cpgwalk.evolution.cmaes import CmaEs
     es = CmaEs(5, Ga(population=8, generations=3, optimizer="cmaes"), seed=0)
     pop = es.ask()
-    es.tell(np.array([-np.inf, np.nan, 1.0, 2.0, 0.0, 0.5, -1.0, 0.1]))
+    es.tell(EvaluationResult.from_fitness([-np.inf, np.nan, 1.0, 2.0, 0.0, 0.5, -1.0, 0.1]))
     assert es.best_fitness == 2.0 and np.array_equal(es.best_genes, pop[3])

@@ -104,7 +104,7 @@ def test_the_archive_equals_pyribs_fed_the_same_genomes(optimizer):
     for _ in range(3):
         genes = qd.ask()
         res = evaluate(genes, cfg)
-        qd.tell(res.fitness, res.descriptors)
+        qd.tell(res)
         ok = np.isfinite(res.fitness)
         direct.add(genes[ok], res.fitness[ok], res.descriptors[ok][:, columns])
     e = qd.elites()

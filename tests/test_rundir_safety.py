@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from cpgwalk import load_config
+from cpgwalk.evaluation.protocol import EvaluationResult
 from cpgwalk.evolution.run import evolve
 
 TINY = {"ga.population": 8, "ga.generations": 3, "evaluation.duration": 0.3, "ga.optimizer": "cmaes"}
@@ -88,7 +89,7 @@ def test_cmaes_resume_replays_to_the_same_state():
         pop = a.ask()
         fit = -((pop - 0.3) ** 2).sum(1) + rng.normal(0, 1e-3, size=12)
         fit[0] = np.nan if rng.random() < 0.5 else -np.inf
-        a.tell(fit)
+        a.tell(EvaluationResult.from_fitness(fit))
     b = CmaEs.from_state_arrays(6, settings, 4, a.state_arrays())
     assert b.generation == a.generation == 4
     assert np.array_equal(a.best_genes, b.best_genes) and a.best_fitness == b.best_fitness
@@ -96,5 +97,5 @@ def test_cmaes_resume_replays_to_the_same_state():
         pa, pb = a.ask(), b.ask()
         assert np.array_equal(pa, pb)
         fit = -((pa - 0.3) ** 2).sum(1)
-        a.tell(fit)
-        b.tell(fit)
+        a.tell(EvaluationResult.from_fitness(fit))
+        b.tell(EvaluationResult.from_fitness(fit))

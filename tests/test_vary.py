@@ -14,6 +14,7 @@ from cpgwalk.cli import main
 from cpgwalk.cpg.genome import decode
 from cpgwalk.errors import ConfigError
 from cpgwalk.evaluation.evaluators import LocalEvaluator, make_evaluator
+from cpgwalk.evaluation.protocol import EvaluationResult
 from cpgwalk.evaluation.simulate import evaluate_params
 from cpgwalk.evaluation.vary import VaryingEvaluator, conditions_change, draw_conditions, widen_fraction
 from cpgwalk.evolution.run import evolve, read_history
@@ -108,12 +109,13 @@ def test_an_archive_is_rebuilt_under_new_conditions():
     pop = qd.ask()
     rng = np.random.default_rng(1)
     desc = np.column_stack([rng.random((20, 2)), rng.random(20) * 0.9, rng.integers(0, 50, 20), rng.random((20, 2))])
-    qd.tell(rng.random(20), desc)
+    qd.tell(EvaluationResult.from_fitness(rng.random(20), desc))
     before = qd.elites()
     assert len(before.genes) > 1 and set(map(bytes, before.genes)) <= set(map(bytes, pop))
     new_fitness = np.arange(len(before.genes), dtype=float) - 1.0
     new_fitness[0] = -np.inf  # diverged under the new conditions: dropped
-    qd.conditions_changed(new_fitness, before.all_descriptors)
+    spent = qd.conditions_changed(lambda genes: EvaluationResult.from_fitness(new_fitness, before.all_descriptors))
+    assert spent == len(before.genes)
     after = qd.elites()
     assert len(after.genes) == len(before.genes) - 1
     assert np.array_equal(np.sort(after.fitness), np.sort(new_fitness[1:]))

@@ -21,6 +21,7 @@ from typing import Any, NoReturn
 import tomli_w
 
 from .errors import ConfigError
+from .spec.optimizers import OPTIMIZERS, quality_diversity
 
 PRESETS = ("paper", "original", "robust")
 
@@ -201,6 +202,30 @@ def one_of(*choices: str) -> Check:
             _fail(key, value, "allowed: " + ", ".join(choices))
         return value
     check.choices = choices  # type: ignore[attr-defined]
+    return check
+
+
+class _Names:
+    """The names a check allows, read afresh each time (a registry that can grow)."""
+
+    def __init__(self, names: Callable[[], tuple[str, ...]]):
+        self.names = names
+
+    def __iter__(self):
+        return iter(self.names())
+
+
+def optimizer_name(second_stage: bool = False) -> Check:
+    """A name of the optimizer registry (`cpgwalk.spec.optimizers`); second_stage: one that can run the
+    second stage of [incremental]."""
+    def names() -> tuple[str, ...]:
+        return tuple(name for name, spec in OPTIMIZERS.items() if spec.second_stage or not second_stage)
+
+    def check(key: str, value: Any) -> str:
+        if value not in names():
+            _fail(key, value, "allowed: " + ", ".join(names()))
+        return value
+    check.choices = _Names(names)  # type: ignore[attr-defined]
     return check
 
 
@@ -411,9 +436,9 @@ class Evaluation:
 class Ga:
     """docs/model.md §8: the genetic algorithm (fitness is maximised); also the choice of optimizer."""
 
-    optimizer: str = _spec("ga", "ga (docs/model.md §8), cmaes (pycma, same genome, bounds [0, 1]), or the "
-                           "quality-diversity optimizers map-elites and cma-me (pyribs; the [qd] section)", "",
-                           one_of("ga", "cmaes", "map-elites", "cma-me"))
+    optimizer: str = _spec("ga", "ga (docs/model.md §8), cmaes (pycma, same genome, bounds [0, 1]), the "
+                           "quality-diversity optimizers map-elites and cma-me (pyribs; the [qd] section), or any "
+                           "other of the registry (cpgwalk.spec.optimizers)", "", optimizer_name())
     cmaes_sigma: float = _spec(0.25, "CMA-ES initial step size (genes in [0, 1]); its population is ga.population",
                                "", positive)
     population: int = _spec(200, "individuals per generation", "", whole(2))
@@ -592,7 +617,8 @@ class Incremental:
     (generations = 0) by default."""
 
     generations: int = _spec(0, "generations of the second stage (0: off, one stage)", "", whole(0))
-    optimizer: str = _spec("ga", "the second stage's optimizer: ga or cmaes", "", one_of("ga", "cmaes"))
+    optimizer: str = _spec("ga", "the second stage's optimizer: ga or cmaes (one that starts from given genomes)",
+                           "", optimizer_name(second_stage=True))
     seeds: int = _spec(20, "at most this many of the first stage's genomes (a quality-diversity archive's "
                        "elites, else its last population) start the second stage", "", whole(1))
     min_distance: float = _spec(1.0, "a first-stage genome is a walker when, on flat ground with the posture "
@@ -784,7 +810,7 @@ def _check_whole(cfg: Config) -> None:
         if len(getattr(qd, name)) != len(qd.descriptors):
             raise ConfigError(f"qd.{name} = {_plain(getattr(qd, name))!r} is invalid: one entry per descriptor of "
                               f"qd.descriptors ({len(qd.descriptors)})")
-    if cfg.ga.optimizer in ("map-elites", "cma-me") and cfg.ga.population % qd.emitters:
+    if quality_diversity(cfg.ga.optimizer) and cfg.ga.population % qd.emitters:
         raise ConfigError(f"qd.emitters = {qd.emitters!r} is invalid: must divide ga.population "
                           f"({cfg.ga.population}) into equal batches")
     _check_vary(cfg)

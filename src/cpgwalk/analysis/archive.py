@@ -15,12 +15,14 @@ import math
 import operator
 import re
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..config import Config
+from ..core.step import DESCRIPTORS
 from ..errors import ConfigError, RunDirError
 from .gait import RECORD_INTERVAL, UPRIGHT_HIP, UPRIGHT_THETA1, measure
 from .stats import slope_sweep
@@ -173,3 +175,69 @@ def run_archive(run_dir: str | Path) -> dict[str, np.ndarray]:
         raise RunDirError(f"{run} has no archive.npz: it is not a quality-diversity run "
                           "(ga.optimizer = map-elites or cma-me)")
     return load_archive(path)
+
+
+@dataclass
+class ArchiveQuery:
+    """The rows of an archive query (`query`), the columns they can have and whether they were measured."""
+
+    rows: list[dict[str, Any]]
+    fields: tuple[str, ...]
+    measured: bool
+    conditions: list[tuple[str, str, Any]]
+
+
+def query(archive: dict[str, np.ndarray], config: Config, where: str | None = None, sort: str = "fitness",
+          top: int | None = None, measure: bool = False, slopes: bool = False) -> ArchiveQuery:
+    """The elites of `archive` (a run's, read by `run_archive`) as rows: filtered by `where` (`parse_where`'s
+    language; the conditions on the stored columns first, the measured ones after measuring), measured on flat
+    ground at the fine step when asked or needed (`measure_elites`; `slopes` adds the slopes walked), sorted
+    by `sort`, largest first (nan last, then the archive's order), at most `top`. ConfigError for a bad
+    request."""
+    if top is not None and top < 1:
+        raise ConfigError(f"--top {top} is invalid: must be >= 1")
+    plain = ("elite", "cell", "fitness", *DESCRIPTORS)
+    fields = (*plain, *MEASURED, "slopes")
+    conditions = parse_where(where, fields) if where else []
+    if sort not in fields:
+        raise ConfigError(f"--sort {sort!r} is invalid: allowed: {', '.join(fields)}")
+    needs = {name for name, _, _ in conditions} | {sort}
+    measure = measure or slopes or bool(needs & set(MEASURED))
+    if "slopes" in needs and not slopes:
+        raise ConfigError("--where/--sort on slopes needs --analyze")
+    rows = select(archive_rows(archive), [c for c in conditions if c[0] in plain])  # the cheap conditions first
+    if measure:
+        rows = select(measure_elites(rows, archive["genes"], config, slopes=False),
+                      [c for c in conditions if c[0] in MEASURED])
+    if slopes:
+        for row in rows:
+            row["slopes"] = slopes_walked(archive["genes"][row["elite"]], config)
+        rows = select(rows, [c for c in conditions if c[0] == "slopes"])
+    rows.sort(key=lambda r: (-r[sort] if r[sort] == r[sort] else math.inf, r["elite"]))
+    return ArchiveQuery(rows[:top] if top else rows, fields, measure, conditions)
+
+
+def check_export_dir(out: Path) -> None:
+    """An export folder must be new or empty (ConfigError otherwise, naming what it is)."""
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        what = "a file" if not out.is_dir() else (
+            "a run directory" if (out / "run.json").exists() or (out / "history.csv").exists() else "not empty")
+        raise ConfigError(f"--export {str(out)!r} is invalid: it is {what}; give a new or empty folder")
+
+
+def export_elites(out: Path, rows: list[dict[str, Any]], archive: dict[str, np.ndarray], config: Config,
+                  run_dir: Path) -> None:
+    """The rows' elites as genome files (out/elite-CELL.json) and the run's config.toml, in a new folder
+    `out`, all or nothing (`files.atomic_folder`)."""
+    from ..config import config_to_toml
+    from ..cpg.genome import save_genome
+    from ..files import atomic_folder
+    check_export_dir(out)
+
+    def fill(folder: Path) -> None:
+        (folder / "config.toml").write_text(config_to_toml(config))
+        for row in rows:
+            extra = {"fitness": row["fitness"], "cell": row["cell"], "run": str(run_dir),
+                     "descriptors": {k: row[k] if row[k] == row[k] else None for k in map(str, archive["gait_names"])}}
+            save_genome(folder / f"elite-{row['cell']}.json", archive["genes"][row["elite"]], config, extra)
+    atomic_folder(out, fill)

@@ -2,10 +2,11 @@
 
 Numba keys a cached function on its own source file only, but the kernels inline the step's
 arithmetic from other files (`step`, `trig`, `fused`): after an edit of `step.py`, `lanes.py`'s
-cached kernels would load stale machine code. `CoreSourcesLocator` keeps the cache where Numba
-keeps it (the package's __pycache__) and stamps every core function with a hash of every source
-file of the core, so that an edit of any of them recompiles all of them. `install` puts it first
-among Numba's cache locators; functions outside the core are cached as Numba does it.
+cached kernels would load stale machine code. The locators here keep the cache where Numba keeps it
+(NUMBA_CACHE_DIR when it is set, else the package's __pycache__) and stamp every core function with a
+hash of every source file of the core, so that an edit of any of them recompiles all of them.
+`install` puts them first among Numba's cache locators; functions outside the core are cached as
+Numba does it.
 """
 
 from __future__ import annotations
@@ -17,7 +18,9 @@ from numba.core import caching
 
 CORE = Path(__file__).resolve().parent
 _InTree = getattr(caching, "InTreeCacheLocator", None) or caching._InTreeCacheLocator
+_UserDir = getattr(caching, "UserProvidedCacheLocator", None) or caching._UserProvidedCacheLocator
 _Impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+_stamp: list[str] = []
 
 
 def sources_hash() -> str:
@@ -29,15 +32,13 @@ def sources_hash() -> str:
     return digest.hexdigest()
 
 
-class CoreSourcesLocator(_InTree):
-    """Numba's in-tree cache locator with the core's `sources_hash` as every core function's stamp."""
-
-    _stamp: str | None = None
+class _CoreSources:
+    """A locator's stamp: `sources_hash` for every function of the core; no locator for the others."""
 
     def get_source_stamp(self) -> str:
-        if CoreSourcesLocator._stamp is None:
-            CoreSourcesLocator._stamp = sources_hash()
-        return CoreSourcesLocator._stamp
+        if not _stamp:
+            _stamp.append(sources_hash())
+        return _stamp[0]
 
     @classmethod
     def from_function(cls, py_func, py_file):
@@ -46,7 +47,16 @@ class CoreSourcesLocator(_InTree):
         return super().from_function(py_func, py_file)
 
 
+class CoreUserDirLocator(_CoreSources, _UserDir):
+    """Numba's NUMBA_CACHE_DIR locator, stamped with the core's sources."""
+
+
+class CoreSourcesLocator(_CoreSources, _InTree):
+    """Numba's in-tree (__pycache__) locator, stamped with the core's sources."""
+
+
 def install() -> None:
-    """Put CoreSourcesLocator first among Numba's cache locators (once)."""
-    if CoreSourcesLocator not in _Impl._locator_classes:
-        _Impl._locator_classes.insert(0, CoreSourcesLocator)
+    """Put the core's locators first among Numba's cache locators (once)."""
+    for locator in (CoreSourcesLocator, CoreUserDirLocator):  # the user's NUMBA_CACHE_DIR first
+        if locator not in _Impl._locator_classes:
+            _Impl._locator_classes.insert(0, locator)

@@ -24,18 +24,15 @@ from ..core.layout import N_CHANNELS
 from ..core.step import N_DESCRIPTORS
 from ..cpg.genome import decode, template_weights
 from ..errors import CpgwalkError
+from ..extras import require
 from .pack import model_arrays
-from .protocol import EvaluationResult, Progress
+from .protocol import Closing, EvaluationResult, Progress
 
 THREADS_PER_BLOCK = 64
 
 
 def _cuda():
-    try:
-        from numba import cuda
-    except ImportError:
-        raise CpgwalkError("--backend cuda needs numba-cuda: pip install -e \".[cuda]\"") from None
-    return cuda
+    return require("numba.cuda", "--backend cuda")
 
 
 def simulator() -> bool:
@@ -88,7 +85,7 @@ def _kernel():
     return _kernels[sim]
 
 
-class CudaEvaluator:
+class CudaEvaluator(Closing):
     """`evaluate(genes, progress)` on the GPU (or the CUDA simulator)."""
 
     def __init__(self, config: Config):

@@ -18,13 +18,13 @@ from ..config import Config
 from ..core.step import N_DESCRIPTORS
 from ..cpg.genome import decode
 from ..errors import ConfigError
-from .protocol import EvaluationResult, Evaluator, Progress
+from .protocol import Closing, EvaluationResult, Evaluator, Progress
 from .simulate import check_threads, evaluate_params, max_threads
 
 BACKENDS = ("local", "ray", "cuda")
 
 
-class LocalEvaluator:
+class LocalEvaluator(Closing):
     """The compiled evaluator on local threads (default: all cores)."""
 
     accepts_warm = True  # evaluate(..., warm=) takes precomputed CPG warm-ups
@@ -60,7 +60,7 @@ class LocalEvaluator:
         return box["result"]  # type: ignore[return-value]
 
 
-class ReusingEvaluator:
+class ReusingEvaluator(Closing):
     """Wraps an evaluator: a genome identical to one of the previous call (or repeated within
     this call) is not simulated again. Evaluations are deterministic, so the results are
     exactly those of evaluating everything; in the GA the elite and the unmutated copies
@@ -144,9 +144,5 @@ def evaluate(genes: Any, config: Config, threads: int | None = None, backend: st
     The results depend neither on `threads` nor on the local/ray choice (each individual is
     simulated alone, deterministically); see `cpgwalk.evaluation.cuda` for the GPU's agreement.
     """
-    evaluator = make_evaluator(backend, config, threads, address)
-    try:
+    with make_evaluator(backend, config, threads, address) as evaluator:
         return evaluator.evaluate(np.asarray(genes, dtype=np.float64))
-    finally:
-        if hasattr(evaluator, "close"):
-            evaluator.close()

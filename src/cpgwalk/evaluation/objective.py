@@ -13,7 +13,7 @@ import numpy as np
 
 from ..config import Config
 from ..cpg.genome import decode
-from .protocol import EvaluationResult, Evaluator, Progress
+from .protocol import Closing, EvaluationResult, Evaluator, Progress
 from .simulate import warm_states
 
 LEXICOGRAPHIC_WEIGHT = 1000.0  # m: one more terrain walked outweighs any distance difference
@@ -83,7 +83,7 @@ def evaluate_each(inners: list[Evaluator], genes: np.ndarray, config: Config, pr
     return results
 
 
-class ObjectiveEvaluator:
+class ObjectiveEvaluator(Closing):
     """Evaluates on every terrain of the objective with one inner evaluator per terrain and combines."""
 
     def __init__(self, config: Config, inner_for):
@@ -105,5 +105,4 @@ class ObjectiveEvaluator:
 
     def close(self) -> None:
         for inner in self.inners:
-            if hasattr(inner, "close"):
-                inner.close()
+            inner.close()

@@ -16,17 +16,14 @@ import numpy as np
 from ..config import Config
 from ..core.step import N_DESCRIPTORS
 from ..errors import CpgwalkError
-from .protocol import EvaluationResult, Progress
+from ..extras import require
+from .protocol import Closing, EvaluationResult, Progress
 
 RETRIES = 5
 
 
 def _ray():
-    try:
-        import ray
-    except ImportError:
-        raise CpgwalkError("--backend ray needs Ray: pip install -e \".[ray]\"") from None
-    return ray
+    return require("ray", "--backend ray")
 
 
 def connect(address: str | None = None, num_cpus: int | None = None) -> bool:
@@ -54,7 +51,7 @@ def _evaluate_chunk(config: Config, genes: np.ndarray) -> tuple[np.ndarray, ...]
     return res.fitness, res.fell, res.t_end, res.hip_y_max, res.descriptors
 
 
-class RayEvaluator:
+class RayEvaluator(Closing):
     """`evaluate(genes, progress)` over Ray tasks of `chunk_size` individuals (default: enough
     chunks for every CPU of the cluster twice over)."""
 

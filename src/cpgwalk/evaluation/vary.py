@@ -18,7 +18,7 @@ import numpy as np
 
 from ..config import VARIED, VARY_PLACES, Config
 from .objective import combined_result, evaluate_each
-from .protocol import EvaluationResult, Evaluator, Progress
+from .protocol import Closing, EvaluationResult, Evaluator, Progress
 
 VARY_STREAM = 0x76617279  # "vary": the generator's third seed word, apart from every other stream
 # the quantities drawn from the main stream, the first of VARIED; each one added later (dt) draws from a
@@ -115,12 +115,8 @@ def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Con
     battery = validation_conditions(config)
     results = []
     for drawn in battery:
-        inner = inner_for(condition_config(config, drawn))
-        try:
+        with inner_for(condition_config(config, drawn)) as inner:
             results.append(inner.evaluate(genes))
-        finally:
-            if hasattr(inner, "close"):
-                inner.close()
     survived = (~np.stack([r.fell for r in results])).sum(axis=0)
     mean = np.stack([r.fitness for r in results]).mean(axis=0)
     mean = np.where(np.isfinite(mean), mean, -np.inf)
@@ -145,7 +141,7 @@ def combine(results: list[EvaluationResult], how: str, quantile: float) -> Evalu
     return combined_result(results, combined)
 
 
-class VaryingEvaluator:
+class VaryingEvaluator(Closing):
     """Evaluates under the condition sets in force (`at(seed, generation)`; seed 0, generation 0 until
     told) with one inner evaluator per set, `inner_for(condition configuration)`, and combines."""
 
@@ -175,7 +171,6 @@ class VaryingEvaluator:
 
     def close(self) -> None:
         for inner in self.inners:
-            if hasattr(inner, "close"):
-                inner.close()
+            inner.close()
         self.inners = []
 

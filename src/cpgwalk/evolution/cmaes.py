@@ -11,10 +11,15 @@ of the uninterrupted run (tested)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from pathlib import Path
+
 import numpy as np
 
-from ..config import Ga
-from ..errors import CpgwalkError, RunDirError
+from ..config import Config, Ga
+from ..errors import RunDirError
+from ..evaluation.protocol import EvaluationResult
+from ..extras import require
 from .counted import Counted
 
 WORST = 1e6  # what pycma is told for a non-finite fitness (it minimises -fitness)
@@ -31,11 +36,7 @@ class _Normal:
 
 
 def _cma():
-    try:
-        import cma
-    except ImportError:
-        raise CpgwalkError("--optimizer cmaes needs pycma: pip install cma") from None
-    return cma
+    return require("cma", "--optimizer cmaes")
 
 
 class CmaEs(Counted):
@@ -77,7 +78,20 @@ class CmaEs(Counted):
             np.random.set_state(saved)
         return np.clip(np.array(self._asked), 0.0, 1.0)
 
-    def tell(self, fitness: np.ndarray) -> dict[str, float]:
+    @classmethod
+    def create(cls, config: Config, seed: int, initial: np.ndarray | None = None) -> CmaEs:
+        """The registry's factory (`cpgwalk.spec.optimizers`)."""
+        return cls(config.n_genes, config.ga, seed, initial)
+
+    @classmethod
+    def restore(cls, config: Config, seed: int, z) -> CmaEs:
+        return cls.from_state_arrays(config.n_genes, config.ga, seed, z)
+
+    def tell(self, result: EvaluationResult) -> dict[str, float]:
+        """The asked population's fitness."""
+        return self._tell(result.fitness)
+
+    def _tell(self, fitness: np.ndarray) -> dict[str, float]:
         fitness = np.asarray(fitness, dtype=np.float64)
         population = self.ask()
         self._told.append(fitness.copy())
@@ -95,11 +109,22 @@ class CmaEs(Counted):
         self._generation += 1
         return {"generation_best": float(fitness[i_best]), "best_so_far": self._best_fitness}
 
-    def conditions_changed(self) -> None:
+    def conditions_changed(self, evaluate: Callable[[np.ndarray], EvaluationResult] | None = None) -> int:
         """The evaluation's conditions changed ([vary]): the best so far was measured under other ones,
-        so the next generation's best replaces it."""
+        so the next generation's best replaces it. Evaluates nothing (returns 0)."""
         self._best_fitness = -np.inf
         self._resets.append(self._generation)
+        return 0
+
+    def candidates(self, last_evaluated: np.ndarray) -> np.ndarray:
+        """The genomes the end of a run judges among: the last evaluated population."""
+        return last_evaluated
+
+    def history_columns(self) -> dict[str, float]:
+        return {}
+
+    def write_files(self, out: Path) -> None:
+        """Nothing beside the checkpoint."""
 
     def state_arrays(self) -> dict[str, np.ndarray]:
         """The fitness told in each generation so far, (generations, population) float64, and the
@@ -127,5 +152,5 @@ class CmaEs(Counted):
         for generation, fitness in enumerate(told):
             if generation in resets:
                 es.conditions_changed()
-            es.tell(fitness)  # tell() asks first: the replay draws exactly what the run drew
+            es._tell(fitness)  # tell() asks first: the replay draws exactly what the run drew
         return es

@@ -8,11 +8,14 @@ reproduces a run exactly whatever evaluates the individuals. The whole state
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from ..config import Ga
+from ..config import Config, Ga
+from ..evaluation.protocol import EvaluationResult
 
 
 @dataclass
@@ -78,7 +81,7 @@ def mutate(genes: np.ndarray, probability: float, operator: str, rng: np.random.
 
 
 class GeneticAlgorithm:
-    """ask/tell GA. ``pop = ga.ask()``; evaluate; ``ga.tell(fitness)``; repeat until ``ga.stop()``."""
+    """ask/tell GA. ``pop = ga.ask()``; evaluate; ``ga.tell(result)``; repeat until ``ga.stop()``."""
 
     def __init__(self, n_genes: int, settings: Ga, seed: int, state: GAState | None = None,
                  initial: np.ndarray | None = None):
@@ -101,10 +104,19 @@ class GeneticAlgorithm:
         """The population to evaluate now (N, n_genes), genes in [0, 1]."""
         return self.state.population.copy()
 
-    def tell(self, fitness: np.ndarray) -> dict[str, float]:
+    @classmethod
+    def create(cls, config: Config, seed: int, initial: np.ndarray | None = None) -> GeneticAlgorithm:
+        """The registry's factory (`cpgwalk.spec.optimizers`)."""
+        return cls(config.n_genes, config.ga, seed, initial=initial)
+
+    @classmethod
+    def restore(cls, config: Config, seed: int, z) -> GeneticAlgorithm:
+        return cls.from_state_arrays(config.n_genes, config.ga, seed, z)
+
+    def tell(self, result: EvaluationResult) -> dict[str, float]:
         """Record the fitness of the asked population, breed the next one; returns metrics."""
         s, st = self.settings, self.state
-        fitness = np.asarray(fitness, dtype=np.float64)
+        fitness = np.asarray(result.fitness, dtype=np.float64)
         if fitness.shape != (st.population.shape[0],):
             raise ValueError(f"fitness has shape {fitness.shape}, expected ({st.population.shape[0]},)")
         fitness = np.where(np.isnan(fitness), -np.inf, fitness)  # NaN is the worst score
@@ -136,13 +148,24 @@ class GeneticAlgorithm:
         """Reasons to stop (empty dict: keep going)."""
         return {"generations": True} if self.state.generation >= self.settings.generations else {}
 
-    def conditions_changed(self) -> None:
+    def conditions_changed(self, evaluate: Callable[[np.ndarray], EvaluationResult] | None = None) -> int:
         """The evaluation's conditions changed ([vary]): the best so far keeps its genes (the elite, slot 0,
         is evaluated again) but its fitness was measured under other conditions, so the next generation's
-        best replaces it."""
+        best replaces it. Evaluates nothing (returns 0)."""
         self.state.best_fitness = -np.inf
+        return 0
 
-    # --- the optimizer protocol shared with CmaEs (see docs/howto/optimizer.md) ---
+    def candidates(self, last_evaluated: np.ndarray) -> np.ndarray:
+        """The genomes the end of a run judges among: the last evaluated population."""
+        return last_evaluated
+
+    def history_columns(self) -> dict[str, float]:
+        return {}
+
+    def write_files(self, out: Path) -> None:
+        """Nothing beside the checkpoint."""
+
+    # --- the rest of the optimizer protocol (cpgwalk.evolution.optimizer.Optimizer) ---
     name = "ga"
 
     @property

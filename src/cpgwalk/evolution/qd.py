@@ -19,29 +19,30 @@ archive and emitter state (tested).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from ..config import Config
 from ..core.step import DESCRIPTORS
 from ..errors import CpgwalkError, RunDirError
-from ..files import read_npz
+from ..evaluation.protocol import EvaluationResult
+from ..extras import require
+from ..files import atomic_write, read_npz
+from ..spec.optimizers import OPTIMIZERS
 from .counted import Counted
 from .ga import seeded_population
 
 INVALID = -1e6  # m: what pyribs is told for a diverged evaluation (it needs finite values)
-QD_OPTIMIZERS = ("map-elites", "cma-me")
+QD_OPTIMIZERS = tuple(name for name, spec in OPTIMIZERS.items() if spec.quality_diversity)
 
 
 def _ribs():
-    try:
-        import ribs.archives
-        import ribs.emitters
-        import ribs.schedulers
-    except ImportError:
-        raise CpgwalkError("--optimizer map-elites / cma-me needs pyribs: pip install -e \".[qd]\"") from None
-    return ribs
+    for part in ("ribs.archives", "ribs.emitters", "ribs.schedulers"):
+        require(part, "--optimizer map-elites / cma-me")
+    return require("ribs", "--optimizer map-elites / cma-me")
 
 
 @dataclass(frozen=True)
@@ -113,7 +114,16 @@ class QualityDiversity(Counted):
             self._asked = np.clip(np.asarray(self.scheduler.ask(), dtype=np.float64), 0.0, 1.0)
         return self._asked.copy()
 
-    def tell(self, fitness: np.ndarray, descriptors: np.ndarray | None = None) -> dict[str, float]:
+    @classmethod
+    def create(cls, config: Config, seed: int, initial: np.ndarray | None = None) -> QualityDiversity:
+        """The registry's factory (`cpgwalk.spec.optimizers`)."""
+        return cls(config, seed, initial)
+
+    def tell(self, result: EvaluationResult) -> dict[str, float]:
+        """The asked population's fitness and gait descriptors, into the archive."""
+        return self._tell(result.fitness, result.descriptors)
+
+    def _tell(self, fitness: np.ndarray, descriptors: np.ndarray | None) -> dict[str, float]:
         if descriptors is None:
             raise CpgwalkError(f"--optimizer {self.name} needs an evaluator that returns the gait descriptors "
                                "(local, Ray or CUDA)")
@@ -137,10 +147,21 @@ class QualityDiversity(Counted):
         self._generation += 1
         return {"generation_best": float(np.max(objective)), "best_so_far": self._best_fitness}
 
-    def conditions_changed(self, fitness: np.ndarray, descriptors: np.ndarray) -> None:
-        """The evaluation's conditions changed ([vary]): the archive is rebuilt from its elites (`elites()`,
-        in cell order) with their fitness and descriptors under the new conditions (an elite whose new
-        evaluation diverged is dropped), and the best so far is the best of them."""
+    def conditions_changed(self, evaluate: Callable[[np.ndarray], EvaluationResult]) -> int:
+        """The evaluation's conditions changed ([vary]): the elites are evaluated again under the new ones
+        (`evaluate`) and the archive rebuilt from them (`_rebuild`). Returns the evaluations spent."""
+        genes = self.elites().genes
+        if len(genes):
+            again = evaluate(genes)
+            self._rebuild(again.fitness, again.descriptors)
+        else:
+            self._rebuild(np.empty(0), np.empty((0, len(DESCRIPTORS))))
+        return len(genes)
+
+    def _rebuild(self, fitness: np.ndarray, descriptors: np.ndarray) -> None:
+        """The archive rebuilt from its elites (`elites()`, in cell order) with their fitness and descriptors
+        under new conditions (an elite whose new evaluation diverged is dropped); the best so far is the
+        best of them."""
         genes = self.elites().genes
         fitness = np.asarray(fitness, dtype=np.float64).reshape(len(genes))
         descriptors = np.asarray(descriptors, dtype=np.float64).reshape(len(genes), len(DESCRIPTORS))
@@ -166,6 +187,18 @@ class QualityDiversity(Counted):
         return Elites(np.clip(field("solution"), 0.0, 1.0), field("objective"), field("measures"), field("index"),
                       self.config.qd.descriptors, field("gait"))
 
+    def candidates(self, last_evaluated: np.ndarray) -> np.ndarray:
+        """The genomes the end of a run judges among: the archive's elites."""
+        return self.elites().genes
+
+    def history_columns(self) -> dict[str, float]:
+        """The archive's columns of history.csv after this iteration (`archive_stats`)."""
+        return self.archive_stats()
+
+    def write_files(self, out: Path) -> None:
+        """RUN/archive.npz after every iteration."""
+        atomic_write(out / "archive.npz", lambda p: save_archive(p, self))
+
     def archive_stats(self) -> dict[str, float]:
         """Coverage (fraction of cells with a valid elite), QD score (sum of fitness - qd.score_offset
         over the valid elites) and the elites' count."""
@@ -188,7 +221,7 @@ class QualityDiversity(Counted):
         return out
 
     @classmethod
-    def from_state_arrays(cls, config: Config, seed: int, z) -> QualityDiversity:
+    def restore(cls, config: Config, seed: int, z) -> QualityDiversity:
         """Rebuild from the seed and replay the recorded tells (no pickle is read)."""
         if "told" not in z:
             raise RunDirError("the checkpoint holds no record of the quality-diversity tells: start the run again")
@@ -208,8 +241,8 @@ class QualityDiversity(Counted):
                 rebuilds[int(g)] = values[end - size:end]
         for generation, row in enumerate(told):
             if generation in rebuilds:
-                qd.conditions_changed(rebuilds[generation][:, 0], rebuilds[generation][:, 1:])
-            qd.tell(row[:, 0], row[:, 1:])  # tell() asks first: the replay draws exactly what the run drew
+                qd._rebuild(rebuilds[generation][:, 0], rebuilds[generation][:, 1:])
+            qd._tell(row[:, 0], row[:, 1:])  # tell() asks first: the replay draws exactly what the run drew
         return qd
 
 

@@ -19,15 +19,26 @@ from typing import Any
 
 import numpy as np
 
-from .._version import __version__
-from ..config import Config, config_to_toml
+from ..config import Config
 from ..core.step import DESCRIPTORS
 from ..cpg.genome import Network, decode
 from ..evaluation.evaluators import make_evaluator
 from ..evaluation.protocol import Evaluator, Progress
 from ..evaluation.simulate import max_threads
-from ..files import atomic_write, write_text
+from ..files import atomic_write
 from .budget import check_run_fits
+from .loop import EvolutionResult, evolve_one
+from .optimizer import require_optimizer_library
+from .rundir import (
+    check_seed,
+    load_run_config,
+    prepare_run_dir,
+    read_checkpoint,
+    read_history,
+    run_seed,
+    write_history,
+    write_run_start,
+)
 
 STAGES = ("stage1", "stage2")
 
@@ -49,7 +60,6 @@ def first_stage_genomes(stage_dir: Path) -> tuple[np.ndarray, np.ndarray]:
     if (stage_dir / "archive.npz").exists():
         archive = load_archive(stage_dir / "archive.npz")
         return archive["genes"], archive["fitness"]
-    from .run import read_checkpoint
     z = read_checkpoint(stage_dir)
     return z["evaluated_population"], z["evaluated_fitness"]
 
@@ -65,12 +75,8 @@ def select_seeds(genes: np.ndarray, fitness: np.ndarray, config: Config,
     flat = config.without_objective().without_vary().replace(
         terrain={"slope": 0.0},
         objective={"min_hip_height": config.objective.min_hip_height, "max_tilt": config.objective.max_tilt})
-    evaluator = evaluator_for(flat)
-    try:
+    with evaluator_for(flat) as evaluator:
         result = evaluator.evaluate(genes)
-    finally:
-        if hasattr(evaluator, "close"):
-            evaluator.close()
     desc = result.descriptors
     touchdowns = desc[:, DESCRIPTORS.index("touchdowns")]
     slip = desc[:, DESCRIPTORS.index("slip_per_m")]
@@ -97,7 +103,6 @@ def _finished(stage_dir: Path, generations: int) -> bool:
 def _publish(out: Path, first_generations: int) -> list[dict[str, float]]:
     """The whole run's history.csv (stage 2's generations and evaluations after stage 1's) and best.json
     (the latest stage's), from the stages' own files."""
-    from .run import _write_history, read_history
     history = read_history(out / "stage1") if (out / "stage1" / "history.csv").exists() else []
     if (out / "stage2" / "history.csv").exists():
         before = history[-1]["evaluations"] if history else 0.0
@@ -107,7 +112,7 @@ def _publish(out: Path, first_generations: int) -> list[dict[str, float]]:
     for row in history:
         for key in ("generation", "evaluations", "feedback_off_walkers"):
             row[key] = int(row[key])
-    _write_history(out, history)
+    write_history(out, history)
     for stage in reversed(STAGES):
         if (out / stage / "best.json").exists():
             atomic_write(out / "best.json", lambda p, s=stage: shutil.copyfile(out / s / "best.json", p))
@@ -117,17 +122,9 @@ def _publish(out: Path, first_generations: int) -> list[dict[str, float]]:
 
 def evolve_stages(config: Config, seed: int, out: Path, resume: bool, force: bool, threads: int | None,
                   evaluator_for: Callable[[Config], Evaluator] | None, progress: Progress | None,
-                  on_generation: Callable[[dict[str, float]], None] | None):
+                  on_generation: Callable[[dict[str, float]], None] | None) -> EvolutionResult:
     """`cpgwalk.evolution.run.evolve` for a configuration with a second stage (incremental.generations);
-    with `resume`, `config` is the run directory's stored one (`run.resumed_config`)."""
-    from .run import (
-        EvolutionResult,
-        _require_optimizer_library,
-        check_seed,
-        evolve,
-        prepare_run_dir,
-        run_seed,
-    )
+    with `resume`, `config` is the run directory's stored one (`rundir.resumed_config`)."""
     if evaluator_for is None:
         def evaluator_for(cfg: Config) -> Evaluator:
             return make_evaluator("local", cfg, threads)
@@ -136,12 +133,10 @@ def evolve_stages(config: Config, seed: int, out: Path, resume: bool, force: boo
     first, second = stage_configs(config)
     for stage_config in (first, second):
         check_run_fits(stage_config, threads or max_threads())
-        _require_optimizer_library(stage_config)
+        require_optimizer_library(stage_config)
     out = prepare_run_dir(out, resume, force)  # and this process holds its lock (evolve gives it back)
     if not resume:
-        write_text(out / "config.toml", config_to_toml(config))
-        write_text(out / "run.json", json.dumps({"seed": int(seed), "cpgwalk_version": __version__,
-                                                 "preset": config.preset, "stages": list(STAGES)}, indent=2) + "\n")
+        write_run_start(out, config, seed, stages=list(STAGES))
     g1 = first.ga.generations
 
     def relay(stage_offset: int):
@@ -151,30 +146,24 @@ def evolve_stages(config: Config, seed: int, out: Path, resume: bool, force: boo
                 on_generation({**row, "generation": row["generation"] + stage_offset})
         return on_row
 
+    def run_stage(stage_config: Config, stage: Path, **options) -> EvolutionResult:
+        """The stage's run, resumed where it has started (its run.json written), else new."""
+        started = (stage / "run.json").exists()
+        with evaluator_for(stage_config) as evaluator:
+            return evolve_one(load_run_config(stage) if started else stage_config, seed, stage, resume=started,
+                              force=stage.exists() and not started, threads=threads, evaluator=evaluator,
+                              progress=progress, **options)
+
     stage1, stage2 = out / "stage1", out / "stage2"
     if not _finished(stage1, g1):
-        evaluator = evaluator_for(first)
-        try:
-            evolve(None if (stage1 / "checkpoint.npz").exists() else first, seed, stage1,
-                   resume=(stage1 / "checkpoint.npz").exists(), force=stage1.exists(), threads=threads,
-                   evaluator=evaluator, progress=progress, on_generation=relay(0))
-        finally:
-            if hasattr(evaluator, "close"):
-                evaluator.close()
-    evaluator = evaluator_for(second)
-    try:
-        if (stage2 / "checkpoint.npz").exists():
-            result = evolve(None, seed, stage2, resume=True, threads=threads, evaluator=evaluator,
-                            progress=progress, on_generation=relay(g1))
-        else:
-            genes, fitness = first_stage_genomes(stage1)
-            seeds, record = select_seeds(genes, fitness, config, evaluator_for)
-            atomic_write(out / "seeds.json", lambda p: p.write_text(json.dumps(record, indent=2) + "\n"))
-            result = evolve(second, seed, stage2, force=stage2.exists(), threads=threads, evaluator=evaluator,
-                            progress=progress, on_generation=relay(g1), initial=seeds)
-    finally:
-        if hasattr(evaluator, "close"):
-            evaluator.close()
+        run_stage(first, stage1, on_generation=relay(0))
+    if (stage2 / "run.json").exists():
+        result = run_stage(second, stage2, on_generation=relay(g1))
+    else:
+        genes, fitness = first_stage_genomes(stage1)
+        seeds, record = select_seeds(genes, fitness, config, evaluator_for)
+        atomic_write(out / "seeds.json", lambda p: p.write_text(json.dumps(record, indent=2) + "\n"))
+        result = run_stage(second, stage2, on_generation=relay(g1), initial=seeds)
     history = _publish(out, g1)
     best = Network.from_params(decode(result.best_genes, config)[0])
     return EvolutionResult(out, history, result.best_genes.copy(), result.best_fitness, best, int(seed),

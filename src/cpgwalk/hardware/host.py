@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..config import Config
@@ -64,3 +66,19 @@ def joint_trajectory(params: np.ndarray, cfg: Config, duration: float, rate: flo
     for _ in range(int(round(duration * rate))):
         frames.append(host.advance(1.0 / rate))
     return np.array(frames)
+
+
+def check_body(genes: np.ndarray, cfg: Config, any_body: bool = False) -> None:
+    """A genome of genome.body streams to the configured hardware only when its evolved body is that
+    hardware's (within 0.1 %): its gait needs that body. CpgwalkError naming the first difference, unless
+    `any_body`."""
+    from ..cpg.genome import decoded_body
+    body = decoded_body(genes, cfg)
+    if body is None or any_body:
+        return
+    differs = [f"{k} = {v:.4g} (hardware {getattr(cfg.body, k):.4g})" for k, v in body.items()
+               if not math.isclose(v, getattr(cfg.body, k), rel_tol=1e-3, abs_tol=1e-9)]
+    if differs:
+        raise CpgwalkError(f"the genome's evolved body differs from the configured hardware's: {differs[0]}"
+                           f"{f' and {len(differs) - 1} more' if len(differs) > 1 else ''}; its gait needs "
+                           "that body (pass --any-body to stream it anyway)")

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CpgwalkError
+from ..extras import require
 from .calibration import Calibration
 from .host import HostCpg
 from .protocols import Protocol
@@ -28,10 +29,7 @@ class SerialSink:
     """A pyserial port (device path or URL such as loop://, socket://host:port, spy://...)."""
 
     def __init__(self, port: str, baudrate: int, timeout: float = 0.5):
-        try:
-            import serial
-        except ImportError:
-            raise CpgwalkError("the hardware command needs pyserial: pip install -e \".[hardware]\"") from None
+        serial = require("serial", "the hardware command")
         self._errors = (serial.SerialException, OSError)
         try:
             self.port = serial.serial_for_url(port, baudrate=baudrate, bytesize=8, parity="N", stopbits=1,

@@ -23,6 +23,7 @@ from ..errors import ConfigError, CpgwalkError
 from ..evaluation.hostcpg import WarmCpg
 from ..evaluation.pack import steps
 from ..evaluation.simulate import Rollout, prepared, rollout_from_rows
+from ..extras import require
 from .mjcf import DEFAULT_SERVO, Servo, start_qpos, to_mjcf
 
 JOINTS = ("hip_r", "hip_l", "knee_r", "knee_l")  # the CPG units' order
@@ -44,9 +45,7 @@ class MujocoDiverged(CpgwalkError):
 def _mujoco() -> Any:
     os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering (video) without a display
     try:
-        import mujoco
-    except ImportError:
-        raise CpgwalkError("MuJoCo is not installed: pip install 'cpgwalk[mujoco]'") from None
+        mujoco = require("mujoco", "MuJoCo")
     except RuntimeError as exc:  # MuJoCo refuses an unknown MUJOCO_GL at import
         raise CpgwalkError(f"MUJOCO_GL = {os.environ.get('MUJOCO_GL')!r} is invalid: egl, osmesa or glfw "
                            f"({exc})") from None

@@ -8,15 +8,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..errors import CpgwalkError
+from ..extras import require
 
 
 def require_matplotlib() -> None:
     """Raise a one-line error when the viz extra is not installed."""
-    try:
-        import matplotlib  # noqa: F401
-    except ImportError:
-        raise CpgwalkError("this command needs Matplotlib: pip install -e \".[viz]\"") from None
+    require("matplotlib", "this command")
 
 
 def new_figure(width: float, height: float):

@@ -13,6 +13,7 @@ import numpy as np
 from ..config import Config
 from ..errors import CpgwalkError
 from ..evaluation.pack import ground_profile
+from ..extras import require
 
 FPS = 25  # frames per second of body time: the animations play at real-time speed
 KEYS = ("t", "hip_x", "hip_y", "theta1", "knee_right_x", "knee_right_y", "knee_left_x", "knee_left_y",
@@ -42,10 +43,8 @@ def _pixels(fr: dict[str, list[float]], i: int, width: int, height: int, scale: 
 
 def render_frames(rollout, cfg: Config, width: int = 640, height: int = 260, fps: int = FPS):
     """Pillow RGB images, one per frame."""
-    try:
-        from PIL import Image, ImageDraw
-    except ImportError:
-        raise CpgwalkError("animations need Pillow: pip install -e \".[viz]\"") from None
+    require("PIL", "animations")
+    from PIL import Image, ImageDraw
     fr = frames(rollout, fps)
     scale = 900.0  # pixels per metre
     images = []
