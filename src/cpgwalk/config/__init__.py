@@ -1,0 +1,46 @@
+"""The configuration: every constant of docs/model.md, its unit, its check, and the presets.
+
+A `Config` is a frozen dataclass of frozen section dataclasses (picklable, hashable), built by
+`load_config`. The package: `values` (each value's check), `sections` (the sections, docs/model.md),
+`checks` (the checks that involve more than one value), `resolve` (`Config` and how values are applied),
+`presets`, `io` (reading and writing); the gene tables are `cpgwalk.spec.genes`'s.
+"""
+
+from ..spec.genes import (
+    BALANCE_LAYOUTS,
+    BODY_FIELDS,
+    BODY_GENES,
+    DEFAULT_TEMPLATE,
+    GENE_LAYOUTS,
+    NEURONS,
+    WEIGHT_NAMES,
+    Gene,
+)
+from .checks import MAX_CELLS, MAX_STEPS_PER_EVALUATION, check_scorable, max_touchdowns
+from .io import STORED_SECTIONS, config_from_dict, config_to_dict, config_to_toml, load_config, parse_override
+from .presets import PRESETS
+from .resolve import Config
+from .sections import (
+    SECTIONS,
+    VARIED,
+    VARY_PLACES,
+    Body,
+    Cpg,
+    Evaluation,
+    Ga,
+    Genome,
+    Ground,
+    Incremental,
+    Objective,
+    Qd,
+    Start,
+    Terrain,
+    Vary,
+)
+from .values import VARY_DT_MAX
+
+__all__ = ["BALANCE_LAYOUTS", "BODY_FIELDS", "BODY_GENES", "DEFAULT_TEMPLATE", "GENE_LAYOUTS", "MAX_CELLS",
+           "MAX_STEPS_PER_EVALUATION", "NEURONS", "PRESETS", "SECTIONS", "STORED_SECTIONS", "VARIED", "VARY_DT_MAX",
+           "VARY_PLACES", "WEIGHT_NAMES", "Body", "Config", "Cpg", "Evaluation", "Ga", "Gene", "Genome", "Ground",
+           "Incremental", "Objective", "Qd", "Start", "Terrain", "Vary", "check_scorable", "config_from_dict",
+           "config_to_dict", "config_to_toml", "load_config", "max_touchdowns", "parse_override"]

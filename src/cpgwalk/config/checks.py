@@ -1,0 +1,217 @@
+"""The checks that involve more than one value (`check_whole`, run on every configuration made), the
+ones of a configuration a search can score (`check_scorable`) and of a configuration as given
+(`check_whole_steps`)."""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import math
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING
+
+from ..errors import ConfigError
+from ..spec.optimizers import quality_diversity
+from .sections import VARIED
+from .values import plain
+
+if TYPE_CHECKING:
+    from .resolve import Config
+
+MAX_STEPS_PER_EVALUATION = 10**9
+MAX_CELLS = 10**6  # a quality-diversity archive's cells (its arrays: about 300 bytes a cell)
+
+
+def check_whole(cfg: Config) -> None:
+    """Checks that involve more than one value."""
+    t = cfg.terrain
+    if len(t.fourier_a) != len(t.fourier_b):
+        raise ConfigError(f"terrain.fourier_b has {len(t.fourier_b)} values but terrain.fourier_a has "
+                          f"{len(t.fourier_a)}: they must be the same length")
+    if len(t.step_x) != len(t.step_height):
+        raise ConfigError(f"terrain.step_height has {len(t.step_height)} values but terrain.step_x has "
+                          f"{len(t.step_x)}: they must be the same length")
+    ev = cfg.evaluation
+    if ev.dt > ev.duration:
+        raise ConfigError(f"evaluation.dt = {ev.dt!r} is invalid: must be <= evaluation.duration ({ev.duration})")
+    warm_steps = cfg.cpg.warmup / ev.dt
+    body_steps = ev.duration / ev.dt
+    if warm_steps + body_steps > MAX_STEPS_PER_EVALUATION:
+        raise ConfigError(
+            f"evaluation.dt = {ev.dt!r} makes one evaluation {warm_steps:.3g} warm-up steps (cpg.warmup = "
+            f"{cfg.cpg.warmup!r} s) + {body_steps:.3g} body steps (evaluation.duration = {ev.duration!r} s): "
+            f"at most {MAX_STEPS_PER_EVALUATION:.0e} steps in all (about 20 s of one core); raise evaluation.dt "
+            "or shorten cpg.warmup / evaluation.duration")
+    if ev.fine_dt > ev.dt * (1 + 1e-12):
+        raise ConfigError(f"evaluation.fine_dt = {ev.fine_dt!r} is invalid: must be <= evaluation.dt ({ev.dt!r} s), "
+                          "the step it judges (set both, e.g. --dt 5e-6 --set evaluation.fine_dt=5e-6)")
+    if ev.score_from_touchdown > 0 and ev.fitness != "hip":
+        raise ConfigError(f"evaluation.score_from_touchdown = {ev.score_from_touchdown!r} is invalid with "
+                          f"evaluation.fitness = {ev.fitness!r}: it counts the hip's progress (fitness = hip)")
+    most = max_touchdowns(ev.duration - cfg.start.hold)
+    if ev.score_from_touchdown > most:
+        from ..core.step import MIN_SWING
+        raise ConfigError(f"evaluation.score_from_touchdown = {ev.score_from_touchdown!r} is invalid: at most {most} "
+                          f"alternating touchdowns fit in the {ev.duration - cfg.start.hold:g} s after the hold "
+                          f"(a touchdown follows at least {MIN_SWING} s in the air)")
+    if ev.score_after > 0:
+        if ev.fitness != "hip":
+            raise ConfigError(f"evaluation.score_after = {ev.score_after!r} is invalid with evaluation.fitness = "
+                              f"{ev.fitness!r}: it counts the hip's progress (fitness = hip)")
+        if not cfg.start.hold + ev.score_after < ev.duration:
+            raise ConfigError(f"evaluation.score_after = {ev.score_after!r} is invalid: start.hold "
+                              f"({cfg.start.hold} s) + score_after must be < evaluation.duration ({ev.duration} s)")
+    lo, hi = cfg.body.hip_range
+    if not lo <= cfg.start.hip_angle <= hi:
+        raise ConfigError(f"start.hip_angle = {cfg.start.hip_angle!r} is invalid: must lie in body.hip_range "
+                          f"[{lo}, {hi}]")
+    ob = cfg.objective
+    if ob.push_impulse != 0.0 and not cfg.start.hold < ob.push_time < ev.duration:
+        raise ConfigError(f"objective.push_time = {ob.push_time!r} is invalid: the push must land after start.hold "
+                          f"({cfg.start.hold} s) and before evaluation.duration ({ev.duration} s)")
+    split = cfg.start.hip_split
+    if not _hips_in_range(cfg, split):
+        raise ConfigError(f"start.hip_split = {split!r} is invalid: both hips (start.hip_angle +- split/2) must lie "
+                          f"in body.hip_range [{lo}, {hi}]")
+    lo, hi = cfg.body.knee_range
+    if not lo <= cfg.start.knee_angle <= hi:
+        raise ConfigError(f"start.knee_angle = {cfg.start.knee_angle!r} is invalid: must lie in "
+                          f"body.knee_range [{lo}, {hi}]")
+    qd = cfg.qd
+    for name in ("ranges", "bins"):
+        if len(getattr(qd, name)) != len(qd.descriptors):
+            raise ConfigError(f"qd.{name} = {plain(getattr(qd, name))!r} is invalid: one entry per descriptor of "
+                              f"qd.descriptors ({len(qd.descriptors)})")
+    if quality_diversity(cfg.ga.optimizer) and cfg.ga.population % qd.emitters:
+        raise ConfigError(f"qd.emitters = {qd.emitters!r} is invalid: must divide ga.population "
+                          f"({cfg.ga.population}) into equal batches")
+    check_vary(cfg)
+    g = cfg.genome
+    if g.body:
+        gap = cfg.start.hip_height - (cfg.body.l1 + cfg.body.l2)
+        if not gap > 0:
+            raise ConfigError(f"genome.body = true needs the feet above the ground at placing: start.hip_height "
+                              f"({cfg.start.hip_height} m) must exceed body.l1 + body.l2 "
+                              f"({cfg.body.l1 + cfg.body.l2:.4g} m), the gap every evolved body is placed with")
+        # against the [body] leg and the longest evolved one: an evolved body becomes the [body] of the
+        # configuration it is measured under (cpg.genome.evolved_config), which must pass this check too
+        shortest = g.body_l1_range[0] + g.body_l2_range[0]
+        longest = max(cfg.body.l1 + cfg.body.l2, g.body_l1_range[1] + g.body_l2_range[1])
+        if shortest < 0.5 * longest:
+            raise ConfigError(f"genome.body_l1_range = {list(g.body_l1_range)!r} and genome.body_l2_range = "
+                              f"{list(g.body_l2_range)!r} are invalid: the shortest leg ({shortest:.4g} m) must be "
+                              f"at least half the longest, of the ranges and the [body] leg ({longest:.4g} m), "
+                              "to stand over the posture limits")
+    cells = math.prod(qd.bins)
+    if cells > MAX_CELLS:
+        raise ConfigError(f"qd.bins = {list(qd.bins)!r} is invalid: {cells} cells, at most {MAX_CELLS}")
+
+
+def check_vary(cfg: Config) -> None:
+    """[vary]'s checks that involve other sections: every drawn condition set must be a valid configuration."""
+    v = cfg.vary
+    varied = [name for name in VARIED if getattr(v, name)]
+    if not v.conditions:
+        if varied:
+            raise ConfigError(f"vary.{varied[0]} = {plain(getattr(v, varied[0]))!r} is set but vary.conditions = 0: "
+                              f"set vary.conditions >= 1 (or vary.{varied[0]} = [])")
+        if v.validate:
+            raise ConfigError("vary.validate = true is invalid with vary.conditions = 0: it validates a run under "
+                              "varied conditions (set vary.conditions >= 1 and a range, or vary.validate = false)")
+        return
+    if not varied:
+        raise ConfigError(f"vary.conditions = {v.conditions} is invalid: no range of vary is set (one of "
+                          f"{', '.join('vary.' + n for n in VARIED)})")
+    if v.slope and cfg.objective.slopes:
+        raise ConfigError(f"vary.slope = {list(v.slope)!r} is invalid with objective.slopes set: choose one")
+    hold_max = v.hold[1] if v.hold else cfg.start.hold
+    if v.push_impulse or cfg.objective.push_impulse:
+        lo, hi = v.push_time or (cfg.objective.push_time, cfg.objective.push_time)
+        if not (hold_max < lo and hi < cfg.evaluation.duration):
+            raise ConfigError(f"vary.push_time = {[lo, hi]!r} is invalid: every push must land after the longest "
+                              f"hold ({hold_max} s) and before evaluation.duration ({cfg.evaluation.duration} s)")
+    if v.hip_split and not _hips_in_range(cfg, max(abs(s) for s in v.hip_split)):
+        lo, hi = cfg.body.hip_range
+        raise ConfigError(f"vary.hip_split = {list(v.hip_split)!r} is invalid: both hips (start.hip_angle +- "
+                          f"split/2) must lie in body.hip_range [{lo}, {hi}]")
+    check_vary_corners(cfg)
+
+
+def _vary_corners(cfg: Config) -> Iterator[tuple[dict[str, float], Callable[[], Config]]]:
+    """Every corner of the box of [vary]'s ranges (each varied quantity at either end; drawn values never
+    leave the box: `cpgwalk.evaluation.vary.draw_conditions`): (the drawn values, a function that gives
+    that condition set's configuration or raises its ConfigError)."""
+    v = cfg.vary
+    varied = [name for name in VARIED if getattr(v, name)]
+    for ends in itertools.product((0, 1), repeat=len(varied)):
+        drawn = {name: getattr(v, name)[e] for name, e in zip(varied, ends, strict=True)}
+        full = dict(drawn)
+        if "rough" in drawn:  # its harmonics' coefficients: only their count matters to the checks
+            full.update(fourier_a=(0.0,) * v.rough_harmonics, fourier_b=(0.0,) * v.rough_harmonics)
+        yield drawn, functools.partial(cfg.under_conditions, full)
+
+
+def _corner_error(cfg: Config, drawn: dict[str, float], exc: ConfigError) -> ConfigError:
+    """The one-line error of a condition set at a corner of [vary]'s box: naming the range when one varies."""
+    if len(drawn) == 1:
+        (name, value), = drawn.items()
+        return ConfigError(f"vary.{name} = {plain(getattr(cfg.vary, name))!r} is invalid: at its end {value:g} the "
+                           f"conditions are not a valid configuration: {exc}")
+    where = ", ".join(f"vary.{name} at {value:g}" for name, value in drawn.items())
+    return ConfigError(f"vary's ranges are invalid together: with {where} the conditions are not a valid "
+                       f"configuration: {exc}")
+
+
+@functools.lru_cache(maxsize=64)
+def check_vary_corners(cfg: Config) -> None:
+    """Every condition set [vary] can draw is a valid configuration, checked at every corner of the box of
+    ranges: enough for the checks of `_check_whole`, each of which holds on a box when it holds at its
+    corners (bounds on a value, a sum or a difference)."""
+    for drawn, config_at in _vary_corners(cfg):
+        try:
+            config_at()
+        except ConfigError as exc:
+            raise _corner_error(cfg, drawn, exc) from None
+
+
+def check_scorable(cfg: Config) -> None:
+    """A configuration a search can score (`cpgwalk evolve` checks it before a run directory is made):
+    its hold, and every hold [vary] can draw, leaves time to score. A configuration held all along is
+    still a valid one to simulate."""
+    def check(c: Config) -> None:
+        if not c.start.hold < c.evaluation.duration:
+            raise ConfigError(f"start.hold = {c.start.hold!r} is invalid: it leaves nothing to score; must be < "
+                              f"evaluation.duration ({c.evaluation.duration} s)")
+    check(cfg)
+    if cfg.vary.conditions:
+        for drawn, config_at in _vary_corners(cfg):
+            try:
+                check(config_at())
+            except ConfigError as exc:
+                raise _corner_error(cfg, drawn, exc) from None
+
+
+def max_touchdowns(seconds: float) -> int:
+    """The most alternating touchdowns there can be in `seconds`: each foot's touchdowns are at least
+    MIN_SWING s apart (a touchdown ends that long in the air: `cpgwalk.core.step`), both feet count."""
+    from ..core.step import MIN_SWING
+    return 2 * (int(max(seconds, 0.0) / MIN_SWING) + 1)
+
+
+def _hips_in_range(cfg: Config, split: float) -> bool:
+    """Both hips at placing, start.hip_angle +- split / 2, within body.hip_range."""
+    lo, hi = cfg.body.hip_range
+    return lo <= cfg.start.hip_angle - abs(split) / 2 and cfg.start.hip_angle + abs(split) / 2 <= hi
+
+
+def check_whole_steps(cfg: Config) -> None:
+    """A configuration given (`load_config`): evaluation.duration and start.hold whole numbers of both
+    evaluation.dt and evaluation.fine_dt, so that the search and the judging run the same body time. (The
+    holds [vary] draws are rounded to the nearest step.)"""
+    ev = cfg.evaluation
+    for key, seconds in (("evaluation.duration", ev.duration), ("start.hold", cfg.start.hold)):
+        for step_key, step in (("evaluation.dt", ev.dt), ("evaluation.fine_dt", ev.fine_dt)):
+            n = seconds / step
+            if abs(n - round(n)) > 1e-6 * max(1.0, n):
+                raise ConfigError(f"{key} = {seconds!r} is invalid: must be a whole number of {step_key} "
+                                  f"({step!r} s): {n:.6g} steps")

@@ -1,0 +1,37 @@
+"""The presets: each a table of the values it sets on top of the defaults (docs/model.md; the robust
+preset: docs/howto/robust.md)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+PRESETS = ("paper", "original", "robust")
+
+PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
+    "paper": {},
+    "original": {
+        "body": {"dynamics": "simplified"},
+        "ground": {"b_x": 0.0, "b_y": 0.0, "mu": math.inf, "clip_normal": False},
+        "genome": {"layout": "original", "weight_range": (-2.0, 0.0)},
+        "evaluation": {"fitness": "rearmost"},
+        # the original's form starts the hips at 3.14 rad in its own convention (2 pi - hip angle here)
+        "start": {"hip_angle": 2 * math.pi - 3.14},
+        "ga": {"crossover": 0.75, "mutation": 0.32, "mutation_operator": "scale"},
+    },
+    # round two of the robust-walking study's best candidate, qd+vary4+validate (docs/howto/robust.md):
+    # the paper's body and physics, the tilt feedback a3, legs apart at placing, posture constraints and
+    # survival scaling; MAP-Elites on flat ground for 30 iterations, then 30 GA generations from its
+    # walkers under four condition sets a generation (the start's hold and height, and a slope range
+    # widening from +-0.5 to +-5 deg over 20 generations), best.json validated on a fixed battery. It
+    # does not reach the study's target; see the docs for what it does reach.
+    "robust": {
+        "genome": {"layout": "tilt"},
+        "start": {"hip_split": 0.4},
+        "objective": {"survival": True, "min_hip_height": 0.12, "max_tilt": 0.6},
+        "ga": {"optimizer": "map-elites"},
+        "incremental": {"generations": 30},
+        "vary": {"conditions": 4, "hold": (0.1, 0.4), "hip_height": (0.2, 0.215), "slope": (-5.0, 5.0),
+                 "widen_generations": 20, "widen_from": 0.1, "validate": True},
+    },
+}

@@ -1,0 +1,118 @@
+"""`Config`, the whole resolved configuration, and `apply_values`, the one way a configuration is made:
+values applied to a base and checked, each by its field's check, then together (`checks.check_whole`)."""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from ..errors import ConfigError
+from ..spec.genes import BODY_GENES, GENE_LAYOUTS, Gene
+from .checks import check_whole
+from .sections import (
+    SECTIONS,
+    VARIED,
+    VARY_PLACES,
+    Body,
+    Cpg,
+    Evaluation,
+    Ga,
+    Genome,
+    Ground,
+    Incremental,
+    Objective,
+    Qd,
+    Start,
+    Terrain,
+    Vary,
+)
+
+
+@dataclass(frozen=True)
+class Config:
+    """The whole resolved configuration. Build it with `load_config`."""
+
+    preset: str = "paper"
+    body: Body = field(default_factory=Body)
+    ground: Ground = field(default_factory=Ground)
+    terrain: Terrain = field(default_factory=Terrain)
+    cpg: Cpg = field(default_factory=Cpg)
+    genome: Genome = field(default_factory=Genome)
+    start: Start = field(default_factory=Start)
+    evaluation: Evaluation = field(default_factory=Evaluation)
+    ga: Ga = field(default_factory=Ga)
+    objective: Objective = field(default_factory=Objective)
+    qd: Qd = field(default_factory=Qd)
+    vary: Vary = field(default_factory=Vary)
+    incremental: Incremental = field(default_factory=Incremental)
+
+    def replace(self, **sections: Mapping[str, Any]) -> Config:
+        """A copy with some values changed, e.g. ``cfg.replace(evaluation={"duration": 1.0})``."""
+        return apply_values(self, {s: dict(v) for s, v in sections.items()}, "replace")
+
+    def without_objective(self) -> Config:
+        """This configuration with the objective's options off (the body, ground and terrain as they
+        are): how a gait evolved under an objective is measured."""
+        off = {name: f.default for name, f in Objective.__dataclass_fields__.items()}
+        return apply_values(self, {"objective": off}, "replace")
+
+    def without_vary(self) -> Config:
+        """This configuration with [vary] off (no condition sets, no ranges) and one stage (no
+        [incremental]): the fixed conditions it was configured with."""
+        return apply_values(self, {"vary": {"conditions": 0, "validate": False, **{name: () for name in VARIED}},
+                             "incremental": {"generations": 0}}, "replace")
+
+    def under_conditions(self, drawn: Mapping[str, Any]) -> Config:
+        """This configuration under one of [vary]'s condition sets, {quantity: value} (VARIED, and a rough
+        ground's "fourier_a", "fourier_b"): the drawn values in place (mass_scale scales [body]'s masses
+        and Link 1's inertia) and [vary] off."""
+        sections: dict[str, dict[str, Any]] = {}
+        for name, value in drawn.items():
+            if name in VARY_PLACES:
+                section, key = VARY_PLACES[name]
+                sections.setdefault(section, {})[key] = value
+        if "mass_scale" in drawn:
+            b, k = self.body, drawn["mass_scale"]
+            sections["body"] = {"m": b.m * k, "m1": b.m1 * k, "m2": b.m2 * k, "link1_inertia": b.link1_inertia * k}
+        return self.without_vary().replace(**sections)
+
+    @property
+    def n_genes(self) -> int:
+        """Genome length of this configuration's layout (with the body genes of genome.body)."""
+        return len(self.genes)
+
+    @property
+    def genes(self) -> tuple[Gene, ...]:
+        """The genes of this configuration's layout, in genome order, then genome.body's."""
+        return GENE_LAYOUTS[self.genome.layout] + (BODY_GENES if self.genome.body else ())
+
+
+def apply_values(base: Config, values: Mapping[str, Any], source: str) -> Config:
+    """Return `base` with nested `values` {section: {key: value}} applied and checked."""
+    sections = {}
+    for name, section_values in values.items():
+        if name == "preset":
+            continue
+        if name not in SECTIONS:
+            close = difflib.get_close_matches(name, list(SECTIONS), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            raise ConfigError(f"unknown section '{name}' in {source}{hint}; sections: {', '.join(SECTIONS)}")
+        if not isinstance(section_values, Mapping):
+            raise ConfigError(f"{name} in {source} must be a table of key = value")
+        cls = SECTIONS[name]
+        fields = {f.name: f for f in dataclasses.fields(cls)}
+        current = getattr(base, name)
+        changes = {}
+        for key, value in section_values.items():
+            if key not in fields:
+                close = difflib.get_close_matches(key, list(fields), n=1)
+                hint = f" (did you mean '{name}.{close[0]}'?)" if close else ""
+                raise ConfigError(f"unknown key '{name}.{key}' in {source}{hint}")
+            changes[key] = fields[key].metadata["check"](f"{name}.{key}", value)
+        sections[name] = dataclasses.replace(current, **changes)
+    cfg = dataclasses.replace(base, **sections)
+    check_whole(cfg)
+    return cfg

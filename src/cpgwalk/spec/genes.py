@@ -1,0 +1,84 @@
+"""The gene tables (docs/model.md §6), declared once: the neurons, the connection template, every gene of
+every layout with its parameter, range key and unit, and the body genes. Decoding, genome files,
+`config show`, the docs and the CLI read them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+NEURONS = ("RH-F", "RH-E", "LH-F", "LH-E", "RK-F", "RK-E", "LK-F", "LK-E")
+WEIGHT_NAMES = ("w",) + tuple(f"w{i}" for i in range(1, 9))
+
+# docs/model.md §5: (to, from, weight) — row ← column; knees never drive hips.
+DEFAULT_TEMPLATE: tuple[tuple[str, str, str], ...] = (
+    ("RH-F", "RH-E", "w"), ("RH-E", "RH-F", "w"),
+    ("LH-F", "LH-E", "w"), ("LH-E", "LH-F", "w"),
+    ("RK-F", "RK-E", "w"), ("RK-E", "RK-F", "w"),
+    ("LK-F", "LK-E", "w"), ("LK-E", "LK-F", "w"),
+    ("RH-F", "LH-F", "w1"), ("RH-F", "LH-E", "w2"), ("LH-F", "RH-F", "w1"), ("LH-F", "RH-E", "w2"),
+    ("RH-E", "LH-F", "w3"), ("RH-E", "LH-E", "w4"), ("LH-E", "RH-F", "w3"), ("LH-E", "RH-E", "w4"),
+    ("RK-F", "RH-F", "w5"), ("RK-F", "RH-E", "w6"), ("LK-F", "LH-F", "w5"), ("LK-F", "LH-E", "w6"),
+    ("RK-E", "RH-F", "w7"), ("RK-E", "RH-E", "w8"), ("LK-E", "LH-F", "w7"), ("LK-E", "LH-E", "w8"),
+)
+
+
+@dataclass(frozen=True)
+class Gene:
+    """One gene of a layout (genes live in [0, 1]). A value gene maps linearly onto the range
+    `genome.<range_key>` of its parameter; a switch gene turns its parameter on when it is at
+    least `genome.switch_threshold` (off: the parameter is 0)."""
+
+    name: str             # as in genome files, e.g. "w1" or "w1_on"
+    parameter: str        # the decoded parameter it sets (cpgwalk.cpg.genome.PARAM_NAMES)
+    kind: str             # "value" or "switch"
+    range_key: str = ""   # value genes: the genome section's key of its range
+    unit: str = ""
+    doc: str = ""
+
+
+def _value(parameter: str, range_key: str, doc: str, unit: str = "") -> Gene:
+    return Gene(parameter, parameter, "value", range_key, unit, doc)
+
+
+def _switch(parameter: str) -> Gene:
+    return Gene(parameter + "_on", parameter, "switch", doc=f"{parameter} on when >= the switch threshold")
+
+
+_WEIGHTS = tuple(_value(f"w{i}", "weight_range", f"inter-unit weight w{i} (docs/model.md §5)") for i in range(1, 9))
+_WEIGHT_SWITCHES = tuple(_switch(f"w{i}") for i in range(1, 9))
+_TAU = _value("tau", "tau_range", "hip time constant (knees: x cpg.knee_tau_ratio)", "s")
+_TAU_PRIME = _value("tau_prime", "tau_prime_range", "hip adaptation time constant", "s")
+_U0 = _value("u0", "u0_range", "tonic input")
+_BETA = _value("beta", "beta_range", "self-inhibition")
+_A1 = _value("a1", "feedback_range", "hip feedback gain (eq. 5.5)")
+_A2 = _value("a2", "feedback_range", "knee feedback gain (eq. 5.6)")
+_A3 = _value("a3", "tilt_feedback_range", "Link 1 tilt feedback gain into both hips (eq. 5.7)")
+_A4 = _value("a4", "placement_feedback_range", "foot placement: the body's horizontal velocity into the swing "
+             "leg's hip (eq. 5.8)", "s/m")
+_RESET = _value("reset", "reset_range", "touchdown phase reset: how far the hip units' states move to the set "
+                "phase at a touchdown (eq. 5.9)")
+
+_PAPER_GENES = (_value("w", "w_range", "flexor-extensor weight in every unit"), _U0, _TAU, _TAU_PRIME, _BETA,
+                *_WEIGHTS, *_WEIGHT_SWITCHES, _A1, _A2, _switch("a1"), _switch("a2"))
+GENE_LAYOUTS: dict[str, tuple[Gene, ...]] = {
+    "paper": _PAPER_GENES,
+    "original": (*_WEIGHTS, *_WEIGHT_SWITCHES, _U0, _TAU, _TAU_PRIME, _BETA, _A1, _A2),
+    # the paper's genes and a vestibular path: Link 1's tilt fed to both hip units (eq. 5.7)
+    "tilt": (*_PAPER_GENES, _A3, _switch("a3")),
+    # tilt's genes and two balance paths: foot placement (eq. 5.8) and touchdown phase resetting (eq. 5.9)
+    "balance": (*_PAPER_GENES, _A3, _switch("a3"), _A4, _switch("a4"), _RESET, _switch("reset")),
+}
+# the layouts whose feedback paths (eqs. 5.8, 5.9) the kernels compute
+BALANCE_LAYOUTS = ("balance",)
+
+# genome.body: the body gene block after any layout's genes, under the [body] names (docs/model.md §6)
+BODY_GENES: tuple[Gene, ...] = (
+    _value("body_m", "body_m_range", "Link 1's mass (body.m)", "kg"),
+    _value("body_m1", "body_m1_range", "each thigh's mass (body.m1)", "kg"),
+    _value("body_l1", "body_l1_range", "each thigh's length (body.l1)", "m"),
+    _value("body_m2", "body_m2_range", "each shank's mass (body.m2)", "kg"),
+    _value("body_l2", "body_l2_range", "each shank's length (body.l2)", "m"),
+    _value("body_link1_inertia", "body_link1_inertia_range", "Link 1's inertia about the hip (body.link1_inertia; "
+           "multibody)", "kg m^2"),
+)
+BODY_FIELDS = ("m", "m1", "l1", "m2", "l2", "link1_inertia")  # the [body] names of BODY_GENES, in order
