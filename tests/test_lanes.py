@@ -230,25 +230,25 @@ def test_fma_rounds_once_compiled_and_in_python():
 
 
 def test_an_edit_of_any_core_source_recompiles_the_cached_kernels(tmp_path):
-    # a copy of the core as a package of its own: step.leg_points inlines trig.sincos from another file;
-    # Numba alone keys its cache on step.py, and would load the stale machine code after trig.py changes
+    # a copy of the package: core.step.leg_points inlines trig.sincos from another file; Numba alone keys
+    # its cache on step.py, and would load the stale machine code after trig.py changes
     import shutil
     from pathlib import Path
 
-    import cpgwalk.core
-    shutil.copytree(Path(cpgwalk.core.__file__).parent, tmp_path / "corecopy",
-                    ignore=shutil.ignore_patterns("__pycache__", "cpgcode.py"))
-    code = "from corecopy.step import leg_points; print(repr(leg_points(0.09, 0.1, 0.3, 3.0, 0.5)[0]))"
+    import cpgwalk
+    shutil.copytree(Path(cpgwalk.__file__).parent, tmp_path / "cpgwalk", ignore=shutil.ignore_patterns("__pycache__"))
+    code = "from cpgwalk.core.step import leg_points; print(repr(leg_points(0.09, 0.1, 0.3, 3.0, 0.5)[0]))"
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
 
     def run() -> str:
         res = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True,
-                             timeout=300)
+                             timeout=300, env=env)
         assert res.returncode == 0, res.stderr[-2000:]
         return res.stdout.strip()
     first = run()
-    assert list((tmp_path / "corecopy" / "__pycache__").glob("step.leg_points-*.nbi"))  # cached on disk
+    assert list((tmp_path / "cpgwalk" / "core" / "__pycache__").glob("step.leg_points-*.nbi"))  # cached on disk
     assert run() == first  # loaded from the cache: the same
-    trig = tmp_path / "corecopy" / "trig.py"
+    trig = tmp_path / "cpgwalk" / "core" / "trig.py"
     text = trig.read_text()
     assert "_S1 = -1.66666666666666324348e-01" in text
     trig.write_text(text.replace("_S1 = -1.66666666666666324348e-01", "_S1 = -1.9e-01"))

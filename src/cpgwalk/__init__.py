@@ -1,8 +1,8 @@
 """cpgwalk: evolve central-pattern-generator controllers for a five-link planar biped.
 
 Layers, each importing only from those below it (checked by import-linter in CI):
-``cli`` > ``viz`` | ``hardware`` > ``analysis`` > ``evolution`` > ``evaluation`` > ``cpg`` >
-``config`` > ``core`` > ``files`` | ``_version`` > ``errors``.
+``cli`` > ``reproduce`` > ``viz`` | ``hardware`` | ``mujoco`` | ``envs`` > ``analysis`` > ``evolution`` >
+``evaluation`` > ``cpg`` > ``config`` > ``core`` > ``spec`` > ``files`` | ``_version`` | ``extras`` > ``errors``.
 """
 
 # Before any of the package's compiled functions is declared (Numba fixes its target machine

@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
-from ..core.step import DESCRIPTORS
 from ..errors import ConfigError, RunDirError
+from ..spec.descriptors import DESCRIPTORS
 from .gait import RECORD_INTERVAL, UPRIGHT_HIP, UPRIGHT_THETA1, measure
 from .stats import slope_sweep
 

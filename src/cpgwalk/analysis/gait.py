@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
-from ..core.step import MIN_SWING, SLIP_PROGRESS_FLOOR
 from ..evaluation.pack import ground_profile
+from ..spec.descriptors import MIN_SWING, SLIP_PROGRESS_FLOOR
 
 TRANSIENT = 2.0          # s: touchdowns before this are the start-up, not the gait
 PERIOD_TOLERANCE = 0.05  # the return map's mismatch (norm, m and rad) below which an orbit is periodic

@@ -50,7 +50,7 @@ def check_whole(cfg: Config) -> None:
                           f"evaluation.fitness = {ev.fitness!r}: it counts the hip's progress (fitness = hip)")
     most = max_touchdowns(ev.duration - cfg.start.hold)
     if ev.score_from_touchdown > most:
-        from ..core.step import MIN_SWING
+        from ..spec.descriptors import MIN_SWING
         raise ConfigError(f"evaluation.score_from_touchdown = {ev.score_from_touchdown!r} is invalid: at most {most} "
                           f"alternating touchdowns fit in the {ev.duration - cfg.start.hold:g} s after the hold "
                           f"(a touchdown follows at least {MIN_SWING} s in the air)")
@@ -194,7 +194,7 @@ def check_scorable(cfg: Config) -> None:
 def max_touchdowns(seconds: float) -> int:
     """The most alternating touchdowns there can be in `seconds`: each foot's touchdowns are at least
     MIN_SWING s apart (a touchdown ends that long in the air: `cpgwalk.core.step`), both feet count."""
-    from ..core.step import MIN_SWING
+    from ..spec.descriptors import MIN_SWING
     return 2 * (int(max(seconds, 0.0) / MIN_SWING) + 1)
 
 

@@ -217,7 +217,7 @@ def slopes_list(key: str, value: Any) -> tuple[float, ...]:
 
 def descriptor_names(key: str, value: Any) -> tuple[str, ...]:
     """1 to 3 distinct names of gait descriptors (cpgwalk.core.step.DESCRIPTORS)."""
-    from ..core.step import DESCRIPTORS
+    from ..spec.descriptors import DESCRIPTORS
     if not isinstance(value, (list, tuple)) or not 1 <= len(value) <= 3 or len(set(value)) != len(value) \
             or any(v not in DESCRIPTORS for v in value):
         fail(key, value, f"must be 1 to 3 distinct names of {', '.join(DESCRIPTORS)}")

@@ -26,15 +26,9 @@ the lane loop, which stop its vectorisation (measured: 86 instead of 21 ns per l
 import numpy as np
 from numba import njit
 
+from ..spec.params import P_A1, P_A2, P_A3, P_A4, P_BETA, P_RESET, P_U0
 from .layout import BODY_FIELDS, M_HIP_X0, M_SLOPE_TAN, M_U_INIT, M_WARM_STEPS, M_WAVELENGTH
 from .step import (
-    P_A1,
-    P_A2,
-    P_A3,
-    P_A4,
-    P_BETA,
-    P_RESET,
-    P_U0,
     Between,
     Body,
     GaitCounters,

@@ -10,6 +10,7 @@ import math
 import numpy as np
 from numba import njit
 
+from ..spec.params import P_A1, P_A2, P_A3, P_A4, P_BETA, P_RESET, P_U0
 from .layout import (
     M_HIP_X0,
     M_SLOPE_TAN,
@@ -30,13 +31,6 @@ from .layout import (
     S_Y,
 )
 from .step import (
-    P_A1,
-    P_A2,
-    P_A3,
-    P_A4,
-    P_BETA,
-    P_RESET,
-    P_U0,
     body_advance,
     body_prepare,
     counted,

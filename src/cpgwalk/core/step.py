@@ -19,6 +19,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from ..spec.descriptors import DESCRIPTORS, MIN_SWING, N_DESCRIPTORS, SLIP_PROGRESS_FLOOR  # noqa: F401
+from ..spec.params import P_BODY, P_TAU, P_TAU_PRIME
 from .fused import fma
 from .layout import (
     DYN_MULTIBODY,
@@ -69,10 +71,6 @@ from .layout import (
 )
 from .trig import sincos, sincos_kernel
 
-# parameter vector indices (cpgwalk.cpg.genome.PARAM_NAMES)
-P_TAU, P_TAU_P, P_BETA, P_U0, P_A1, P_A2, P_A3, P_A4, P_RESET = 0, 1, 2, 3, 13, 14, 15, 16, 17
-P_BODY = 18  # genome.body: m, m1, l1, m2, l2, link1_inertia at 18..23 (cpgwalk.cpg.genome.PARAM_NAMES)
-
 # |state| beyond this is a diverging state: the evaluation ends as a fall
 DIVERGED = 1e6
 # Link 1 turning faster than this is a diverging state too (rad/s): pi/4 in one step of the coarsest step
@@ -80,13 +78,6 @@ DIVERGED = 1e6
 # it, pi/4 in one step (the rotation's sin/cos kernel holds up to pi/4) is the tighter bound
 MAX_SPIN = 0.25 * math.pi / 5e-4
 
-# the gait descriptors (docs/analysis.md, "Descriptors"): a foot's contact after at least MIN_SWING s
-# in the air is a touchdown (shorter spells are bounces); the slip per metre divides by at least
-# SLIP_PROGRESS_FLOOR m of progress
-MIN_SWING = 0.15
-SLIP_PROGRESS_FLOOR = 0.1
-DESCRIPTORS = ("hip_height", "tilt_max", "slip_per_m", "touchdowns", "duty_factor", "speed")
-N_DESCRIPTORS = len(DESCRIPTORS)
 
 PI = math.pi
 QUARTER_PI = 0.25 * math.pi
@@ -127,7 +118,6 @@ BodyState = namedtuple("BodyState", (
 GaitCounters = namedtuple("GaitCounters", (
     "hip_height_sum", "tilt_max", "stance", "air_r", "air_l", "last_side", "touchdowns",
 ))
-N_COUNTERS = len(GaitCounters._fields)
 
 # What `body_prepare` hands to the ground and to `body_advance` within one step: C relative to
 # the hip, h and 1/I_C (eqs. 2.7, 2.8; multibody), the feet's velocities (2.10) and world positions.
@@ -239,7 +229,7 @@ def body_constants_of(model, m, m1, l1, m2, l2, link1_inertia):
 def time_constants(params, i, dt, ratio):
     """(dt / tau_i, dt / tau'_i) of neuron i (knee units, 4..7, slower by `ratio`)."""
     r = 1.0 if i < 4 else ratio
-    return dt / (params[P_TAU] * r), dt / (params[P_TAU_P] * r)
+    return dt / (params[P_TAU] * r), dt / (params[P_TAU_PRIME] * r)
 
 
 @njit(cache=True, inline="always")

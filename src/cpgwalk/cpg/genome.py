@@ -16,17 +16,23 @@ import numpy as np
 from ..config import GENE_LAYOUTS, NEURONS, WEIGHT_NAMES, Config
 from ..errors import GenomeError
 
-# The decoded parameter vector the compiled core reads, in this order.
-PARAM_NAMES = ("tau", "tau_prime", "beta", "u0", "w") + tuple(f"w{i}" for i in range(1, 9)) + ("a1", "a2", "a3",
-                                                                                              "a4", "reset") + (
-    "body_m", "body_m1", "body_l1", "body_m2", "body_l2", "body_link1_inertia")  # genome.body (else 0: unused)
-PARAM_UNITS = {"tau": "s", "tau_prime": "s"}
-P_TAU, P_TAU_PRIME, P_BETA, P_U0, P_W = 0, 1, 2, 3, 4
-P_W1 = 5  # w1..w8 at 5..12
-P_A1, P_A2, P_A3 = 13, 14, 15
-P_A4, P_RESET = 16, 17  # the balance layout's placement gain (eq. 5.8) and phase-reset strength (eq. 5.9)
-P_BODY = 18  # genome.body: m, m1, l1, m2, l2, link1_inertia at 18..23
-N_PARAMS = len(PARAM_NAMES)
+# the decoded parameter vector the compiled core reads (declared in cpgwalk.spec.params)
+from ..spec.params import (  # noqa: F401, E402  (re-exported: cpgwalk.cpg.genome has always offered them)
+    N_PARAMS,
+    P_A1,
+    P_A2,
+    P_A3,
+    P_A4,
+    P_BETA,
+    P_BODY,
+    P_RESET,
+    P_TAU,
+    P_TAU_PRIME,
+    P_U0,
+    P_W,
+    P_W1,
+    PARAM_NAMES,
+)
 
 LAYOUTS = GENE_LAYOUTS  # docs/model.md §6, declared in cpgwalk.config (name, parameter, kind, range, unit)
 

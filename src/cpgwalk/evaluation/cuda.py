@@ -21,10 +21,10 @@ import numpy as np
 from ..config import Config
 from ..core import rollout
 from ..core.layout import N_CHANNELS
-from ..core.step import N_DESCRIPTORS
 from ..cpg.genome import decode, template_weights
 from ..errors import CpgwalkError
 from ..extras import require
+from ..spec.descriptors import N_DESCRIPTORS
 from .pack import model_arrays
 from .protocol import Closing, EvaluationResult, Progress
 

@@ -15,9 +15,9 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
-from ..core.step import N_DESCRIPTORS
 from ..cpg.genome import decode
 from ..errors import ConfigError
+from ..spec.descriptors import N_DESCRIPTORS
 from .protocol import Closing, EvaluationResult, Evaluator, Progress
 from .simulate import check_threads, evaluate_params, max_threads
 

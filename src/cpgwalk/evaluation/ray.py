@@ -14,9 +14,9 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
-from ..core.step import N_DESCRIPTORS
 from ..errors import CpgwalkError
 from ..extras import require
+from ..spec.descriptors import N_DESCRIPTORS
 from .protocol import Closing, EvaluationResult, Progress
 
 RETRIES = 5

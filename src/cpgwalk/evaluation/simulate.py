@@ -18,9 +18,9 @@ from ..core.lanes import LANES, WARM_SIZE, group_kernel, warm_group
 from ..core.layout import BODY_FIELDS, CH, CHANNELS, N_CHANNELS, N_STATE, S_BODY, S_STEP, S_U, S_V, S_Y
 from ..core.rollout import run_from, run_one
 from ..core.rollout import start_state as start_state_kernel
-from ..core.step import DESCRIPTORS, N_DESCRIPTORS
 from ..cpg.genome import N_PARAMS, Network, decode, template_weights
 from ..errors import ConfigError
+from ..spec.descriptors import DESCRIPTORS, N_DESCRIPTORS
 from .pack import ground_profile, model_arrays, steps
 from .protocol import EvaluationResult
 

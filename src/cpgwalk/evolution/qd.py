@@ -26,11 +26,11 @@ from pathlib import Path
 import numpy as np
 
 from ..config import Config
-from ..core.step import DESCRIPTORS
 from ..errors import CpgwalkError, RunDirError
 from ..evaluation.protocol import EvaluationResult
 from ..extras import require
 from ..files import atomic_write, read_npz
+from ..spec.descriptors import DESCRIPTORS
 from ..spec.optimizers import OPTIMIZERS
 from .counted import Counted
 from .ga import seeded_population

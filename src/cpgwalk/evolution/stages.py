@@ -20,12 +20,12 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
-from ..core.step import DESCRIPTORS
 from ..cpg.genome import Network, decode
 from ..evaluation.evaluators import make_evaluator
 from ..evaluation.protocol import Evaluator, Progress
 from ..evaluation.simulate import max_threads
 from ..files import atomic_write
+from ..spec.descriptors import DESCRIPTORS
 from .budget import check_run_fits
 from .loop import EvolutionResult, evolve_one
 from .optimizer import require_optimizer_library

@@ -25,6 +25,7 @@ from typing import Any
 
 from ..config import PRESETS, Config, load_config
 from ..errors import ConfigError
+from ..extras import require
 from ..files import read_toml
 
 
@@ -102,11 +103,11 @@ def sweep(path: str | Path, address: str | None = None, on_update=None) -> dict[
 
     on_update(done, total, latest_name) is called as runs finish.
     """
-    from ..evaluation.ray import _ray, connect
+    from ..evaluation.ray import connect
     runs, threads = load_sweep(path)
     pending = [r for r in runs if run_state(r) != "done"]
     skipped = len(runs) - len(pending)
-    ray = _ray()
+    ray = require("ray", "cpgwalk sweep")
     started = connect(address)
     try:
         task = ray.remote(num_cpus=threads, max_retries=3)(_execute)

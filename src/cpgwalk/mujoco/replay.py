@@ -42,7 +42,7 @@ class MujocoDiverged(CpgwalkError):
                          f"(MuJoCo: {warning})")
 
 
-def _mujoco() -> Any:
+def mujoco_module() -> Any:
     os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering (video) without a display
     try:
         mujoco = require("mujoco", "MuJoCo")
@@ -66,7 +66,7 @@ def load(config: Config, timestep: float = 1e-4, servo: Servo = DEFAULT_SERVO, g
          ground: bool = True) -> Engine:
     """MuJoCo's model of `config` at placing (qpos of `start_qpos`, at rest). gravity / ground False:
     none (ground False also turns every contact off)."""
-    mujoco = _mujoco()
+    mujoco = mujoco_module()
     model = mujoco.MjModel.from_xml_string(to_mjcf(config, timestep, servo))
     if not gravity:
         model.opt.gravity[:] = 0.0
@@ -85,7 +85,7 @@ def load(config: Config, timestep: float = 1e-4, servo: Servo = DEFAULT_SERVO, g
 def momentum(engine: Engine) -> np.ndarray:
     """(P_x, P_y, L) of the whole walker in cpgwalk's plane: linear momentum (kg m/s) and angular
     momentum about its centre of mass (kg m^2/s, counter-clockwise positive)."""
-    mujoco = _mujoco()
+    mujoco = mujoco_module()
     m, d = engine.model, engine.data
     mujoco.mj_subtreeVel(m, d)
     mass = float(m.body_subtreemass[1])
@@ -96,7 +96,7 @@ def momentum(engine: Engine) -> np.ndarray:
 def release_at_rest(engine: Engine) -> None:
     """Set the root's velocities so that P = 0 and L = 0 with the joints' current speeds: the body
     leaves the hold from rest, as in cpgwalk (docs/model.md §2, the hold)."""
-    mujoco = _mujoco()
+    mujoco = mujoco_module()
     m, d = engine.model, engine.data
     d.qvel[0:3] = 0.0
     mujoco.mj_forward(m, d)
@@ -131,7 +131,7 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
     `Rollout` channels of `simulate` (recorded every `record_every` MuJoCo steps; `t` from placing).
     timestep: MuJoCo's step (s), a whole multiple of evaluation.dt (the CPG's step).
     frames(engine, t): called every recorded row (for video)."""
-    mujoco = _mujoco()
+    mujoco = mujoco_module()
     dt = config.evaluation.dt
     n_sub = round(timestep / dt)
     if n_sub < 1 or abs(n_sub * dt - timestep) > 1e-9 * timestep:

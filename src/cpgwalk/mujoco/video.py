@@ -12,7 +12,7 @@ from ..errors import CpgwalkError
 from ..evaluation.simulate import Rollout
 from ..files import atomic_write
 from .mjcf import DEFAULT_SERVO
-from .replay import _mujoco, run
+from .replay import mujoco_module, run
 
 RENDER_HELP = ("MuJoCo could not render offscreen: it needs EGL (Debian/Ubuntu: apt-get install libegl1 "
                "libgl1-mesa-dri, then MUJOCO_GL=egl) or OSMesa (apt-get install libosmesa6, MUJOCO_GL=osmesa)")
@@ -25,7 +25,7 @@ def run_with_video(subject: Any, config: Config, path: str | Path, fps: int = 30
     ffmpeg = shutil.which("ffmpeg")
     if ffmpeg is None:
         raise CpgwalkError("writing .mp4 needs ffmpeg on the PATH (e.g. apt-get install ffmpeg)")
-    mujoco = _mujoco()
+    mujoco = mujoco_module()
     timestep = run_options.get("timestep", 1e-4)
     servo = run_options.get("servo", DEFAULT_SERVO)
     from .replay import load

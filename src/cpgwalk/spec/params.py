@@ -1,0 +1,24 @@
+"""The decoded parameter vector the compiled core reads (one row per individual), declared once: the
+genome's decoding (`cpgwalk.cpg.genome`) writes it and the kernels (`cpgwalk.core`) read it, both by
+these indices."""
+
+from __future__ import annotations
+
+# in this order; a name is also the parameter a gene sets (`cpgwalk.spec.genes.Gene.parameter`)
+PARAM_NAMES = ("tau", "tau_prime", "beta", "u0", "w") + tuple(f"w{i}" for i in range(1, 9)) + (
+    "a1", "a2", "a3", "a4", "reset",
+    "body_m", "body_m1", "body_l1", "body_m2", "body_l2", "body_link1_inertia")  # genome.body (else 0: unused)
+N_PARAMS = len(PARAM_NAMES)
+
+P_TAU = PARAM_NAMES.index("tau")              # hip time constant (s; knees x cpg.knee_tau_ratio)
+P_TAU_PRIME = PARAM_NAMES.index("tau_prime")  # hip adaptation time constant (s)
+P_BETA = PARAM_NAMES.index("beta")
+P_U0 = PARAM_NAMES.index("u0")
+P_W = PARAM_NAMES.index("w")
+P_W1 = PARAM_NAMES.index("w1")                # w1..w8 at P_W1..P_W1 + 7
+P_A1 = PARAM_NAMES.index("a1")
+P_A2 = PARAM_NAMES.index("a2")
+P_A3 = PARAM_NAMES.index("a3")
+P_A4 = PARAM_NAMES.index("a4")                # the balance layout's placement gain (eq. 5.8)
+P_RESET = PARAM_NAMES.index("reset")          # and its phase-reset strength (eq. 5.9)
+P_BODY = PARAM_NAMES.index("body_m")          # genome.body: m, m1, l1, m2, l2, link1_inertia at P_BODY..+5
