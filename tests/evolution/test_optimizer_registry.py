@@ -151,7 +151,7 @@ def test_a_command_group_added_by_the_recipe(monkeypatch, capsys):
 
 
 def test_the_layer_contracts_hold():
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     res = subprocess.run(["lint-imports"], cwd=root, capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stdout[-3000:]
     assert "broken" in res.stdout and "0 broken" in res.stdout

@@ -18,7 +18,7 @@ from cpgwalk.cli import main
 from cpgwalk.cpg.genome import load_genome
 from cpgwalk.evolution.run import load_run_config
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 @pytest.fixture(scope="module")
