@@ -188,3 +188,74 @@ def simplified_step(state: dict, outputs: np.ndarray, cfg) -> dict:
     omega_l1 *= damp
     return {"theta1": theta1, "hip": hip, "knee": knee, "H": H, "C": C, "P": M * v_hip, "L": omega_l1,
             "v": v_hip, "contact": tuple(contact), "anchor": anchor, "slip": slip}
+
+
+def cpg_warmup(params: np.ndarray, cfg, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The CPG alone (no feedback) for `steps` explicit Euler steps from cpg.u_initial, written from
+    docs/model.md §5 with plain NumPy: tau du/dt = u0 - u + sum_j W_ij y_j - beta v (5.1),
+    tau' dv/dt = y - v (5.2), y = max(0, u) (5.3); knees' time constants x cpg.knee_tau_ratio. Returns
+    (u, v, y) after the steps. params: the decoded parameter row (cpgwalk.spec.params order)."""
+    from cpgwalk.config import NEURONS
+    tau, tau_prime, beta, u0 = params[0], params[1], params[2], params[3]
+    weights = {"w": params[4], **{f"w{i}": params[4 + i] for i in range(1, 9)}}
+    W = np.zeros((8, 8))
+    for to, frm, name in cfg.cpg.template:
+        W[NEURONS.index(to), NEURONS.index(frm)] += weights[name]
+    ratio = np.array([1.0] * 4 + [cfg.cpg.knee_tau_ratio] * 4)
+    dt = cfg.evaluation.dt
+    u = np.array(cfg.cpg.u_initial, dtype=float)
+    v = np.zeros(8)
+    y = np.maximum(u, 0.0)
+    for _ in range(steps):
+        du = (u0 - u + W @ y - beta * v) / (tau * ratio)
+        dv = (y - v) / (tau_prime * ratio)
+        u, v = u + dt * du, v + dt * dv
+        y = np.maximum(u, 0.0)
+    return u, v, y
+
+
+def descriptors(data: dict, cfg, min_swing: float = 0.15) -> dict:
+    """The six gait descriptors of docs/analysis.md ("Descriptors") from a trajectory recorded at every
+    body step (row 0 the placed body, row k the state after step k), with plain NumPy from the table's
+    definitions: hip height's mean over the steps after the hold, the largest |theta1|, the anchors'
+    slide per metre (progress floored at 0.1 m), the alternating touchdowns (after >= min_swing s in the
+    air, once the foot has landed, left before right within a step), the duty factor (stance, bounces
+    merged, both feet's mean) and the speed."""
+    dt = cfg.evaluation.dt
+    n = len(data["t"]) - 1
+    # row k is the state after the step that started at (k - 1) dt; docs/model.md §7 holds the steps that
+    # start at step dt <= start.hold
+    starts = (np.arange(n + 1) - 1) * dt
+    after = starts > cfg.start.hold + 1e-12
+    after[0] = False
+    hip_above = data["hip_y"] - np.array([ground(x, cfg) for x in data["hip_x"]])
+    progress = data["hip_x"][-1] - data["hip_x"][0]
+    swing = int(round(min_swing / dt))
+    contact = {side: data[f"contact_{side}"][1:] > 0.5 for side in ("left", "right")}
+    down = {}
+    stance = {}
+    for side, c in contact.items():
+        air = -np.inf  # before the foot has landed
+        touched = np.zeros(n, dtype=bool)
+        in_stance = c.copy()
+        for k in range(n):
+            if c[k]:
+                if air >= swing:
+                    touched[k] = True
+                elif 0 <= air < swing:
+                    in_stance[k - int(air):k] = True  # the bounce's steps in the air belong to the stance
+                air = 0
+            else:
+                air = air + 1
+        down[side], stance[side] = touched, in_stance
+    last, count = None, 0
+    for k in range(n):
+        for side in ("left", "right"):
+            if down[side][k] and side != last:
+                count, last = count + 1, side
+    return {"hip_height": float(hip_above[after].mean()) if after.any() else float("nan"),
+            "tilt_max": float(np.abs(data["theta1"]).max()),
+            "slip_per_m": float((data["slip"][-1] - data["slip"][0]) / max(progress, 0.1)),
+            "touchdowns": float(count),
+            "duty_factor": float(np.mean([stance[s].sum() / n for s in stance])),
+            "speed": float(progress / (n * dt))}

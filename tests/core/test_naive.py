@@ -132,3 +132,27 @@ def test_compiled_step_matches_the_naive_step(case):
     assert branches["touchdown"] > 10 and branches["liftoff"] > 10, branches
     if math.isfinite(cfg.ground.mu):
         assert branches["slide"] > 10, branches
+
+
+def test_the_cpg_warm_up_matches_the_naive_matsuoka_network():
+    from cpgwalk import networks
+    from cpgwalk.evaluation.simulate import start_state
+    cfg = load_config(overrides={"cpg.warmup": 0.5})
+    for net in (networks.original_best(), networks.paper_table()):
+        state = start_state(net, cfg)
+        u, v, y = naive.cpg_warmup(net.to_params(), cfg, round(cfg.cpg.warmup / cfg.evaluation.dt))
+        np.testing.assert_allclose(state.cpg[0], u, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(state.cpg[1], v, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(state.cpg[2], y, rtol=1e-9, atol=1e-12)
+        assert np.ptp(u) > 0.01  # the network oscillates: the comparison is not of a resting state
+
+
+@pytest.mark.parametrize("preset, network", [("original", "original-best"), ("paper", "original-best")])
+def test_the_kernels_descriptors_match_the_naive_count_of_a_trajectory(preset, network):
+    from cpgwalk import networks, simulate
+    cfg = load_config(preset=preset, overrides={"evaluation.duration": 3.0})
+    r = simulate(networks.by_name(network), cfg, record_every=1)
+    naive_desc = naive.descriptors(r.data, cfg)
+    assert r.descriptors["touchdowns"] == naive_desc["touchdowns"] > 0
+    for name, value in naive_desc.items():
+        assert r.descriptors[name] == pytest.approx(value, rel=1e-9, abs=1e-12), name
