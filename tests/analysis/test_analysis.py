@@ -189,3 +189,44 @@ def test_rough_terrain_of_zero_amplitude_is_the_flat_ground_and_the_search_is_mo
     assert 0.0 <= amplitude <= 0.02
     if amplitude > 0:  # the amplitude found is walked, as a single run of that terrain shows
         assert walks(net, cfg.replace(terrain=rough_terrain(amplitude)))
+
+
+def _linear_map_states(matrix, n=80, noise=1e-4, seed=3):
+    """Section states of a known linear return map s' = m + A (s - m) + noise (the strides' variability)."""
+    rng = np.random.default_rng(seed)
+    m = np.array([0.18, -0.2, 3.3, 3.0, 0.2, 0.1])
+    s = m + rng.normal(0, 0.01, 6)
+    states = [s]
+    for _ in range(n):
+        s = m + matrix @ (s - m) + rng.normal(0, noise, 6)
+        states.append(s)
+    return np.array(states)
+
+
+def test_the_least_squares_return_map_recovers_known_multipliers():
+    from cpgwalk.analysis.floquet import fit_return_map
+    rng = np.random.default_rng(0)
+    basis = np.linalg.qr(rng.normal(size=(6, 6)))[0]
+    stable = basis @ np.diag([0.7, -0.5, 0.4, 0.3, 0.2, 0.1]) @ basis.T
+    fit = fit_return_map(_linear_map_states(stable))
+    assert fit.max_modulus == pytest.approx(0.7, abs=0.05) and fit.stable is True
+    assert fit.interval[0] <= 0.7 <= fit.interval[1] and fit.interval[1] < 1.0
+    unstable = basis @ np.diag([1.15, -0.5, 0.4, 0.3, 0.2, 0.1]) @ basis.T
+    fit = fit_return_map(_linear_map_states(unstable, n=40))
+    assert fit.max_modulus == pytest.approx(1.15, abs=0.05) and fit.stable is False
+    # a map at the edge: the interval spans 1, the answer is unknown, not a guess
+    edge = basis @ np.diag([1.0, -0.5, 0.4, 0.3, 0.2, 0.1]) @ basis.T
+    assert fit_return_map(_linear_map_states(edge, noise=1e-3)).stable is None
+    # converged onto one orbit: stable; too few strides: no answer
+    assert fit_return_map(np.tile(_linear_map_states(stable)[:1], (20, 1))).converged_orbit
+    assert fit_return_map(_linear_map_states(stable, n=8)) is None
+
+
+def test_the_analysis_answers_stable_from_the_fit_when_the_finite_differences_do_not_converge():
+    cfg = load_config(preset="original")
+    a = analyze(networks.original_best(), cfg, slopes=None, pushes=False, roughness=False)
+    assert a.fit_pairs >= 12 and a.fit_interval[0] <= a.fit_max_multiplier <= a.fit_interval[1]
+    if not a.multipliers_converged:
+        assert a.stable is a.fit_stable
+    assert any(line.startswith("return map fit") for line in a.lines())
+    assert any(line.startswith("stable") for line in a.lines())

@@ -32,6 +32,11 @@ ROUGH_WAVELENGTH = 0.5   # m: the rough test terrain's base wavelength...
 ROUGH_TERMS = 6          # ... its Fourier terms, amplitude ~ 1/k, phases fixed (seed 0)
 ROUGH_MAX = 0.02         # m: the largest amplitude tried
 ROUGH_ITERATIONS = 7     # bisection steps (resolution ~0.16 mm)
+FIT_DURATION = 40.0      # s walked for the least-squares fit of the return map (its section states)
+FIT_MIN_PAIRS = 12       # successive section-state pairs the fit needs (twice the 6 coordinates)
+FIT_BOOTSTRAP = 400      # resamples of the pairs for the largest modulus' interval
+FIT_INTERVAL = (5.0, 95.0)  # percent: the interval's ends
+ORBIT_TOLERANCE = 1e-9   # m, rad: section states this close are one periodic orbit (no spread left to fit)
 
 
 def jacobian(step: Callable[[np.ndarray], np.ndarray | None], x0: np.ndarray, h: float = FD_STEP) -> np.ndarray | None:
@@ -145,6 +150,67 @@ def floquet(subject, config: Config, strides: int = 1, h: float = FD_STEP, h_che
     converged = bool(abs(top - top_check) <= 0.1 * max(top, top_check))
     return Stability(x_state.t, strides, [complex(v) for v in values], top, top_check, converged,
                      converged and top < 1.0)
+
+
+@dataclass
+class ReturnMapFit:
+    """The return map fitted by least squares to recorded section states (`fit_return_map`)."""
+
+    pairs: int                          # successive section-state pairs the fit used
+    multipliers: list[complex]          # the fitted map's eigenvalues, largest modulus first
+    max_modulus: float
+    interval: tuple[float, float]       # the largest modulus' bootstrap interval (FIT_INTERVAL percentiles)
+    stable: bool | None                 # interval below 1: True; above 1: False; across 1: None
+    converged_orbit: bool               # the states had converged onto one periodic orbit (no spread)
+    fell_at: float | None = None        # s: the walk fell within FIT_DURATION (then not stable)
+
+
+def fit_return_map(states: np.ndarray, bootstrap: int = FIT_BOOTSTRAP, seed: int = 0) -> ReturnMapFit | None:
+    """The return map's Jacobian by least squares from recorded section states s_0..s_K, one row each, as
+    gait biomechanics estimates Floquet multipliers from recorded strides (Hurmuzlu & Basdogan 1994;
+    Dingwell & Kang 2007): s_{k+1} - m = J (s_k - m), m the states' mean, over every pair (s_k, s_{k+1});
+    the multipliers are J's eigenvalues. The uncertainty of the largest modulus: its FIT_INTERVAL
+    percentiles over `bootstrap` resamples of the pairs (seeded). stable: True when the whole interval lies
+    below 1, False when above, None when it spans 1. States that have converged onto one periodic orbit
+    (their spread below ORBIT_TOLERANCE) have no variability left to fit: the orbit the record's transient
+    decayed onto is stable (multipliers then empty). None with fewer than FIT_MIN_PAIRS pairs."""
+    states = np.asarray(states, dtype=float)
+    if states.ndim != 2 or len(states) - 1 < FIT_MIN_PAIRS:
+        return None
+    before, after = states[:-1], states[1:]
+    if np.abs(after - before).max() < ORBIT_TOLERANCE:
+        return ReturnMapFit(len(before), [], 0.0, (0.0, 0.0), True, True)
+
+    def largest(rows: np.ndarray) -> tuple[float, np.ndarray]:
+        m = states.mean(axis=0)
+        x, y = before[rows] - m, after[rows] - m
+        jac_t, *_ = np.linalg.lstsq(x, y, rcond=None)  # y = x J^T
+        values = multipliers(jac_t.T)
+        return float(np.abs(values[0])), values
+
+    top, values = largest(np.arange(len(before)))
+    rng = np.random.default_rng(seed)
+    samples = [largest(rng.integers(0, len(before), len(before)))[0] for _ in range(bootstrap)]
+    low, high = (float(v) for v in np.percentile(samples, FIT_INTERVAL))
+    stable = True if high < 1.0 else False if low > 1.0 else None
+    return ReturnMapFit(len(before), [complex(v) for v in values], top, (low, high), stable, False)
+
+
+def recorded_fit(subject, config: Config, period: int | None = None,
+                 duration: float = FIT_DURATION) -> ReturnMapFit | None:
+    """`fit_return_map` of the section states (right touchdowns after the transient: `gait.measure`'s) of a
+    `duration` s walk, every `period`-th one for an orbit of that period. A walk that falls within it is on
+    no attracting orbit: its fit (of the states before the fall) says stable False, with the fall's time.
+    None with too few section states."""
+    from ..evaluation.simulate import record_interval, simulate
+    from .gait import RECORD_INTERVAL, measure
+    cfg = config.replace(evaluation={"duration": duration})
+    r = simulate(subject, cfg, record_every=record_interval(cfg, RECORD_INTERVAL))
+    states = np.array(measure(r.data, cfg, r.fell, r.t_end).section)
+    fit = fit_return_map(states[::period or 1]) if len(states) else None
+    if fit is not None and r.fell:
+        fit.stable, fit.fell_at = False, r.t_end
+    return fit
 
 
 def survives(subject, config: Config, state: EvaluationState, impulse: float, horizon: float = PUSH_HORIZON) -> bool:

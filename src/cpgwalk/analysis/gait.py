@@ -130,7 +130,14 @@ class GaitAnalysis:
     max_multiplier: float | None = None        # at the first finite-difference step
     max_multiplier_check: float | None = None  # at the second step
     multipliers_converged: bool | None = None  # the two agree within 10 %
-    stable: bool | None = None                 # max |multiplier| < 1; None (unknown) when not converged
+    stable: bool | None = None                 # the finite differences' answer when converged, else the fit's
+    # the return map fitted by least squares to a 40 s walk's section states (`floquet.fit_return_map`)
+    fit_pairs: int | None = None
+    fit_max_multiplier: float | None = None
+    fit_interval: list[float] | None = None    # the largest modulus' 5-95 % bootstrap interval
+    fit_stable: bool | None = None             # the interval below 1: yes; above: no; across 1: unknown
+    fit_converged_orbit: bool | None = None    # the states had converged onto one periodic orbit
+    fit_fell_at: float | None = None           # s: the 40 s walk fell then (no attracting orbit: not stable)
     push_forward: float | None = None          # N s: the largest forward push at the hip survived at every phase
     push_backward: float | None = None         # N s: likewise backward
     roughness: float | None = None             # m: the largest rough-terrain amplitude walked
@@ -185,8 +192,17 @@ class GaitAnalysis:
         if self.max_multiplier is not None:
             out.append(f"Floquet         max |multiplier| {f(self.max_multiplier, '', 3)} "
                        f"(check {f(self.max_multiplier_check, '', 3)}, "
-                       f"{'converged' if self.multipliers_converged else 'not converged'})   "
-                       f"stable {'unknown' if self.stable is None else 'yes' if self.stable else 'no'}")
+                       f"{'converged' if self.multipliers_converged else 'not converged'})")
+        if self.fit_pairs is not None:
+            fitted = ("the section states converged onto one periodic orbit" if self.fit_converged_orbit else
+                      f"max |multiplier| {f(self.fit_max_multiplier, '', 3)} (5-95 % {f(self.fit_interval[0], '', 3)}"
+                      f"-{f(self.fit_interval[1], '', 3)})")
+            if self.fit_fell_at is not None:
+                fitted += f"; the walk fell at {self.fit_fell_at:.2f} s"
+            out.append(f"return map fit  {self.fit_pairs} strides of a 40 s walk: {fitted}")
+        if self.max_multiplier is not None or self.fit_pairs is not None:
+            answer = "unknown" if self.stable is None else "yes" if self.stable else "no"
+            out.append(f"stable          {answer}")
         if self.push_forward is not None:
             out.append(f"pushes survived forward {f(self.push_forward, ' N s')}   "
                        f"backward {f(self.push_backward, ' N s')}")
@@ -317,6 +333,13 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
             result.max_multiplier_check = st.max_modulus_check
             result.multipliers_converged = st.converged
             result.stable = (st.max_modulus < 1.0) if st.converged else None
+        fit = fl.recorded_fit(subject, config, result.period)
+        if fit is not None:
+            result.fit_pairs, result.fit_max_multiplier = fit.pairs, fit.max_modulus
+            result.fit_interval, result.fit_stable = list(fit.interval), fit.stable
+            result.fit_converged_orbit, result.fit_fell_at = fit.converged_orbit, fit.fell_at
+            if not result.multipliers_converged:
+                result.stable = fit.stable
     if pushes and section is not None:
         result.push_forward = fl.largest_push(subject, config, +1.0, section=section)
         result.push_backward = fl.largest_push(subject, config, -1.0, section=section)
