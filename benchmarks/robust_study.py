@@ -155,7 +155,8 @@ def meets_target(row: dict[str, Any]) -> bool:
             and row["hip_height_min"] >= TARGET["hip"]
             and max(abs(row["theta1_min"]), abs(row["theta1_max"])) <= TARGET["tilt"]
             and row["stable"] is True and min(row["push_forward"] or 0, row["push_backward"] or 0) >= TARGET["push"]
-            and row.get("mujoco_10s", True) is not False)
+            and row.get("mujoco_10s", True) is not False
+            and (row.get("mujoco_distance") is None or row["mujoco_distance"] >= TARGET["distance"]))
 
 
 def upright_walker(row: dict[str, Any]) -> bool:
@@ -186,21 +187,54 @@ def run_seed(name: str, seed: int, threads: int, generations: int, population: i
                                 "theta1_min", "theta1_max", "stable", "max_multiplier", "contraction",
                                 "push_forward", "push_backward", "steps", "period")},
            "genes": [float(g) for g in result.best_genes], "stages": stages}
-    row["mujoco_10s"] = mujoco_walks(result.best_genes, load_config(overrides=analyse_over))
+    row["mujoco_10s"], row["mujoco_distance"] = mujoco_run(result.best_genes, load_config(overrides=analyse_over))
+    row["fd_stable"] = (a.max_multiplier < 1.0) if a.multipliers_converged else None
+    row["fit_stable"], row["fit_max_multiplier"] = a.fit_stable, a.fit_max_multiplier
     row["target"] = meets_target(row)
     return row
 
 
 def mujoco_walks(genes: np.ndarray, cfg) -> bool | None:
     """Whether the genome walks 10 s on flat ground in MuJoCo without a fall (None without the mujoco extra)."""
+    return mujoco_run(genes, cfg)[0]
+
+
+def mujoco_run(genes: np.ndarray, cfg) -> tuple[bool | None, float | None]:
+    """(no fall in 10 s on flat ground in MuJoCo, the hip's progress there in m); (None, None) without the
+    mujoco extra; a MuJoCo divergence is a fall."""
     try:
         from cpgwalk import mujoco as cm
     except ImportError:
-        return None
+        return None, None
     try:
-        return not cm.run(genes, cfg, record_every=10).fell
+        r = cm.run(genes, cfg, record_every=10)
     except cm.MujocoDiverged:
-        return False
+        return False, None
+    return not r.fell, float(r.distance)
+
+
+def remeasure(out: Path, names: list[str]) -> None:
+    """For every stored row of these candidates: the return map fitted to a 40 s walk (`floquet.recorded_fit`:
+    `stable` then the finite differences' answer where they converged, else the fit's) and the distance walked
+    in 10 s in MuJoCo (`mujoco_distance`), with the current code."""
+    from cpgwalk.analysis import floquet as fl
+    for name in names:
+        path = out / f"{name}.jsonl"
+        rows = [json.loads(x) for x in path.read_text().splitlines()]
+        cfg = load_config(overrides=CANDIDATES[name][1])
+        for row in rows:
+            genes = np.array(row["genes"])
+            converged = row.get("fd_stable", row["stable"])  # the finite differences' answer, kept
+            row["fd_stable"] = converged
+            fit = fl.recorded_fit(genes, cfg, row.get("period"))
+            row["fit_stable"] = None if fit is None else fit.stable
+            row["fit_max_multiplier"] = None if fit is None else fit.max_modulus
+            row["fit_interval"] = None if fit is None else list(fit.interval)
+            row["stable"] = converged if converged is not None else row["fit_stable"]
+            row["mujoco_10s"], row["mujoco_distance"] = mujoco_run(genes, cfg)
+            row["target"] = meets_target(row)
+        path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+        print(f"{name}: stability and MuJoCo measured again", flush=True)
 
 
 def measure_mujoco(out: Path, names: list[str]) -> None:
@@ -244,6 +278,9 @@ def summary(name: str, rows: list[dict[str, Any]]) -> str:
     pushes = [min(r["push_forward"] or 0, r["push_backward"] or 0) for r in rows]
     measured = [r["mujoco_10s"] for r in rows if r.get("mujoco_10s") is not None]
     mujoco = f"{sum(measured)}/{len(measured)}" if measured else "—"
+    far = [r for r in rows if "mujoco_distance" in r]
+    mujoco_1m = (f"{sum(bool(r['mujoco_10s']) and (r['mujoco_distance'] or 0) >= TARGET['distance'] for r in far)}"
+                 f"/{len(far)}") if far else "—"
     return (f"| {name} | {len(rows)} | {sum(r['slopes_walked'] == 11 for r in rows)} | "
             f"{sum(r['target'] for r in rows)} | {sum(upright_walker(r) for r in rows)} | "
             f"{statistics.median(r['slopes_walked'] for r in rows):g} | {max(r['slopes_walked'] for r in rows)} | "
@@ -251,15 +288,16 @@ def summary(name: str, rows: list[dict[str, Any]]) -> str:
             f"{med('distance'):.2f} | {sum(r['fell'] for r in rows)} | {100 * med('slip_median'):.1f} | "
             f"{min(r['hip_height_min'] for r in rows):.3f} | {min(tilt):.2f}–{max(tilt):.2f} | "
             f"{sum(r['stable'] is True for r in rows)}/{sum(r['stable'] is False for r in rows)} | "
-            f"{statistics.median(pushes):.3f} | {mujoco} | {statistics.median(r['wall_s'] for r in rows):.0f} |")
+            f"{statistics.median(pushes):.3f} | {mujoco} | {mujoco_1m} | "
+            f"{statistics.median(r['wall_s'] for r in rows):.0f} |")
 
 
 HEADER = ("| candidate | seeds | all 11 slopes | target met | upright walker on flat | median slopes walked | "
           "most slopes walked | median steps on flat | "
           "median flat distance (m) | "
           "fell on flat | median stance slip (cm) | lowest hip, any seed (m) | max abs theta1 (rad) | stable yes/no | "
-          "median push (N s) | walks 10 s in MuJoCo | wall per run (s) |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "median push (N s) | walks 10 s in MuJoCo | >= 1 m in MuJoCo | wall per run (s) |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main() -> None:
@@ -275,6 +313,8 @@ def main() -> None:
                     "candidate as STEM.png / STEM.pdf (viz extra)")
     ap.add_argument("--mujoco", action="store_true", help="measure walks-10-s-in-MuJoCo for the stored rows of "
                     "the named candidates that lack it, instead of evolving")
+    ap.add_argument("--remeasure", action="store_true", help="measure stability (the return map's fit) and the "
+                    "MuJoCo distance of the stored rows of the named candidates again, instead of evolving")
     ap.add_argument("--remeasure-pushes", action="store_true",
                     help="measure the pushes of every stored best genome again (after a change of the push test)")
     args = ap.parse_args()
@@ -292,6 +332,9 @@ def main() -> None:
         remeasure_pushes(out)
     if args.mujoco:
         measure_mujoco(out, args.candidates)
+        return
+    if args.remeasure:
+        remeasure(out, args.candidates)
         return
     lines = []
     if not args.candidates:  # the table of every candidate measured so far
