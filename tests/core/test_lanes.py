@@ -230,14 +230,14 @@ def test_fma_rounds_once_compiled_and_in_python():
 
 
 def test_an_edit_of_any_core_source_recompiles_the_cached_kernels(tmp_path):
-    # a copy of the package: core.step.leg_points inlines trig.sincos from another file; Numba alone keys
-    # its cache on step.py, and would load the stale machine code after trig.py changes
+    # a copy of the package: core.body.leg_points inlines trig.sincos from another file; Numba alone keys
+    # its cache on body.py, and would load the stale machine code after trig.py changes
     import shutil
     from pathlib import Path
 
     import cpgwalk
     shutil.copytree(Path(cpgwalk.__file__).parent, tmp_path / "cpgwalk", ignore=shutil.ignore_patterns("__pycache__"))
-    code = "from cpgwalk.core.step import leg_points; print(repr(leg_points(0.09, 0.1, 0.3, 3.0, 0.5)[0]))"
+    code = "from cpgwalk.core.body import leg_points; print(repr(leg_points(0.09, 0.1, 0.3, 3.0, 0.5)[0]))"
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "NUMBA_CACHE_DIR")}
 
     def run() -> str:
@@ -246,7 +246,7 @@ def test_an_edit_of_any_core_source_recompiles_the_cached_kernels(tmp_path):
         assert res.returncode == 0, res.stderr[-2000:]
         return res.stdout.strip()
     first = run()
-    assert list((tmp_path / "cpgwalk" / "core" / "__pycache__").glob("step.leg_points-*.nbi"))  # cached on disk
+    assert list((tmp_path / "cpgwalk" / "core" / "__pycache__").glob("body.leg_points-*.nbi"))  # cached on disk
     assert run() == first  # loaded from the cache: the same
     trig = tmp_path / "cpgwalk" / "core" / "trig.py"
     text = trig.read_text()

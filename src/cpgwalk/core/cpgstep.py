@@ -1,0 +1,148 @@
+"""The CPG's part of a step (docs/model.md §5): the feedback (eqs. 5.5-5.9), one explicit Euler step of the
+eight Matsuoka neurons (5.1-5.3) and the units' outputs (5.4)."""
+
+from numba import njit
+
+from ..spec.params import P_TAU, P_TAU_PRIME
+from .fused import fma
+from .records import PI
+
+
+@njit(cache=True, inline="always")
+def time_constants(params, i, dt, ratio):
+    """(dt / tau_i, dt / tau'_i) of neuron i (knee units, 4..7, slower by `ratio`)."""
+    r = 1.0 if i < 4 else ratio
+    return dt / (params[P_TAU] * r), dt / (params[P_TAU_PRIME] * r)
+
+
+@njit(cache=True, inline="always")
+def relu(u):
+    """max(0, u) that keeps NaN: a diverged CPG must show in its outputs."""
+    return 0.0 if u <= 0.0 else u
+
+
+@njit(cache=True, inline="always")
+def neuron_update(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0):
+    """One explicit Euler step of one Matsuoka neuron: new (u, v)."""
+    # eq. 5.1: tau du/dt = u0 - u + sum_j W_ij y_j - beta v + f
+    du_dt_tau = fma(-beta, v, u0 - u + act) + feedback
+    # explicit Euler: u + (dt/tau) (tau du/dt);  eq. 5.2: v + (dt/tau') (y - v)
+    return fma(du_dt_tau, dt_tau, u), fma(y - v, dt_tau_p, v)
+
+
+@njit(cache=True, inline="always")
+def cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w):
+    """One step of the eight neurons; u, v, y updated in place.
+
+    conn_to, conn_from, conn_w: the T connections (neuron indices, weights), summed into each
+    neuron in this order.
+    """
+    for i in range(8):
+        act[i] = 0.0
+    for t in range(conn_to.shape[0]):
+        act[conn_to[t]] = fma(conn_w[t], y[conn_from[t]], act[conn_to[t]])  # act_i += W_ij y_j (eq. 5.1)
+    for i in range(8):
+        u[i], v[i] = neuron_update(u[i], v[i], y[i], act[i], feedback[i], dt_tau[i], dt_tau_p[i], beta, u0)
+    for i in range(8):
+        y[i] = relu(u[i])
+
+
+@njit(cache=True, inline="always")
+def feedback_terms(a1, a2, a3, theta1, hip_r, hip_l, knee_r, knee_l, t_r, t_l, knee_other):
+    """The feedback of docs/model.md §5 into the flexor of each unit (the extensor gets minus it):
+    (hip right, hip left, knee right, knee left). t_r, t_l: 1.0 for a foot in contact; a3: the
+    tilt feedback gain (eq. 5.7; 0 in the paper's and the original's layouts)."""
+    phi_r = theta1 + hip_r - PI      # eq. 1.1
+    phi_l = theta1 + hip_l - PI
+    psi_r = phi_r - knee_r           # eq. 1.2
+    psi_l = phi_l - knee_l
+    # eqs. 5.5, 5.6
+    # eq. 5.7 adds a3 theta1 to both (a3 = 0: exactly eq. 5.5)
+    tilt = a3 * theta1
+    f_hip_r = a1 * (phi_l - phi_r + t_l) + tilt
+    f_hip_l = a1 * (phi_r - phi_l + t_r) + tilt
+    if knee_other:
+        return f_hip_r, f_hip_l, a2 * t_l * psi_l, a2 * t_r * psi_r
+    return f_hip_r, f_hip_l, a2 * t_l * psi_r, a2 * t_r * psi_l
+
+
+@njit(cache=True, inline="always")
+def placement_feedback(f_hip_r, f_hip_l, a4_per_mass, mom_x, t_r, t_l):
+    """Foot placement (eq. 5.8), the CPG form of Raibert's: the swing leg's hip unit (foot off the
+    ground, t = 0) gets a4 v_x, the body's horizontal velocity v_x = P_x / M (centre of mass), added
+    to its flexor's feedback (the extensor's gets minus it). a4_per_mass = a4 / M, so that
+    a4 v_x = a4_per_mass P_x. Returns (f_hip_r, f_hip_l)."""
+    drive = a4_per_mass * mom_x  # a4 v_x
+    # eq. 5.8: f_hip += a4 v_x (1 - t)
+    return fma(drive, 1.0 - t_r, f_hip_r), fma(drive, 1.0 - t_l, f_hip_l)
+
+
+@njit(cache=True, inline="always")
+def phase_reset(u_rf, u_re, u_lf, u_le, strength, u0, t_r, t_l, prev_r, prev_l):
+    """Touchdown phase resetting (eq. 5.9, after Aoi & Tsuchiya 2005): when a foot touches down
+    (in contact now, not at the previous CPG step) the hip units' inner states move the fraction
+    `strength` of the way to the set phase "this leg extends, the other flexes": the touching
+    leg's hip flexor to 0 and its extensor to u0, the other hip's flexor to u0 and extensor to 0.
+    The right foot's reset first, then the left's. No touchdown: the states unchanged (k = 0).
+    Returns the hip neurons' new u (RH-F, RH-E, LH-F, LH-E)."""
+    k_r = strength * (t_r * (1.0 - prev_r))  # strength at the right foot's touchdown, else 0
+    # eq. 5.9: u <- u + k (u* - u)
+    u_rf = fma(k_r, 0.0 - u_rf, u_rf)
+    u_re = fma(k_r, u0 - u_re, u_re)
+    u_lf = fma(k_r, u0 - u_lf, u_lf)
+    u_le = fma(k_r, 0.0 - u_le, u_le)
+    k_l = strength * (t_l * (1.0 - prev_l))
+    u_lf = fma(k_l, 0.0 - u_lf, u_lf)
+    u_le = fma(k_l, u0 - u_le, u_le)
+    u_rf = fma(k_l, u0 - u_rf, u_rf)
+    u_re = fma(k_l, 0.0 - u_re, u_re)
+    return u_rf, u_re, u_lf, u_le
+
+
+@njit(cache=True, inline="always")
+def reset_hip_units(u, y, strength, u0, t_r, t_l, prev_r, prev_l):
+    """`phase_reset` on a CPG's state arrays, in place: the hip neurons' u moved (eq. 5.9) and their
+    outputs y = relu(u) at once (eq. 5.3)."""
+    u[0], u[1], u[2], u[3] = phase_reset(u[0], u[1], u[2], u[3], strength, u0, t_r, t_l, prev_r, prev_l)
+    for i in range(4):
+        y[i] = relu(u[i])
+
+
+@njit(cache=True, inline="always")
+def write_feedback(feedback, a1, a2, a3, theta1, hip_r, hip_l, knee_r, knee_l, t_r, t_l, knee_other):
+    """`feedback_terms` into the eight neurons (f_E = -f_F in every unit)."""
+    f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, a3, theta1, hip_r, hip_l, knee_r, knee_l,
+                                                          t_r, t_l, knee_other)
+    write_unit_feedback(feedback, f_hip_r, f_hip_l, f_knee_r, f_knee_l)
+
+
+@njit(cache=True, inline="always")
+def write_unit_feedback(feedback, f_hip_r, f_hip_l, f_knee_r, f_knee_l):
+    """The four units' flexor feedback into the eight neurons (f_E = -f_F in every unit)."""
+    feedback[0] = f_hip_r
+    feedback[1] = extensor_feedback(f_hip_r)
+    feedback[2] = f_hip_l
+    feedback[3] = extensor_feedback(f_hip_l)
+    feedback[4] = f_knee_r
+    feedback[5] = extensor_feedback(f_knee_r)
+    feedback[6] = f_knee_l
+    feedback[7] = extensor_feedback(f_knee_l)
+
+
+@njit(cache=True, inline="always")
+def extensor_feedback(flexor_feedback):
+    """-f as 0 - f: a zero stays +0.0, like the warm-up's zero feedback, so that the lane kernel
+    (which stores one value per unit) matches the scalar path to the sign of zero."""
+    return 0.0 - flexor_feedback
+
+
+@njit(cache=True, inline="always")
+def unit_outputs(y_rh_f, y_rh_e, y_lh_f, y_lh_e, y_rk_f, y_rk_e, y_lk_f, y_lk_e):
+    """The four unit outputs o = y_F - y_E (eq. 5.4): hip right, hip left, knee right, knee left."""
+    return y_rh_f - y_rh_e, y_lh_f - y_lh_e, y_rk_f - y_rk_e, y_lk_f - y_lk_e
+
+
+@njit(cache=True, inline="always")
+def outputs_diverged(out_hr, out_hl, out_kr, out_kl):
+    """True when a unit output is not finite."""
+    return not (abs(out_hr) + abs(out_hl) + abs(out_kr) + abs(out_kl) < 1e300)
