@@ -141,6 +141,11 @@ CANDIDATES.update({
     "qd5x+vary4x2+vdt+validate@1e-4": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
                                         "vary.validate": True, "ga.generations": 150, **STAGE2_X2,
                                         "evaluation.dt": 1e-4, "vary.dt": [2e-5, 1e-4]}, dict(ROBUST_BODY)),
+    # the wall time the coarse step left unspent (the 1e-4 s pipeline takes a third of round two's) given to
+    # stage 2: eight condition sets a generation instead of four
+    "qd5x+vary8x2+validate@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,
+                                    "vary.validate": True, "ga.generations": 150, **STAGE2_X2,
+                                    "evaluation.dt": 1e-4}, dict(ROBUST_BODY)),
 })
 
 MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shuffles or slides

@@ -1,0 +1,48 @@
+"""Wall time of the `robust` preset against round two's, side by side in one session.
+
+    python benchmarks/robust_wall_time.py docs/study/timestep/wall-time.jsonl [--seeds 0-2]
+
+Round two's preset (searched at 1e-5 s; MAP-Elites 200 x 30, then 30 GA generations, the slope widening over
+20) and this round's (searched at 1e-4 s and judged at 1e-5 s; 200 x 150, then 60 generations, widening over
+40), alternately on each seed: `evolve` alone on two threads (the end-of-run judging at the fine step
+included, no analysis), one JSON row per run appended to the output file. Run it on an idle machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+from cpgwalk import evolve, load_config
+
+ROUND_TWO = {"evaluation.dt": 1e-5, "ga.generations": 30, "incremental.generations": 30,
+             "vary.widen_generations": 20}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("out", help="JSON-lines file the rows are appended to")
+    ap.add_argument("--seeds", default="0-2", help="A-B")
+    ap.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args()
+    lo, hi = (int(x) for x in args.seeds.split("-"))
+    with open(args.out, "a") as out:
+        for seed in range(lo, hi + 1):
+            for name, overrides in (("round-two", ROUND_TWO), ("round-three", {})):
+                cfg = load_config(preset="robust", overrides=overrides)
+                with tempfile.TemporaryDirectory() as tmp:
+                    started = time.perf_counter()
+                    result = evolve(cfg, seed=seed, out_dir=Path(tmp) / "run", threads=args.threads)
+                    wall = time.perf_counter() - started
+                    best = json.loads((Path(tmp) / "run" / "best.json").read_text())
+                row = {"preset": name, "seed": seed, "wall_s": round(wall, 1), "best_fitness": result.best_fitness,
+                       "fine_dt": best.get("fine_dt")}
+                print(json.dumps(row), file=out, flush=True)
+                print(f"{name} seed {seed}: {row['wall_s']} s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
