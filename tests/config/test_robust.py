@@ -13,34 +13,47 @@ from cpgwalk.config import config_to_dict
 
 def test_robust_is_the_paper_preset_plus_the_studys_candidate():
     paper, robust = config_to_dict(load_config(preset="paper")), config_to_dict(load_config(preset="robust"))
-    for section in ("body", "ground", "terrain", "cpg", "evaluation", "qd"):
+    for section in ("body", "ground", "terrain", "cpg", "qd"):
         assert robust[section] == paper[section], section
+    assert robust["evaluation"] == {**paper["evaluation"], "dt": 1e-4}  # searched at 1e-4 s, judged at 1e-5 s
+    assert robust["evaluation"]["fine_dt"] == 1e-5
     assert robust["genome"] == {**paper["genome"], "layout": "tilt"}
     assert robust["start"] == {**paper["start"], "hip_split": 0.4}
     assert robust["objective"] == {**paper["objective"], "survival": True, "min_hip_height": 0.12, "max_tilt": 0.6}
-    assert robust["ga"] == {**paper["ga"], "optimizer": "map-elites"}
-    assert robust["incremental"] == {**paper["incremental"], "generations": 30}
+    assert robust["ga"] == {**paper["ga"], "optimizer": "map-elites", "generations": 150}
+    assert robust["incremental"] == {**paper["incremental"], "generations": 60}
     assert robust["vary"] == {**paper["vary"], "conditions": 4, "hold": [0.1, 0.4], "hip_height": [0.2, 0.215],
-                              "slope": [-5.0, 5.0], "widen_generations": 20, "widen_from": 0.1, "validate": True}
+                              "slope": [-5.0, 5.0], "widen_generations": 40, "widen_from": 0.1, "validate": True}
+    # stage 1's budget: five times round two's 200 x 30 MAP-Elites evaluations
+    cfg = load_config(preset="robust")
+    assert cfg.ga.population * cfg.ga.generations >= 30_000
 
 
-SMALL = {"ga.population": 100, "ga.generations": 15, "incremental.generations": 12, "qd.emitters": 5}
+SMALL = {"ga.population": 100, "ga.generations": 40, "incremental.generations": 16, "qd.emitters": 5,
+         "vary.widen_generations": 10}
+SEEDS = range(5)
 
 
 @pytest.mark.slow
-def test_a_small_robust_run_evolves_an_upright_stepping_walker(tmp_path):
-    """The preset's pipeline at about a third of its budget (100 x 15 MAP-Elites, then 12 GA generations
-    under the varied conditions; ~50 s here). Seed 1: picked from a survey of seeds 0-4 at this budget
-    (docs/study/robust-preset-test-survey.jsonl, docs/howto/robust.md) as the only seed whose best is an
-    upright walker that steps (39 steps, 4.2 m, theta1 within -0.47..0.04, walks -1..+1 deg); seed 3's
-    walks 7 slopes but shuffles (1 step). Measured with the objective off, as `cpgwalk analyze` does."""
-    cfg = load_config(preset="robust", overrides=SMALL)
-    result = evolve(cfg, seed=1, out_dir=tmp_path / "run", threads=2)
-    assert (tmp_path / "run" / "stage1" / "archive.npz").exists()
-    assert "validated" in json.loads((tmp_path / "run" / "best.json").read_text())
-    gait = analyze(result.best_genes, cfg.without_objective(), stability=False, pushes=False, roughness=False)
-    assert not gait.fell and gait.distance >= 1.0 and gait.steps >= 10
-    assert max(abs(gait.theta1_min), abs(gait.theta1_max)) <= 0.6 and gait.hip_height_min >= 0.12
-    walked = [row["slope"] for row in gait.slopes if row["walked"]]
-    assert len(walked) >= 3, walked
-    assert np.isfinite(result.best_fitness)
+def test_small_robust_runs_evolve_upright_walkers_on_most_seeds(tmp_path):
+    """The preset's pipeline at a small budget (100 x 40 MAP-Elites, then 16 GA generations under the varied
+    conditions, at the preset's 1e-4 s; ~40 s a seed here) on seeds 0-4, every one counted: at least 3 of 5
+    bests walk 10 s upright (no fall, >= 0.5 m, hip >= 0.12 m, |theta1| <= 0.6 rad) and at least 1 of 5
+    also steps (>= 10 alternating touchdowns, >= 1 m), measured at the fine step with the objective off as
+    `cpgwalk analyze` does. The survey of the same seeds when this was written: 3 upright walkers (seeds 1,
+    2, 3), one of which steps (seed 3: 40 steps, 3.4 m); seed 0 leans 0.61 rad, seed 4 falls."""
+    upright, stepping = 0, 0
+    for seed in SEEDS:
+        cfg = load_config(preset="robust", overrides=SMALL)
+        result = evolve(cfg, seed=seed, out_dir=tmp_path / f"run{seed}", threads=2)
+        best = json.loads((tmp_path / f"run{seed}" / "best.json").read_text())
+        assert "validated" in best and best["fine_dt"]["dt"] == 1e-5
+        gait = analyze(result.best_genes, cfg.without_objective(), slopes=None, stability=False, pushes=False,
+                       roughness=False)
+        assert gait.dt == 1e-5 and gait.search_dt == 1e-4
+        walker = (not gait.fell and gait.distance >= 0.5 and gait.hip_height_min >= 0.12
+                  and max(abs(gait.theta1_min), abs(gait.theta1_max)) <= 0.6)
+        upright += walker
+        stepping += walker and gait.steps >= 10 and gait.distance >= 1.0
+        assert np.isfinite(result.best_fitness)
+    assert upright >= 3 and stepping >= 1, (upright, stepping)
