@@ -2,10 +2,11 @@
 
     python benchmarks/robust_wall_time.py docs/study/timestep/wall-time.jsonl [--seeds 0-2]
 
-Round two's preset (searched at 1e-5 s; MAP-Elites 200 x 30, then 30 GA generations, the slope widening over
-20) and this round's (searched at 1e-4 s and judged at 1e-5 s; 200 x 150, then 60 generations, widening over
-40), alternately on each seed: `evolve` alone on two threads (the end-of-run judging at the fine step
-included, no analysis), one JSON row per run appended to the output file. Run it on an idle machine.
+Round two's preset (searched at 1e-5 s; MAP-Elites 200 x 30, then 30 GA generations under four condition
+sets, the slope widening over 20) and this round's (searched at 1e-4 s and judged at 1e-5 s; 200 x 150, then
+60 generations under eight condition sets, widening over 40; `four-conditions@1e-4` the same with four),
+alternately on each seed: `evolve` alone on two threads (the end-of-run judging at the fine step included,
+no analysis), one JSON row per run appended to the output file. Run it on an idle machine.
 """
 
 from __future__ import annotations
@@ -19,7 +20,9 @@ from pathlib import Path
 from cpgwalk import evolve, load_config
 
 ROUND_TWO = {"evaluation.dt": 1e-5, "ga.generations": 30, "incremental.generations": 30,
-             "vary.widen_generations": 20}
+             "vary.widen_generations": 20, "vary.conditions": 4}
+FOUR_CONDITIONS = {"vary.conditions": 4}  # the study's qd5x+vary4x2+validate@1e-4
+RUNS = {"round-two": ROUND_TWO, "four-conditions@1e-4": FOUR_CONDITIONS, "round-three": {}}
 
 
 def main() -> None:
@@ -27,11 +30,13 @@ def main() -> None:
     ap.add_argument("out", help="JSON-lines file the rows are appended to")
     ap.add_argument("--seeds", default="0-2", help="A-B")
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--runs", default=",".join(RUNS), help=f"comma list of {', '.join(RUNS)}")
     args = ap.parse_args()
     lo, hi = (int(x) for x in args.seeds.split("-"))
     with open(args.out, "a") as out:
         for seed in range(lo, hi + 1):
-            for name, overrides in (("round-two", ROUND_TWO), ("round-three", {})):
+            for name in args.runs.split(","):
+                overrides = RUNS[name]
                 cfg = load_config(preset="robust", overrides=overrides)
                 with tempfile.TemporaryDirectory() as tmp:
                     started = time.perf_counter()

@@ -22,7 +22,7 @@ def test_robust_is_the_paper_preset_plus_the_studys_candidate():
     assert robust["objective"] == {**paper["objective"], "survival": True, "min_hip_height": 0.12, "max_tilt": 0.6}
     assert robust["ga"] == {**paper["ga"], "optimizer": "map-elites", "generations": 150}
     assert robust["incremental"] == {**paper["incremental"], "generations": 60}
-    assert robust["vary"] == {**paper["vary"], "conditions": 4, "hold": [0.1, 0.4], "hip_height": [0.2, 0.215],
+    assert robust["vary"] == {**paper["vary"], "conditions": 8, "hold": [0.1, 0.4], "hip_height": [0.2, 0.215],
                               "slope": [-5.0, 5.0], "widen_generations": 40, "widen_from": 0.1, "validate": True}
     # stage 1's budget: five times round two's 200 x 30 MAP-Elites evaluations
     cfg = load_config(preset="robust")
@@ -36,12 +36,13 @@ SEEDS = range(5)
 
 @pytest.mark.slow
 def test_small_robust_runs_evolve_upright_walkers_on_most_seeds(tmp_path):
-    """The preset's pipeline at a small budget (100 x 40 MAP-Elites, then 16 GA generations under the varied
-    conditions, at the preset's 1e-4 s; ~40 s a seed here) on seeds 0-4, every one counted: at least 3 of 5
-    bests walk 10 s upright (no fall, >= 0.5 m, hip >= 0.12 m, |theta1| <= 0.6 rad) and at least 1 of 5
-    also steps (>= 10 alternating touchdowns, >= 1 m), measured at the fine step with the objective off as
-    `cpgwalk analyze` does. The survey of the same seeds when this was written: 3 upright walkers (seeds 1,
-    2, 3), one of which steps (seed 3: 40 steps, 3.4 m); seed 0 leans 0.61 rad, seed 4 falls."""
+    """The preset's pipeline at a small budget (100 x 40 MAP-Elites, then 16 GA generations under eight
+    condition sets a generation, at the preset's 1e-4 s; ~15 s a seed here) on seeds 0-4, every one counted:
+    at least 3 of 5 bests walk 10 s upright (no fall, >= 0.5 m, hip >= 0.12 m, |theta1| <= 0.6 rad) and at
+    least 2 of 5 also step (>= 10 alternating touchdowns, >= 1 m), measured at the fine step with the
+    objective off as `cpgwalk analyze` does. The survey of the same seeds when this was written
+    (docs/study/robust-preset-test-survey.jsonl): 3 upright walkers (seeds 1, 3, 4), all three stepping
+    (46, 40 and 26 steps, 3.2-4.2 m); seed 0 leans 0.61 rad, seed 2 goes backwards."""
     upright, stepping = 0, 0
     for seed in SEEDS:
         cfg = load_config(preset="robust", overrides=SMALL)
@@ -56,4 +57,4 @@ def test_small_robust_runs_evolve_upright_walkers_on_most_seeds(tmp_path):
         upright += walker
         stepping += walker and gait.steps >= 10 and gait.distance >= 1.0
         assert np.isfinite(result.best_fitness)
-    assert upright >= 3 and stepping >= 1, (upright, stepping)
+    assert upright >= 3 and stepping >= 2, (upright, stepping)
