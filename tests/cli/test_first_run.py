@@ -54,7 +54,11 @@ def test_options_apply_on_top_of_the_runs_configuration(robust_run, form, capsys
     assert main(["analyze", str(genome), "--duration", "0.3", "--no-slopes", "--no-stability", "--no-pushes",
                  "--no-roughness", "--json"]) == 0
     analysed = json.loads(capsys.readouterr().out)
-    assert analysed["preset"] == "robust" and analysed["distance"] == pytest.approx(expected.distance, abs=1e-12)
+    # measured at the fine step, as every gait claim is (the preset searches at 1e-4 s)
+    fine = simulate(genes, run_cfg.replace(evaluation={"duration": 0.3, "dt": run_cfg.evaluation.fine_dt}),
+                    record_every=100)
+    assert run_cfg.evaluation.dt == 1e-4 and analysed["dt"] == run_cfg.evaluation.fine_dt == 1e-5
+    assert analysed["preset"] == "robust" and analysed["distance"] == pytest.approx(fine.distance, abs=1e-12)
 
 
 def _config_shown(genome: Path, extra: list[str], capsys) -> dict:
