@@ -54,11 +54,11 @@ def test_population_kernel_equals_scalar_simulation_bit_for_bit(preset, terrain)
 
 def test_lane_gait_counters_equal_counted_step_by_step():
     """The lane kernel counts touchdowns, bounces and stance only at the steps where a contact changes
-    (`lanes._count_events`); `step.counted`, the scalar kernels' form, counts every step. Both on
+    (`lanerows.count_events`); `step.counted`, the scalar kernels' form, counts every step. Both on
     contact sequences made to be hard: chatter (1-step spells), swings just below and at the touchdown
     threshold, both feet changing at once, a start in the air; every counter equal after every step. And
     the plane stage's change test (against the contact before the step) flags the same steps."""
-    from cpgwalk.core import lanes
+    from cpgwalk.core import lanerows
     from cpgwalk.core.layout import BODY_FIELDS
     from cpgwalk.core.step import BodyState, counted, counters_start, posture_terms
 
@@ -76,8 +76,8 @@ def test_lane_gait_counters_equal_counted_step_by_step():
             feet.append(seq[:n])
         if trial % 2:
             feet[1] = feet[0]  # both feet change at the same steps
-        s = np.zeros(lanes.CONN_W + 2 * lanes.LANES)
-        lanes._start_counters(s, 0)
+        s = np.zeros(lanerows.CONN_W + 2 * lanerows.LANES)
+        lanerows.start_counters(s, 0)
         c = counters_start()
         for t in range(n):
             values = dict.fromkeys(BODY_FIELDS, 0.0)
@@ -86,18 +86,18 @@ def test_lane_gait_counters_equal_counted_step_by_step():
             st = BodyState(**values)
             held = t < 3
             c = counted(c, st, 0.01, held, min_swing)
-            changed = lanes._contact_changed(s[lanes.SEEN_R], s[lanes.SEEN_L], st)
+            changed = lanerows.contact_changed(s[lanerows.SEEN_R], s[lanerows.SEEN_L], st)
             # the plane stage's form of the test (no load): the contact differs from the step before; a first
             # step it counts as changed, whatever the seen form says (`_count_events` then changes nothing)
-            before = (s[lanes.CONTACT_R], s[lanes.CONTACT_L])
+            before = (s[lanerows.CONTACT_R], s[lanerows.CONTACT_L])
             assert t == 0 or bool(changed) == (before != (float(feet[0][t]), float(feet[1][t]))), (trial, t)
-            s[lanes.CONTACT_R], s[lanes.CONTACT_L] = float(feet[0][t]), float(feet[1][t])
-            s[lanes.HIP_HEIGHT_SUM], s[lanes.TILT_MAX] = posture_terms(
-                s[lanes.HIP_HEIGHT_SUM], s[lanes.TILT_MAX], st.hip_y, st.theta1, 0.01, held)
-            s[lanes.STEP] = t + 1.0
+            s[lanerows.CONTACT_R], s[lanerows.CONTACT_L] = float(feet[0][t]), float(feet[1][t])
+            s[lanerows.HIP_HEIGHT_SUM], s[lanerows.TILT_MAX] = posture_terms(
+                s[lanerows.HIP_HEIGHT_SUM], s[lanerows.TILT_MAX], st.hip_y, st.theta1, 0.01, held)
+            s[lanerows.STEP] = t + 1.0
             if changed:
-                lanes._count_events(s, 1, min_swing)
-            assert tuple(lanes._lane_counters(s, 0)) == tuple(c), (trial, t)
+                lanerows.count_events(s, 1, min_swing)
+            assert tuple(lanerows.lane_counters(s, 0)) == tuple(c), (trial, t)
         assert c.touchdowns > 0 and c.stance > 0
 
 

@@ -9,7 +9,7 @@ and compiles it with Numba into a C-callable function that the lane kernel calls
 step (`cpgwalk.core.lanes._run_group`, argument `cpg`).
 
 The stage is a loop over the lanes (two: with feedback, and without for the warm-up): the
-posture descriptors' counters (`core.lanes.lane_posture`), docs/model.md §5's feedback from the
+posture descriptors' counters (`core.lanerows.lane_posture`), docs/model.md §5's feedback from the
 lane's state, each neuron's input summed over its connections in template order (as
 `core.cpgstep.cpg_step` does), then `core.cpgstep.neuron_update`. The same operations in the same order as the scalar
 kernel, so the two agree bit for bit.
@@ -46,10 +46,10 @@ connections (to, from), summed into each neuron in this order:
 
 from numba import carray, cfunc, types
 
-from cpgwalk.core.lanes import (A1, A2, A3, A4_PER_MASS, BETA, CONN_W, CONTACT_L, CONTACT_R, DT_TAU_HIP,
-                                DT_TAU_KNEE, DT_TAU_P_HIP, DT_TAU_P_KNEE, GROUND_HIP, HIP_HEIGHT_SUM, HIP_L, HIP_R,
-                                HIP_X, HIP_Y, KNEE_L, KNEE_R, LANES, MOM_X, PREV_L, PREV_R, RESET, STEP, THETA1,
-                                TILT_MAX, U, U0, V, Y, lane_posture)
+from cpgwalk.core.lanerows import (A1, A2, A3, A4_PER_MASS, BETA, CONN_W, CONTACT_L, CONTACT_R, DT_TAU_HIP,
+                                   DT_TAU_KNEE, DT_TAU_P_HIP, DT_TAU_P_KNEE, GROUND_HIP, HIP_HEIGHT_SUM, HIP_L,
+                                   HIP_R, HIP_X, HIP_Y, KNEE_L, KNEE_R, LANES, MOM_X, PREV_L, PREV_R, RESET, STEP,
+                                   THETA1, TILT_MAX, U, U0, V, Y, lane_posture)
 from cpgwalk.core.fused import fma
 from cpgwalk.core.cpgstep import (extensor_feedback, feedback_terms, neuron_update, phase_reset, placement_feedback,
                                   relu)
@@ -62,7 +62,7 @@ SIGNATURE = types.void(types.CPointer(types.float64), types.intp, types.intp, ty
 def cpg_stage(state, size, n_lanes, knee_other, with_feedback, hold_steps, plane, slope_tan):
     """One CPG step of lanes 0..n_lanes-1 of the state buffer (size float64 values at state);
     with_feedback False: none (the warm-up). With feedback it first counts the posture descriptors
-    of the state the last body step stored (`lanes.lane_posture`; hold_steps: the hold's length in
+    of the state the last body step stored (`lanerows.lane_posture`; hold_steps: the hold's length in
     steps, `step.Body`'s; plane, slope_tan: the ground under the hip). (Counted here, where
     registers are free, rather than in the body stage: measured 1.05-1.07 against 1.07-1.20 of the kernel
     without counters on original, see docs/performance.md.)"""
