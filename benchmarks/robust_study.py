@@ -146,6 +146,12 @@ CANDIDATES.update({
     "qd5x+vary8x2+validate@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,
                                     "vary.validate": True, "ga.generations": 150, **STAGE2_X2,
                                     "evaluation.dt": 1e-4}, dict(ROBUST_BODY)),
+    # the target's push in stage 2's conditions: an impulse of up to 0.05 N s either way at a time drawn in
+    # [1, 4] s, i.e. at any phase of the step (and at both bounds in the validation battery)
+    "qd5x+vary8x2+push+validate@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,
+                                         "vary.validate": True, "ga.generations": 150, **STAGE2_X2,
+                                         "evaluation.dt": 1e-4, "vary.push_impulse": [-0.05, 0.05],
+                                         "vary.push_time": [1.0, 4.0]}, dict(ROBUST_BODY)),
 })
 
 MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shuffles or slides
