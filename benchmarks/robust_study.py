@@ -146,6 +146,11 @@ CANDIDATES.update({
     "qd5x+vary8x2+validate@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,
                                     "vary.validate": True, "ga.generations": 150, **STAGE2_X2,
                                     "evaluation.dt": 1e-4}, dict(ROBUST_BODY)),
+    # selection by the whole target: best.json the genome of the last population that walks the most of the
+    # target's battery at the fine step (every slope, pushes of 0.05 N s either way at four phases, the start)
+    "qd5x+vary8x2+target-validate@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,
+                                           "vary.validate": True, "vary.battery": "target", "ga.generations": 150,
+                                           **STAGE2_X2, "evaluation.dt": 1e-4}, dict(ROBUST_BODY)),
     # the target's push in stage 2's conditions: an impulse of up to 0.05 N s either way at a time drawn in
     # [1, 4] s, i.e. at any phase of the step (and at both bounds in the validation battery)
     "qd5x+vary8x2+push+validate@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,

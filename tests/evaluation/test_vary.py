@@ -4,6 +4,7 @@ the elite evaluated again when they change, resume exact, bad values one line.""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -196,3 +197,61 @@ def test_validate_picks_the_genome_that_survives_most_of_the_battery(tmp_path):
     best = max(range(len(candidates)), key=lambda i: (survived[i], mean[i]))
     assert doc["validated"]["survived"] == survived[best]
     assert doc["validated"]["mean_fitness"] == pytest.approx(mean[best], abs=1e-12)
+
+
+def test_the_target_battery_is_the_targets_slopes_pushes_and_start_ends():
+    from cpgwalk.evaluation.vary import validation_conditions
+    cfg = load_config(preset="robust", overrides={"vary.battery": "target", "terrain.slope": 0.0})
+    battery = validation_conditions(cfg)
+    # written out by hand from the target: flat, then -5..+5 deg but 0, pushes of 0.05 N s either way at
+    # 2.0, 2.05, 2.1, 2.15 s (objective.push_time 2 s), the start's hold and height at either end
+    expected = ([{}] + [{"slope": float(d)} for d in (-5, -4, -3, -2, -1, 1, 2, 3, 4, 5)]
+                + [{"push_impulse": 0.05, "push_time": t} for t in (2.0, 2.05, 2.1, 2.15)]
+                + [{"push_impulse": -0.05, "push_time": t} for t in (2.0, 2.05, 2.1, 2.15)]
+                + [{"hold": 0.1}, {"hold": 0.4}, {"hip_height": 0.2}, {"hip_height": 0.215}])
+    assert len(battery) == 23
+    for got, want in zip(battery, expected, strict=True):
+        assert got.keys() == want.keys() and all(got[k] == pytest.approx(want[k], abs=1e-12) for k in want)
+    no_push = load_config(preset="robust", overrides={"vary.battery": "target", "vary.battery_push": 0.0})
+    assert len(validation_conditions(no_push)) == 15
+
+
+def test_the_target_battery_counts_the_conditions_walked(tmp_path):
+    """vary.battery = target picks the genome that walks (no fall, >= 0.5 m) the most of the battery:
+    the stored network of `original` among five random genomes, against each condition evaluated here
+    on its own configuration, written out by hand."""
+    from cpgwalk import evaluate
+    from cpgwalk.cpg import networks
+    from cpgwalk.cpg.genome import encode_network
+    from cpgwalk.evaluation.evaluators import make_evaluator
+    from cpgwalk.evaluation.vary import validated_choice
+    plain = {"evaluation.duration": 5.0, "objective.push_time": 1.0}
+    cfg = load_config(preset="original", overrides={**plain, "vary.conditions": 2, "vary.slope": [-2.0, 2.0],
+                                                    "vary.validate": True, "vary.battery": "target",
+                                                    "vary.battery_push": 0.02})
+    rng = np.random.default_rng(3)
+    genes = np.vstack([rng.random((2, cfg.n_genes)), encode_network(networks.original_best(), cfg)[None, :],
+                       rng.random((3, cfg.n_genes))])
+    index, record = validated_choice(genes, cfg, lambda c: make_evaluator("local", c))
+    battery = ([plain] + [{**plain, "terrain.slope": s} for s in (-2.0, -1.0, 1.0, 2.0)]
+               + [{**plain, "objective.push_impulse": j, "objective.push_time": t}
+                  for j in (0.02, -0.02) for t in (1.0, 1.05, 1.1, 1.15)])
+    results = [evaluate(genes, load_config(preset="original", overrides=b)) for b in battery]
+    walked = sum((~r.fell) & (r.fitness >= 0.5) for r in results)
+    mean = np.mean([r.fitness for r in results], axis=0)
+    best = max(range(len(genes)), key=lambda i: (walked[i], mean[i]))
+    assert record["of"] == 13 and record["battery"] == "target"
+    assert index == best == 2 and record["survived"] == walked[2] >= 5
+    assert record["mean_fitness"] == pytest.approx(mean[2], abs=1e-12)
+
+
+@pytest.mark.parametrize(("over", "names"), [
+    ({"vary.battery": "target"}, "vary.battery = 'target' is set but vary.validate = false"),
+    ({"vary.battery": "all"}, "vary.battery"),
+    ({"vary.battery_push": -0.01}, "vary.battery_push"),
+    ({"vary.conditions": 2, "vary.slope": [-1.0, 1.0], "vary.validate": True, "vary.battery": "target",
+      "objective.push_time": 9.9}, "objective.push_time = 9.9 is invalid with vary.battery = 'target'"),
+])
+def test_bad_battery_settings_are_one_line_errors(over, names):
+    with pytest.raises(ConfigError, match=re.escape(names)):
+        load_config(overrides=over)

@@ -21,6 +21,7 @@ from .io import STORED_SECTIONS, config_from_dict, config_to_dict, config_to_tom
 from .presets import PRESETS
 from .resolve import Config
 from .sections import (
+    BATTERY_PUSH_PHASES,
     SECTIONS,
     VARIED,
     VARY_PLACES,
@@ -39,8 +40,9 @@ from .sections import (
 )
 from .values import VARY_DT_MAX
 
-__all__ = ["BALANCE_LAYOUTS", "BODY_FIELDS", "BODY_GENES", "DEFAULT_TEMPLATE", "GENE_LAYOUTS", "MAX_CELLS",
-           "MAX_STEPS_PER_EVALUATION", "NEURONS", "PRESETS", "SECTIONS", "STORED_SECTIONS", "VARIED", "VARY_DT_MAX",
-           "VARY_PLACES", "WEIGHT_NAMES", "Body", "Config", "Cpg", "Evaluation", "Ga", "Gene", "Genome", "Ground",
-           "Incremental", "Objective", "Qd", "Start", "Terrain", "Vary", "check_scorable", "config_from_dict",
-           "config_to_dict", "config_to_toml", "load_config", "max_touchdowns", "parse_override"]
+__all__ = ["BALANCE_LAYOUTS", "BATTERY_PUSH_PHASES", "BODY_FIELDS", "BODY_GENES", "Body", "Config", "Cpg",
+           "DEFAULT_TEMPLATE", "Evaluation", "GENE_LAYOUTS", "Ga", "Gene", "Genome", "Ground", "Incremental",
+           "MAX_CELLS", "MAX_STEPS_PER_EVALUATION", "NEURONS", "Objective", "PRESETS", "Qd", "SECTIONS",
+           "STORED_SECTIONS", "Start", "Terrain", "VARIED", "VARY_DT_MAX", "VARY_PLACES", "Vary", "WEIGHT_NAMES",
+           "check_scorable", "config_from_dict", "config_to_dict", "config_to_toml", "load_config", "max_touchdowns",
+           "parse_override"]

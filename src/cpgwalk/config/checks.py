@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 from ..errors import ConfigError
 from ..spec.optimizers import quality_diversity
-from .sections import VARIED
+from .sections import BATTERY_PUSH_PHASES, VARIED
 from .values import plain
 
 if TYPE_CHECKING:
@@ -111,6 +111,9 @@ def check_vary(cfg: Config) -> None:
     """[vary]'s checks that involve other sections: every drawn condition set must be a valid configuration."""
     v = cfg.vary
     varied = [name for name in VARIED if getattr(v, name)]
+    if v.battery != "bounds" and not v.validate:
+        raise ConfigError(f"vary.battery = {v.battery!r} is set but vary.validate = false: the battery is "
+                          f"vary.validate's (set vary.validate = true, or vary.battery = 'bounds')")
     if not v.conditions:
         if varied:
             raise ConfigError(f"vary.{varied[0]} = {plain(getattr(v, varied[0]))!r} is set but vary.conditions = 0: "
@@ -129,6 +132,13 @@ def check_vary(cfg: Config) -> None:
         lo, hi = v.push_time or (cfg.objective.push_time, cfg.objective.push_time)
         if not (hold_max < lo and hi < cfg.evaluation.duration):
             raise ConfigError(f"vary.push_time = {[lo, hi]!r} is invalid: every push must land after the longest "
+                              f"hold ({hold_max} s) and before evaluation.duration ({cfg.evaluation.duration} s)")
+    if v.battery == "target" and v.battery_push:
+        push_time = cfg.objective.push_time
+        first, last = push_time + BATTERY_PUSH_PHASES[0], push_time + BATTERY_PUSH_PHASES[-1]
+        if not (hold_max < first and last < cfg.evaluation.duration):
+            raise ConfigError(f"objective.push_time = {cfg.objective.push_time!r} is invalid with vary.battery = "
+                              f"'target': its pushes land at {first:g}-{last:g} s, which must be after the longest "
                               f"hold ({hold_max} s) and before evaluation.duration ({cfg.evaluation.duration} s)")
     if v.hip_split and not _hips_in_range(cfg, max(abs(s) for s in v.hip_split)):
         lo, hi = cfg.body.hip_range

@@ -62,7 +62,8 @@ class Config:
     def without_vary(self) -> Config:
         """This configuration with [vary] off (no condition sets, no ranges) and one stage (no
         [incremental]): the fixed conditions it was configured with."""
-        return apply_values(self, {"vary": {"conditions": 0, "validate": False, **{name: () for name in VARIED}},
+        return apply_values(self, {"vary": {"conditions": 0, "validate": False, "battery": "bounds",
+                                      **{name: () for name in VARIED}},
                              "incremental": {"generations": 0}}, "replace")
 
     def under_conditions(self, drawn: Mapping[str, Any]) -> Config:

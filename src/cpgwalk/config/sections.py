@@ -237,6 +237,8 @@ class Qd:
                                 finite)
 
 
+# vary.battery = target: the pushes land this long after objective.push_time (s), a quarter of a 0.2 s step apart
+BATTERY_PUSH_PHASES = (0.0, 0.05, 0.1, 0.15)
 VARIED = ("slope", "hold", "hip_height", "hip_split", "theta1", "push_impulse", "push_time", "mu", "mass_scale",
           "rough", "dt")  # vary's ranges, in the order they are drawn (cpgwalk.evaluation.vary)
 # where each varied quantity (and the rough ground's coefficients) goes in a configuration; mass_scale
@@ -287,6 +289,13 @@ class Vary:
                            "archive) that survives the most of a fixed battery — the configured conditions and each "
                            "varied quantity at either end of its range, the others as configured — then the "
                            "highest mean fitness over it", "", boolean)
+    battery: str = _spec("bounds", "vary.validate's battery: bounds (as above: a genome counts a condition it "
+                         "survives) or target (the robust-walking target's: the configured conditions, every whole "
+                         "degree of vary.slope's range, pushes of vary.battery_push forward and backward at four "
+                         "phases, each start quantity varied at either end; a genome counts a condition it walks: "
+                         "no fall and a fitness >= 0.5 m)", "", one_of("bounds", "target"))
+    battery_push: float = _spec(0.05, "vary.battery = target: the pushes' impulse, forward and backward, at "
+                                "objective.push_time + 0, 0.05, 0.1, 0.15 s (0: no pushes)", "N s", nonnegative)
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import VARIED, VARY_PLACES, Config
+from ..config import BATTERY_PUSH_PHASES, VARIED, VARY_PLACES, Config
 from .objective import combined_result, evaluate_each
 from .protocol import Closing, EvaluationResult, Evaluator, Progress
 
@@ -95,14 +95,32 @@ def condition_config(config: Config, drawn: dict[str, Any]) -> Config:
 
 
 VALIDATED = ("slope", "hold", "hip_height", "hip_split", "theta1", "push_impulse", "mu", "mass_scale")
+START_QUANTITIES = ("hold", "hip_height", "hip_split", "theta1")
+WALKED = 0.5  # m in the evaluation without a fall: a condition walked (the robust-walking study's)
 
 
 def validation_conditions(config: Config) -> list[dict[str, Any]]:
-    """vary.validate's fixed battery: the configured conditions ({}), then each varied quantity of
-    VALIDATED at the low and at the high end of its whole range, the others as configured."""
+    """vary.validate's fixed battery. vary.battery = bounds: the configured conditions ({}), then each
+    varied quantity of VALIDATED at the low and at the high end of its whole range, the others as
+    configured. target: the configured conditions, every whole degree of vary.slope's range but the
+    configured slope, pushes of +-vary.battery_push at objective.push_time + BATTERY_PUSH_PHASES, and each varied
+    start quantity at either end."""
+    v = config.vary
     battery: list[dict[str, Any]] = [{}]
-    for name in VALIDATED:
-        bounds = getattr(config.vary, name)
+    if v.battery == "bounds":
+        for name in VALIDATED:
+            bounds = getattr(v, name)
+            if bounds:
+                battery += [{name: float(bounds[0])}, {name: float(bounds[1])}]
+        return battery
+    if v.slope:
+        battery += [{"slope": float(d)} for d in range(math.ceil(v.slope[0]), math.floor(v.slope[1]) + 1)
+                    if float(d) != config.terrain.slope]
+    if v.battery_push:
+        battery += [{"push_impulse": sign * v.battery_push, "push_time": config.objective.push_time + phase}
+                    for sign in (1.0, -1.0) for phase in BATTERY_PUSH_PHASES]
+    for name in START_QUANTITIES:
+        bounds = getattr(v, name)
         if bounds:
             battery += [{name: float(bounds[0])}, {name: float(bounds[1])}]
     return battery
@@ -110,19 +128,24 @@ def validation_conditions(config: Config) -> list[dict[str, Any]]:
 
 def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Config], Evaluator]
                      ) -> tuple[int, dict[str, Any]]:
-    """The index of the genome that survives the most of `validation_conditions` (no fall), then has the
-    highest mean fitness over them, and a record of the choice."""
+    """The index of the genome that counts the most of `validation_conditions` (vary.battery = bounds: those
+    it survives, no fall; target: those it walks, no fall and a fitness >= WALKED), then has the highest
+    mean fitness over them, and a record of the choice."""
     battery = validation_conditions(config)
     results = []
     for drawn in battery:
         with inner_for(condition_config(config, drawn)) as inner:
             results.append(inner.evaluate(genes))
-    survived = (~np.stack([r.fell for r in results])).sum(axis=0)
+    counted = ~np.stack([r.fell for r in results])
+    if config.vary.battery == "target":
+        counted &= np.stack([r.fitness for r in results]) >= WALKED
+    survived = counted.sum(axis=0)
     mean = np.stack([r.fitness for r in results]).mean(axis=0)
     mean = np.where(np.isfinite(mean), mean, -np.inf)
     best = int(np.lexsort((-mean, -survived))[0])
     return best, {"conditions": battery, "survived": int(survived[best]), "of": len(battery),
-                  "mean_fitness": float(mean[best]), "candidates": int(genes.shape[0])}
+                  "mean_fitness": float(mean[best]), "candidates": int(genes.shape[0]),
+                  "battery": config.vary.battery}
 
 
 def combine(results: list[EvaluationResult], how: str, quantile: float) -> EvaluationResult:
