@@ -88,7 +88,7 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
     st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters, _, _, score_x = _advance(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
         feedback, dt_tau, dt_tau_p, st, _I0, hip_y_max, rec, rec_every, rows, _I0 - 1, _I0, _I0, _I0, 0.0, 0.0,
-        hip_x_start)
+        hip_x_start, b.n_steps, _I0, act)
     fitness, diverged = final_fitness(b, st, score_x, finite)
     write_descriptors(desc, counters, st, hip_x_start, done, b.dt, b.hold_steps, diverged)
     return fitness, fell or diverged, t_end, hip_y_max, rows
@@ -130,13 +130,18 @@ def start_state(model, fourier_a, fourier_b, step_x, step_height, params, conn_t
 @njit(cache=True, error_model="numpy", nogil=True)
 def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
              feedback, dt_tau, dt_tau_p, st, first_step, hip_y_max, rec, rec_every, rows, stop_side, min_air_steps,
-             air_r, air_l, prev_r, prev_l, score_x):
-    """The evaluation's time loop from body step `first_step` to its end (docs/model.md §7 step 3).
+             air_r, air_l, prev_r, prev_l, score_x, stop_step, modulated, modulation):
+    """The evaluation's time loop from body step `first_step` to its end, or to body step `stop_step`
+    if that comes first (docs/model.md §7 step 3).
 
     stop_side: 0 / 1 stops after the step in which the right / left foot touches down after at least
     `min_air_steps` steps in the air (air_r, air_l: the steps each has been in the air so far); -1 never.
     prev_r, prev_l: the contacts the last CPG step saw (the phase reset's, eq. 5.9); score_x: the hip x
     the fitness counts from (`step.scored_from`).
+    modulated: 1 adds `modulation` (8 values) every step: [0:4] to each unit's tonic drive (both its
+    neurons' u0, eq. 5.1), [4:8] to each unit's output before the joint takes it (eq. 1.5), hip right,
+    hip left, knee right, knee left (`cpgwalk.envs.cpg_rl`); 0 reads nothing of it (an int, not a bool:
+    a literal bool would compile a second signature).
     Returns (state, fell, t_end, hip_y_max, rows, outputs finite, stopped at the event, air_r, air_l,
     steps done since placing, the gait counters from first_step on, prev_r, prev_l, score_x).
     """
@@ -148,7 +153,7 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
     out_hr = out_hl = out_kr = out_kl = 0.0
     fell = False
     event = False
-    n_steps = b.n_steps
+    n_steps = min(b.n_steps, stop_step)
     t_end = n_steps * b.dt
     done = n_steps
     for step in range(first_step, n_steps):
@@ -161,6 +166,9 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
         if placement:
             f_hip_r, f_hip_l = placement_feedback(f_hip_r, f_hip_l, a4_per_mass, st.mom_x, t_r, t_l)
         write_unit_feedback(feedback, f_hip_r, f_hip_l, f_knee_r, f_knee_l)
+        if modulated:  # a tonic offset enters eq. 5.1 as u0 does: added to both neurons' input
+            for i in range(8):
+                feedback[i] += modulation[i // 2]
         if resetting:
             reset_hip_units(u, y, reset, u0, t_r, t_l, prev_r, prev_l)
             prev_r, prev_l = t_r, t_l
@@ -171,6 +179,9 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
             t_end = (step + 1) * b.dt
             done = step + 1
             break
+        if modulated:
+            out_hr, out_hl = out_hr + modulation[4], out_hl + modulation[5]
+            out_kr, out_kl = out_kr + modulation[6], out_kl + modulation[7]
         st = body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, step + 1, slope_tan, fourier_a, fourier_b,
                        wavelength, step_x, step_height)
         hip_y_max = raised_peak(hip_y_max, st, False)
@@ -220,33 +231,73 @@ def run_from(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, 
     `run_one` would have continued it, to its end or to a touchdown event (see `_advance`). The
     state reached is written to state_out. Returns (fitness, fell, t_end, hip_y_max, rows, event)."""
     b = individual_body(model, params)
-    u = scratch[0]
-    v = scratch[1]
-    y = scratch[2]
-    act = scratch[3]
-    feedback = scratch[4]
-    dt_tau = scratch[5]
-    dt_tau_p = scratch[6]
-    for i in range(8):
-        u[i] = state[S_U + i]
-        v[i] = state[S_V + i]
-        y[i] = state[S_Y + i]
-        feedback[i] = 0.0
-        dt_tau[i], dt_tau_p[i] = time_constants(params, i, b.dt, b.knee_tau_ratio)
-    st = load_body(state, S_BODY, 1)
+    st = _resumed(b, params, scratch, state)
     rows = 0
     if rec_every > 0 and rec.shape[0] > 0:
-        _record(rec, 0, state[S_STEP] * b.dt, st, y, b.multibody)
+        _record(rec, 0, state[S_STEP] * b.dt, st, scratch[2], b.multibody)
         rows = 1
+    fitness, fell, t_end, hip_y_max, rows, event, _ = _continued(
+        b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, state, st,
+        rec, rec_every, rows, stop_side, min_air_steps, b.n_steps, _I0, scratch[3], state_out)
+    return fitness, fell, t_end, hip_y_max, rows, event
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_modulated(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch,
+                  state, n_run, modulation, tau_scale, state_out):
+    """Continue an evaluation from a full state for at most `n_run` body steps with the CPG modulated:
+    `modulation` (8 values: each unit's tonic-drive offset, then each unit's output offset, see
+    `_advance`) added every step, each unit's time constants tau, tau' multiplied by `tau_scale` (4
+    values). With modulation all 0 and tau_scale all 1 it is `run_from`'s loop exactly, so that steps
+    of n_run chained give `run_one`'s evaluation bit for bit. The state reached goes to state_out.
+    Returns (fitness of the state reached, fell, body steps done since placing)."""
+    b = individual_body(model, params)
+    st = _resumed(b, params, scratch, state)
+    dt_tau, dt_tau_p = scratch[5], scratch[6]
+    for i in range(8):
+        scale = tau_scale[i // 2]
+        if scale != 1.0:
+            dt_tau[i] /= scale
+            dt_tau_p[i] /= scale
+    modulated = _I0
+    for i in range(8):
+        if modulation[i] != 0.0:
+            modulated = _I0 + 1
+    fitness, fell, _, _, _, _, done = _continued(
+        b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, state, st,
+        scratch, _I0, _I0, _I0 - 1, _I0, int(state[S_STEP]) + n_run, modulated, modulation, state_out)
+    return fitness, fell, done
+
+
+@njit(cache=True, inline="always")
+def _resumed(b, params, scratch, state):
+    """The CPG of a full state into scratch's u, v, y (feedback 0, the time constants of params), and
+    its body record."""
+    for i in range(8):
+        scratch[0, i] = state[S_U + i]
+        scratch[1, i] = state[S_V + i]
+        scratch[2, i] = state[S_Y + i]
+        scratch[4, i] = 0.0
+        scratch[5, i], scratch[6, i] = time_constants(params, i, b.dt, b.knee_tau_ratio)
+    return load_body(state, S_BODY, 1)
+
+
+@njit(cache=True, inline="always")
+def _continued(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch,
+               state, st, rec, rec_every, rows, stop_side, min_air_steps, stop_step, modulated, modulation,
+               state_out):
+    """`_advance` from a full state and the state reached stored: (fitness, fell, t_end, hip_y_max,
+    rows, event, steps done)."""
+    u, v, y = scratch[0], scratch[1], scratch[2]
     st, fell, t_end, hip_y_max, rows, finite, event, air_r, air_l, done, _, prev_r, prev_l, score_x = _advance(
-        b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
-        feedback, dt_tau, dt_tau_p, st, int(state[S_STEP]), state[S_HIP_Y_MAX], rec, rec_every, rows, stop_side,
-        min_air_steps, int(state[S_AIR_R]), int(state[S_AIR_L]), state[S_PREV_R], state[S_PREV_L],
-        state[S_SCORE_X])
+        b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, scratch[3],
+        scratch[4], scratch[5], scratch[6], st, int(state[S_STEP]), state[S_HIP_Y_MAX], rec, rec_every, rows,
+        stop_side, min_air_steps, int(state[S_AIR_R]), int(state[S_AIR_L]), state[S_PREV_R], state[S_PREV_L],
+        state[S_SCORE_X], stop_step, modulated, modulation)
     fitness, diverged = final_fitness(b, st, score_x, finite)
     _store_state(state_out, st, u, v, y, done, state[S_HIP_X_START], hip_y_max, air_r, air_l, prev_r, prev_l,
                  score_x)
-    return fitness, fell or diverged, t_end, hip_y_max, rows, event
+    return fitness, fell or diverged, t_end, hip_y_max, rows, event, done
 
 
 @njit(cache=True, inline="always")

@@ -32,7 +32,7 @@ _F = {name: S_BODY + BODY_FIELDS.index(name) for name in BODY_FIELDS}
 _ANGLES = [_F[k] for k in ("theta1", "hip_r", "hip_l", "knee_r", "knee_l")]
 
 
-def _config(preset: str | None, config: Config | None, overrides: dict[str, Any] | None) -> Config:
+def env_config(preset: str | None, config: Config | None, overrides: dict[str, Any] | None) -> Config:
     """The environment's configuration: `config`, else the preset's; `overrides` as `load_config`'s
     mapping {"section.key": value} on top."""
     if config is None:
@@ -46,26 +46,37 @@ def _config(preset: str | None, config: Config | None, overrides: dict[str, Any]
     return config.replace(**sections) if sections else config
 
 
+def control_substeps(control_hz: Any, dt: float) -> int:
+    """Body steps of dt per control interval 1 / control_hz, checked to be a whole number >= 1."""
+    if not (isinstance(control_hz, (int, float)) and control_hz > 0 and math.isfinite(control_hz)):
+        raise ConfigError(f"control_hz = {control_hz!r} is invalid: must be > 0 Hz")
+    n = round(1.0 / (control_hz * dt))
+    if n < 1 or abs(n * dt * control_hz - 1.0) > 1e-9:
+        raise ConfigError(f"control_hz = {control_hz!r} is invalid: 1 / control_hz must be a whole number of "
+                          f"evaluation.dt = {dt} s (e.g. 100, 1000 or {1 / dt:g})")
+    return n
+
+
+def check_weights(**weights: Any) -> None:
+    """The reward's weights: finite numbers."""
+    for name, value in weights.items():
+        if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)):
+            raise ConfigError(f"{name} = {value!r} is invalid: must be a finite number")
+
+
 class _Walkers:
     """What the single and the vectorised environment share: the packed model, the spaces, the
     control interval, observations and rewards from full state vectors."""
 
     def __init__(self, preset: str | None, config: Config | None, control_hz: float, overrides: dict | None,
                  forward_weight: float, control_weight: float, alive_bonus: float, reset_noise: float):
-        cfg = _config(preset, config, overrides)
+        cfg = env_config(preset, config, overrides)
         self.config = cfg
         dt = cfg.evaluation.dt
-        if not (isinstance(control_hz, (int, float)) and control_hz > 0 and math.isfinite(control_hz)):
-            raise ConfigError(f"control_hz = {control_hz!r} is invalid: must be > 0 Hz")
-        n = round(1.0 / (control_hz * dt))
-        if n < 1 or abs(n * dt * control_hz - 1.0) > 1e-9:
-            raise ConfigError(f"control_hz = {control_hz!r} is invalid: 1 / control_hz must be a whole number of "
-                              f"evaluation.dt = {dt} s (e.g. 100, 1000 or {1 / dt:g})")
-        for name, value in (("forward_weight", forward_weight), ("control_weight", control_weight),
-                            ("alive_bonus", alive_bonus), ("reset_noise", reset_noise)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value)) or (name == "reset_noise" and value < 0):
-                raise ConfigError(f"{name} = {value!r} is invalid: must be a finite number"
-                                  + (" >= 0 (rad)" if name == "reset_noise" else ""))
+        n = control_substeps(control_hz, dt)
+        check_weights(forward_weight=forward_weight, control_weight=control_weight, alive_bonus=alive_bonus)
+        if not (isinstance(reset_noise, (int, float)) and math.isfinite(reset_noise) and reset_noise >= 0):
+            raise ConfigError(f"reset_noise = {reset_noise!r} is invalid: must be a finite number >= 0 (rad)")
         self.substeps = n
         self.control_dt = n * dt
         self.arrays = model_arrays(cfg).args()
