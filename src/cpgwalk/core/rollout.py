@@ -244,15 +244,19 @@ def run_from(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, 
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_modulated(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch,
-                  state, n_run, modulation, tau_scale, state_out):
+                  state, n_run, modulation, tau_scale, rec, rec_every, rows, state_out):
     """Continue an evaluation from a full state for at most `n_run` body steps with the CPG modulated:
     `modulation` (8 values: each unit's tonic-drive offset, then each unit's output offset, see
     `_advance`) added every step, each unit's time constants tau, tau' multiplied by `tau_scale` (4
     values). With modulation all 0 and tau_scale all 1 it is `run_from`'s loop exactly, so that steps
-    of n_run chained give `run_one`'s evaluation bit for bit. The state reached goes to state_out.
-    Returns (fitness of the state reached, fell, body steps done since placing)."""
+    of n_run chained give `run_one`'s evaluation bit for bit. rec, rec_every: as `run_one`'s, the rows
+    from `rows` on (0: the state given is row 0 first). The state reached goes to state_out. Returns
+    (fitness of the state reached, fell, body steps done since placing, rows recorded)."""
     b = individual_body(model, params)
     st = _resumed(b, params, scratch, state)
+    if rows == 0 and rec_every > 0 and rec.shape[0] > 0:
+        _record(rec, 0, state[S_STEP] * b.dt, st, scratch[2], b.multibody)
+        rows = 1
     dt_tau, dt_tau_p = scratch[5], scratch[6]
     for i in range(8):
         scale = tau_scale[i // 2]
@@ -263,10 +267,10 @@ def run_modulated(model, fourier_a, fourier_b, step_x, step_height, params, conn
     for i in range(8):
         if modulation[i] != 0.0:
             modulated = _I0 + 1
-    fitness, fell, _, _, _, _, done = _continued(
+    fitness, fell, _, _, rows, _, done = _continued(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, state, st,
-        scratch, _I0, _I0, _I0 - 1, _I0, int(state[S_STEP]) + n_run, modulated, modulation, state_out)
-    return fitness, fell, done
+        rec, rec_every, rows, _I0 - 1, _I0, int(state[S_STEP]) + n_run, modulated, modulation, state_out)
+    return fitness, fell, done, rows
 
 
 @njit(cache=True, inline="always")

@@ -19,7 +19,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from ..config import VARIED, Config
-from ..core.layout import BODY_FIELDS, N_STATE, S_BODY, S_STEP, S_U, S_V
+from ..core.layout import BODY_FIELDS, N_CHANNELS, N_STATE, S_BODY, S_HIP_X_START, S_STEP, S_U, S_V
 from ..core.rollout import run_modulated, start_state
 from ..cpg import networks
 from ..cpg.genome import evolved_config, genome_preset, load_genome
@@ -101,6 +101,10 @@ class _CpgWalker:
         self._modulation = np.zeros(8)
         self._tau_scale = np.ones(4)
         self.conditions: dict[str, Any] = {}
+        self.record_every = 0  # body steps between recorded rows (`cpgwalk.envs.policy.policy_rollout`); 0: none
+        self.rec = np.zeros((0, N_CHANNELS))
+        self.rows = 0
+        self.fitness, self.fell = 0.0, False
 
     def begin(self, rng: np.random.Generator, options: dict | None) -> None:
         """A new episode: its conditions (options["conditions"], else drawn from the ranges), its model,
@@ -119,12 +123,17 @@ class _CpgWalker:
                 raise ConfigError(f"condition {name!r} is invalid: allowed: {', '.join(CONDITIONS)}")
         cfg = self.config.under_conditions(conditions) if conditions else self.config
         self.conditions = dict(conditions)
+        self.episode_config = cfg
         self.params, arrays, (self.conn_to, self.conn_from, conn_w) = prepared(self.subject, cfg)
         self.conn_w = conn_w[0]
         self.arrays = arrays.args()
         start_state(*self.arrays, self.params[0], self.conn_to, self.conn_from, self.conn_w, self._scratch,
                     self.state)
         self._previous = self.state.copy()
+        self.rows = 0
+        self.fitness, self.fell = 0.0, False
+        if self.record_every:
+            self.rec = np.full((self.n_steps // self.record_every + 2, N_CHANNELS), np.nan)
 
     def _drawn(self, rng: np.random.Generator) -> dict[str, Any]:
         if not self.ranges:
@@ -144,13 +153,18 @@ class _CpgWalker:
         self._tau_scale[:] = 2.0 ** (tau * a[4:8])  # exactly 1 at a = 0
         self._modulation[4:8] = speed * a[8:12]
         x0 = self.state[_F["hip_x"]]
-        fitness, fell, done = run_modulated(*self.arrays, self.params[0], self.conn_to, self.conn_from, self.conn_w,
-                                            self._scratch, self.state, self.substeps, self._modulation,
-                                            self._tau_scale, self._next)
+        fitness, fell, done, self.rows = run_modulated(
+            *self.arrays, self.params[0], self.conn_to, self.conn_from, self.conn_w, self._scratch, self.state,
+            self.substeps, self._modulation, self._tau_scale, self.rec, self.record_every, self.rows, self._next)
+        self.fitness, self.fell = float(fitness), bool(fell)
         self._previous = self.state
         self.state, self._next = self._next, self.state
         progress = float(self.state[_F["hip_x"]] - x0)
         return bool(fell), bool(done >= self.n_steps), float(fitness), progress if math.isfinite(progress) else 0.0
+
+    def distance(self) -> float:
+        """The hip's progress since placing (m)."""
+        return float(self.state[_F["hip_x"]] - self.state[S_HIP_X_START])
 
     def observe(self, first: bool = False) -> np.ndarray:
         s = self.state
