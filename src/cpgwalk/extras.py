@@ -11,7 +11,8 @@ from .errors import CpgwalkError
 # the extra of pyproject.toml that brings each optional library, and the library's name
 EXTRAS = {"ray": ("ray", "Ray"), "numba.cuda": ("cuda", "numba-cuda"), "mujoco": ("mujoco", "MuJoCo"),
           "cma": ("cmaes", "pycma"), "ribs": ("qd", "pyribs"), "matplotlib": ("viz", "Matplotlib"),
-          "PIL": ("viz", "Pillow"), "serial": ("hardware", "pyserial"), "gymnasium": ("gym", "Gymnasium")}
+          "PIL": ("viz", "Pillow"), "serial": ("hardware", "pyserial"), "gymnasium": ("gym", "Gymnasium"),
+          "stable_baselines3": ("rl", "stable-baselines3")}
 
 
 def install_hint(module: str) -> str:

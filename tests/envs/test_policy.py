@@ -4,6 +4,7 @@ against `simulate`'s record."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -11,8 +12,11 @@ import pytest
 
 import cpgwalk.envs as envs
 from cpgwalk import load_config, simulate
+from cpgwalk.analysis import floquet as fl
+from cpgwalk.analysis.gait import analyze
+from cpgwalk.cli import main
 from cpgwalk.cpg import networks
-from cpgwalk.envs.policy import MlpPolicy, policy_episode, policy_rollout
+from cpgwalk.envs.policy import MlpPolicy, policy_episode, policy_rollout, policy_simulator
 from cpgwalk.errors import ConfigError
 
 
@@ -20,6 +24,9 @@ def random_policy(rng, sizes=(25, 8, 8, 12), activation="tanh"):
     layers = [(rng.normal(size=(o, i)) * 0.3, rng.normal(size=o) * 0.1)
               for i, o in zip(sizes[:-1], sizes[1:], strict=True)]
     return MlpPolicy(layers, activation, {"env": envs.CPG_ENV_ID, "network": "original-best"})
+
+
+ZERO_POLICY = MlpPolicy([(np.zeros((12, 25)), np.zeros(12))], meta={"control_hz": 100.0})
 
 
 def forward_by_hand(layers, activation, x):
@@ -65,9 +72,8 @@ def test_bad_policy_files_are_one_line_errors(tmp_path):
 
 def test_a_policy_drives_the_environment_and_a_zero_policy_is_the_genome():
     env = envs.FiveLinkCpgEnv(network="original-best", preset="original", overrides={"evaluation.duration": 2.0})
-    zero = MlpPolicy([(np.zeros((12, 25)), np.zeros(12))])
     alone = policy_episode(None, env, seed=0)
-    assert policy_episode(zero, env, seed=0)[:3] == alone[:3]
+    assert policy_episode(ZERO_POLICY, env, seed=0)[:3] == alone[:3]
     other = policy_episode(random_policy(np.random.default_rng(2)), env, seed=0)
     assert other[0] != alone[0]
 
@@ -84,3 +90,36 @@ def test_a_recorded_episode_of_the_genome_alone_is_simulate_s_record_bit_for_bit
     for name in ref.data:
         np.testing.assert_array_equal(r.data[name], ref.data[name])
     assert env.walker.record_every == 0  # recording ends with the episode
+
+
+def test_the_analysis_through_a_zero_policy_is_the_genome_s_and_the_cli_takes_a_policy(tmp_path, capsys):
+    # through the policy's simulator the analysis measures what it measures through simulate's
+    cfg = load_config(preset="original")
+    net = networks.original_best()
+    through_policy = analyze(net, cfg, slopes=(-2, 0, 2), pushes=False, roughness=False,
+                             simulator=policy_simulator(ZERO_POLICY, net))
+    through_simulate = analyze(net, cfg, slopes=(-2, 0, 2), pushes=False, roughness=False,
+                               simulator=lambda c, every: simulate(net, c, record_every=every))
+    assert through_policy.to_dict() == through_simulate.to_dict()
+    assert through_policy.fit_max_multiplier is not None and through_policy.multipliers is None
+    ZERO_POLICY.save(tmp_path / "zero.npz")
+    assert main(["analyze", "--network", "original-best", "--preset", "original", "--policy",
+                 str(tmp_path / "zero.npz"), "--no-pushes", "--no-roughness", "--no-stability", "--no-slopes",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["distance"] == through_policy.distance and "with the policy" in out["subject"]
+    random_policy(np.random.default_rng(3), sizes=(25, 4, 5)).save(tmp_path / "wrong.npz")
+    assert main(["analyze", "--network", "original-best", "--policy", str(tmp_path / "wrong.npz")]) == 2
+    assert "gives 5 outputs" in capsys.readouterr().err
+
+
+def test_pushes_through_the_objective_are_the_state_pushes_within_the_bisection():
+    # the same section, phases and bisection as floquet.largest_push, the impulse landing through
+    # objective.push_impulse instead of on the state: equal within the bisection's resolution
+    cfg = load_config(preset="original")
+    net = networks.original_best()
+    for direction in (1.0, -1.0):
+        on_state = fl.largest_push(net, cfg, direction, phases=(0.0, 0.5), iterations=6)
+        through = fl.largest_push_through(lambda c, every: simulate(net, c, record_every=every), cfg, direction,
+                                          phases=(0.0, 0.5), iterations=6)
+        assert abs(on_state - through) <= fl.PUSH_MAX / 2 ** 6 + 1e-12

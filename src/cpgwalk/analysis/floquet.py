@@ -197,15 +197,16 @@ def fit_return_map(states: np.ndarray, bootstrap: int = FIT_BOOTSTRAP, seed: int
 
 
 def recorded_fit(subject, config: Config, period: int | None = None,
-                 duration: float = FIT_DURATION) -> ReturnMapFit | None:
+                 duration: float = FIT_DURATION, simulator=None) -> ReturnMapFit | None:
     """`fit_return_map` of the section states (right touchdowns after the transient: `gait.measure`'s) of a
     `duration` s walk, every `period`-th one for an orbit of that period. A walk that falls within it is on
     no attracting orbit: its fit (of the states before the fall) says stable False, with the fall's time.
-    None with too few section states."""
+    None with too few section states. simulator: what evaluates in place of `simulate` (`gait.Simulator`)."""
     from ..evaluation.simulate import record_interval, simulate
     from .gait import RECORD_INTERVAL, measure
     cfg = config.replace(evaluation={"duration": duration})
-    r = simulate(subject, cfg, record_every=record_interval(cfg, RECORD_INTERVAL))
+    every = record_interval(cfg, RECORD_INTERVAL)
+    r = simulator(cfg, every) if simulator is not None else simulate(subject, cfg, record_every=every)
     states = np.array(measure(r.data, cfg, r.fell, r.t_end).section)
     fit = fit_return_map(states[::period or 1]) if len(states) else None
     if fit is not None and r.fell:
@@ -252,6 +253,47 @@ def largest_push(subject, config: Config, direction: float, phases: Sequence[flo
     return min(parallel_map(largest_at, phases))
 
 
+def largest_push_through(simulator, config: Config, direction: float, phases: Sequence[float] = PUSH_PHASES,
+                         push_max: float = PUSH_MAX, iterations: int = PUSH_ITERATIONS) -> float | None:
+    """`largest_push` for a walker known only through `simulator` (`gait.Simulator`): the same section
+    (the first right touchdown at or after SECTION_AFTER s, the stride to the next), the same phases,
+    bisection and horizon, the impulse landing through the objective's push (objective.push_impulse at
+    objective.push_time, `core.step.pushed_body`) in the step after each phase's time."""
+    from ..evaluation.simulate import record_interval
+    long = config.replace(evaluation={"duration": max(config.evaluation.duration, SECTION_AFTER + 4.0)})
+    r = simulator(long, record_interval(long, 1e-4))
+    if r.fell and r.t_end < SECTION_AFTER:
+        return None
+    from .gait import stances
+    t = np.asarray(r.data["t"])
+    # touchdowns after at least 0.15 s in the air, as section_state's continue_from(until="right") stops at
+    downs = [float(t[first]) for first, _ in stances(t, r.data["contact_right"], 0.15)[1:] if t[first] >= SECTION_AFTER]
+    if not downs:
+        return None
+    if len(downs) < 2:
+        return 0.0
+    t_x, stride = downs[0], downs[1] - downs[0]
+
+    def survives_at(time: float, impulse: float) -> bool:
+        cfg = config.replace(evaluation={"duration": time + PUSH_HORIZON},
+                             objective={"push_impulse": impulse, "push_time": time})
+        return not simulator(cfg, record_interval(cfg, 0.01)).fell
+
+    def largest_at(phase: float) -> float:
+        time = t_x + phase * stride
+        if not survives_at(time, 0.0):
+            return 0.0
+        if survives_at(time, direction * push_max):
+            return push_max
+        low, high = 0.0, push_max
+        for _ in range(iterations):
+            mid = 0.5 * (low + high)
+            low, high = (mid, high) if survives_at(time, direction * mid) else (low, mid)
+        return low
+
+    return min(parallel_map(largest_at, phases))
+
+
 def rough_terrain(amplitude: float, terms: int = ROUGH_TERMS, wavelength: float = ROUGH_WAVELENGTH) -> dict:
     """The rough test terrain of a given amplitude (m): Fourier terms k = 1..terms with amplitudes
     amplitude / k and phases drawn once from seed 0, so every gait meets the same ground."""
@@ -261,20 +303,21 @@ def rough_terrain(amplitude: float, terms: int = ROUGH_TERMS, wavelength: float 
             "fourier_b": tuple(float(b) for b in amplitude / k * np.sin(phases)), "wavelength": wavelength}
 
 
-def walks(subject, config: Config) -> bool:
+def walks(subject, config: Config, simulator=None) -> bool:
     """`stats.walked`: no fall in the evaluation and at least WALK_DISTANCE m of hip progress."""
     from ..evaluation.simulate import record_interval, simulate
-    r = simulate(subject, config, record_every=record_interval(config, 0.01))
+    every = record_interval(config, 0.01)
+    r = simulator(config, every) if simulator is not None else simulate(subject, config, record_every=every)
     return walked(r.fell, r.distance)
 
 
 def largest_roughness(subject, config: Config, amplitude_max: float = ROUGH_MAX,
-                      iterations: int = ROUGH_ITERATIONS) -> float:
+                      iterations: int = ROUGH_ITERATIONS, simulator=None) -> float:
     """The largest amplitude (m) of `rough_terrain` (in place of any Fourier terms of the configured
     ground; its slope and steps stay) that the gait walks (no fall, >= 0.5 m), by bisection; 0 when
     it walks none of the amplitudes tried."""
     def ok(amplitude: float) -> bool:
-        return walks(subject, config.replace(terrain=rough_terrain(amplitude)))
+        return walks(subject, config.replace(terrain=rough_terrain(amplitude)), simulator)
     if ok(amplitude_max):
         return amplitude_max
     low, high = 0.0, amplitude_max

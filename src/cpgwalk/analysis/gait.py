@@ -9,7 +9,7 @@ them all.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -290,9 +290,13 @@ def measure(data: Mapping[str, np.ndarray], config: Config, fell: bool, t_end: f
     )
 
 
+# what evaluates a subject under a configuration, recording a row every so many body steps: a Rollout
+Simulator = Callable[[Config, int], Any]
+
+
 def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple(range(-5, 6)),
             record_every: int | None = None, stability: bool = True, pushes: bool = True,
-            roughness: bool = True, rollout=None) -> GaitAnalysis:
+            roughness: bool = True, rollout=None, simulator: Simulator | None = None) -> GaitAnalysis:
     """Record one evaluation of `subject` (a `Network` or genes) under `config` at its fine step
     (evaluation.fine_dt: `cpgwalk.evaluation.judge.fine_config`) and measure it. When `config` searches
     at a coarser evaluation.dt, the evaluation there is compared with the fine one and a gait whose
@@ -302,7 +306,12 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
     at right touchdown; `pushes`: the largest horizontal pushes at the hip survived; `roughness`: the
     largest rough-terrain amplitude walked (`cpgwalk.analysis.floquet`). record_every: steps between
     recorded states (None: RECORD_INTERVAL of body time). `rollout`: the recorded evaluation of
-    `subject` at the fine step, if the caller has it already (it is not simulated again)."""
+    `subject` at the fine step, if the caller has it already (it is not simulated again).
+    `simulator`: what evaluates `subject` under a configuration, recording every so many steps, in place
+    of `simulate` (e.g. the genome with a trained policy, `cpgwalk.envs.policy`). Everything is measured
+    through it alike, but for the Floquet multipliers (they perturb the evaluation's full state, which
+    only `simulate`'s kernels expose) and the pushes, which land through the objective's push at the same
+    times as `floquet.largest_push`'s (`floquet.largest_push_through`)."""
     from ..cpg.genome import Network, evolved_config
     from ..evaluation.judge import coarser, fine_config, same_outcome
     from ..evaluation.simulate import record_interval, simulate
@@ -313,17 +322,34 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
     search = config
     config = fine_config(config)
     every = record_every or record_interval(config, RECORD_INTERVAL)
-    r = rollout if rollout is not None else simulate(subject, config, record_every=every)
+    def run(cfg: Config, rec_every: int) -> Any:
+        return simulator(cfg, rec_every) if simulator is not None else simulate(subject, cfg, record_every=rec_every)
+
+    r = rollout if rollout is not None else run(config, every)
     result = measure(r.data, config, r.fell, r.t_end)
     result.dt = config.evaluation.dt
     if coarser(search):
-        there = simulate(subject, search, record_every=record_interval(search, RECORD_INTERVAL))
+        there = run(search, record_interval(search, RECORD_INTERVAL))
         result.search_dt, result.search_fell = search.evaluation.dt, there.fell
         result.search_distance = there.distance
         result.same_at_search_dt = same_outcome(there.fell, there.distance, r.fell, result.distance)
     if slopes is not None:
         result.slopes = [{key: row[key] for key in ("slope", "fell", "distance", "walked")}
-                         for row in slope_sweep(subject, config, list(slopes))]
+                         for row in slope_sweep(subject, config, list(slopes), simulator=simulator)]
+    if simulator is not None:
+        if stability:
+            fit = fl.recorded_fit(subject, config, result.period, simulator=simulator)
+            if fit is not None:
+                result.fit_pairs, result.fit_max_multiplier = fit.pairs, fit.max_modulus
+                result.fit_interval, result.fit_stable = list(fit.interval), fit.stable
+                result.fit_converged_orbit, result.fit_fell_at = fit.converged_orbit, fit.fell_at
+                result.stable = fit.stable
+        if pushes:
+            result.push_forward = fl.largest_push_through(simulator, config, +1.0)
+            result.push_backward = fl.largest_push_through(simulator, config, -1.0)
+        if roughness:
+            result.roughness = fl.largest_roughness(subject, config, simulator=simulator)
+        return result
     section = fl.section_state(subject, config) if stability or pushes else None
     if stability and section is not None:
         st = fl.floquet(subject, config, strides=result.period or 1, section=section)

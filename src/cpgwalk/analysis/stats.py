@@ -59,15 +59,18 @@ def walked(fell: bool, distance: float) -> bool:
     return (not fell) and distance >= WALK_DISTANCE
 
 
-def slope_sweep(subject, cfg, slopes: Sequence[float], record_every: int | None = None) -> list[dict[str, Any]]:
+def slope_sweep(subject, cfg, slopes: Sequence[float], record_every: int | None = None,
+                simulator=None) -> list[dict[str, Any]]:
     """Distance (hip displacement, m), fitness, fall and whether it was `walked`, of `subject` (Network
     or genes) per slope (deg), the slopes simulated in parallel on this machine's threads (a state
-    recorded every record_every steps; None: every 0.01 s of body time)."""
+    recorded every record_every steps; None: every 0.01 s of body time). simulator: what evaluates
+    in place of `simulate` (`gait.Simulator`)."""
     from ..evaluation.simulate import parallel_map, record_interval, simulate
     every = record_every or record_interval(cfg, 0.01)
 
     def run(slope: float) -> dict[str, Any]:
-        r = simulate(subject, cfg.replace(terrain={"slope": float(slope)}), record_every=every)
+        sloped = cfg.replace(terrain={"slope": float(slope)})
+        r = simulator(sloped, every) if simulator is not None else simulate(subject, sloped, record_every=every)
         return {"slope": float(slope), "distance": r.distance, "fitness": r.fitness, "fell": r.fell,
                 "t_fall": r.t_fall, "t_end": r.t_end, "walked": walked(r.fell, r.distance)}
     return parallel_map(run, slopes)

@@ -22,7 +22,7 @@ from ..config import VARIED, Config
 from ..core.layout import BODY_FIELDS, N_CHANNELS, N_STATE, S_BODY, S_HIP_X_START, S_STEP, S_U, S_V
 from ..core.rollout import run_modulated, start_state
 from ..cpg import networks
-from ..cpg.genome import evolved_config, genome_preset, load_genome
+from ..cpg.genome import check_genes, evolved_config, genome_preset, load_genome
 from ..errors import ConfigError
 from ..evaluation.pack import steps
 from ..evaluation.simulate import prepared
@@ -41,11 +41,15 @@ _JOINTS = [_F[k] for k in ("hip_r", "hip_l", "knee_r", "knee_l")]
 
 def network_subject(network: Any, preset: str | None, config: Config | None,
                     overrides: dict[str, Any] | None) -> tuple[Any, Config]:
-    """(the network or its genes, the configuration) of `network`: a built-in name (`networks.NAMED`),
-    a genome file, or a run directory (its best.json, under its config.toml unless preset or config
+    """(the network or its genes, the configuration) of `network`: a `Network`, a gene vector, a built-in
+    name (`networks.NAMED`), a genome file, or a run directory (its best.json, under its config.toml unless preset or config
     is given). A genome file alone takes the preset it names."""
     if isinstance(network, networks.Network):
         return network, env_config(preset, config, overrides)
+    if isinstance(network, (np.ndarray, list, tuple)):  # a gene vector of the configuration's layout
+        cfg = env_config(preset, config, overrides)
+        genes = check_genes(network, cfg)[0]
+        return genes, evolved_config(genes, cfg)
     if isinstance(network, str) and network in networks.NAMED:
         return networks.by_name(network), env_config(preset, config, overrides)
     path = Path(network) if isinstance(network, (str, Path)) else None

@@ -12,11 +12,13 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..config import Config
 from ..core.layout import S_HIP_Y_MAX, S_STEP
 from ..errors import ConfigError
 from ..evaluation.simulate import Rollout, checked_record_every, rollout_from_rows
@@ -127,6 +129,24 @@ def from_sb3(model: Any, meta: dict[str, Any] | None = None) -> MlpPolicy:
     layers = [(m.weight.detach().cpu().numpy().astype(np.float64), m.bias.detach().cpu().numpy().astype(np.float64))
               for m in linear]
     return MlpPolicy(layers, activation, meta)
+
+
+ENV_OPTIONS = ("control_hz", "tonic_range", "tau_range", "speed_range")  # what a policy's meta fixes of its env
+
+
+def policy_simulator(policy: MlpPolicy, subject: Any) -> Callable[[Config, int], Rollout]:
+    """A `cpgwalk.analysis.gait.Simulator` of `subject` (a network or genes) driven by `policy`: each
+    call one episode of `FiveLinkCpgEnv` under the configuration given, with the control rate and the
+    action's scales the policy's meta names (the environment's defaults otherwise), recorded."""
+    from .cpg_rl import CPG_ACTION, CPG_OBSERVATION, FiveLinkCpgEnv
+    if (policy.n_inputs, policy.n_outputs) != (len(CPG_OBSERVATION), len(CPG_ACTION)):
+        raise ConfigError(f"the policy takes {policy.n_inputs} inputs and gives {policy.n_outputs} outputs: "
+                          f"cpgwalk/FiveLinkCPG-v0's policy takes {len(CPG_OBSERVATION)} and gives {len(CPG_ACTION)}")
+    options = {k: policy.meta[k] for k in ENV_OPTIONS if k in policy.meta}
+
+    def run(config: Config, record_every: int) -> Rollout:
+        return policy_rollout(policy, FiveLinkCpgEnv(network=subject, config=config, **options), record_every, 0)
+    return run
 
 
 def policy_rollout(policy: MlpPolicy | None, env: Any, record_every: int | None = None, seed: int | None = None,
