@@ -130,3 +130,37 @@ def test_an_unusable_renderer_setting_is_one_line_and_writes_nothing(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "MUJOCO_GL" in lines[0]
     assert not video.exists()
+
+
+def test_a_policy_modulates_the_cpg_in_mujoco_as_in_the_cpg_rl_environment(tmp_path, capsys):
+    # free space again, the CPG modulated by a constant action (every kind of modulation at once): MuJoCo's
+    # host CPG and the compiled environment's are separate implementations and must turn Link 1 alike
+    from cpgwalk.envs.policy import MlpPolicy, policy_rollout
+    from cpgwalk.envs.cpg_rl import FiveLinkCpgEnv
+    cfg = _free_space(2.0)
+    action = np.array([0.4, -0.3, 0.2, 0.1, 0.5, 0.5, -0.4, 0.2, 0.3, -0.2, 0.1, 0.4])
+    constant = MlpPolicy([(np.zeros((12, 25)), action)], meta={"control_hz": 100.0})
+    net = networks.original_best()
+    ours = policy_rollout(constant, FiveLinkCpgEnv(network=net, config=cfg.replace(
+        body={"link1_inertia": cm.link1_inertia(cfg)})), record_every=10)
+    theirs = cm.run(net, cfg, timestep=1e-4, record_every=1, gravity=False, ground=False, policy=constant)
+    alone = cm.run(net, cfg, timestep=1e-4, record_every=1, gravity=False, ground=False)
+    assert not ours.fell and not theirs.fell
+    # the output offsets make the joints faster than the genome alone's, and the servos lag them more:
+    # 5e-4 rad, against the unmodulated 1e-4, still 200 times below what the modulation changes (0.3 rad)
+    assert np.abs(theirs.theta1 - ours.theta1).max() < 5e-4
+    assert np.abs(theirs.theta1 - alone.theta1).max() > 0.1
+    for joint in ("hip_right", "hip_left", "knee_right", "knee_left"):
+        assert np.abs(getattr(theirs, joint) - getattr(ours, joint)).max() < 5e-3
+        assert np.abs(getattr(theirs, joint) - getattr(alone, joint)).max() > 0.1
+    # a zero policy is the genome alone, to the bit
+    zero = MlpPolicy([(np.zeros((12, 25)), np.zeros(12))])
+    unmodulated = cm.run(net, cfg, timestep=1e-4, record_every=1, gravity=False, ground=False, policy=zero)
+    for name in alone.data:
+        np.testing.assert_array_equal(unmodulated.data[name], alone.data[name])
+    constant.save(tmp_path / "constant.npz")
+    assert main(["mujoco", "--network", "original-best", "--preset", "original", "--duration", "0.5",
+                 "--policy", str(tmp_path / "constant.npz")]) == 0
+    assert "with the policy" in capsys.readouterr().out
+    with pytest.raises(ConfigError, match="control_hz"):
+        cm.run(net, cfg, timestep=1e-4, policy=zero, control_hz=300.0)

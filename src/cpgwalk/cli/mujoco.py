@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from ..errors import ConfigError
+from ..extras import require
 from ..files import check_output, write_text
 from .common import (
     add_config_options,
@@ -45,6 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     help="MuJoCo's time step in s, a whole multiple of evaluation.dt (1e-4)")
     mj.add_argument("--save", metavar="FILE.csv|FILE.npz", help="save the trajectory")
     mj.add_argument("--video", metavar="WALK.mp4", help="an offscreen video of the side camera (EGL or OSMesa, ffmpeg)")
+    mj.add_argument("--policy", metavar="FILE.npz", help="a trained CPG-RL policy modulating GENOME's CPG "
+                    "(cpgwalk/FiveLinkCPG-v0, docs/howto/gym.md), at the control rate it was trained at")
     mj.set_defaults(handler=cmd_mujoco)
 
 
@@ -73,14 +76,22 @@ def cmd_mujoco(args: argparse.Namespace) -> int:
         raise ConfigError(f"--video {args.video!r} is invalid: the file must end in .mp4")
     if args.video and not Path(args.video).resolve().parent.is_dir():
         raise ConfigError(f"--video {args.video!r} is invalid: its folder does not exist")
+    modulated: dict = {}
+    if args.policy:
+        require("gymnasium", "--policy")
+        from ..envs.policy import MlpPolicy, policy_simulator
+        policy = MlpPolicy.load(args.policy)
+        own_run = policy_simulator(policy, subject)  # checks the policy's shape
+        modulated = {"policy": policy, "control_hz": policy.control_hz, "scales": policy.scales}
+        label = f"{label} with the policy {args.policy}"
     started = time.perf_counter()
     if args.video:
         from ..mujoco.video import run_with_video
-        r, frames = run_with_video(subject, cfg, args.video, timestep=args.timestep)
+        r, frames = run_with_video(subject, cfg, args.video, timestep=args.timestep, **modulated)
     else:
-        r = run(subject, cfg, timestep=args.timestep, record_every=max(1, round(1e-3 / args.timestep)))
+        r = run(subject, cfg, timestep=args.timestep, record_every=max(1, round(1e-3 / args.timestep)), **modulated)
     wall = time.perf_counter() - started
-    own = simulate(subject, cfg)
+    own = own_run(cfg, None) if args.policy else simulate(subject, cfg)
     print(f"network      {label}  (preset {cfg.preset}; body and ground by MuJoCo, timestep {args.timestep:g} s; "
           f"the CPG at {cfg.evaluation.dt:g} s)")
     print(f"fitness      {r.fitness:.4f} m  ({cfg.evaluation.fitness}; cpgwalk's own model: {own.fitness:.4f} m)")

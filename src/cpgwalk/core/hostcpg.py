@@ -72,14 +72,17 @@ def warm_up(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_fr
 
 @njit(cache=True, error_model="numpy")
 def advance_sensed(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, a3, a4, reset, balance, conn_to,
-                   conn_from, conn_w, sensed, t_r, t_l, prev, knee_other, commanded, limits, omega_dt, n_steps):
+                   conn_from, conn_w, sensed, t_r, t_l, prev, knee_other, commanded, limits, omega_dt, n_steps,
+                   modulation):
     """n_steps CPG steps with the feedback of docs/model.md §5 from a sensed body, held over them:
     sensed = [theta1, hip_r, hip_l, knee_r, knee_l (rad), v_x (m/s): the body's horizontal velocity],
     t_r, t_l = 1.0 for a foot in contact (a physics engine's, or an environment's observation).
     balance: the balance layout's foot placement (a4 v_x, eq. 5.8) and touchdown phase reset
     (strength `reset`, eq. 5.9; prev = the contacts at the previous call, updated). The commanded
     joint angles [hip_r, hip_l, knee_r, knee_l] advance with the outputs as in eq. 1.5 (an empty
-    array: none). Returns False if the CPG outputs stopped being finite (a fall)."""
+    array: none). modulation: a CPG-RL action's (`cpgwalk.cpg.modulation`; 8 values, each unit's tonic
+    offset then its output offset, added as `rollout._advance` adds them; all 0: none). Returns False
+    if the CPG outputs stopped being finite (a fall)."""
     f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, a3, sensed[0], sensed[1], sensed[2], sensed[3],
                                                           sensed[4], t_r, t_l, knee_other)
     if balance:
@@ -87,6 +90,12 @@ def advance_sensed(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, a
         reset_hip_units(u, y, reset, u0, t_r, t_l, prev[0], prev[1])
         prev[0], prev[1] = t_r, t_l
     write_unit_feedback(feedback, f_hip_r, f_hip_l, f_knee_r, f_knee_l)
+    modulated = False
+    for i in range(8):
+        modulated = modulated or modulation[i] != 0.0
+    if modulated:
+        for i in range(8):
+            feedback[i] += modulation[i // 2]
     for _ in range(n_steps):
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
         outputs = (y[0] - y[1], y[2] - y[3], y[4] - y[5], y[6] - y[7])
@@ -96,5 +105,6 @@ def advance_sensed(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, a
             for j in range(4):
                 lo = limits[0] if j < 2 else limits[2]
                 hi = limits[1] if j < 2 else limits[3]
-                commanded[j] = joint_update(commanded[j], outputs[j], omega_dt, lo, hi)
+                out = outputs[j] + modulation[4 + j] if modulated else outputs[j]
+                commanded[j] = joint_update(commanded[j], out, omega_dt, lo, hi)
     return True

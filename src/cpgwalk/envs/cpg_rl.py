@@ -23,16 +23,13 @@ from ..core.layout import BODY_FIELDS, N_CHANNELS, N_STATE, S_BODY, S_HIP_X_STAR
 from ..core.rollout import run_modulated, start_state
 from ..cpg import networks
 from ..cpg.genome import check_genes, evolved_config, genome_preset, load_genome
+from ..cpg.modulation import CPG_ACTION, CPG_OBSERVATION, Scales, cpg_observation, modulation_of
 from ..errors import ConfigError
 from ..evaluation.pack import steps
 from ..evaluation.simulate import prepared
 from ..evaluation.vary import draw_conditions
 from .five_link import BOUND, RATE_BOUND, check_weights, control_substeps, env_config
 
-CPG_OBSERVATION = ("theta1", "theta1_rate", "hip_right", "hip_left", "knee_right", "knee_left", "contact_right",
-                   "contact_left", "forward_speed", *(f"u{i}" for i in range(8)), *(f"v{i}" for i in range(8)))
-UNITS = ("hip_right", "hip_left", "knee_right", "knee_left")
-CPG_ACTION = (*(f"tonic_{u}" for u in UNITS), *(f"tau_{u}" for u in UNITS), *(f"speed_{u}" for u in UNITS))
 # the [vary] quantities an episode's conditions may set (the time step stays the environment's)
 CONDITIONS = tuple(name for name in VARIED if name != "dt")
 _F = {name: S_BODY + BODY_FIELDS.index(name) for name in BODY_FIELDS}
@@ -42,8 +39,8 @@ _JOINTS = [_F[k] for k in ("hip_r", "hip_l", "knee_r", "knee_l")]
 def network_subject(network: Any, preset: str | None, config: Config | None,
                     overrides: dict[str, Any] | None) -> tuple[Any, Config]:
     """(the network or its genes, the configuration) of `network`: a `Network`, a gene vector, a built-in
-    name (`networks.NAMED`), a genome file, or a run directory (its best.json, under its config.toml unless preset or config
-    is given). A genome file alone takes the preset it names."""
+    name (`networks.NAMED`), a genome file, or a run directory (its best.json, under its config.toml
+    unless preset or config is given). A genome file alone takes the preset it names."""
     if isinstance(network, networks.Network):
         return network, env_config(preset, config, overrides)
     if isinstance(network, (np.ndarray, list, tuple)):  # a gene vector of the configuration's layout
@@ -85,10 +82,7 @@ class _CpgWalker:
         self.substeps = control_substeps(control_hz, cfg.evaluation.dt)
         self.n_steps = steps(cfg.evaluation.duration, cfg.evaluation.dt)
         check_weights(forward_weight=forward_weight, control_weight=control_weight, alive_bonus=alive_bonus)
-        for name, value in (("tonic_range", tonic_range), ("tau_range", tau_range), ("speed_range", speed_range)):
-            if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
-                raise ConfigError(f"{name} = {value!r} is invalid: must be a finite number >= 0")
-        self.scales = (float(tonic_range), float(tau_range), float(speed_range))
+        self.scales = Scales.checked(tonic_range, tau_range, speed_range)
         self.weights = (float(forward_weight), float(control_weight), float(alive_bonus))
         b = self.config.body
         hi = np.full(len(CPG_OBSERVATION), BOUND)
@@ -150,12 +144,7 @@ class _CpgWalker:
     def advance(self, action: Any) -> tuple[bool, bool, float, float]:
         """Run one control interval under `action` (clipped to [-1, 1]). Returns (fell, the evaluation's
         end reached, the fitness of the state reached, the hip's progress in m)."""
-        a = np.clip(np.nan_to_num(np.asarray(action, dtype=np.float64).reshape(len(CPG_ACTION)), nan=0.0),
-                    -1.0, 1.0)
-        tonic, tau, speed = self.scales
-        self._modulation[0:4] = tonic * a[0:4]
-        self._tau_scale[:] = 2.0 ** (tau * a[4:8])  # exactly 1 at a = 0
-        self._modulation[4:8] = speed * a[8:12]
+        modulation_of(action, self.scales, self._modulation, self._tau_scale)
         x0 = self.state[_F["hip_x"]]
         fitness, fell, done, self.rows = run_modulated(
             *self.arrays, self.params[0], self.conn_to, self.conn_from, self.conn_w, self._scratch, self.state,
@@ -171,21 +160,12 @@ class _CpgWalker:
         return float(self.state[_F["hip_x"]] - self.state[S_HIP_X_START])
 
     def observe(self, first: bool = False) -> np.ndarray:
-        s = self.state
-        obs = np.empty(len(CPG_OBSERVATION))
-        obs[0] = s[_F["theta1"]]
-        obs[2:6] = s[_JOINTS]
-        obs[6] = s[_F["contact_r"]]
-        obs[7] = s[_F["contact_l"]]
-        if first:
-            obs[1] = obs[8] = 0.0
-        else:
-            p = self._previous
-            elapsed = (s[S_STEP] - p[S_STEP]) * self.config.evaluation.dt
-            obs[1] = (s[_F["theta1"]] - p[_F["theta1"]]) / elapsed if elapsed > 0 else 0.0
-            obs[8] = (s[_F["hip_x"]] - p[_F["hip_x"]]) / elapsed if elapsed > 0 else 0.0
-        obs[9:17] = s[S_U:S_U + 8]
-        obs[17:25] = s[S_V:S_V + 8]
+        s, p = self.state, self._previous
+        elapsed = 0.0 if first else (s[S_STEP] - p[S_STEP]) * self.config.evaluation.dt
+        rate = (s[_F["theta1"]] - p[_F["theta1"]]) / elapsed if elapsed > 0 else 0.0
+        speed = (s[_F["hip_x"]] - p[_F["hip_x"]]) / elapsed if elapsed > 0 else 0.0
+        obs = cpg_observation(s[_F["theta1"]], rate, s[_JOINTS], s[_F["contact_r"]], s[_F["contact_l"]], speed,
+                              s[S_U:S_U + 8], s[S_V:S_V + 8])
         return np.clip(np.nan_to_num(obs, nan=0.0), self.observation_space.low, self.observation_space.high)
 
     def reward(self, progress: float, action: Any, fell: bool) -> float:
@@ -224,10 +204,11 @@ class FiveLinkCpgEnv(gym.Env):
     Action (12 values in [-1, 1], `CPG_ACTION` order, held over 1 / control_hz): per unit (hip right,
     hip left, knee right, knee left) a tonic-drive offset tonic_range · a added to both its neurons'
     u0 (eq. 5.1); a time-constant scale 2^(tau_range · a) on its tau and tau'; an offset
-    speed_range · a on its output o (eq. 5.4; joint speed omega_max · o, eq. 1.5). A zero action is
-    the genome's gait exactly. Observation (`CPG_OBSERVATION`): Link 1's tilt θ₁ (rad) and its rate
-    over the last interval (rad/s), the four joint angles (rad), the foot contacts (0 / 1), the hip's
-    forward speed over the last interval (m/s), the CPG's u and v (8 each). Reward: forward_weight ×
+    speed_range · a on its output o (eq. 5.4; joint speed omega_max · o, eq. 1.5)
+    (`cpgwalk.cpg.modulation`). A zero action is the genome's gait exactly. Observation
+    (`CPG_OBSERVATION`): Link 1's tilt θ₁ (rad) and its rate over the last interval (rad/s), the four
+    joint angles (rad), the foot contacts (0 / 1), the hip's forward speed over the last interval
+    (m/s), the CPG's u and v (8 each). Reward: forward_weight ×
     the hip's progress (m) − control_weight × |a|² + alive_bonus. A fall terminates, the configured
     evaluation.duration truncates. vary: per-episode conditions drawn from ranges ("config": the
     configuration's [vary]; a dict {quantity: [low, high]}); reset(options={"conditions": {...}})

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..config import Config
 from ..core.layout import S_HIP_Y_MAX, S_STEP
+from ..cpg.modulation import Scales
 from ..errors import ConfigError
 from ..evaluation.simulate import Rollout, checked_record_every, rollout_from_rows
 from ..files import atomic_write
@@ -48,6 +49,18 @@ class MlpPolicy:
                                   f"{self.layers[k - 1][0].shape[0]}")
         self.activation = activation
         self.meta = dict(meta or {})
+
+    @property
+    def control_hz(self) -> float:
+        """The control rate it was trained at (its meta's; the environment's default otherwise), Hz."""
+        return float(self.meta.get("control_hz", 100.0))
+
+    @property
+    def scales(self) -> Scales:
+        """The action's scales it was trained with (its meta's; the defaults otherwise)."""
+        d = Scales()
+        return Scales.checked(*(self.meta.get(name, getattr(d, name)) for name in ("tonic_range", "tau_range",
+                                                                                   "speed_range")))
 
     @property
     def n_inputs(self) -> int:

@@ -23,21 +23,32 @@ class WarmCpg:
         self.connections = (conn_to, conn_from, weights[0])
         dt = cfg.evaluation.dt
         ratio = np.where(np.arange(8) < 4, 1.0, cfg.cpg.knee_tau_ratio)  # knee units: slower
-        self.dt_tau = dt / (self.p[P_TAU] * ratio)
-        self.dt_tau_p = dt / (self.p[P_TAU_PRIME] * ratio)
+        self._dt_tau = dt / (self.p[P_TAU] * ratio)
+        self._dt_tau_p = dt / (self.p[P_TAU_PRIME] * ratio)
+        self.dt_tau, self.dt_tau_p = self._dt_tau.copy(), self._dt_tau_p.copy()
+        self.modulation = np.zeros(8)  # a CPG-RL action's (`modulate`); zeros: none
         self.knee_other = cfg.cpg.knee_feedback == "other"
         self.balance = cfg.genome.layout in BALANCE_LAYOUTS
         self._body = np.zeros(6)  # what advance_sensed hands the core: the sensed body and velocity
         self.reset()
 
     def reset(self) -> None:
-        """The CPG at its start (docs/model.md §5), after the warm-up."""
+        """The CPG at its start (docs/model.md §5), after the warm-up (unmodulated)."""
+        self.modulate(np.zeros(8), np.ones(4))
         self.u = np.array(self.cfg.cpg.u_initial, dtype=np.float64)
         self.v, self.act, self.fb = np.zeros(8), np.zeros(8), np.zeros(8)
         self.y = np.maximum(self.u, 0.0)
         self.prev_contacts = np.zeros(2)  # the phase reset's: the contacts at the previous call
         warm_up(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, self.p[P_BETA],
                 self.p[P_U0], *self.connections, steps(self.cfg.cpg.warmup, self.cfg.evaluation.dt))
+
+    def modulate(self, modulation: np.ndarray, tau_scale: np.ndarray) -> None:
+        """Hold a CPG-RL action's modulation (`cpgwalk.cpg.modulation.modulation_of`: 8 offsets, 4
+        time-constant scales) over the next calls; zeros and ones: none."""
+        self.modulation[:] = modulation
+        scale = np.repeat(np.asarray(tau_scale, dtype=np.float64), 2)
+        self.dt_tau[:] = np.where(scale != 1.0, self._dt_tau / scale, self._dt_tau)
+        self.dt_tau_p[:] = np.where(scale != 1.0, self._dt_tau_p / scale, self._dt_tau_p)
 
     def advance_sensed(self, sensed: np.ndarray, t_r: float, t_l: float, commanded: np.ndarray,
                        limits: np.ndarray, omega_dt: float, n_steps: int, velocity: float = 0.0) -> bool:
@@ -52,7 +63,7 @@ class WarmCpg:
         return advance_sensed(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA],
                               p[P_U0], p[P_A1], p[P_A2], p[P_A3], p[P_A4], p[P_RESET], self.balance,
                               *self.connections, body, t_r, t_l, self.prev_contacts, self.knee_other, commanded,
-                              limits, omega_dt, n_steps)
+                              limits, omega_dt, n_steps, self.modulation)
 
     def outputs(self) -> np.ndarray:
         """The four unit outputs o = y_F - y_E (eq. 5.4): hip R, hip L, knee R, knee L."""

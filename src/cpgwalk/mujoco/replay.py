@@ -19,6 +19,7 @@ import numpy as np
 from ..config import Config
 from ..core.layout import CH, N_CHANNELS
 from ..cpg.genome import Network, evolved_config
+from ..cpg.modulation import DEFAULT_SCALES, Scales, cpg_observation, modulation_of
 from ..errors import ConfigError, CpgwalkError
 from ..evaluation.hostcpg import WarmCpg
 from ..evaluation.pack import steps
@@ -126,11 +127,15 @@ def _contacts(engine: Engine) -> tuple[float, float]:
 
 def run(subject: Any, config: Config, duration: float | None = None, timestep: float = 1e-4,
         record_every: int = 10, servo: Servo = DEFAULT_SERVO, gravity: bool = True, ground: bool = True,
-        hold: bool = True, frames: Any = None) -> Rollout:
+        hold: bool = True, frames: Any = None, policy: Any = None, control_hz: float = 100.0,
+        scales: Scales = DEFAULT_SCALES) -> Rollout:
     """Run a `Network` or gene vector under `config` with MuJoCo as the body and ground; returns the
     `Rollout` channels of `simulate` (recorded every `record_every` MuJoCo steps; `t` from placing).
     timestep: MuJoCo's step (s), a whole multiple of evaluation.dt (the CPG's step).
-    frames(engine, t): called every recorded row (for video)."""
+    frames(engine, t): called every recorded row (for video). policy: a CPG-RL policy (observation ->
+    action, `cpgwalk.envs.policy.MlpPolicy`) modulating the CPG every 1 / control_hz s (a whole number
+    of MuJoCo steps) as `cpgwalk/FiveLinkCPG-v0` does, by `scales`, from MuJoCo's body: θ₁ and its
+    rate, the joints, the contacts, the hip's speed over the interval, the CPG's u and v."""
     mujoco = mujoco_module()
     dt = config.evaluation.dt
     n_sub = round(timestep / dt)
@@ -143,6 +148,13 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
         raise ConfigError(f"duration = {duration!r} is invalid: must be > 0 s")
     if steps(duration, timestep) < 1:
         raise ConfigError(f"timestep = {timestep!r} is invalid: longer than the duration {duration} s")
+    control_every = 0
+    if policy is not None:
+        control_every = round(1.0 / (control_hz * timestep)) if control_hz > 0 else 0
+        if control_every < 1 or abs(control_every * timestep * control_hz - 1.0) > 1e-9:
+            raise ConfigError(f"control_hz = {control_hz!r} is invalid: 1 / control_hz must be a whole number of "
+                              f"MuJoCo steps of {timestep} s")
+    modulation, tau_scale = np.zeros(8), np.ones(4)
     cpg = WarmCpg(prepared(subject, config)[0][0], config)  # after its warm-up, as in every evaluation
     if config.genome.body and not isinstance(subject, Network):
         config = evolved_config(subject, config)  # MuJoCo's model of the genome's evolved body
@@ -169,12 +181,21 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
     warnings = [d.warning[int(getattr(mujoco.mjtWarning, name))] for name in DIVERGENCE_WARNINGS]
     messages: list[str] = []
     mujoco.set_mju_user_warning(messages.append)  # MuJoCo's own text, instead of its print
+    last_theta1, last_x = float(d.qpos[q["theta1"]]), float(d.qpos[q["x"]])
     try:
         for k in range(n_steps):
             held = k <= hold_steps
             sensed[:] = (d.qpos[q["theta1"]], d.qpos[q["hip_r"]] + math.pi, d.qpos[q["hip_l"]] + math.pi,
                          d.qpos[q["knee_r"]], d.qpos[q["knee_l"]])
             t_r, t_l = _contacts(engine)
+            if control_every and k % control_every == 0:  # the policy's action for the next interval
+                interval = control_every * timestep if k else 0.0
+                theta1, x = float(d.qpos[q["theta1"]]), float(d.qpos[q["x"]])
+                obs = cpg_observation(theta1, (theta1 - last_theta1) / interval if k else 0.0, sensed[1:5], t_r, t_l,
+                                      (x - last_x) / interval if k else 0.0, cpg.u, cpg.v)
+                modulation_of(policy(np.nan_to_num(obs, nan=0.0)), scales, modulation, tau_scale)
+                cpg.modulate(modulation, tau_scale)
+                last_theta1, last_x = theta1, x
             before = commanded.copy()
             velocity = 0.0
             if cpg.balance:  # foot placement: the centre of mass's horizontal velocity
