@@ -30,8 +30,11 @@ from cpgwalk.evolution.optimizer import make_optimizer
 SLOPES = range(-5, 6)
 
 
-def evolution(method: str, preset: str, seed: int, budget: float) -> tuple[list[tuple[float, float]], np.ndarray]:
-    cfg = load_config(preset=preset, overrides={"ga.optimizer": method, "ga.generations": 10_000})
+def evolution(method: str, preset: str, seed: int, budget: float,
+              config=None) -> tuple[list[tuple[float, float]], np.ndarray]:
+    """`method` on `preset` (or `config`) until it has simulated `budget` physics steps: (the curve of
+    (physics steps, best so far), the best genes)."""
+    cfg = (config or load_config(preset=preset)).replace(ga={"optimizer": method, "generations": 10_000})
     optimizer = make_optimizer(cfg, seed)
     evaluator = make_evaluator("local", cfg)
     steps, curve = 0.0, []
