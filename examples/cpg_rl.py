@@ -128,18 +128,43 @@ def mujoco_flat(genes, fine_config, policy) -> dict:
     return out
 
 
+def plot(folders: list[str], path: str) -> None:
+    """The learning curves (curve.csv) of several runs' folders in one figure."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, (ret, length) = plt.subplots(1, 2, figsize=(9, 3.2), constrained_layout=True)
+    for folder in folders:
+        data = np.loadtxt(Path(folder) / "curve.csv", delimiter=",", skiprows=1, ndmin=2)
+        meta = json.loads((Path(folder) / "results.json").read_text())
+        label = f"seed {meta['seed']}, {meta['steps']:,} steps"
+        ret.plot(data[:, 0], data[:, 1], label=label)
+        length.plot(data[:, 0], data[:, 2] / 100.0, label=label)
+    ret.set(xlabel="PPO environment steps", ylabel="mean episode return", title="return (m of progress + bonus)")
+    length.set(xlabel="PPO environment steps", ylabel="s", title="mean episode length (of 10 s)")
+    ret.legend(fontsize=8)
+    fig.savefig(path, dpi=120)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--network", required=True, help="a genome file or run directory (e.g. a robust run)")
+    p.add_argument("--network", help="a genome file or run directory (e.g. a robust run)")
     p.add_argument("--steps", type=int, default=300_000, help="PPO environment steps (each 1 / control_hz s)")
     p.add_argument("--envs", type=int, default=8, help="environments stepped together")
     p.add_argument("--control-hz", type=float, default=100.0)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--episodes", type=int, default=50, help="episodes under drawn conditions to compare on")
+    p.add_argument("--plot", nargs="+", metavar="DIR", help="only draw these runs' learning curves into --out "
+                   "(a .png)")
     p.add_argument("--compare", action="store_true", help="also train FiveLink-v0's PPO on as many actions, run "
                    "CMA-ES on as many physics steps, and replay both walkers in MuJoCo")
     p.add_argument("--out", default="cpg_rl", help="folder for results.json, curve.csv, policy.npz")
     args = p.parse_args()
+    if args.plot:
+        plot(args.plot, args.out)
+        return
+    if not args.network:
+        p.error("--network is required")
 
     import gymnasium
     from stable_baselines3 import PPO
