@@ -1,7 +1,7 @@
 """PPO (stable-baselines3) on cpgwalk/FiveLink-v0 against the GA and CMA-ES, at an equal number of
 simulated physics steps. docs/howto/gym.md has the results.
 
-    pip install -e ".[gym]" stable-baselines3      # plus PyTorch
+    pip install -e ".[rl]"      # stable-baselines3 and PyTorch
     python examples/rl_vs_evolution.py [--preset paper] [--env-steps 1000000] [--seed 0] [--out DIR]
 
 PPO: stable-baselines3's defaults (MlpPolicy, 8 environments at 100 Hz, reward = hip progress per
