@@ -151,6 +151,12 @@ CANDIDATES.update({
     "qd5x+vary8x2+target-validate@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,
                                            "vary.validate": True, "vary.battery": "target", "ga.generations": 150,
                                            **STAGE2_X2, "evaluation.dt": 1e-4}, dict(ROBUST_BODY)),
+    # ... and the choice made among every genome of the run, stage 1's MAP-Elites archive too
+    # (vary.validate_from = run): the repertoire study found genomes walking more slopes there
+    "qd5x+vary8x2+target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,
+                                               "vary.validate": True, "vary.battery": "target",
+                                               "vary.validate_from": "run", "ga.generations": 150,
+                                               **STAGE2_X2, "evaluation.dt": 1e-4}, dict(ROBUST_BODY)),
     # the target's push in stage 2's conditions: an impulse of up to 0.05 N s either way at a time drawn in
     # [1, 4] s, i.e. at any phase of the step (and at both bounds in the validation battery)
     "qd5x+vary8x2+push+validate@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,

@@ -99,3 +99,26 @@ def test_bad_incremental_values(tmp_path, capsys):
                  "vary.slope=[0, 1]", "--set", "ga.optimizer=map-elites", "--set", "qd.emitters=5",
                  "--init", str(tmp_path / "missing"), "--out", str(tmp_path / "y")]) == 2
     assert capsys.readouterr().err.count("\n") == 1 and not (tmp_path / "y").exists()
+
+
+def test_the_final_choice_from_the_whole_run_weighs_stage_1_s_archive_too(tmp_path):
+    # vary.validate_from = run: the same stages, the choice made among stage 2's candidates and every
+    # genome of stage 1's archive; a larger set can only count as many of the battery's conditions or more
+    from cpgwalk.evolution.qd import load_archive
+    base = {**STAGED, "vary.validate": True}
+    alone = evolve(load_config(overrides=base), seed=3, out_dir=tmp_path / "population")
+    whole = evolve(load_config(overrides={**base, "vary.validate_from": "run"}), seed=3, out_dir=tmp_path / "run")
+    a = json.loads((tmp_path / "population" / "best.json").read_text())["validated"]
+    w = json.loads((tmp_path / "run" / "best.json").read_text())["validated"]
+    archive = load_archive(tmp_path / "run" / "stage1" / "archive.npz")["genes"]
+    assert np.array_equal(np.load(tmp_path / "run" / "stage2" / "checkpoint.npz")["evaluated_population"],
+                          np.load(tmp_path / "population" / "stage2" / "checkpoint.npz")["evaluated_population"])
+    assert w["candidates"] > a["candidates"] and w["candidates"] >= len(np.unique(archive, axis=0))
+    assert w["survived"] >= a["survived"]
+    chosen = np.array(json.loads((tmp_path / "run" / "best.json").read_text())["genes"])
+    assert np.array_equal(chosen, whole.best_genes)
+    assert [r["best"] for r in alone.history] == [r["best"] for r in whole.history]  # only the choice differs
+    with pytest.raises(ConfigError, match="vary.validate_from"):
+        load_config(overrides={**STAGED, "vary.validate_from": "run"})  # without vary.validate
+    with pytest.raises(ConfigError, match="vary.validate_from"):
+        load_config(overrides={**base, "vary.validate_from": "archive"})

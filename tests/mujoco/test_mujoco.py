@@ -135,8 +135,8 @@ def test_an_unusable_renderer_setting_is_one_line_and_writes_nothing(tmp_path):
 def test_a_policy_modulates_the_cpg_in_mujoco_as_in_the_cpg_rl_environment(tmp_path, capsys):
     # free space again, the CPG modulated by a constant action (every kind of modulation at once): MuJoCo's
     # host CPG and the compiled environment's are separate implementations and must turn Link 1 alike
-    from cpgwalk.envs.policy import MlpPolicy, policy_rollout
     from cpgwalk.envs.cpg_rl import FiveLinkCpgEnv
+    from cpgwalk.envs.policy import MlpPolicy, policy_rollout
     cfg = _free_space(2.0)
     action = np.array([0.4, -0.3, 0.2, 0.1, 0.5, 0.5, -0.4, 0.2, 0.3, -0.2, 0.1, 0.4])
     constant = MlpPolicy([(np.zeros((12, 25)), action)], meta={"control_hz": 100.0})

@@ -111,6 +111,9 @@ def check_vary(cfg: Config) -> None:
     """[vary]'s checks that involve other sections: every drawn condition set must be a valid configuration."""
     v = cfg.vary
     varied = [name for name in VARIED if getattr(v, name)]
+    if v.validate_from != "population" and not v.validate:
+        raise ConfigError(f"vary.validate_from = {v.validate_from!r} is set but vary.validate = false: the candidates "
+                          f"are vary.validate's (set vary.validate = true, or vary.validate_from = 'population')")
     if v.battery != "bounds" and not v.validate:
         raise ConfigError(f"vary.battery = {v.battery!r} is set but vary.validate = false: the battery is "
                           f"vary.validate's (set vary.validate = true, or vary.battery = 'bounds')")

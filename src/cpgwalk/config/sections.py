@@ -294,6 +294,9 @@ class Vary:
                          "degree of vary.slope's range, pushes of vary.battery_push forward and backward at four "
                          "phases, each start quantity varied at either end; a genome counts a condition it walks: "
                          "no fall and a fitness >= 0.5 m)", "", one_of("bounds", "target"))
+    validate_from: str = _spec("population", "vary.validate's candidates: population (the last population or "
+                               "archive, with the best so far) or run (also every genome of a two-stage run's first "
+                               "stage: its MAP-Elites archive, round three's lever 2)", "", one_of("population", "run"))
     battery_push: float = _spec(0.05, "vary.battery = target: the pushes' impulse, forward and backward, at "
                                 "objective.push_time + 0, 0.05, 0.1, 0.15 s (0: no pushes)", "N s", nonnegative)
 

@@ -54,11 +54,13 @@ class EvolutionResult:
 def evolve_one(config: Config, seed: int, out: Path, resume: bool = False, force: bool = False,
                threads: int | None = None, evaluator: Evaluator | None = None, progress: Progress | None = None,
                on_generation: Callable[[dict[str, float]], None] | None = None,
-               initial: np.ndarray | None = None) -> EvolutionResult:
+               initial: np.ndarray | None = None, pool: np.ndarray | None = None) -> EvolutionResult:
     """One stage's run into `out` (its lock held until it returns); with `resume`, `config` is the run
-    directory's stored one and `seed` is read back. See `cpgwalk.evolution.run.evolve`."""
+    directory's stored one and `seed` is read back. pool: more candidates for vary.validate's choice
+    (vary.validate_from = run: the first stage's genomes). See `cpgwalk.evolution.run.evolve`."""
     try:
-        return _evolve_one(config, seed, out, resume, force, threads, evaluator, progress, on_generation, initial)
+        return _evolve_one(config, seed, out, resume, force, threads, evaluator, progress, on_generation, initial,
+                           pool)
     finally:
         unlock_run_dir(out)
 
@@ -66,7 +68,7 @@ def evolve_one(config: Config, seed: int, out: Path, resume: bool = False, force
 def _evolve_one(config: Config, seed: int, out: Path, resume: bool, force: bool, threads: int | None,
                 evaluator: Evaluator | None, progress: Progress | None,
                 on_generation: Callable[[dict[str, float]], None] | None,
-                initial: np.ndarray | None) -> EvolutionResult:
+                initial: np.ndarray | None, pool: np.ndarray | None = None) -> EvolutionResult:
     check_run_fits(config, threads or max_threads())  # before anything is written
     if resume:
         out = prepare_run_dir(out, True, False)
@@ -117,7 +119,7 @@ def _evolve_one(config: Config, seed: int, out: Path, resume: bool, force: bool,
             on_generation(row)
     best_genes, best_fitness = optimizer.best_genes.copy(), optimizer.best_fitness
     if (config.vary.conditions and config.vary.validate) or coarser(config):
-        best_genes, best_fitness = _judged_best(out, config, optimizer, base, int(seed))
+        best_genes, best_fitness = _judged_best(out, config, optimizer, base, int(seed), pool)
     best = Network.from_params(decode(best_genes, config)[0])
     return EvolutionResult(out, history, best_genes, best_fitness, best, int(seed), optimizer.stop())
 
@@ -128,12 +130,13 @@ def _check_evaluator(config: Config, evaluator: Evaluator) -> None:
                           "conditions); the evaluator given does not")
 
 
-def _judged_best(out: Path, config: Config, optimizer: Optimizer, base, seed: int) -> tuple[np.ndarray, float]:
+def _judged_best(out: Path, config: Config, optimizer: Optimizer, base, seed: int,
+                 pool: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """best.json of a finished run that is judged, chosen deterministically (a resumed run that had
     finished its generations chooses the same):
 
     - vary.validate: the genome of the last evaluated population (a quality-diversity archive's
-      elites), with the best so far, that survives the most of the fixed battery of
+      elites), with the best so far and `pool`'s, that survives the most of the fixed battery of
       `cpgwalk.evaluation.vary.validation_conditions`, then scores the highest mean over it;
     - else, a quality-diversity run searched at a coarse step: the archive's elite of the highest
       fitness at the fine step (evaluation.fine_dt);
@@ -145,7 +148,8 @@ def _judged_best(out: Path, config: Config, optimizer: Optimizer, base, seed: in
     chosen, fitness = optimizer.best_genes.copy(), float(optimizer.best_fitness)
     last = read_checkpoint(out)["evaluated_population"]
     if config.vary.conditions and config.vary.validate:
-        genes = np.unique(np.vstack([optimizer.best_genes[None, :], optimizer.candidates(last)]), axis=0)
+        more = [] if pool is None else [np.asarray(pool, dtype=np.float64).reshape(-1, config.n_genes)]
+        genes = np.unique(np.vstack([optimizer.best_genes[None, :], optimizer.candidates(last), *more]), axis=0)
         index, record = validated_choice(genes, fine_config(config), base.inner_for)
         chosen, fitness = genes[index].copy(), record["mean_fitness"]
         extra["validated"] = record

@@ -157,13 +157,15 @@ def evolve_stages(config: Config, seed: int, out: Path, resume: bool, force: boo
     stage1, stage2 = out / "stage1", out / "stage2"
     if not _finished(stage1, g1):
         run_stage(first, stage1, on_generation=relay(0))
+    # vary.validate_from = run: the final choice also weighs every genome of stage 1 (its archive)
+    pool = first_stage_genomes(stage1)[0] if config.vary.validate_from == "run" else None
     if (stage2 / "run.json").exists():
-        result = run_stage(second, stage2, on_generation=relay(g1))
+        result = run_stage(second, stage2, on_generation=relay(g1), pool=pool)
     else:
         genes, fitness = first_stage_genomes(stage1)
         seeds, record = select_seeds(genes, fitness, config, evaluator_for)
         atomic_write(out / "seeds.json", lambda p: p.write_text(json.dumps(record, indent=2) + "\n"))
-        result = run_stage(second, stage2, on_generation=relay(g1), initial=seeds)
+        result = run_stage(second, stage2, on_generation=relay(g1), initial=seeds, pool=pool)
     history = _publish(out, g1)
     best = Network.from_params(decode(result.best_genes, config)[0])
     return EvolutionResult(out, history, result.best_genes.copy(), result.best_fitness, best, int(seed),
