@@ -157,6 +157,13 @@ CANDIDATES.update({
                                                "vary.validate": True, "vary.battery": "target",
                                                "vary.validate_from": "run", "ga.generations": 150,
                                                **STAGE2_X2, "evaluation.dt": 1e-4}, dict(ROBUST_BODY)),
+    # ... with the target's gait parts as a gate before the count (vary.battery_gate): the choice among the whole
+    # run found creepers and sliders that walk many slopes
+    "qd5x+vary8x2+gated-target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
+                                                     **SLOPE_WIDENING, "vary.validate": True, "vary.battery": "target",
+                                                     "vary.validate_from": "run", "vary.battery_gate": True,
+                                                     "ga.generations": 150, **STAGE2_X2, "evaluation.dt": 1e-4},
+                                                    dict(ROBUST_BODY)),
     # the target's push in stage 2's conditions: an impulse of up to 0.05 N s either way at a time drawn in
     # [1, 4] s, i.e. at any phase of the step (and at both bounds in the validation battery)
     "qd5x+vary8x2+push+validate@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,

@@ -255,3 +255,38 @@ def test_the_target_battery_counts_the_conditions_walked(tmp_path):
 def test_bad_battery_settings_are_one_line_errors(over, names):
     with pytest.raises(ConfigError, match=re.escape(names)):
         load_config(overrides=over)
+
+
+def test_the_gait_gate_ranks_the_walkers_that_pass_it_first():
+    """vary.battery_gate: the genomes that pass the gate under the configured conditions (each part
+    computed here from an independent evaluation's descriptors) come first, then the battery's count.
+    The robust study's seed-0 best (tests/data) among perturbed copies of it and random genomes, at
+    the robust preset's search step: some pass the gate, some do not."""
+    from pathlib import Path
+
+    from cpgwalk import evaluate
+    from cpgwalk.cpg.genome import load_genome
+    from cpgwalk.evaluation.evaluators import make_evaluator
+    from cpgwalk.evaluation.vary import GATE, validated_choice
+    from cpgwalk.spec.descriptors import DESCRIPTORS
+    over = {"vary.validate": True, "vary.battery": "target"}
+    cfg = load_config(preset="robust", overrides={**over, "vary.battery_gate": True})
+    best = load_genome(Path(__file__).parent.parent / "data" / "robust-study-seed0-best.json", cfg)
+    rng = np.random.default_rng(5)
+    genes = np.vstack([rng.random((3, cfg.n_genes)), np.clip(best + rng.normal(0, 0.05, (4, cfg.n_genes)), 0, 1),
+                       best[None, :]])
+    flat = evaluate(genes, cfg.without_vary())
+    d = {n: flat.descriptors[:, DESCRIPTORS.index(n)] for n in DESCRIPTORS}
+    passed = np.array([bool(not flat.fell[i] and flat.fitness[i] >= 1.0 and d["touchdowns"][i] >= 10
+                            and d["tilt_max"][i] <= 0.6 and d["hip_height"][i] >= 0.12 and d["slip_per_m"][i] <= 0.2)
+                       for i in range(len(genes))])
+    assert GATE == {"distance": 1.0, "touchdowns": 10, "tilt_max": 0.6, "hip_height": 0.12, "slip_per_m": 0.2}
+    assert 0 < passed.sum() < len(genes)  # the test means something: both kinds are there
+    index, record = validated_choice(genes, cfg, lambda c: make_evaluator("local", c))
+    assert record["gate"] == {"passed": True, "candidates_passed": int(passed.sum())} and passed[index]
+    # among those that pass, the battery's count decides, as without the gate among them alone
+    among, _ = validated_choice(genes[passed], load_config(preset="robust", overrides=over),
+                                lambda c: make_evaluator("local", c))
+    assert np.array_equal(genes[index], genes[passed][among])
+    with pytest.raises(ConfigError, match="vary.battery_gate"):
+        load_config(overrides={"vary.battery_gate": True})

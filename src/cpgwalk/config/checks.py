@@ -114,6 +114,9 @@ def check_vary(cfg: Config) -> None:
     if v.validate_from != "population" and not v.validate:
         raise ConfigError(f"vary.validate_from = {v.validate_from!r} is set but vary.validate = false: the candidates "
                           f"are vary.validate's (set vary.validate = true, or vary.validate_from = 'population')")
+    if v.battery_gate and v.battery != "target":
+        raise ConfigError(f"vary.battery_gate = true is set but vary.battery = {v.battery!r}: the gate is the target "
+                          f"battery's (set vary.battery = 'target', or vary.battery_gate = false)")
     if v.battery != "bounds" and not v.validate:
         raise ConfigError(f"vary.battery = {v.battery!r} is set but vary.validate = false: the battery is "
                           f"vary.validate's (set vary.validate = true, or vary.battery = 'bounds')")

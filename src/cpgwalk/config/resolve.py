@@ -63,7 +63,8 @@ class Config:
         """This configuration with [vary] off (no condition sets, no ranges) and one stage (no
         [incremental]): the fixed conditions it was configured with."""
         return apply_values(self, {"vary": {"conditions": 0, "validate": False, "battery": "bounds",
-                                            "validate_from": "population", **{name: () for name in VARIED}},
+                                            "validate_from": "population", "battery_gate": False,
+                                            **{name: () for name in VARIED}},
                              "incremental": {"generations": 0}}, "replace")
 
     def under_conditions(self, drawn: Mapping[str, Any]) -> Config:

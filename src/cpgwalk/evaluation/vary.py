@@ -17,6 +17,8 @@ from typing import Any
 import numpy as np
 
 from ..config import BATTERY_PUSH_PHASES, VARIED, VARY_PLACES, Config
+from ..errors import CpgwalkError
+from ..spec.descriptors import DESCRIPTORS
 from .objective import combined_result, evaluate_each
 from .protocol import Closing, EvaluationResult, Evaluator, Progress
 
@@ -142,10 +144,30 @@ def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Con
     survived = counted.sum(axis=0)
     mean = np.stack([r.fitness for r in results]).mean(axis=0)
     mean = np.where(np.isfinite(mean), mean, -np.inf)
-    best = int(np.lexsort((-mean, -survived))[0])
-    return best, {"conditions": battery, "survived": int(survived[best]), "of": len(battery),
-                  "mean_fitness": float(mean[best]), "candidates": int(genes.shape[0]),
-                  "battery": config.vary.battery}
+    passed = gait_gate(results[0]) if config.vary.battery_gate else np.ones(genes.shape[0], dtype=bool)
+    best = int(np.lexsort((-mean, -survived, ~passed))[0])
+    record = {"conditions": battery, "survived": int(survived[best]), "of": len(battery),
+              "mean_fitness": float(mean[best]), "candidates": int(genes.shape[0]), "battery": config.vary.battery}
+    if config.vary.battery_gate:
+        record["gate"] = {"passed": bool(passed[best]), "candidates_passed": int(passed.sum())}
+    return best, record
+
+
+GATE = {"distance": 1.0, "touchdowns": 10, "tilt_max": 0.6, "hip_height": 0.12, "slip_per_m": 0.2}
+
+
+def gait_gate(flat: EvaluationResult) -> np.ndarray:
+    """vary.battery_gate's test of each genome under the configured conditions (`GATE`, from the
+    kernels' descriptors): no fall, a fitness >= 1 m, >= 10 touchdowns, |theta1| <= 0.6 rad, a mean
+    hip height >= 0.12 m, <= 0.2 m slid a metre of progress (planted walkers slide < 0.15, sliders
+    > 0.4 in the study's bests)."""
+    if flat.descriptors is None:
+        raise CpgwalkError("vary.battery_gate needs the gait descriptors, which this evaluator does not compute")
+    d = {name: flat.descriptors[:, DESCRIPTORS.index(name)] for name in ("touchdowns", "tilt_max", "hip_height",
+                                                                          "slip_per_m")}
+    return (~flat.fell & (flat.fitness >= GATE["distance"]) & (d["touchdowns"] >= GATE["touchdowns"])
+            & (d["tilt_max"] <= GATE["tilt_max"]) & (d["hip_height"] >= GATE["hip_height"])
+            & (d["slip_per_m"] <= GATE["slip_per_m"]))
 
 
 def combine(results: list[EvaluationResult], how: str, quantile: float) -> EvaluationResult:
