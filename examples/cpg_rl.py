@@ -36,16 +36,9 @@ TRAIN_VARY = {"slope": [-5.0, 5.0], "push_impulse": [-0.05, 0.05], "push_time": 
 
 
 def battery(env: FiveLinkCpgEnv, policy) -> list[dict]:
-    """Each condition of the target's battery: distance (m), fell, walked."""
-    cfg = env.config.replace(vary={**TRAIN_VARY, "push_impulse": [], "push_time": [], "conditions": 1,
-                                   "battery": "target", "validate": True,
-                                   "battery_push": 0.05})
-    rows = []
-    for conditions in validation_conditions(cfg):
-        distance, fell, _, info = policy_episode(policy, env, seed=0, options={"conditions": conditions})
-        rows.append({"conditions": conditions, "distance": distance, "fell": fell,
-                     "walked": bool(not fell and distance >= WALKED)})
-    return rows
+    """Each condition of the target's battery for `env`'s genome under `policy`: distance (m), fell, walked."""
+    return battery_of(lambda conditions, _: policy_episode(policy, env, seed=0, options={"conditions": conditions})[:2],
+                      env.config)
 
 
 def drawn_episodes(env: FiveLinkCpgEnv, policy, episodes: int) -> dict:
@@ -57,12 +50,13 @@ def drawn_episodes(env: FiveLinkCpgEnv, policy, episodes: int) -> dict:
 
 
 def battery_of(run_condition, fine_config) -> list[dict]:
-    """The target's battery for a controller known by `run_condition(config) -> (distance, fell)`."""
+    """The target's battery for a controller known by `run_condition(conditions, the configuration
+    under them) -> (distance, fell)`."""
     cfg = fine_config.replace(vary={**TRAIN_VARY, "push_impulse": [], "push_time": [], "conditions": 1,
                                     "battery": "target", "validate": True, "battery_push": 0.05})
     rows = []
     for conditions in validation_conditions(cfg):
-        distance, fell = run_condition(cfg.under_conditions(conditions))
+        distance, fell = run_condition(conditions, cfg.under_conditions(conditions))
         rows.append({"conditions": conditions, "distance": distance, "fell": fell,
                      "walked": bool(not fell and distance >= WALKED)})
     return rows
@@ -84,7 +78,7 @@ def direct_ppo(args, fine_config, steps: int) -> dict:
     model.learn(total_timesteps=steps)
     wall = time.perf_counter() - start
 
-    def run_condition(cfg):
+    def run_condition(_, cfg):
         env = FiveLinkEnv(config=cfg, control_hz=args.control_hz)
         obs, _ = env.reset(seed=0)
         x0 = env.state[FIVE_LINK_HIP_X]
@@ -109,7 +103,7 @@ def evolution_same_steps(args, fine_config, physics_steps: float) -> dict:
     curve, genes = evolution("cmaes", nominal.preset, args.seed, physics_steps, config=nominal)
     wall = time.perf_counter() - start
 
-    def run_condition(cfg):
+    def run_condition(_, cfg):
         r = simulate(genes, cfg, record_every=1000)
         return float(r.distance), bool(r.fell)
     rows = battery_of(run_condition, fine_config)

@@ -9,6 +9,7 @@ import gymnasium
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from vector_envs import assert_vector_env_equals_singles
 
 import cpgwalk.envs as envs
 from cpgwalk import load_config, simulate
@@ -84,24 +85,7 @@ def test_the_vector_env_equals_single_envs_and_autoresets():
     vec = gymnasium.make_vec(envs.ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", preset="paper",
                              overrides={"evaluation.duration": 0.3})
     singles = [envs.FiveLinkEnv(preset="paper", overrides={"evaluation.duration": 0.3}) for _ in range(n)]
-    obs, _ = vec.reset(seed=0)
-    for i, env in enumerate(singles):
-        np.testing.assert_array_equal(obs[i], env.reset(seed=i)[0])
-    rng = np.random.default_rng(0)
-    ended = np.zeros(n, dtype=bool)
-    for _ in range(30):
-        actions = rng.uniform(-1, 1, (n, 4))
-        obs, rewards, term, trunc, _ = vec.step(actions)
-        for i, env in enumerate(singles):
-            if ended[i]:
-                continue
-            o, r, t1, t2, _ = env.step(actions[i])
-            np.testing.assert_array_equal(obs[i], o)
-            assert rewards[i] == r and term[i] == t1 and trunc[i] == t2
-            ended[i] = t1 or t2
-    assert ended.all()  # 0.3 s at 100 Hz: every episode ended, and the next step started a new one
-    obs, rewards, *_ = vec.step(np.zeros((n, 4)))
-    assert np.all(rewards == 0)
+    assert_vector_env_equals_singles(vec, singles, 4)  # 0.3 s at 100 Hz: 30 actions end every episode
 
 
 def test_bad_options_are_one_line_errors():

@@ -19,7 +19,7 @@ import numpy as np
 from ..config import Config
 from ..core.layout import BODY_FIELDS, S_BODY, S_U, S_V, S_Y
 from ..evaluation.simulate import EvaluationState, continue_from, parallel_map, start_state
-from .stats import walked
+from .stats import simulator_of, walked
 
 FD_STEP = 1e-4           # central-difference step in every coordinate (rad, m, kg m/s, kg m^2/s, CPG units)
 FD_CHECK = 1e-3          # a second step: the multipliers count as converged when both agree within 10 %
@@ -202,11 +202,10 @@ def recorded_fit(subject, config: Config, period: int | None = None,
     `duration` s walk, every `period`-th one for an orbit of that period. A walk that falls within it is on
     no attracting orbit: its fit (of the states before the fall) says stable False, with the fall's time.
     None with too few section states. simulator: what evaluates in place of `simulate` (`gait.Simulator`)."""
-    from ..evaluation.simulate import record_interval, simulate
+    from ..evaluation.simulate import record_interval
     from .gait import RECORD_INTERVAL, measure
     cfg = config.replace(evaluation={"duration": duration})
-    every = record_interval(cfg, RECORD_INTERVAL)
-    r = simulator(cfg, every) if simulator is not None else simulate(subject, cfg, record_every=every)
+    r = simulator_of(subject, simulator)(cfg, record_interval(cfg, RECORD_INTERVAL))
     states = np.array(measure(r.data, cfg, r.fell, r.t_end).section)
     fit = fit_return_map(states[::period or 1]) if len(states) else None
     if fit is not None and r.fell:
@@ -305,9 +304,8 @@ def rough_terrain(amplitude: float, terms: int = ROUGH_TERMS, wavelength: float 
 
 def walks(subject, config: Config, simulator=None) -> bool:
     """`stats.walked`: no fall in the evaluation and at least WALK_DISTANCE m of hip progress."""
-    from ..evaluation.simulate import record_interval, simulate
-    every = record_interval(config, 0.01)
-    r = simulator(config, every) if simulator is not None else simulate(subject, config, record_every=every)
+    from ..evaluation.simulate import record_interval
+    r = simulator_of(subject, simulator)(config, record_interval(config, 0.01))
     return walked(r.fell, r.distance)
 
 

@@ -314,17 +314,15 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
     times as `floquet.largest_push`'s (`floquet.largest_push_through`)."""
     from ..cpg.genome import Network, evolved_config
     from ..evaluation.judge import coarser, fine_config, same_outcome
-    from ..evaluation.simulate import record_interval, simulate
+    from ..evaluation.simulate import record_interval
     from . import floquet as fl
-    from .stats import slope_sweep
+    from .stats import simulator_of, slope_sweep
     if config.genome.body and not isinstance(subject, Network):
         config = evolved_config(subject, config)  # the measures that use the body (standing height) see its own
     search = config
     config = fine_config(config)
     every = record_every or record_interval(config, RECORD_INTERVAL)
-    def run(cfg: Config, rec_every: int) -> Any:
-        return simulator(cfg, rec_every) if simulator is not None else simulate(subject, cfg, record_every=rec_every)
-
+    run = simulator_of(subject, simulator)
     r = rollout if rollout is not None else run(config, every)
     result = measure(r.data, config, r.fell, r.t_end)
     result.dt = config.evaluation.dt
@@ -336,21 +334,8 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
     if slopes is not None:
         result.slopes = [{key: row[key] for key in ("slope", "fell", "distance", "walked")}
                          for row in slope_sweep(subject, config, list(slopes), simulator=simulator)]
-    if simulator is not None:
-        if stability:
-            fit = fl.recorded_fit(subject, config, result.period, simulator=simulator)
-            if fit is not None:
-                result.fit_pairs, result.fit_max_multiplier = fit.pairs, fit.max_modulus
-                result.fit_interval, result.fit_stable = list(fit.interval), fit.stable
-                result.fit_converged_orbit, result.fit_fell_at = fit.converged_orbit, fit.fell_at
-                result.stable = fit.stable
-        if pushes:
-            result.push_forward = fl.largest_push_through(simulator, config, +1.0)
-            result.push_backward = fl.largest_push_through(simulator, config, -1.0)
-        if roughness:
-            result.roughness = fl.largest_roughness(subject, config, simulator=simulator)
-        return result
-    section = fl.section_state(subject, config) if stability or pushes else None
+    # the Floquet multipliers and the state pushes need the evaluation's full state: `simulate`'s alone
+    section = fl.section_state(subject, config) if simulator is None and (stability or pushes) else None
     if stability and section is not None:
         st = fl.floquet(subject, config, strides=result.period or 1, section=section)
         if st is not None:
@@ -359,16 +344,20 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
             result.max_multiplier_check = st.max_modulus_check
             result.multipliers_converged = st.converged
             result.stable = (st.max_modulus < 1.0) if st.converged else None
-        fit = fl.recorded_fit(subject, config, result.period)
+    if stability and (section is not None or simulator is not None):
+        fit = fl.recorded_fit(subject, config, result.period, simulator=simulator)
         if fit is not None:
             result.fit_pairs, result.fit_max_multiplier = fit.pairs, fit.max_modulus
             result.fit_interval, result.fit_stable = list(fit.interval), fit.stable
             result.fit_converged_orbit, result.fit_fell_at = fit.converged_orbit, fit.fell_at
             if not result.multipliers_converged:
                 result.stable = fit.stable
-    if pushes and section is not None:
+    if pushes and simulator is not None:
+        result.push_forward = fl.largest_push_through(simulator, config, +1.0)
+        result.push_backward = fl.largest_push_through(simulator, config, -1.0)
+    elif pushes and section is not None:
         result.push_forward = fl.largest_push(subject, config, +1.0, section=section)
         result.push_backward = fl.largest_push(subject, config, -1.0, section=section)
     if roughness:
-        result.roughness = fl.largest_roughness(subject, config)
+        result.roughness = fl.largest_roughness(subject, config, simulator=simulator)
     return result

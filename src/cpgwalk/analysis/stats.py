@@ -59,18 +59,27 @@ def walked(fell: bool, distance: float) -> bool:
     return (not fell) and distance >= WALK_DISTANCE
 
 
+def simulator_of(subject, simulator=None):
+    """`simulator` (`gait.Simulator`: a configuration and a record interval in, a Rollout out), or
+    `simulate` of `subject` when None."""
+    if simulator is not None:
+        return simulator
+    from ..evaluation.simulate import simulate
+    return lambda cfg, every: simulate(subject, cfg, record_every=every)
+
+
 def slope_sweep(subject, cfg, slopes: Sequence[float], record_every: int | None = None,
                 simulator=None) -> list[dict[str, Any]]:
     """Distance (hip displacement, m), fitness, fall and whether it was `walked`, of `subject` (Network
     or genes) per slope (deg), the slopes simulated in parallel on this machine's threads (a state
     recorded every record_every steps; None: every 0.01 s of body time). simulator: what evaluates
     in place of `simulate` (`gait.Simulator`)."""
-    from ..evaluation.simulate import parallel_map, record_interval, simulate
+    from ..evaluation.simulate import parallel_map, record_interval
     every = record_every or record_interval(cfg, 0.01)
+    evaluate_under = simulator_of(subject, simulator)
 
     def run(slope: float) -> dict[str, Any]:
-        sloped = cfg.replace(terrain={"slope": float(slope)})
-        r = simulator(sloped, every) if simulator is not None else simulate(subject, sloped, record_every=every)
+        r = evaluate_under(cfg.replace(terrain={"slope": float(slope)}), every)
         return {"slope": float(slope), "distance": r.distance, "fitness": r.fitness, "fell": r.fell,
                 "t_fall": r.t_fall, "t_end": r.t_end, "walked": walked(r.fell, r.distance)}
     return parallel_map(run, slopes)

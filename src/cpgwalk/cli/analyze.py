@@ -8,9 +8,10 @@ import sys
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..extras import require
 from .common import (
+    add_policy_option,
     add_subject,
+    load_policy,
     resolve_subject,
 )
 
@@ -29,9 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     an.add_argument("--out", metavar="STEM", help="also draw the analysis figure (return map, multipliers, "
                     "robustness) as STEM.png and STEM.pdf (needs the viz extra)")
     an.add_argument("--json", action="store_true", help="print the analysis as JSON")
-    an.add_argument("--policy", metavar="FILE.npz", help="a trained CPG-RL policy modulating GENOME's CPG "
-                    "(cpgwalk/FiveLinkCPG-v0, docs/howto/gym.md): the gait of both is measured (needs the gym "
-                    "extra; no Floquet multipliers, the return map's fit instead)")
+    add_policy_option(an, ": the gait of both is measured (needs the gym extra; no Floquet "
+                      "multipliers, the return map's fit instead)")
     an.set_defaults(handler=cmd_analyze)
 
     rep = sub.add_parser("report", help="an HTML page and a Markdown twin for a run directory")
@@ -63,10 +63,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     subject, cfg, label = resolve_subject(args)
     simulator = None
     if args.policy:
-        require("gymnasium", "--policy")
-        from ..envs.policy import MlpPolicy, policy_simulator
-        simulator = policy_simulator(MlpPolicy.load(args.policy), subject)
-        label = f"{label} with the policy {args.policy}"
+        _, simulator, label = load_policy(args.policy, subject, label)
     result = analyze(subject, cfg, slopes=None if args.no_slopes else tuple(range(-5, 6)),
                      stability=not args.no_stability, pushes=not args.no_pushes,
                      roughness=not args.no_roughness, simulator=simulator)

@@ -109,16 +109,6 @@ def save_rollout(r: Any, path: str) -> None:
     atomic_write(Path(path), write)
 
 
-def genome_path(given: str) -> Path:
-    """The genome file GENOME names: the file itself, or a run directory's best.json."""
-    path = Path(given)
-    if path.is_dir():
-        if not (path / "best.json").exists():
-            raise ConfigError(f"GENOME {given!r} is a folder without best.json: give a genome file or a run directory")
-        return path / "best.json"
-    return path
-
-
 def resolve_subject(args: argparse.Namespace, evolved_body: bool = True) -> tuple[Any, Config, str]:
     """(Network or genes, configuration, label) from GENOME / --network and the config options.
 
@@ -129,11 +119,11 @@ def resolve_subject(args: argparse.Namespace, evolved_body: bool = True) -> tupl
     configured one)."""
     from ..cpg import networks
     from ..cpg.genome import evolved_config, genome_preset, load_genome
-    from ..evolution.rundir import load_run_config
+    from ..evolution.rundir import genome_file, load_run_config
     if getattr(args, "network", None) and args.genome:
         raise ConfigError("give either GENOME or --network, not both")
     if args.genome:
-        path = genome_path(args.genome)
+        path = genome_file(args.genome)
         base = None
         if not args.preset and (path.parent / "config.toml").exists():
             base = load_run_config(path.parent)
@@ -145,6 +135,22 @@ def resolve_subject(args: argparse.Namespace, evolved_body: bool = True) -> tupl
     if cfg.genome.body:
         raise ConfigError("genome.body = true needs a genome with its body genes (GENOME), not a built-in network")
     return networks.by_name(name), cfg, name
+
+
+def add_policy_option(p: argparse.ArgumentParser, what: str) -> None:
+    """--policy FILE.npz: a trained CPG-RL policy beside the subject."""
+    p.add_argument("--policy", metavar="FILE.npz", help="a trained CPG-RL policy modulating GENOME's CPG "
+                   f"(cpgwalk/FiveLinkCPG-v0, docs/howto/gym.md){what}")
+
+
+def load_policy(path: str, subject: Any, label: str) -> tuple[Any, Any, str]:
+    """(the policy of --policy, its `analysis.gait.Simulator` of `subject` — the policy's shape
+    checked —, the label with it) (needs the gym extra)."""
+    from ..extras import require
+    require("gymnasium", "--policy")
+    from ..envs.policy import MlpPolicy, policy_simulator
+    policy = MlpPolicy.load(path)
+    return policy, policy_simulator(policy, subject), f"{label} with the policy {path}"
 
 
 def check_timestep(timestep: float) -> None:

@@ -7,14 +7,15 @@ import time
 from pathlib import Path
 
 from ..errors import ConfigError
-from ..extras import require
 from ..files import check_output, write_text
 from .common import (
     add_config_options,
+    add_policy_option,
     add_subject,
     check_save,
     check_timestep,
     fmt,
+    load_policy,
     resolve_config,
     resolve_subject,
     save_rollout,
@@ -46,8 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     help="MuJoCo's time step in s, a whole multiple of evaluation.dt (1e-4)")
     mj.add_argument("--save", metavar="FILE.csv|FILE.npz", help="save the trajectory")
     mj.add_argument("--video", metavar="WALK.mp4", help="an offscreen video of the side camera (EGL or OSMesa, ffmpeg)")
-    mj.add_argument("--policy", metavar="FILE.npz", help="a trained CPG-RL policy modulating GENOME's CPG "
-                    "(cpgwalk/FiveLinkCPG-v0, docs/howto/gym.md), at the control rate it was trained at")
+    add_policy_option(mj, ", at the control rate it was trained at")
     mj.set_defaults(handler=cmd_mujoco)
 
 
@@ -78,12 +78,8 @@ def cmd_mujoco(args: argparse.Namespace) -> int:
         raise ConfigError(f"--video {args.video!r} is invalid: its folder does not exist")
     modulated: dict = {}
     if args.policy:
-        require("gymnasium", "--policy")
-        from ..envs.policy import MlpPolicy, policy_simulator
-        policy = MlpPolicy.load(args.policy)
-        own_run = policy_simulator(policy, subject)  # checks the policy's shape
+        policy, own_run, label = load_policy(args.policy, subject, label)
         modulated = {"policy": policy, "control_hz": policy.control_hz, "scales": policy.scales}
-        label = f"{label} with the policy {args.policy}"
     started = time.perf_counter()
     if args.video:
         from ..mujoco.video import run_with_video

@@ -137,6 +137,24 @@ def extensor_feedback(flexor_feedback):
 
 
 @njit(cache=True, inline="always")
+def modulation_flag(modulation):
+    """1 when a CPG-RL action's modulation (8 values: each unit's tonic offset, then its output
+    offset, `cpgwalk.cpg.modulation`) changes anything, else 0 (an int: the kernels pass it on as one)."""
+    flag = 0
+    for i in range(8):
+        if modulation[i] != 0.0:
+            flag = 1
+    return flag
+
+
+@njit(cache=True, inline="always")
+def add_tonic_offsets(feedback, modulation):
+    """Each unit's tonic offset into both its neurons' input: it enters eq. 5.1 as u0 does."""
+    for i in range(8):
+        feedback[i] += modulation[i // 2]
+
+
+@njit(cache=True, inline="always")
 def unit_outputs(y_rh_f, y_rh_e, y_lh_f, y_lh_e, y_rk_f, y_rk_e, y_lk_f, y_lk_e):
     """The four unit outputs o = y_F - y_E (eq. 5.4): hip right, hip left, knee right, knee left."""
     return y_rh_f - y_rh_e, y_lh_f - y_lh_e, y_rk_f - y_rk_e, y_lk_f - y_lk_e

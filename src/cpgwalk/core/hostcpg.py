@@ -10,9 +10,11 @@ import math
 from numba import njit
 
 from .step import (
+    add_tonic_offsets,
     cpg_step,
     feedback_terms,
     joint_update,
+    modulation_flag,
     outputs_diverged,
     placement_feedback,
     reset_hip_units,
@@ -90,12 +92,9 @@ def advance_sensed(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, a
         reset_hip_units(u, y, reset, u0, t_r, t_l, prev[0], prev[1])
         prev[0], prev[1] = t_r, t_l
     write_unit_feedback(feedback, f_hip_r, f_hip_l, f_knee_r, f_knee_l)
-    modulated = False
-    for i in range(8):
-        modulated = modulated or modulation[i] != 0.0
+    modulated = modulation_flag(modulation)
     if modulated:
-        for i in range(8):
-            feedback[i] += modulation[i // 2]
+        add_tonic_offsets(feedback, modulation)
     for _ in range(n_steps):
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
         outputs = (y[0] - y[1], y[2] - y[3], y[4] - y[5], y[6] - y[7])

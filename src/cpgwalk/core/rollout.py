@@ -31,6 +31,7 @@ from .layout import (
     S_Y,
 )
 from .step import (
+    add_tonic_offsets,
     body_advance,
     body_prepare,
     counted,
@@ -41,6 +42,7 @@ from .step import (
     has_fallen,
     individual_body,
     load_body,
+    modulation_flag,
     outputs_diverged,
     placed_body,
     placement_feedback,
@@ -166,9 +168,8 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
         if placement:
             f_hip_r, f_hip_l = placement_feedback(f_hip_r, f_hip_l, a4_per_mass, st.mom_x, t_r, t_l)
         write_unit_feedback(feedback, f_hip_r, f_hip_l, f_knee_r, f_knee_l)
-        if modulated:  # a tonic offset enters eq. 5.1 as u0 does: added to both neurons' input
-            for i in range(8):
-                feedback[i] += modulation[i // 2]
+        if modulated:
+            add_tonic_offsets(feedback, modulation)
         if resetting:
             reset_hip_units(u, y, reset, u0, t_r, t_l, prev_r, prev_l)
             prev_r, prev_l = t_r, t_l
@@ -257,19 +258,13 @@ def run_modulated(model, fourier_a, fourier_b, step_x, step_height, params, conn
     if rows == 0 and rec_every > 0 and rec.shape[0] > 0:
         _record(rec, 0, state[S_STEP] * b.dt, st, scratch[2], b.multibody)
         rows = 1
-    dt_tau, dt_tau_p = scratch[5], scratch[6]
-    for i in range(8):
-        scale = tau_scale[i // 2]
-        if scale != 1.0:
-            dt_tau[i] /= scale
-            dt_tau_p[i] /= scale
-    modulated = _I0
-    for i in range(8):
-        if modulation[i] != 0.0:
-            modulated = _I0 + 1
+    for i in range(8):  # dt / (tau s): a scale of 1 divides exactly
+        scratch[5, i] /= tau_scale[i // 2]
+        scratch[6, i] /= tau_scale[i // 2]
     fitness, fell, _, _, rows, _, done = _continued(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, state, st,
-        rec, rec_every, rows, _I0 - 1, _I0, int(state[S_STEP]) + n_run, modulated, modulation, state_out)
+        rec, rec_every, rows, _I0 - 1, _I0, int(state[S_STEP]) + n_run, modulation_flag(modulation), modulation,
+        state_out)
     return fitness, fell, done, rows
 
 

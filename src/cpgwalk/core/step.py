@@ -43,9 +43,11 @@ from .counters import (  # noqa: F401
     write_descriptors,
 )
 from .cpgstep import (  # noqa: F401
+    add_tonic_offsets,
     cpg_step,
     extensor_feedback,
     feedback_terms,
+    modulation_flag,
     neuron_update,
     outputs_diverged,
     phase_reset,

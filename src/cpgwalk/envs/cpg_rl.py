@@ -25,10 +25,10 @@ from ..cpg import networks
 from ..cpg.genome import check_genes, evolved_config, genome_preset, load_genome
 from ..cpg.modulation import CPG_ACTION, CPG_OBSERVATION, Scales, cpg_observation, modulation_of
 from ..errors import ConfigError
-from ..evaluation.pack import steps
+from ..evaluation.pack import control_substeps, steps
 from ..evaluation.simulate import prepared
 from ..evaluation.vary import draw_conditions
-from .five_link import BOUND, RATE_BOUND, check_weights, control_substeps, env_config
+from .five_link import BOUND, RATE_BOUND, check_weights, env_config, episode_seeds, step_reward
 
 # the [vary] quantities an episode's conditions may set (the time step stays the environment's)
 CONDITIONS = tuple(name for name in VARIED if name != "dt")
@@ -53,13 +53,9 @@ def network_subject(network: Any, preset: str | None, config: Config | None,
     if path is None or not path.exists():
         raise ConfigError(f"network = {network!r} is invalid: allowed: {', '.join(networks.NAMED)}, a genome file "
                           "or a run directory")
-    if path.is_dir():
-        if not (path / "best.json").exists():
-            raise ConfigError(f"network = {str(network)!r} is a folder without best.json: give a genome file or a "
-                              "run directory")
-        path = path / "best.json"
+    from ..evolution.rundir import genome_file, load_run_config
+    path = genome_file(path, "network =")
     if config is None and preset is None and (path.parent / "config.toml").exists():
-        from ..evolution.rundir import load_run_config
         config = load_run_config(path.parent)
     cfg = env_config(preset if (preset or config) else genome_preset(path), config, overrides)
     genes = load_genome(path, cfg)
@@ -169,10 +165,8 @@ class _CpgWalker:
         return np.clip(np.nan_to_num(obs, nan=0.0), self.observation_space.low, self.observation_space.high)
 
     def reward(self, progress: float, action: Any, fell: bool) -> float:
-        forward, control, alive = self.weights
-        a = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), -1.0, 1.0)
-        r = forward * progress - control * float(np.dot(a, a)) + (0.0 if fell else alive)
-        return float(r) if math.isfinite(r) else 0.0
+        return step_reward(self.weights, progress, np.clip(np.asarray(action, dtype=np.float64).reshape(-1), -1.0, 1.0),
+                           fell)
 
     def info(self, fell: bool, fitness: float) -> dict[str, Any]:
         return {"fitness": float(fitness) if math.isfinite(fitness) else -math.inf,
@@ -263,9 +257,8 @@ class FiveLinkCpgVectorEnv(VectorEnv):
         self._autoreset = np.zeros(num_envs, dtype=bool)
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
-        seeds = [None] * self.num_envs if seed is None else \
-            [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
-        obs = np.stack([env.reset(seed=s, options=options)[0] for env, s in zip(self.envs, seeds, strict=True)])
+        obs = np.stack([env.reset(seed=s, options=options)[0]
+                        for env, s in zip(self.envs, episode_seeds(seed, self.num_envs), strict=True)])
         self._autoreset[:] = False
         return obs, {}
 

@@ -20,7 +20,7 @@ from ..core.layout import BODY_FIELDS, N_STATE, S_BODY, S_STEP
 from ..core.terrain import ground_height
 from ..errors import ConfigError
 from ..evaluation.hostcpg import WarmCpg
-from ..evaluation.pack import model_arrays
+from ..evaluation.pack import control_substeps, model_arrays
 from ..evaluation.simulate import prepared
 
 BOUND = 1e6        # rad, m: |theta1|, the hip height
@@ -46,22 +46,28 @@ def env_config(preset: str | None, config: Config | None, overrides: dict[str, A
     return config.replace(**sections) if sections else config
 
 
-def control_substeps(control_hz: Any, dt: float) -> int:
-    """Body steps of dt per control interval 1 / control_hz, checked to be a whole number >= 1."""
-    if not (isinstance(control_hz, (int, float)) and control_hz > 0 and math.isfinite(control_hz)):
-        raise ConfigError(f"control_hz = {control_hz!r} is invalid: must be > 0 Hz")
-    n = round(1.0 / (control_hz * dt))
-    if n < 1 or abs(n * dt * control_hz - 1.0) > 1e-9:
-        raise ConfigError(f"control_hz = {control_hz!r} is invalid: 1 / control_hz must be a whole number of "
-                          f"evaluation.dt = {dt} s (e.g. 100, 1000 or {1 / dt:g})")
-    return n
-
-
 def check_weights(**weights: Any) -> None:
     """The reward's weights: finite numbers."""
     for name, value in weights.items():
         if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value)):
             raise ConfigError(f"{name} = {value!r} is invalid: must be a finite number")
+
+
+def step_reward(weights: tuple[float, float, float], progress: float, action: np.ndarray, fell: bool) -> float:
+    """forward_weight x the hip's progress (m) - control_weight x |action|^2 + alive_bonus (not on a
+    step that falls); 0 for a non-finite value."""
+    forward, control, alive = weights
+    r = forward * progress - control * float(np.dot(action, action)) + (0.0 if fell else alive)
+    return float(r) if math.isfinite(r) else 0.0
+
+
+def episode_seeds(seed: int | list[int] | None, n: int) -> list[int | None]:
+    """A vector env's reset seeds: None for all, seed + i from one int, or one each."""
+    if seed is None:
+        return [None] * n
+    if isinstance(seed, int):
+        return [seed + i for i in range(n)]
+    return list(seed)
 
 
 class _Walkers:
@@ -129,10 +135,7 @@ class _Walkers:
                        self.single_observation_space.high)
 
     def reward(self, state: np.ndarray, previous: np.ndarray, action: np.ndarray, fell: bool) -> float:
-        forward, control, alive = self.weights
-        progress = state[_F["hip_x"]] - previous[_F["hip_x"]]
-        r = forward * progress - control * float(np.dot(action, action)) + (0.0 if fell else alive)
-        return float(r) if math.isfinite(r) else 0.0
+        return step_reward(self.weights, state[_F["hip_x"]] - previous[_F["hip_x"]], action, fell)
 
 
 class FiveLinkEnv(gym.Env):
@@ -208,13 +211,7 @@ class FiveLinkVectorEnv(VectorEnv):
         self._rngs: list[np.random.Generator] = []
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
-        if seed is None:
-            seeds = [None] * self.num_envs
-        elif isinstance(seed, int):
-            seeds = [seed + i for i in range(self.num_envs)]
-        else:
-            seeds = list(seed)
-        self._rngs = [np.random.default_rng(s) for s in seeds]
+        self._rngs = [np.random.default_rng(s) for s in episode_seeds(seed, self.num_envs)]
         for i in range(self.num_envs):
             self.states[i] = self.walkers.start(self._rngs[i])
         self._autoreset[:] = False

@@ -46,9 +46,9 @@ class WarmCpg:
         """Hold a CPG-RL action's modulation (`cpgwalk.cpg.modulation.modulation_of`: 8 offsets, 4
         time-constant scales) over the next calls; zeros and ones: none."""
         self.modulation[:] = modulation
-        scale = np.repeat(np.asarray(tau_scale, dtype=np.float64), 2)
-        self.dt_tau[:] = np.where(scale != 1.0, self._dt_tau / scale, self._dt_tau)
-        self.dt_tau_p[:] = np.where(scale != 1.0, self._dt_tau_p / scale, self._dt_tau_p)
+        scale = np.repeat(np.asarray(tau_scale, dtype=np.float64), 2)  # a scale of 1 divides exactly
+        self.dt_tau[:] = self._dt_tau / scale
+        self.dt_tau_p[:] = self._dt_tau_p / scale
 
     def advance_sensed(self, sensed: np.ndarray, t_r: float, t_l: float, commanded: np.ndarray,
                        limits: np.ndarray, omega_dt: float, n_steps: int, velocity: float = 0.0) -> bool:

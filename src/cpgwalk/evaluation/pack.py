@@ -9,6 +9,7 @@ import numpy as np
 
 from ..config import BALANCE_LAYOUTS, Config
 from ..core import layout as L
+from ..errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -28,6 +29,18 @@ class ModelArrays:
 def steps(seconds: float, dt: float) -> int:
     """Whole number of time steps in `seconds` (rounded to the nearest)."""
     return int(round(seconds / dt))
+
+
+def control_substeps(control_hz: object, step: float, steps_of: str | None = None) -> int:
+    """Steps of `step` s in a control interval 1 / control_hz, checked to be a whole number >= 1
+    (`steps_of`: how the error names the step; None: evaluation.dt's)."""
+    if not (isinstance(control_hz, (int, float)) and control_hz > 0 and math.isfinite(control_hz)):
+        raise ConfigError(f"control_hz = {control_hz!r} is invalid: must be > 0 Hz")
+    n = round(1.0 / (control_hz * step))
+    if n < 1 or abs(n * step * control_hz - 1.0) > 1e-9:
+        what = steps_of or f"evaluation.dt = {step} s (e.g. 100, 1000 or {1 / step:g})"
+        raise ConfigError(f"control_hz = {control_hz!r} is invalid: 1 / control_hz must be a whole number of {what}")
+    return n
 
 
 def model_arrays(cfg: Config) -> ModelArrays:

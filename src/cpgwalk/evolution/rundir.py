@@ -167,6 +167,18 @@ def read_history(run_dir: str | Path) -> list[dict[str, float]]:
     return out
 
 
+def genome_file(given: str | Path, field: str = "GENOME") -> Path:
+    """The genome file `given` names: the file itself, or a run directory's best.json (`field`: how the
+    caller's error names it)."""
+    path = Path(given)
+    if path.is_dir():
+        if not (path / "best.json").exists():
+            raise ConfigError(f"{field} {str(given)!r} is a folder without best.json: give a genome file or a run "
+                              "directory")
+        return path / "best.json"
+    return path
+
+
 def load_run_config(run_dir: str | Path) -> Config:
     """The resolved configuration stored in a run directory."""
     path = Path(run_dir) / "config.toml"

@@ -22,7 +22,7 @@ from ..cpg.genome import Network, evolved_config
 from ..cpg.modulation import DEFAULT_SCALES, Scales, cpg_observation, modulation_of
 from ..errors import ConfigError, CpgwalkError
 from ..evaluation.hostcpg import WarmCpg
-from ..evaluation.pack import steps
+from ..evaluation.pack import control_substeps, steps
 from ..evaluation.simulate import Rollout, prepared, rollout_from_rows
 from ..extras import require
 from .mjcf import DEFAULT_SERVO, Servo, start_qpos, to_mjcf
@@ -148,12 +148,7 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
         raise ConfigError(f"duration = {duration!r} is invalid: must be > 0 s")
     if steps(duration, timestep) < 1:
         raise ConfigError(f"timestep = {timestep!r} is invalid: longer than the duration {duration} s")
-    control_every = 0
-    if policy is not None:
-        control_every = round(1.0 / (control_hz * timestep)) if control_hz > 0 else 0
-        if control_every < 1 or abs(control_every * timestep * control_hz - 1.0) > 1e-9:
-            raise ConfigError(f"control_hz = {control_hz!r} is invalid: 1 / control_hz must be a whole number of "
-                              f"MuJoCo steps of {timestep} s")
+    control_every = 0 if policy is None else control_substeps(control_hz, timestep, f"MuJoCo steps of {timestep} s")
     modulation, tau_scale = np.zeros(8), np.ones(4)
     cpg = WarmCpg(prepared(subject, config)[0][0], config)  # after its warm-up, as in every evaluation
     if config.genome.body and not isinstance(subject, Network):
