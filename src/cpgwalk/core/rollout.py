@@ -263,8 +263,8 @@ def run_modulated(model, fourier_a, fourier_b, step_x, step_height, params, conn
         scratch[6, i] /= tau_scale[i // 2]
     fitness, fell, _, _, rows, _, done = _continued(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, state, st,
-        rec, rec_every, rows, _I0 - 1, _I0, int(state[S_STEP]) + n_run, modulation_flag(modulation), modulation,
-        state_out)
+        rec, rec_every, rows, _I0 - 1, _I0, int(state[S_STEP]) + n_run, _I0 + modulation_flag(modulation),
+        modulation, state_out)  # _I0 +: a typed int, or the loop compiles again for a literal
     return fitness, fell, done, rows
 
 
