@@ -9,7 +9,8 @@ candidate's body options, the objective off). For each seed the script writes on
 OUT/CANDIDATE.jsonl (resumable: seeds already there are skipped) and at the end prints the
 study's table row per candidate: seeds whose best walks all 11 slopes of -5..+5 deg, seeds that
 meet the whole target of the robust-walking issue, median stance slip, lowest hip, theta1
-range, stable, smallest push survived, wall time per run.
+range, stable, smallest push survived, courses whose slope changes along the way walked, MuJoCo,
+wall time per run.
 """
 
 from __future__ import annotations
@@ -219,8 +220,31 @@ def run_seed(name: str, seed: int, threads: int, generations: int, population: i
     row["mujoco_10s"], row["mujoco_distance"] = mujoco_run(result.best_genes, load_config(overrides=analyse_over))
     row["fd_stable"] = (a.max_multiplier < 1.0) if a.multipliers_converged else None
     row["fit_stable"], row["fit_max_multiplier"] = a.fit_stable, a.fit_max_multiplier
+    row["courses_walked"], row["courses"] = d["courses_walked"], _course_marks(d["courses"])
     row["target"] = meets_target(row)
     return row
+
+
+def _course_marks(rows: list[dict[str, Any]]) -> dict[str, float | None]:
+    """course name: the hip's progress on it (m) when walked, None when not."""
+    return {r["course"]: (round(r["distance"], 3) if r["walked"] else None) for r in rows}
+
+
+def remeasure_courses(out: Path, names: list[str]) -> None:
+    """courses_walked of every stored row of these candidates (none named: of every candidate in OUT), at
+    the fine step, with the current code (`cpgwalk.analysis.courses`)."""
+    from cpgwalk.analysis.courses import course_sweep
+    from cpgwalk.evaluation.judge import fine_config
+    for name in names or [p.stem for p in sorted(out.glob("*.jsonl")) if p.stem in CANDIDATES]:
+        path = out / f"{name}.jsonl"
+        rows = [json.loads(x) for x in path.read_text().splitlines()]
+        cfg = fine_config(load_config(overrides=CANDIDATES[name][1]))
+        for row in rows:
+            courses = course_sweep(np.array(row["genes"]), cfg)
+            row["courses_walked"] = sum(r["walked"] for r in courses)
+            row["courses"] = _course_marks(courses)
+        path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+        print(f"{name}: courses measured", flush=True)
 
 
 def mujoco_walks(genes: np.ndarray, cfg) -> bool | None:
@@ -307,6 +331,8 @@ def summary(name: str, rows: list[dict[str, Any]]) -> str:
     pushes = [min(r["push_forward"] or 0, r["push_backward"] or 0) for r in rows]
     measured = [r["mujoco_10s"] for r in rows if r.get("mujoco_10s") is not None]
     mujoco = f"{sum(measured)}/{len(measured)}" if measured else "—"
+    courses = [r["courses_walked"] for r in rows if r.get("courses_walked") is not None]
+    on_courses = (f"{statistics.median(courses):g} ({max(courses)})" if len(courses) == len(rows) else "—")
     far = [r for r in rows if "mujoco_distance" in r]
     mujoco_1m = (f"{sum(bool(r['mujoco_10s']) and (r['mujoco_distance'] or 0) >= TARGET['distance'] for r in far)}"
                  f"/{len(far)}") if far else "—"
@@ -317,7 +343,7 @@ def summary(name: str, rows: list[dict[str, Any]]) -> str:
             f"{med('distance'):.2f} | {sum(r['fell'] for r in rows)} | {100 * med('slip_median'):.1f} | "
             f"{min(r['hip_height_min'] for r in rows):.3f} | {min(tilt):.2f}–{max(tilt):.2f} | "
             f"{sum(r['stable'] is True for r in rows)}/{sum(r['stable'] is False for r in rows)} | "
-            f"{statistics.median(pushes):.3f} | {mujoco} | {mujoco_1m} | "
+            f"{statistics.median(pushes):.3f} | {on_courses} | {mujoco} | {mujoco_1m} | "
             f"{statistics.median(r['wall_s'] for r in rows):.0f} |")
 
 
@@ -325,8 +351,9 @@ HEADER = ("| candidate | seeds | all 11 slopes | target met | upright walker on 
           "most slopes walked | median steps on flat | "
           "median flat distance (m) | "
           "fell on flat | median stance slip (cm) | lowest hip, any seed (m) | max abs theta1 (rad) | stable yes/no | "
-          "median push (N s) | walks 10 s in MuJoCo | >= 1 m in MuJoCo | wall per run (s) |\n"
-          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "median push (N s) | median courses walked, of 16 (most) | walks 10 s in MuJoCo | >= 1 m in MuJoCo | "
+          "wall per run (s) |\n"
+          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 
 
 def main() -> None:
@@ -344,6 +371,9 @@ def main() -> None:
                     "the named candidates that lack it, instead of evolving")
     ap.add_argument("--remeasure", action="store_true", help="measure stability (the return map's fit) and the "
                     "MuJoCo distance of the stored rows of the named candidates again, instead of evolving")
+    ap.add_argument("--remeasure-courses", action="store_true", help="measure the courses whose slope changes "
+                    "along the way for the stored rows of the named candidates (none: all in --out), instead of "
+                    "evolving")
     ap.add_argument("--remeasure-pushes", action="store_true",
                     help="measure the pushes of every stored best genome again (after a change of the push test)")
     args = ap.parse_args()
@@ -359,6 +389,9 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     if args.remeasure_pushes:
         remeasure_pushes(out)
+    if args.remeasure_courses:
+        remeasure_courses(out, args.candidates)
+        return
     if args.mujoco:
         measure_mujoco(out, args.candidates)
         return

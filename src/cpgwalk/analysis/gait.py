@@ -141,6 +141,8 @@ class GaitAnalysis:
     push_forward: float | None = None          # N s: the largest forward push at the hip survived at every phase
     push_backward: float | None = None         # N s: likewise backward
     roughness: float | None = None             # m: the largest rough-terrain amplitude walked
+    # the courses whose slope changes along the way (`courses.COURSES`): name, fell, distance (m), walked
+    courses: list[dict[str, Any]] = field(default_factory=list)
     dt: float | None = None                    # s: the step the gait was measured at (evaluation.fine_dt)
     # when the configuration searches at a coarser evaluation.dt: that step, the fall and distance there,
     # and whether they agree with the fine step's (false: the gait depends on the time step)
@@ -153,10 +155,15 @@ class GaitAnalysis:
     def slopes_walked(self) -> int:
         return sum(1 for row in self.slopes if row["walked"])
 
+    @property
+    def courses_walked(self) -> int:
+        return sum(1 for row in self.courses if row["walked"])
+
     def to_dict(self) -> dict[str, Any]:
         """Plain values for JSON (a non-finite number becomes None)."""
         d = asdict(self)
         d["slopes_walked"] = self.slopes_walked
+        d["courses_walked"] = self.courses_walked
         return _finite_or_none(d)
 
     def lines(self) -> list[str]:
@@ -211,6 +218,16 @@ class GaitAnalysis:
         if self.slopes:
             marks = " ".join(f"{row['slope']:+g}°{'✓' if row['walked'] else '✗'}" for row in self.slopes)
             out.append(f"slopes walked   {self.slopes_walked} of {len(self.slopes)}: {marks}")
+        if self.courses:
+            steepest = sorted({row["max_slope"] for row in self.courses})
+            counts = ", ".join(f"±{m:g}° {sum(r['walked'] for r in self.courses if r['max_slope'] == m)} of "
+                               f"{sum(r['max_slope'] == m for r in self.courses)}" for m in steepest)
+            out.append(f"courses walked  {self.courses_walked} of {len(self.courses)}, the slope changing along the "
+                       f"way ({counts})")
+            for m in steepest:
+                marks = "  ".join(f"{r['start']} {r['wavelength']:g} m {'✓' if r['walked'] else '✗'} "
+                                  f"{f(r['distance'], ' m', 2)}" for r in self.courses if r["max_slope"] == m)
+                out.append(f"  ±{m:g}°  {marks}")
         return out
 
 
@@ -296,7 +313,8 @@ Simulator = Callable[[Config, int], Any]
 
 def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple(range(-5, 6)),
             record_every: int | None = None, stability: bool = True, pushes: bool = True,
-            roughness: bool = True, rollout=None, simulator: Simulator | None = None) -> GaitAnalysis:
+            roughness: bool = True, rollout=None, simulator: Simulator | None = None,
+            courses: bool = True) -> GaitAnalysis:
     """Record one evaluation of `subject` (a `Network` or genes) under `config` at its fine step
     (evaluation.fine_dt: `cpgwalk.evaluation.judge.fine_config`) and measure it. When `config` searches
     at a coarser evaluation.dt, the evaluation there is compared with the fine one and a gait whose
@@ -304,7 +322,8 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
     `slopes` (degrees; None for none) are each simulated as well (a slope is walked with no fall and
     at least `stats.WALK_DISTANCE` m of hip progress); `stability`: the Floquet multipliers of the return map
     at right touchdown; `pushes`: the largest horizontal pushes at the hip survived; `roughness`: the
-    largest rough-terrain amplitude walked (`cpgwalk.analysis.floquet`). record_every: steps between
+    largest rough-terrain amplitude walked (`cpgwalk.analysis.floquet`); `courses`: the courses whose slope
+    changes along the way that it walks (`cpgwalk.analysis.courses`). record_every: steps between
     recorded states (None: RECORD_INTERVAL of body time). `rollout`: the recorded evaluation of
     `subject` at the fine step, if the caller has it already (it is not simulated again).
     `simulator`: what evaluates `subject` under a configuration, recording every so many steps, in place
@@ -360,4 +379,7 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
         result.push_backward = fl.largest_push(subject, config, -1.0, section=section)
     if roughness:
         result.roughness = fl.largest_roughness(subject, config, simulator=simulator)
+    if courses:
+        from .courses import course_sweep
+        result.courses = course_sweep(subject, config, simulator=simulator)
     return result

@@ -18,15 +18,18 @@ from .common import (
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add this module's commands, each with its handler."""
-    an = sub.add_parser("analyze", help="measure a gait: slip, posture, clearance, periodicity, the slopes it walks",
+    an = sub.add_parser("analyze", help="measure a gait: slip, posture, clearance, periodicity, the slopes and "
+                        "courses it walks",
                         description="Record one evaluation and measure it (docs/analysis.md): distance, speed, "
                                     "Froude number, steps, duty factor, stance slip, swing clearance, posture, the "
-                                    "return map at right touchdown, and the slopes of -5..+5 deg it walks.")
+                                    "return map at right touchdown, the slopes of -5..+5 deg it walks and the courses "
+                                    "whose slope changes along the way.")
     add_subject(an)
     an.add_argument("--no-slopes", action="store_true", help="skip the slope runs")
     an.add_argument("--no-stability", action="store_true", help="skip the Floquet multipliers")
     an.add_argument("--no-pushes", action="store_true", help="skip the push tests")
     an.add_argument("--no-roughness", action="store_true", help="skip the rough-terrain test")
+    an.add_argument("--no-courses", action="store_true", help="skip the courses whose slope changes along the way")
     an.add_argument("--out", metavar="STEM", help="also draw the analysis figure (return map, multipliers, "
                     "robustness) as STEM.png and STEM.pdf (needs the viz extra)")
     an.add_argument("--json", action="store_true", help="print the analysis as JSON")
@@ -66,7 +69,7 @@ def cmd_analyze(args: argparse.Namespace) -> int:
         _, simulator, label = load_policy(args.policy, subject, label)
     result = analyze(subject, cfg, slopes=None if args.no_slopes else tuple(range(-5, 6)),
                      stability=not args.no_stability, pushes=not args.no_pushes,
-                     roughness=not args.no_roughness, simulator=simulator)
+                     roughness=not args.no_roughness, simulator=simulator, courses=not args.no_courses)
     if args.out:
         from ..viz import save_figure
         from ..viz.analysis import analysis_figure
