@@ -34,8 +34,6 @@ def test_objective_is_off_in_both_presets_and_checks_its_values():
         load_config(overrides={"objective.slopes": [60.0]})
     with pytest.raises(ConfigError, match="objective.aggregate = 'max' is invalid: allowed: min, mean, lexicographic"):
         load_config(overrides={"objective.aggregate": "max"})
-    with pytest.raises(ConfigError, match="--backend local or cuda"):
-        evaluate(np.full((1, 25), 0.5), load_config(overrides={"objective.slopes": [1.0]}), backend="ray")
 
 
 def test_evolution_on_several_slopes(tmp_path):

@@ -172,12 +172,6 @@ def test_bad_vary_values_are_one_line_errors(overrides, names, tmp_path, capsys)
     assert names in capsys.readouterr().err and not (tmp_path / "run").exists()
 
 
-def test_vary_with_ray_is_refused():
-    cfg = load_config(overrides={"vary.conditions": 2, "vary.slope": [-1.0, 1.0]})
-    with pytest.raises(ConfigError, match="vary.conditions"):
-        make_evaluator("ray", cfg)
-
-
 def test_validate_picks_the_genome_that_survives_most_of_the_battery(tmp_path):
     from cpgwalk import evaluate
     over = {"ga.population": 16, "ga.generations": 3, "evaluation.duration": 1.0, "vary.conditions": 2,

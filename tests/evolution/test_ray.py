@@ -60,6 +60,48 @@ def test_ray_backend_equals_local_at_a_coarse_step(tmp_path):
     assert a["fine_dt"] == b["fine_dt"] and a["fine_dt"]["dt"] == 1e-5
 
 
+def test_vary_its_battery_and_two_stages_on_ray_equal_the_local_run(tmp_path):
+    import json
+
+    from cpgwalk.evaluation.evaluators import make_evaluator
+    over = {"ga.population": 12, "ga.generations": 2, "incremental.generations": 2, "evaluation.duration": 1.0,
+            "evaluation.dt": 1e-4, "objective.survival": True, "vary.conditions": 2, "vary.slope": [-2.0, 2.0],
+            "vary.hold": [0.1, 0.3], "vary.validate": True, "vary.battery": "target", "vary.validate_from": "run",
+            "objective.push_time": 0.5}
+    cfg = load_config(overrides=over)
+    local = evolve(cfg, seed=4, out_dir=tmp_path / "local")
+    remote = evolve(cfg, seed=4, out_dir=tmp_path / "ray", evaluator_for=lambda c: make_evaluator("ray", c))
+    assert str(_strip(remote.history)) == str(_strip(local.history))
+    assert np.array_equal(remote.best_genes, local.best_genes)
+    a, b = (json.loads((tmp_path / d / "best.json").read_text()) for d in ("local", "ray"))
+    assert a["validated"] == b["validated"] and a["genes"] == b["genes"]
+    for name in ("seeds.json",):
+        assert (tmp_path / "local" / name).read_text() == (tmp_path / "ray" / name).read_text()
+    # several terrains alike
+    slopes = load_config(overrides={"evaluation.duration": 1.0, "objective.slopes": [-2.0, 0.0, 2.0]})
+    genes = np.random.default_rng(2).random((6, 25))
+    x, y = evaluate(genes, slopes), evaluate(genes, slopes, backend="ray")
+    assert np.array_equal(x.fitness, y.fitness) and np.array_equal(x.descriptors, y.descriptors, equal_nan=True)
+
+
+def test_a_composite_ray_evaluator_keeps_the_ray_it_started_until_it_is_closed():
+    from cpgwalk.evaluation.evaluators import make_evaluator
+    cfg = load_config(overrides={"evaluation.duration": 0.5, "vary.conditions": 2, "vary.slope": [-1.0, 1.0]})
+    genes = np.random.default_rng(5).random((3, 25))
+    ray.shutdown()
+    try:
+        with make_evaluator("ray", cfg) as evaluator:
+            first = evaluator.evaluate(genes)
+            evaluator.at(0, 1)  # new conditions: new inner evaluators, the same Ray
+            assert ray.is_initialized()
+            evaluator.evaluate(genes)
+            assert ray.is_initialized()
+        assert not ray.is_initialized()
+        assert np.array_equal(first.fitness, evaluate(genes, cfg).fitness)
+    finally:
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, configure_logging=False)
+
+
 def _worker_pids(name: str) -> list[int]:
     pids = []
     for entry in Path("/proc").iterdir():

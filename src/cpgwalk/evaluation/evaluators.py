@@ -113,20 +113,23 @@ def make_evaluator(backend: str, config: Config, threads: int | None = None,
         raise ConfigError(f"backend = {backend!r} is invalid: allowed: {', '.join(BACKENDS)}")
     if address is not None and backend != "ray":
         raise ConfigError("--address goes with --backend ray")
+    composite = bool(config.vary.conditions or config.objective.slopes or config.objective.survival)
+    # on Ray the inner evaluators (a terrain, a condition set each) share one connection, which the
+    # composite closes last
+    session = None
+    if backend == "ray" and composite:
+        from .ray import RaySession
+        session = RaySession(address)
     if config.vary.conditions:
-        if backend == "ray":
-            raise ConfigError("vary.conditions goes with --backend local or cuda (one Ray evaluator a condition "
-                              "set is not supported yet)")
         from .vary import VaryingEvaluator
         # condition_config turns [vary] off, so the inner evaluators are those of fixed conditions
-        return VaryingEvaluator(config, lambda conditions: make_evaluator(backend, conditions, threads, address))
-    if config.objective.slopes or config.objective.survival:
-        if backend == "ray" and config.objective.slopes:
-            raise ConfigError("objective.slopes goes with --backend local or cuda (one Ray evaluator a terrain "
-                              "is not supported yet)")
+        return VaryingEvaluator(config, lambda conditions: make_evaluator(backend, conditions, threads, address),
+                                session)
+    if composite:
         from .objective import ObjectiveEvaluator
         # terrain_configs clears objective.slopes and .survival, so the inner evaluators are plain ones
-        return ObjectiveEvaluator(config, lambda terrain: make_evaluator(backend, terrain, threads, address))
+        return ObjectiveEvaluator(config, lambda terrain: make_evaluator(backend, terrain, threads, address),
+                                  session)
     if backend == "local":
         check_threads(threads)
         return LocalEvaluator(config, threads)

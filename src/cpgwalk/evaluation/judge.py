@@ -43,7 +43,7 @@ def same_outcome(fell_a: bool, distance_a: float, fell_b: bool, distance_b: floa
 def plain_config(config: Config) -> Config:
     """`config`'s body, ground, terrain and start with the objective and [vary] off and the fitness the
     hip's displacement from placing: the configuration a gait's distance is measured under."""
-    return config.without_objective().without_vary().replace(
+    return config.without_vary().without_objective().replace(
         evaluation={"fitness": "hip", "score_after": 0.0, "score_from_touchdown": 0})
 
 

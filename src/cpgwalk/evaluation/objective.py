@@ -84,10 +84,12 @@ def evaluate_each(inners: list[Evaluator], genes: np.ndarray, config: Config, pr
 
 
 class ObjectiveEvaluator(Closing):
-    """Evaluates on every terrain of the objective with one inner evaluator per terrain and combines."""
+    """Evaluates on every terrain of the objective with one inner evaluator per terrain and combines.
+    `owned`: what the inner evaluators share (a `ray.RaySession`), closed after them by `close()`."""
 
-    def __init__(self, config: Config, inner_for):
+    def __init__(self, config: Config, inner_for, owned: Closing | None = None):
         self.config = config
+        self.owned = owned
         self.inners: list[Evaluator] = [inner_for(c) for c in terrain_configs(config)]
         self.accepts_warm = all(getattr(inner, "accepts_warm", False) for inner in self.inners)
         self.threads = getattr(self.inners[0], "threads", None)
@@ -106,3 +108,5 @@ class ObjectiveEvaluator(Closing):
     def close(self) -> None:
         for inner in self.inners:
             inner.close()
+        if self.owned is not None:
+            self.owned.close()

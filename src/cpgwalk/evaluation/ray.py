@@ -51,13 +51,27 @@ def _evaluate_chunk(config: Config, genes: np.ndarray) -> tuple[np.ndarray, ...]
     return res.fitness, res.fell, res.t_end, res.hip_y_max, res.descriptors
 
 
+class RaySession(Closing):
+    """A connection to Ray (`connect`) that shuts down on `close()` the Ray it started, if any. Evaluators
+    made while it is open (the inner evaluators of several terrains or condition sets, one a configuration,
+    made again when the conditions change) find Ray running and leave it running."""
+
+    def __init__(self, address: str | None = None):
+        self.started = connect(address)
+
+    def close(self) -> None:
+        if self.started:
+            _ray().shutdown()
+            self.started = False
+
+
 class RayEvaluator(Closing):
     """`evaluate(genes, progress)` over Ray tasks of `chunk_size` individuals (default: enough
     chunks for every CPU of the cluster twice over)."""
 
     def __init__(self, config: Config, address: str | None = None, chunk_size: int | None = None):
         ray = _ray()
-        self.started = connect(address)
+        self.session = RaySession(address)
         self.config_ref = ray.put(config)
         self.chunk_size = chunk_size
         self.task = ray.remote(max_retries=RETRIES, retry_exceptions=False)(_evaluate_chunk)
@@ -87,6 +101,4 @@ class RayEvaluator(Closing):
         return EvaluationResult(*out)
 
     def close(self) -> None:
-        if self.started:
-            _ray().shutdown()
-            self.started = False
+        self.session.close()

@@ -188,11 +188,13 @@ def combine(results: list[EvaluationResult], how: str, quantile: float) -> Evalu
 
 class VaryingEvaluator(Closing):
     """Evaluates under the condition sets in force (`at(seed, generation)`; seed 0, generation 0 until
-    told) with one inner evaluator per set, `inner_for(condition configuration)`, and combines."""
+    told) with one inner evaluator per set, `inner_for(condition configuration)`, and combines. `owned`: what
+    the inner evaluators share (a `ray.RaySession`), closed after them by `close()`."""
 
-    def __init__(self, config: Config, inner_for: Callable[[Config], Evaluator]):
+    def __init__(self, config: Config, inner_for: Callable[[Config], Evaluator], owned: Closing | None = None):
         self.config = config
         self.inner_for = inner_for
+        self.owned = owned
         self._key: tuple[int, int] | None = None
         self.conditions: list[dict[str, Any]] = []
         self.inners: list[Evaluator] = []
@@ -203,7 +205,7 @@ class VaryingEvaluator(Closing):
         key = (int(seed), generation // self.config.vary.every)
         if key == self._key:
             return
-        self.close()
+        self._close_inners()
         self.conditions = draw_conditions(self.config, seed, generation)
         self.inners = [self.inner_for(condition_config(self.config, c)) for c in self.conditions]
         self._key = key
@@ -214,8 +216,13 @@ class VaryingEvaluator(Closing):
         v = self.config.vary
         return combine(results, v.aggregate, v.quantile)
 
-    def close(self) -> None:
+    def _close_inners(self) -> None:
         for inner in self.inners:
             inner.close()
         self.inners = []
+
+    def close(self) -> None:
+        self._close_inners()
+        if self.owned is not None:
+            self.owned.close()
 

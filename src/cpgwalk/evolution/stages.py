@@ -72,7 +72,7 @@ def select_seeds(genes: np.ndarray, fitness: np.ndarray, config: Config,
     taken, least slip per metre first, at most incremental.seeds of them; if there is none, the
     incremental.seeds fittest candidates of the first stage."""
     inc = config.incremental
-    flat = config.without_objective().without_vary().replace(
+    flat = config.without_vary().without_objective().replace(
         terrain={"slope": 0.0},
         objective={"min_hip_height": config.objective.min_hip_height, "max_tilt": config.objective.max_tilt})
     with evaluator_for(flat) as evaluator:
