@@ -243,12 +243,27 @@ def test_the_target_battery_counts_the_conditions_walked(tmp_path):
     ({"vary.battery": "target"}, "vary.battery = 'target' is set but vary.validate = false"),
     ({"vary.battery": "all"}, "vary.battery"),
     ({"vary.battery_push": -0.01}, "vary.battery_push"),
-    ({"vary.conditions": 2, "vary.slope": [-1.0, 1.0], "vary.validate": True, "vary.battery": "target",
-      "objective.push_time": 9.9}, "objective.push_time = 9.9 is invalid with vary.battery = 'target'"),
 ])
 def test_bad_battery_settings_are_one_line_errors(over, names):
     with pytest.raises(ConfigError, match=re.escape(names)):
         load_config(overrides=over)
+
+
+def test_a_battery_whose_pushes_miss_the_evaluation_is_refused_before_the_run_starts(tmp_path):
+    from cpgwalk import evolve
+    over = {"vary.conditions": 2, "vary.slope": [-1.0, 1.0], "vary.validate": True, "vary.battery": "target",
+            "ga.population": 8, "ga.generations": 1}
+    # a configuration that validates on the target's battery, simulated for a shorter time, is valid
+    short = load_config(overrides={**over, "evaluation.duration": 1.0})
+    for bad, message in ((short, "before evaluation.duration (1.0 s)"),
+                         (load_config(overrides={**over, "objective.push_time": 9.9}), "land at 9.9-10.05 s")):
+        with pytest.raises(ConfigError, match=re.escape(message)) as info:
+            evolve(bad, seed=0, out_dir=tmp_path / "run")
+        assert "\n" not in str(info.value) and "objective.push_time" in str(info.value)
+        assert not (tmp_path / "run").exists()
+    # no pushes in the battery: nothing to land
+    evolve(short.replace(vary={"battery_push": 0.0}), seed=0, out_dir=tmp_path / "run")
+    assert (tmp_path / "run" / "best.json").exists()
 
 
 def test_the_gait_gate_ranks_the_walkers_that_pass_it_first():
@@ -276,11 +291,28 @@ def test_the_gait_gate_ranks_the_walkers_that_pass_it_first():
                        for i in range(len(genes))])
     assert GATE == {"distance": 1.0, "touchdowns": 10, "tilt_max": 0.6, "hip_height": 0.12, "slip_per_m": 0.2}
     assert 0 < passed.sum() < len(genes)  # the test means something: both kinds are there
-    index, record = validated_choice(genes, cfg, lambda c: make_evaluator("local", c))
+    sizes = []
+
+    def counting(c):  # the local evaluator, noting how many genomes each battery condition is run on
+        inner = make_evaluator("local", c)
+        evaluate_inner = inner.evaluate
+        inner.evaluate = lambda g, *a, **k: (sizes.append(len(g)), evaluate_inner(g, *a, **k))[1]
+        return inner
+    index, record = validated_choice(genes, cfg, counting)
     assert record["gate"] == {"passed": True, "candidates_passed": int(passed.sum())} and passed[index]
+    # the configured conditions on every genome, the rest of the battery on those that passed alone
+    assert sizes == [len(genes)] + [int(passed.sum())] * (record["of"] - 1)
     # among those that pass, the battery's count decides, as without the gate among them alone
-    among, _ = validated_choice(genes[passed], load_config(preset="robust", overrides=over),
-                                lambda c: make_evaluator("local", c))
+    among, alone = validated_choice(genes[passed], load_config(preset="robust", overrides=over),
+                                    lambda c: make_evaluator("local", c))
     assert np.array_equal(genes[index], genes[passed][among])
+    assert (record["survived"], record["mean_fitness"]) == (alone["survived"], alone["mean_fitness"])
+    # none passes: the count decides among them all, as without the gate
+    failing = genes[~passed]
+    index, record = validated_choice(failing, cfg, lambda c: make_evaluator("local", c))
+    assert record["gate"] == {"passed": False, "candidates_passed": 0}
+    among, alone = validated_choice(failing, load_config(preset="robust", overrides=over),
+                                    lambda c: make_evaluator("local", c))
+    assert index == among and record["survived"] == alone["survived"]
     with pytest.raises(ConfigError, match="vary.battery_gate"):
         load_config(overrides={"vary.battery_gate": True})

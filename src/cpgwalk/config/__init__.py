@@ -16,7 +16,7 @@ from ..spec.genes import (
     WEIGHT_NAMES,
     Gene,
 )
-from .checks import MAX_CELLS, MAX_STEPS_PER_EVALUATION, check_scorable, max_touchdowns
+from .checks import MAX_CELLS, MAX_STEPS_PER_EVALUATION, check_battery, check_scorable, max_touchdowns
 from .io import STORED_SECTIONS, config_from_dict, config_to_dict, config_to_toml, load_config, parse_override
 from .presets import PRESETS
 from .resolve import Config
@@ -44,5 +44,5 @@ __all__ = ["BALANCE_LAYOUTS", "BATTERY_PUSH_PHASES", "BODY_FIELDS", "BODY_GENES"
            "DEFAULT_TEMPLATE", "Evaluation", "GENE_LAYOUTS", "Ga", "Gene", "Genome", "Ground", "Incremental",
            "MAX_CELLS", "MAX_STEPS_PER_EVALUATION", "NEURONS", "Objective", "PRESETS", "Qd", "SECTIONS",
            "STORED_SECTIONS", "Start", "Terrain", "VARIED", "VARY_DT_MAX", "VARY_PLACES", "Vary", "WEIGHT_NAMES",
-           "check_scorable", "config_from_dict", "config_to_dict", "config_to_toml", "load_config", "max_touchdowns",
-           "parse_override"]
+           "check_battery", "check_scorable", "config_from_dict", "config_to_dict", "config_to_toml", "load_config",
+           "max_touchdowns", "parse_override"]

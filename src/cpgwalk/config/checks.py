@@ -139,13 +139,6 @@ def check_vary(cfg: Config) -> None:
         if not (hold_max < lo and hi < cfg.evaluation.duration):
             raise ConfigError(f"vary.push_time = {[lo, hi]!r} is invalid: every push must land after the longest "
                               f"hold ({hold_max} s) and before evaluation.duration ({cfg.evaluation.duration} s)")
-    if v.battery == "target" and v.battery_push:
-        push_time = cfg.objective.push_time
-        first, last = push_time + BATTERY_PUSH_PHASES[0], push_time + BATTERY_PUSH_PHASES[-1]
-        if not (hold_max < first and last < cfg.evaluation.duration):
-            raise ConfigError(f"objective.push_time = {cfg.objective.push_time!r} is invalid with vary.battery = "
-                              f"'target': its pushes land at {first:g}-{last:g} s, which must be after the longest "
-                              f"hold ({hold_max} s) and before evaluation.duration ({cfg.evaluation.duration} s)")
     if v.hip_split and not _hips_in_range(cfg, max(abs(s) for s in v.hip_split)):
         lo, hi = cfg.body.hip_range
         raise ConfigError(f"vary.hip_split = {list(v.hip_split)!r} is invalid: both hips (start.hip_angle +- "
@@ -231,3 +224,21 @@ def check_whole_steps(cfg: Config) -> None:
             if abs(n - round(n)) > 1e-6 * max(1.0, n):
                 raise ConfigError(f"{key} = {seconds!r} is invalid: must be a whole number of {step_key} "
                                   f"({step!r} s): {n:.6g} steps")
+
+
+def check_battery(cfg: Config) -> None:
+    """What a run that validates on the target's battery needs, checked before it starts (not by every
+    configuration: a run's configuration simulated for a shorter time is still a valid one): the
+    battery's pushes (vary.battery_push at objective.push_time + BATTERY_PUSH_PHASES) must land after the
+    longest hold and before the end of the evaluation."""
+    v = cfg.vary
+    if not (v.conditions and v.validate and v.battery == "target" and v.battery_push):
+        return
+    hold_max = v.hold[1] if v.hold else cfg.start.hold
+    push_time = cfg.objective.push_time
+    first, last = push_time + BATTERY_PUSH_PHASES[0], push_time + BATTERY_PUSH_PHASES[-1]
+    if not (hold_max < first and last < cfg.evaluation.duration):
+        raise ConfigError(f"objective.push_time = {cfg.objective.push_time!r} is invalid with vary.battery = "
+                          f"'target': its pushes land at {first:g}-{last:g} s, which must be after the longest "
+                          f"hold ({hold_max} s) and before evaluation.duration ({cfg.evaluation.duration} s) "
+                          f"(or set vary.battery_push = 0)")

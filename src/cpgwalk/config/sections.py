@@ -299,8 +299,8 @@ class Vary:
                                "stage: its MAP-Elites archive, round three's lever 2)", "", one_of("population", "run"))
     battery_gate: bool = _spec(False, "vary.battery = target: the genomes that, under the configured conditions, "
                                "walk >= 1 m without a fall, step (>= 10 touchdowns), stay upright (|theta1| <= 0.6 "
-                               "rad, mean hip >= 0.12 m) and slide <= 0.2 m a metre come first; the count ranks "
-                               "within each group", "", boolean)
+                               "rad, mean hip >= 0.12 m) and slide <= 0.2 m a metre are chosen among (none: every "
+                               "genome); the count ranks among them", "", boolean)
     battery_push: float = _spec(0.05, "vary.battery = target: the pushes' impulse, forward and backward, at "
                                 "objective.push_time + 0, 0.05, 0.1, 0.15 s (0: no pushes)", "N s", nonnegative)
 

@@ -37,6 +37,11 @@ class EvaluationResult:
         return cls(fitness, np.zeros(fitness.shape, dtype=bool), nan, nan.copy(),
                    None if descriptors is None else np.asarray(descriptors, dtype=np.float64))
 
+    def subset(self, index: np.ndarray) -> EvaluationResult:
+        """The results of the individuals at `index` (an integer array), in its order."""
+        return EvaluationResult(self.fitness[index], self.fell[index], self.t_end[index], self.hip_y_max[index],
+                                None if self.descriptors is None else self.descriptors[index])
+
 
 class Evaluator(Protocol):
     """Evaluates a population of genomes (N, n_genes) in [0, 1]; progress(done, total) while it runs.

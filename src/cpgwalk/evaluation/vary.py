@@ -132,22 +132,28 @@ def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Con
                      ) -> tuple[int, dict[str, Any]]:
     """The index of the genome that counts the most of `validation_conditions` (vary.battery = bounds: those
     it survives, no fall; target: those it walks, no fall and a fitness >= WALKED), then has the highest
-    mean fitness over them, and a record of the choice."""
+    mean fitness over them, and a record of the choice. With vary.battery_gate the choice is among the
+    genomes that pass `gait_gate` (every genome when none does), and the rest of the battery is evaluated
+    on those alone: the choice ranks them first whatever the others score."""
     battery = validation_conditions(config)
-    results = []
-    for drawn in battery:
+
+    def evaluate_under(drawn: dict[str, Any], subset: np.ndarray) -> EvaluationResult:
         with inner_for(condition_config(config, drawn)) as inner:
-            results.append(inner.evaluate(genes))
+            return inner.evaluate(subset)
+    first = evaluate_under(battery[0], genes)  # the configured conditions
+    passed = gait_gate(first) if config.vary.battery_gate else np.ones(genes.shape[0], dtype=bool)
+    among = np.flatnonzero(passed) if passed.any() else np.arange(genes.shape[0])  # the choice is among these
+    results = [first.subset(among)] + [evaluate_under(drawn, genes[among]) for drawn in battery[1:]]
     counted = ~np.stack([r.fell for r in results])
     if config.vary.battery == "target":
         counted &= np.stack([r.fitness for r in results]) >= WALKED
     survived = counted.sum(axis=0)
     mean = np.stack([r.fitness for r in results]).mean(axis=0)
     mean = np.where(np.isfinite(mean), mean, -np.inf)
-    passed = gait_gate(results[0]) if config.vary.battery_gate else np.ones(genes.shape[0], dtype=bool)
-    best = int(np.lexsort((-mean, -survived, ~passed))[0])
-    record = {"conditions": battery, "survived": int(survived[best]), "of": len(battery),
-              "mean_fitness": float(mean[best]), "candidates": int(genes.shape[0]), "battery": config.vary.battery}
+    chosen = int(np.lexsort((-mean, -survived))[0])
+    best = int(among[chosen])
+    record = {"conditions": battery, "survived": int(survived[chosen]), "of": len(battery),
+              "mean_fitness": float(mean[chosen]), "candidates": int(genes.shape[0]), "battery": config.vary.battery}
     if config.vary.battery_gate:
         record["gate"] = {"passed": bool(passed[best]), "candidates_passed": int(passed.sum())}
     return best, record

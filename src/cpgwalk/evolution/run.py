@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import Config
+from ..config import Config, check_battery
 from ..errors import ConfigError
 from ..evaluation.protocol import Evaluator, Progress
 from ..files import unlock_run_dir
@@ -44,6 +44,7 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
             config = resumed_config(out, config)
         if config is None:
             raise ConfigError("evolve needs a configuration (or resume=True)")
+        check_battery(config)
         if not resume:
             check_seed(seed)
         if config.incremental.generations:
