@@ -165,6 +165,19 @@ CANDIDATES.update({
                                                      "vary.validate_from": "run", "vary.battery_gate": True,
                                                      "ga.generations": 150, **STAGE2_X2, "evaluation.dt": 1e-4},
                                                     dict(ROBUST_BODY)),
+    # ... at twenty times round two's stage-1 budget (200 x 600 MAP-Elites; lever 1's 20x)
+    "qd20x+vary8x2+gated-target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
+                                                      **SLOPE_WIDENING, "vary.validate": True, "vary.battery": "target",
+                                                      "vary.validate_from": "run", "vary.battery_gate": True,
+                                                      "ga.generations": 600, **STAGE2_X2, "evaluation.dt": 1e-4},
+                                                     dict(ROBUST_BODY)),
+    # ... and stage 2 twice as long again (120 generations, the slope widening over 80)
+    "qd5x+vary8x4+gated-target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
+                                                     **SLOPE_WIDENING, "vary.validate": True, "vary.battery": "target",
+                                                     "vary.validate_from": "run", "vary.battery_gate": True,
+                                                     "ga.generations": 150, "incremental.generations": 120,
+                                                     "vary.widen_generations": 80, "evaluation.dt": 1e-4},
+                                                    dict(ROBUST_BODY)),
     # the target's push in stage 2's conditions: an impulse of up to 0.05 N s either way at a time drawn in
     # [1, 4] s, i.e. at any phase of the step (and at both bounds in the validation battery)
     "qd5x+vary8x2+push+validate@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,
@@ -209,6 +222,7 @@ def run_seed(name: str, seed: int, threads: int, generations: int, population: i
             record = json.loads((Path(tmp) / "run" / "seeds.json").read_text())
             stages = {"stage1_walkers": record["walkers"], "stage1_candidates": record["candidates"],
                       "stage2_seeds": len(record["chosen"]), "how": record["how"]}
+        validated = json.loads((Path(tmp) / "run" / "best.json").read_text()).get("validated")
     wall = time.perf_counter() - started
     a = analyze(result.best_genes, load_config(overrides=analyse_over), roughness=False)
     d = a.to_dict()
@@ -217,6 +231,8 @@ def run_seed(name: str, seed: int, threads: int, generations: int, population: i
                                 "theta1_min", "theta1_max", "stable", "max_multiplier", "contraction",
                                 "push_forward", "push_backward", "steps", "period")},
            "genes": [float(g) for g in result.best_genes], "stages": stages}
+    if validated is not None:  # the validation's choice, without its list of conditions
+        row["validated"] = {key: value for key, value in validated.items() if key != "conditions"}
     row["mujoco_10s"], row["mujoco_distance"] = mujoco_run(result.best_genes, load_config(overrides=analyse_over))
     row["fd_stable"] = (a.max_multiplier < 1.0) if a.multipliers_converged else None
     row["fit_stable"], row["fit_max_multiplier"] = a.fit_stable, a.fit_max_multiplier

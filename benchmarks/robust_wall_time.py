@@ -4,8 +4,9 @@
 
 Round two's preset (searched at 1e-5 s; MAP-Elites 200 x 30, then 30 GA generations under four condition
 sets, the slope widening over 20) and this round's (searched at 1e-4 s and judged at 1e-5 s; 200 x 150, then
-60 generations under eight condition sets, widening over 40; `four-conditions@1e-4` the same with four),
-alternately on each seed: `evolve` alone on two threads (the end-of-run judging at the fine step included,
+60 generations under eight condition sets, widening over 40; `four-conditions@1e-4` the same with four)
+and the preset now (`gated`: the same, its best chosen among the whole run by the target's battery behind the
+gait gate), alternately on each seed: `evolve` alone on two threads (the end-of-run judging at the fine step included,
 no analysis), one JSON row per run appended to the output file. Run it on an idle machine.
 """
 
@@ -19,10 +20,14 @@ from pathlib import Path
 
 from cpgwalk import evolve, load_config
 
+BOUNDS_BATTERY = {"vary.battery": "bounds", "vary.validate_from": "population", "vary.battery_gate": False}
 ROUND_TWO = {"evaluation.dt": 1e-5, "ga.generations": 30, "incremental.generations": 30,
-             "vary.widen_generations": 20, "vary.conditions": 4}
-FOUR_CONDITIONS = {"vary.conditions": 4}  # the study's qd5x+vary4x2+validate@1e-4
-RUNS = {"round-two": ROUND_TWO, "four-conditions@1e-4": FOUR_CONDITIONS, "round-three": {}}
+             "vary.widen_generations": 20, "vary.conditions": 4, **BOUNDS_BATTERY}
+FOUR_CONDITIONS = {"vary.conditions": 4, **BOUNDS_BATTERY}  # the study's qd5x+vary4x2+validate@1e-4
+# the time-step round's preset (the study's qd5x+vary8x2+validate@1e-4) and the preset now (its best chosen
+# among the whole run by the target's battery behind the gait gate: qd5x+vary8x2+gated-target-validate-run@1e-4)
+RUNS = {"round-two": ROUND_TWO, "four-conditions@1e-4": FOUR_CONDITIONS, "round-three": dict(BOUNDS_BATTERY),
+        "gated": {}}
 
 
 def main() -> None:

@@ -1,4 +1,4 @@
-"""The `robust` preset: round two of the robust-walking study's best candidate (docs/howto/robust.md)."""
+"""The `robust` preset: round three of the robust-walking study's best candidate (docs/howto/robust.md)."""
 
 from __future__ import annotations
 
@@ -23,7 +23,8 @@ def test_robust_is_the_paper_preset_plus_the_studys_candidate():
     assert robust["ga"] == {**paper["ga"], "optimizer": "map-elites", "generations": 150}
     assert robust["incremental"] == {**paper["incremental"], "generations": 60}
     assert robust["vary"] == {**paper["vary"], "conditions": 8, "hold": [0.1, 0.4], "hip_height": [0.2, 0.215],
-                              "slope": [-5.0, 5.0], "widen_generations": 40, "widen_from": 0.1, "validate": True}
+                              "slope": [-5.0, 5.0], "widen_generations": 40, "widen_from": 0.1, "validate": True,
+                              "battery": "target", "validate_from": "run", "battery_gate": True}
     # stage 1's budget: five times round two's 200 x 30 MAP-Elites evaluations
     cfg = load_config(preset="robust")
     assert cfg.ga.population * cfg.ga.generations >= 30_000
@@ -37,12 +38,14 @@ SEEDS = range(5)
 @pytest.mark.slow
 def test_small_robust_runs_evolve_upright_walkers_on_most_seeds(tmp_path):
     """The preset's pipeline at a small budget (100 x 40 MAP-Elites, then 16 GA generations under eight
-    condition sets a generation, at the preset's 1e-4 s; ~15 s a seed here) on seeds 0-4, every one counted:
-    at least 3 of 5 bests walk 10 s upright (no fall, >= 0.5 m, hip >= 0.12 m, |theta1| <= 0.6 rad) and at
-    least 2 of 5 also step (>= 10 alternating touchdowns, >= 1 m), measured at the fine step with the
-    objective off as `cpgwalk analyze` does. The survey of the same seeds when this was written
-    (docs/study/robust-preset-test-survey.jsonl): 3 upright walkers (seeds 1, 3, 4), all three stepping
-    (46, 40 and 26 steps, 3.2-4.2 m); seed 0 leans 0.61 rad, seed 2 goes backwards."""
+    condition sets a generation, at the preset's 1e-4 s, the best chosen among the whole run by the target's
+    battery behind the gait gate; 40-140 s a seed here) on seeds 0-4, every one counted: at least 3 of 5 bests
+    walk 10 s upright (no fall, >= 0.5 m, hip >= 0.12 m, |theta1| <= 0.6 rad) and at least 2 of 5 also step
+    (>= 10 alternating touchdowns, >= 1 m), measured at the fine step with the objective off as `cpgwalk
+    analyze` does. The survey of the same seeds (benchmarks/robust_preset_survey.py, written to
+    docs/study/robust-preset-test-survey.jsonl): 5 upright walkers, 3 of them stepping (seeds 1, 3, 4: 43, 41
+    and 49 steps, 2.8-3.2 m); on seeds 0 and 2 no genome of the small run passes the gate and the battery's
+    count chooses a creeper (1.5 and 0.6 m, 1 and 3 steps)."""
     upright, stepping = 0, 0
     for seed in SEEDS:
         cfg = load_config(preset="robust", overrides=SMALL)
@@ -50,7 +53,7 @@ def test_small_robust_runs_evolve_upright_walkers_on_most_seeds(tmp_path):
         best = json.loads((tmp_path / f"run{seed}" / "best.json").read_text())
         assert "validated" in best and best["fine_dt"]["dt"] == 1e-5
         gait = analyze(result.best_genes, cfg.without_objective(), slopes=None, stability=False, pushes=False,
-                       roughness=False)
+                       roughness=False, courses=False)
         assert gait.dt == 1e-5 and gait.search_dt == 1e-4
         walker = (not gait.fell and gait.distance >= 0.5 and gait.hip_height_min >= 0.12
                   and max(abs(gait.theta1_min), abs(gait.theta1_max)) <= 0.6)

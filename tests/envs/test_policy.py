@@ -105,7 +105,7 @@ def test_the_analysis_through_a_zero_policy_is_the_genome_s_and_the_cli_takes_a_
     ZERO_POLICY.save(tmp_path / "zero.npz")
     assert main(["analyze", "--network", "original-best", "--preset", "original", "--policy",
                  str(tmp_path / "zero.npz"), "--no-pushes", "--no-roughness", "--no-stability", "--no-slopes",
-                 "--json"]) == 0
+                 "--no-courses", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["distance"] == through_policy.distance and "with the policy" in out["subject"]
     random_policy(np.random.default_rng(3), sizes=(25, 4, 5)).save(tmp_path / "wrong.npz")

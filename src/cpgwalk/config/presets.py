@@ -19,14 +19,14 @@ PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
         "start": {"hip_angle": 2 * math.pi - 3.14},
         "ga": {"crossover": 0.75, "mutation": 0.32, "mutation_operator": "scale"},
     },
-    # round two of the robust-walking study's best candidate, qd+vary4+validate (docs/howto/robust.md), with
-    # the time-step issue's budget (docs/model.md §10; the study's qd5x+vary8x2+validate@1e-4): the paper's
-    # body and physics, the tilt feedback a3, legs apart at placing, posture constraints and survival
-    # scaling; searched at 1e-4 s and judged at 1e-5 s; MAP-Elites on flat ground for 150 iterations (five
-    # times round two's), then 60 GA generations from its walkers under eight condition sets a generation
-    # (the start's hold and height, and a slope range widening from +-0.5 to +-5 deg over 40 generations),
-    # best.json validated on a fixed battery at the fine step. It does not reach the study's target; see
-    # the docs for what it does reach.
+    # round three of the robust-walking study's best candidate (docs/howto/robust.md; the study's
+    # qd5x+vary8x2+gated-target-validate-run@1e-4): the paper's body and physics, the tilt feedback a3, legs
+    # apart at placing, posture constraints and survival scaling; searched at 1e-4 s and judged at 1e-5 s;
+    # MAP-Elites on flat ground for 150 iterations (five times round two's), then 60 GA generations from its
+    # walkers under eight condition sets a generation (the start's hold and height, and a slope range
+    # widening from +-0.5 to +-5 deg over 40 generations); best.json chosen among every genome of the run
+    # that passes the target's gait gate by the target's battery at the fine step. It does not reach the
+    # study's target; see the docs for what it does reach.
     "robust": {
         "genome": {"layout": "tilt"},
         "start": {"hip_split": 0.4},
@@ -35,6 +35,7 @@ PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
         "ga": {"optimizer": "map-elites", "generations": 150},
         "incremental": {"generations": 60},
         "vary": {"conditions": 8, "hold": (0.1, 0.4), "hip_height": (0.2, 0.215), "slope": (-5.0, 5.0),
-                 "widen_generations": 40, "widen_from": 0.1, "validate": True},
+                 "widen_generations": 40, "widen_from": 0.1, "validate": True, "battery": "target",
+                 "validate_from": "run", "battery_gate": True},
     },
 }
