@@ -222,11 +222,13 @@ class GaitAnalysis:
             steepest = sorted({row["max_slope"] for row in self.courses})
             counts = ", ".join(f"±{m:g}° {sum(r['walked'] for r in self.courses if r['max_slope'] == m)} of "
                                f"{sum(r['max_slope'] == m for r in self.courses)}" for m in steepest)
-            out.append(f"courses walked  {self.courses_walked} of {len(self.courses)}, the slope changing along the "
-                       f"way ({counts})")
+            out.append(f"courses walked  {self.courses_walked} of {len(self.courses)} (slope changing along the way; "
+                       f"{counts})")
             for m in steepest:
-                marks = "  ".join(f"{r['start']} {r['wavelength']:g} m {'✓' if r['walked'] else '✗'} "
-                                  f"{f(r['distance'], ' m', 2)}" for r in self.courses if r["max_slope"] == m)
+                rows = [r for r in self.courses if r["max_slope"] == m]
+                marks = "  ".join(f"{w:g} m: " + " ".join(f"{r['start']}{'✓' if r['walked'] else '✗'}"
+                                                          for r in rows if r["wavelength"] == w)
+                                  for w in dict.fromkeys(r["wavelength"] for r in rows))
                 out.append(f"  ±{m:g}°  {marks}")
         return out
 
