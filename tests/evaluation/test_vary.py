@@ -249,7 +249,7 @@ def test_bad_battery_settings_are_one_line_errors(over, names):
         load_config(overrides=over)
 
 
-def test_a_battery_whose_pushes_miss_the_evaluation_is_refused_before_the_run_starts(tmp_path):
+def test_a_battery_whose_pushes_miss_the_evaluation_is_refused_before_the_run_starts(tmp_path, capsys):
     from cpgwalk import evolve
     over = {"vary.conditions": 2, "vary.slope": [-1.0, 1.0], "vary.validate": True, "vary.battery": "target",
             "ga.population": 8, "ga.generations": 1}
@@ -261,6 +261,11 @@ def test_a_battery_whose_pushes_miss_the_evaluation_is_refused_before_the_run_st
             evolve(bad, seed=0, out_dir=tmp_path / "run")
         assert "\n" not in str(info.value) and "objective.push_time" in str(info.value)
         assert not (tmp_path / "run").exists()
+    # the command line refuses it before its display starts (one line, exit status 2, nothing written)
+    from cpgwalk.cli.main import main
+    assert main(["evolve", "--preset", "robust", "--duration", "2", "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "before evaluation.duration (2.0 s)" in err and not (tmp_path / "run").exists()
     # no pushes in the battery: nothing to land
     evolve(short.replace(vary={"battery_push": 0.0}), seed=0, out_dir=tmp_path / "run")
     assert (tmp_path / "run" / "best.json").exists()

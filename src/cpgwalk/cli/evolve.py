@@ -99,9 +99,11 @@ def cmd_evolve(args: argparse.Namespace) -> int:
         total_gens = cfg.ga.generations
     from ..evolution.rundir import initial_genomes
     initial = initial_genomes(args.init, cfg) if args.init else None
+    from ..config import check_battery
     from ..evaluation.evaluators import make_evaluator
     from ..evolution.budget import check_run_fits
     run_cfg = cfg or load_run_config(out)
+    check_battery(run_cfg)  # before the display, a cluster or a compile is started
     estimate = check_run_fits(run_cfg, args.threads or max_threads())  # before a cluster is started
     if run_cfg.incremental.generations:  # two stages, each its own evaluator
         total_gens = run_cfg.ga.generations + run_cfg.incremental.generations
