@@ -8,8 +8,8 @@ import json
 
 import numpy as np
 import pytest
+from free_body import free_body_invariants, free_config
 from kernels import assert_lanes_equal_scalar
-from test_physics import _free_config, free_body_invariants
 
 from cpgwalk import evaluate, evolve, load_config, simulate
 from cpgwalk.cli import main
@@ -41,7 +41,7 @@ def test_a_body_gene_at_its_range_ends_maps_to_the_range_ends_and_the_total_mass
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_a_free_evolved_body_keeps_its_centre_of_mass_and_zero_angular_momentum(seed):
     """No gravity, no ground: the kernel must move the genome's body, with its masses and lengths."""
-    cfg = _free_config(**BODY)
+    cfg = free_config(**BODY)
     genes = np.random.default_rng(seed).random(cfg.n_genes)
     genes[21:25] = 1.0  # feedback on (no ground: no effect) and the weights on: the legs move
     r = simulate(genes, cfg, record_every=1)
