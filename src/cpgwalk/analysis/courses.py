@@ -58,17 +58,11 @@ def course_walked(fell: bool, distance: float) -> bool:
 def course_sweep(subject, config: Config, courses: Sequence[Course] = COURSES,
                  simulator=None) -> list[dict[str, Any]]:
     """Fall, distance (hip displacement, m) and whether it was walked (`course_walked`), of `subject`
-    (Network or genes) on each course in place of the configured ground's Fourier terms, the courses
-    simulated in parallel on this machine's threads. simulator: what evaluates in place of `simulate`
-    (`gait.Simulator`)."""
-    from ..evaluation.simulate import parallel_map, record_interval
-    from .stats import simulator_of
-    evaluate_under = simulator_of(subject, simulator)
-    every = record_interval(config, 0.01)
-
-    def run(course: Course) -> dict[str, Any]:
-        r = evaluate_under(config.replace(terrain=course.terrain(config.start.hip_x)), every)
-        return {"course": course.name, "start": course.start, "wavelength": course.wavelength,
-                "max_slope": course.max_slope, "fell": bool(r.fell), "distance": float(r.distance),
-                "walked": course_walked(r.fell, r.distance)}
-    return parallel_map(run, list(courses))
+    (Network or genes) on each course in place of the configured ground's Fourier terms, by
+    `stats.terrain_sweep`. simulator: what evaluates in place of `simulate` (`gait.Simulator`)."""
+    from .stats import terrain_sweep
+    runs = terrain_sweep(subject, config, [course.terrain(config.start.hip_x) for course in courses],
+                         simulator=simulator)
+    return [{"course": course.name, "start": course.start, "wavelength": course.wavelength,
+             "max_slope": course.max_slope, "fell": bool(r.fell), "distance": float(r.distance),
+             "walked": course_walked(r.fell, r.distance)} for course, r in zip(courses, runs, strict=True)]

@@ -219,13 +219,14 @@ class GaitAnalysis:
             marks = " ".join(f"{row['slope']:+g}°{'✓' if row['walked'] else '✗'}" for row in self.slopes)
             out.append(f"slopes walked   {self.slopes_walked} of {len(self.slopes)}: {marks}")
         if self.courses:
-            steepest = sorted({row["max_slope"] for row in self.courses})
-            counts = ", ".join(f"±{m:g}° {sum(r['walked'] for r in self.courses if r['max_slope'] == m)} of "
-                               f"{sum(r['max_slope'] == m for r in self.courses)}" for m in steepest)
+            by_steepness: dict[float, list[dict[str, Any]]] = {}
+            for row in self.courses:
+                by_steepness.setdefault(row["max_slope"], []).append(row)
+            counts = ", ".join(f"±{m:g}° {sum(r['walked'] for r in rows)} of {len(rows)}"
+                               for m, rows in sorted(by_steepness.items()))
             out.append(f"courses walked  {self.courses_walked} of {len(self.courses)} (slope changing along the way; "
                        f"{counts})")
-            for m in steepest:
-                rows = [r for r in self.courses if r["max_slope"] == m]
+            for m, rows in sorted(by_steepness.items()):
                 marks = "  ".join(f"{w:g} m: " + " ".join(f"{r['start']}{'✓' if r['walked'] else '✗'}"
                                                           for r in rows if r["wavelength"] == w)
                                   for w in dict.fromkeys(r["wavelength"] for r in rows))

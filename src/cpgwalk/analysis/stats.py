@@ -68,18 +68,23 @@ def simulator_of(subject, simulator=None):
     return lambda cfg, every: simulate(subject, cfg, record_every=every)
 
 
-def slope_sweep(subject, cfg, slopes: Sequence[float], record_every: int | None = None,
-                simulator=None) -> list[dict[str, Any]]:
-    """Distance (hip displacement, m), fitness, fall and whether it was `walked`, of `subject` (Network
-    or genes) per slope (deg), the slopes simulated in parallel on this machine's threads (a state
-    recorded every record_every steps; None: every 0.01 s of body time). simulator: what evaluates
-    in place of `simulate` (`gait.Simulator`)."""
+def terrain_sweep(subject, cfg, terrains: Sequence[dict[str, Any]], record_every: int | None = None,
+                  simulator=None) -> list[Any]:
+    """The Rollout of `subject` (Network or genes) on each terrain (`[terrain]` values replacing the
+    configured ones), simulated in parallel on this machine's threads (a state recorded every
+    record_every steps; None: every 0.01 s of body time). simulator: what evaluates in place of
+    `simulate` (`gait.Simulator`)."""
     from ..evaluation.simulate import parallel_map, record_interval
     every = record_every or record_interval(cfg, 0.01)
     evaluate_under = simulator_of(subject, simulator)
+    return parallel_map(lambda terrain: evaluate_under(cfg.replace(terrain=terrain), every), list(terrains))
 
-    def run(slope: float) -> dict[str, Any]:
-        r = evaluate_under(cfg.replace(terrain={"slope": float(slope)}), every)
-        return {"slope": float(slope), "distance": r.distance, "fitness": r.fitness, "fell": r.fell,
-                "t_fall": r.t_fall, "t_end": r.t_end, "walked": walked(r.fell, r.distance)}
-    return parallel_map(run, slopes)
+
+def slope_sweep(subject, cfg, slopes: Sequence[float], record_every: int | None = None,
+                simulator=None) -> list[dict[str, Any]]:
+    """Distance (hip displacement, m), fitness, fall and whether it was `walked`, of `subject` (Network
+    or genes) per slope (deg), by `terrain_sweep`."""
+    runs = terrain_sweep(subject, cfg, [{"slope": float(slope)} for slope in slopes], record_every, simulator)
+    return [{"slope": float(slope), "distance": r.distance, "fitness": r.fitness, "fell": r.fell,
+             "t_fall": r.t_fall, "t_end": r.t_end, "walked": walked(r.fell, r.distance)}
+            for slope, r in zip(slopes, runs, strict=True)]
