@@ -7,7 +7,8 @@ Then the cost of one 10 s evaluation as the user sees it, at each preset's own t
 (core-milliseconds per evaluation and evaluations per second per core, one thread, walkers).
 Then random genomes (seed 0) of the paper and robust presets (10 s, the robust preset's posture
 constraints on, on flat ground), ns per body step with the warm-up included; last, genome.body: the
-paper walkers each with its own body (the paper's, perturbed by up to 2 %) against one shared body.
+paper walkers each with its own body (the paper's, perturbed by up to 2 %) against one shared body;
+before it, the feedback layouts on the same gaits (tilt, balance, slope).
 
 An individual-step is one body step (CPG + joints + body + ground) of one individual;
 the 1 s CPG warm-up (CPG-only steps) is included in the time but not in the step count,
@@ -99,6 +100,26 @@ def at_each_step(duration: float, population: int, repeat: int) -> None:
                   f"{evaluations / wall:24.1f} {int((~res.fell).sum()):4d}/{population:<3d}")
 
 
+def layouts(duration: float, population: int, repeat: int) -> None:
+    """The cost of the feedback layouts on the same gaits: round two's study bests (tilt, 27 genes) under the
+    robust preset at 1e-4 s on a 3 degree slope, as they are (tilt), with the balance paths switched off
+    (balance) and with the slope layout's schedule neutral (p1 = 0: the same gaits, the extra arithmetic) and
+    perturbed (each schedule gene 0.5 +- 0.05: the gradient acts). One thread."""
+    print(f"\n{'layout (robust, +3 deg)':24} {'ns/ind-step':>12} {'walked':>7}")
+    base = load_config(preset="robust", overrides={"terrain.slope": 3.0}).without_vary()
+    tilt = preset_walkers(base, population)
+    off = np.tile([0.5, 0.0, 0.5, 0.0], (population, 1))  # a4, its switch, the reset, its switch
+    neutral = np.full((population, 10), 0.5)              # a5 = 0, every p1 = 0
+    perturbed = np.clip(neutral + np.random.default_rng(1).normal(0, 0.05, neutral.shape), 0, 1)
+    for name, layout, genes in (("tilt", "tilt", tilt), ("balance (paths off)", "balance", np.hstack([tilt, off])),
+                                ("slope (neutral)", "slope", np.hstack([tilt, off, neutral])),
+                                ("slope (scheduled)", "slope", np.hstack([tilt, off, perturbed]))):
+        cfg = base.replace(genome={"layout": layout}, evaluation={"duration": duration},
+                           objective={"survival": False})
+        wall, steps, res = measure(cfg, decode(genes, cfg), 1, repeat)
+        print(f"{name:24} {wall / steps * 1e9:12.1f} {int((~res.fell).sum()):4d}/{population:<3d}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="2 s evaluations instead of 10 s")
@@ -132,6 +153,7 @@ def main() -> None:
             print(f"{preset:14} {threads:7d} {wall / steps * 1e9:13.1f} {steps / args.population:18.0f} "
                   f"{wall * 200 / args.population:7.2f}")
     at_each_step(duration, args.population, args.repeat)
+    layouts(duration, args.population, args.repeat)
     # genome.body: the paper walkers, each with its own body (the paper's lengths and masses, perturbed by up to
     # 2 %), against the same walkers with one shared body: the cost of a body per lane
     print(f"\n{'a body per lane':16} {'threads':>7} {'ns/ind-step':>12} {'shared body':>12} {'walked':>7}")

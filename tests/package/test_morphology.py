@@ -14,7 +14,7 @@ from kernels import assert_lanes_equal_scalar
 from cpgwalk import evaluate, evolve, load_config, simulate
 from cpgwalk.cli import main
 from cpgwalk.config import BODY_FIELDS
-from cpgwalk.cpg.genome import decode, decoded_body, evolved_config
+from cpgwalk.cpg.genome import P_BODY, decode, decoded_body, evolved_config
 from cpgwalk.errors import ConfigError
 
 BODY = {"genome.body": True}
@@ -137,7 +137,7 @@ def test_body_genes_work_with_every_optimizer(tmp_path):
         cfg = load_config(overrides={**BODY, "ga.population": 12, "ga.generations": 2, "evaluation.duration": 0.5,
                                      "ga.optimizer": optimizer, "qd.emitters": 4})
         result = evolve(cfg, seed=0, out_dir=tmp_path / optimizer)
-        assert decode(result.best_genes, cfg)[0, 18:].min() > 0
+        assert decode(result.best_genes, cfg)[0, P_BODY:P_BODY + 6].min() > 0  # the evolved body's six
 
 
 def test_the_bodies_figure_draws_each_body_to_scale():

@@ -102,14 +102,22 @@ class Cpg:
                              + ",".join(NEURONS), "", eight)
     template: tuple = _spec(DEFAULT_TEMPLATE, "connections [to, from, weight name]", "",
                           connection_template)
+    slope_filter: float = _spec(0.5, "slope layout: each touchdown moves the sensed gradient this fraction of the "
+                                "way to the line through both feet (eq. 5.10; 1: no filtering)", "",
+                                unit_interval)
+    slope_min_span: float = _spec(0.05, "slope layout: a touchdown re-measures the gradient only when the feet "
+                                  "are at least this far apart along x (eq. 5.10)", "m", nonnegative)
+    slope_limit: float = _spec(0.2, "slope layout: the sensed gradient is held within +- this (0.2: 11.3 "
+                               "degrees)", "", nonnegative)
 
 
 @dataclass(frozen=True)
 class Genome:
     """docs/model.md §6: gene layout and ranges (genes live in [0, 1])."""
 
-    layout: str = _spec("paper", "paper (25 genes), original (22 genes), tilt (27: paper + the tilt feedback a3) or "
-                        "balance (31: tilt + foot placement a4 and touchdown phase reset)",
+    layout: str = _spec("paper", "paper (25 genes), original (22 genes), tilt (27: paper + the tilt feedback a3), "
+                        "balance (31: tilt + foot placement a4 and touchdown phase reset) or slope (41: balance + "
+                        "the sensed slope, its term a5 into the hips and nine parameters scheduled on it)",
                         "", one_of(*GENE_LAYOUTS))
     w_range: tuple = _spec((-4.0, 0.0), "flexor-extensor weight w (paper layout)", "", interval)
     fixed_w: float = _spec(-2.0, "w when the layout does not evolve it (original)", "", finite)
@@ -125,6 +133,11 @@ class Genome:
                                             interval)
     reset_range: tuple = _spec((0.0, 1.0), "touchdown phase-reset strength (balance layout, eq. 5.9)", "",
                                unit_interval_pair)
+    slope_feedback_range: tuple = _spec((-10.0, 10.0), "slope term a5: the sensed gradient into both hips (slope "
+                                        "layout, eq. 5.12)", "", interval)
+    schedule_range: float = _spec(0.5, "slope layout: at a gradient of tan 5 deg a schedule gene's extreme moves "
+                                  "its parameter by this fraction of the parameter's range (eq. 5.11)", "",
+                                  nonnegative)
     body: bool = _spec(False, "co-evolve the body: six genes after the layout's, Link 1's and the legs' masses, "
                        "the lengths and Link 1's inertia (docs/howto/morphology.md)", "", boolean)
     body_m_range: tuple = _spec((0.05, 0.2), "genome.body: Link 1's mass m", "kg", positive_interval)

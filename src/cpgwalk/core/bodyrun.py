@@ -13,6 +13,7 @@ from .layout import (
     S_AIR_L,
     S_AIR_R,
     S_BODY,
+    S_GRADIENT,
     S_HIP_X_START,
     S_HIP_Y_MAX,
     S_PREV_L,
@@ -51,6 +52,7 @@ def body_start(model, fourier_a, fourier_b, step_x, step_height, state_out):
     state_out[S_PREV_R] = 0.0
     state_out[S_PREV_L] = 0.0
     state_out[S_SCORE_X] = st.hip_x
+    state_out[S_GRADIENT] = 0.0
 
 
 @njit(cache=True, error_model="numpy", nogil=True, inline="always")

@@ -37,14 +37,55 @@ def cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_f
     conn_to, conn_from, conn_w: the T connections (neuron indices, weights), summed into each
     neuron in this order.
     """
+    cpg_step_scheduled(u, v, y, act, feedback, dt_tau, dt_tau_p, 1.0, 1.0, beta, u0, conn_to, conn_from, conn_w)
+
+
+@njit(cache=True, inline="always")
+def cpg_step_scheduled(u, v, y, act, feedback, dt_tau, dt_tau_p, tau_factor, tau_p_factor, beta, u0, conn_to,
+                       conn_from, conn_w):
+    """`cpg_step` with every neuron's dt / tau and dt / tau' multiplied by tau_factor, tau_p_factor
+    (the slope layout's scheduled time constants, `time_factor`; 1.0: exactly `cpg_step`)."""
     for i in range(8):
         act[i] = 0.0
     for t in range(conn_to.shape[0]):
         act[conn_to[t]] = fma(conn_w[t], y[conn_from[t]], act[conn_to[t]])  # act_i += W_ij y_j (eq. 5.1)
     for i in range(8):
-        u[i], v[i] = neuron_update(u[i], v[i], y[i], act[i], feedback[i], dt_tau[i], dt_tau_p[i], beta, u0)
+        u[i], v[i] = neuron_update(u[i], v[i], y[i], act[i], feedback[i], dt_tau[i] * tau_factor,
+                                   dt_tau_p[i] * tau_p_factor, beta, u0)
     for i in range(8):
         y[i] = relu(u[i])
+
+
+@njit(cache=True, inline="always")
+def sensed_gradient(gradient, t_r, t_l, prev_r, prev_l, foot_rx, foot_ry, foot_lx, foot_ly, gain, min_span, limit):
+    """The slope layout's sensed ground gradient after a CPG step's contacts (eq. 5.10): when a foot
+    touches down (in contact now, not at the previous CPG step, as eq. 5.9 sees it) with the other
+    foot on the ground and the feet at least min_span apart along x, the gradient of the line through
+    both feet, m = (y_R - y_L) / (x_R - x_L), from the feet relative to the hip (the joint angles'
+    kinematics, eq. 1.3, turned by Link 1's tilt: what a walker's encoders and IMU give), and
+    g <- g + gain (m - g), held within +-limit. Otherwise g unchanged. Written without a branch the
+    lanes' loop cannot select."""
+    touchdown = t_r * (1.0 - prev_r) + t_l * (1.0 - prev_l)  # > 0: a foot came down this step
+    dx = foot_rx - foot_lx
+    measured = (touchdown > 0.0) & (t_r * t_l > 0.0) & (abs(dx) >= min_span)
+    m = (foot_ry - foot_ly) / (dx if measured else 1.0)
+    # eq. 5.10: g <- g + gain (m - g), clipped
+    moved = min(max(fma(gain, m - gradient, gradient), -limit), limit)
+    return moved if measured else gradient
+
+
+@njit(cache=True, inline="always")
+def scheduled_value(base, slope, gradient, lo, hi):
+    """A scheduled parameter at the sensed gradient (eq. 5.11): p = p0 + p1 g, held within its gene
+    range [lo, hi] widened to hold p0 (a path switched off, p0 = 0 = p1, stays 0). At g = 0, p0 exactly."""
+    return min(max(fma(slope, gradient, base), min(lo, base)), max(hi, base))
+
+
+@njit(cache=True, inline="always")
+def time_factor(base, slope, gradient, lo, hi):
+    """tau0 / tau(g) for a scheduled time constant (eq. 5.11): dt / tau(g) = (dt / tau0) * this, which
+    is 1.0 exactly at g = 0."""
+    return base / scheduled_value(base, slope, gradient, lo, hi)
 
 
 @njit(cache=True, inline="always")

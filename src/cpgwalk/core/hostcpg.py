@@ -9,6 +9,7 @@ import math
 
 from numba import njit
 
+from .fused import fma
 from .step import (
     add_tonic_offsets,
     cpg_step,
@@ -77,7 +78,8 @@ def advance_sensed(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, a
                    conn_from, conn_w, sensed, t_r, t_l, prev, knee_other, commanded, limits, omega_dt, n_steps,
                    modulation):
     """n_steps CPG steps with the feedback of docs/model.md §5 from a sensed body, held over them:
-    sensed = [theta1, hip_r, hip_l, knee_r, knee_l (rad), v_x (m/s): the body's horizontal velocity],
+    sensed = [theta1, hip_r, hip_l, knee_r, knee_l (rad), v_x (m/s): the body's horizontal velocity], and
+    for the slope layout two more, [a5, g]: its slope term's gain and the sensed gradient (eq. 5.12),
     t_r, t_l = 1.0 for a foot in contact (a physics engine's, or an environment's observation).
     balance: the balance layout's foot placement (a4 v_x, eq. 5.8) and touchdown phase reset
     (strength `reset`, eq. 5.9; prev = the contacts at the previous call, updated). The commanded
@@ -87,6 +89,9 @@ def advance_sensed(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, a
     if the CPG outputs stopped being finite (a fall)."""
     f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, a3, sensed[0], sensed[1], sensed[2], sensed[3],
                                                           sensed[4], t_r, t_l, knee_other)
+    if sensed.shape[0] >= 8:  # eq. 5.12
+        f_hip_r = fma(sensed[6], sensed[7], f_hip_r)
+        f_hip_l = fma(sensed[6], sensed[7], f_hip_l)
     if balance:
         f_hip_r, f_hip_l = placement_feedback(f_hip_r, f_hip_l, a4, sensed[5], t_r, t_l)
         reset_hip_units(u, y, reset, u0, t_r, t_l, prev[0], prev[1])

@@ -43,6 +43,11 @@ ROWS = (
     # per-individual constants
     "beta", "u0", "a1", "a2", "a3", "dt_tau_hip", "dt_tau_knee", "dt_tau_p_hip", "dt_tau_p_knee",
     "a4_per_mass", "reset",
+    # the slope layout (eqs. 5.10-5.12): the sensed gradient, the slope term, the bases of the scheduled
+    # parameters not kept above (tau, tau', a4) and the schedule's slopes p1 (spec.params.SCHEDULED order)
+    "gradient", "a5", "tau_base", "tau_p_base", "a4_base",
+    "tau_slope", "tau_prime_slope", "beta_slope", "u0_slope", "a1_slope", "a2_slope", "a3_slope", "a4_slope",
+    "reset_slope",
     # genome.body: each lane's body constants (`step.Body` fields that depend on the body)
     "l1", "l2", "mass", "inv_mass", "w_thigh", "w_shank", "inertia_rods", "leg_cross", "thigh_rate", "shank_rate",
 )
@@ -56,6 +61,7 @@ assert ROWS[:len(BODY_FIELDS)] == BODY_FIELDS
  COM_RX, COM_RY, H, INV_INERTIA, VR_X, VR_Y, VL_X, VL_Y, X_R, Y_R, X_L, Y_L, GROUND_R, GROUND_L, GROUND_HIP,
  BETA, U0, A1, A2, A3, DT_TAU_HIP, DT_TAU_KNEE, DT_TAU_P_HIP, DT_TAU_P_KNEE,
  A4_PER_MASS, RESET,
+ GRADIENT, A5, TAU_BASE, TAU_P_BASE, A4_BASE, SCHEDULE, _, _, _, _, _, _, _, _,
  L1, L2, MASS, INV_MASS, W_THIGH, W_SHANK, INERTIA_RODS, LEG_CROSS, THIGH_RATE, SHANK_RATE) = (
     i * LANES for i in range(len(ROWS)))
 # CPG: eight rows each (neuron i at +i*LANES); then the T connection weights (T rows)

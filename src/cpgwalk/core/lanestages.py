@@ -7,12 +7,14 @@ body kind as a function of its own (`stage_*`).
 
 from numba import njit
 
-from ..spec.params import P_A1, P_A2, P_A3, P_A4, P_BETA, P_RESET, P_U0
+from ..spec.params import P_A1, P_A2, P_A3, P_A4, P_A5, P_BETA, P_RESET, P_SLOPE, P_TAU, P_TAU_PRIME, P_U0, SCHEDULED
 from .lanerows import (
     A1,
     A2,
     A3,
+    A4_BASE,
     A4_PER_MASS,
+    A5,
     ACTIVE,
     BETA,
     CONN_W,
@@ -23,19 +25,24 @@ from .lanerows import (
     DT_TAU_P_KNEE,
     ENDED,
     FELL,
+    GRADIENT,
     GROUND_HIP,
     GROUND_L,
     GROUND_R,
     HIP_X,
     HIP_Y_MAX,
+    INV_MASS,
     LANES,
     PREV_L,
     PREV_R,
     RESET,
+    SCHEDULE,
     SCORE_X,
     SEEN_L,
     SEEN_R,
     STEP,
+    TAU_BASE,
+    TAU_P_BASE,
     TOUCHDOWNS,
     U0,
     WARM_U,
@@ -206,6 +213,12 @@ def _load_cpg(s, k, model, params, conn_w, b):
     s[A3 + k] = params[P_A3]
     s[A4_PER_MASS + k] = params[P_A4] * b.inv_mass
     s[RESET + k] = params[P_RESET]
+    # the slope layout's (eqs. 5.11, 5.12; `cpgcode` reads them where the layout senses the slope)
+    s[A5 + k] = params[P_A5]
+    s[TAU_BASE + k], s[TAU_P_BASE + k], s[A4_BASE + k] = params[P_TAU], params[P_TAU_PRIME], params[P_A4]
+    s[INV_MASS + k] = b.inv_mass  # (genome.body: the lane's body, whose rows store_lane_body wrote alike)
+    for j in range(len(SCHEDULED)):
+        s[SCHEDULE + j * LANES + k] = params[P_SLOPE + j]
 
 
 @njit(cache=True, error_model="numpy")
@@ -235,7 +248,7 @@ def _load(s, k, model, params, conn_w, b, warm_row, placed, active):
         s[Y + i * LANES + k] = warm_row[WARM_Y + i]
     lane_store_body(s, k, placed)
     start_counters(s, k)
-    for row in (STEP, ENDED, FELL, DIVERGED, PREV_R, PREV_L):
+    for row in (STEP, ENDED, FELL, DIVERGED, PREV_R, PREV_L, GRADIENT):
         s[row + k] = 0.0
     s[SCORE_X + k] = placed.hip_x
     s[HIP_Y_MAX + k] = placed.hip_y

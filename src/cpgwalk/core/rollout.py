@@ -10,9 +10,16 @@ import math
 import numpy as np
 from numba import njit
 
-from ..spec.params import P_A1, P_A2, P_A3, P_A4, P_BETA, P_RESET, P_U0
+from ..spec.params import P_A1, P_A2, P_A3, P_A4, P_A5, P_BETA, P_RESET, P_SLOPE, P_TAU, P_TAU_PRIME, P_U0
+from .fused import fma
 from .layout import (
     M_HIP_X0,
+    M_SCHEDULE_HI,
+    M_SCHEDULE_LO,
+    M_SENSED,
+    M_SLOPE_FILTER,
+    M_SLOPE_LIMIT,
+    M_SLOPE_MIN_SPAN,
     M_SLOPE_TAN,
     M_U_INIT,
     M_WARM_STEPS,
@@ -20,6 +27,7 @@ from .layout import (
     S_AIR_L,
     S_AIR_R,
     S_BODY,
+    S_GRADIENT,
     S_HIP_X_START,
     S_HIP_Y_MAX,
     S_PREV_L,
@@ -37,6 +45,7 @@ from .step import (
     counted,
     counters_start,
     cpg_step,
+    cpg_step_scheduled,
     feedback_terms,
     final_fitness,
     has_fallen,
@@ -50,9 +59,12 @@ from .step import (
     raised_peak,
     relu,
     reset_hip_units,
+    scheduled_value,
     scored_from,
+    sensed_gradient,
     store_body,
     time_constants,
+    time_factor,
     unit_outputs,
     write_descriptors,
     write_unit_feedback,
@@ -87,10 +99,10 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
         _record(rec, 0, 0.0, st, y, b.multibody)
         rows = 1
 
-    st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters, _, _, score_x = _advance(
+    st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters, _, _, score_x, _ = _advance(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
         feedback, dt_tau, dt_tau_p, st, _I0, hip_y_max, rec, rec_every, rows, _I0 - 1, _I0, _I0, _I0, 0.0, 0.0,
-        hip_x_start, b.n_steps, _I0, act)
+        hip_x_start, b.n_steps, _I0, act, 0.0)
     fitness, diverged = final_fitness(b, st, score_x, finite)
     write_descriptors(desc, counters, st, hip_x_start, done, b.dt, b.hold_steps, diverged)
     return fitness, fell or diverged, t_end, hip_y_max, rows
@@ -124,7 +136,7 @@ def start_state(model, fourier_a, fourier_b, step_x, step_height, params, conn_t
     u, v, y = scratch[0], scratch[1], scratch[2]
     st = _start(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y,
                 scratch[3], scratch[4], scratch[5], scratch[6])
-    _store_state(state_out, st, u, v, y, 0, st.hip_x, st.hip_y, 0, 0, 0.0, 0.0, st.hip_x)
+    _store_state(state_out, st, u, v, y, 0, st.hip_x, st.hip_y, 0, 0, 0.0, 0.0, st.hip_x, 0.0)
 
 
 # a function of its own, not inlined: run_one and run_from call the one compiled time loop, which
@@ -132,7 +144,7 @@ def start_state(model, fourier_a, fourier_b, step_x, step_height, params, conn_t
 @njit(cache=True, error_model="numpy", nogil=True)
 def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
              feedback, dt_tau, dt_tau_p, st, first_step, hip_y_max, rec, rec_every, rows, stop_side, min_air_steps,
-             air_r, air_l, prev_r, prev_l, score_x, stop_step, modulated, modulation):
+             air_r, air_l, prev_r, prev_l, score_x, stop_step, modulated, modulation, gradient):
     """The evaluation's time loop from body step `first_step` to its end, or to body step `stop_step`
     if that comes first (docs/model.md §7 step 3).
 
@@ -144,14 +156,17 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
     neurons' u0, eq. 5.1), [4:8] to each unit's output before the joint takes it (eq. 1.5), hip right,
     hip left, knee right, knee left (`cpgwalk.envs.cpg_rl`); 0 reads nothing of it (an int, not a bool:
     a literal bool would compile a second signature).
+    gradient: the slope layout's sensed ground gradient so far (eq. 5.10; model[M_SENSED] = 0: unused).
     Returns (state, fell, t_end, hip_y_max, rows, outputs finite, stopped at the event, air_r, air_l,
-    steps done since placing, the gait counters from first_step on, prev_r, prev_l, score_x).
+    steps done since placing, the gait counters from first_step on, prev_r, prev_l, score_x, gradient).
     """
     counters = counters_start()
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
     beta, u0, a1, a2, a3 = params[P_BETA], params[P_U0], params[P_A1], params[P_A2], params[P_A3]
     a4_per_mass, reset = params[P_A4] * b.inv_mass, params[P_RESET]
     placement, resetting, score_step, score_touchdowns = b.paths
+    sensed = model[M_SENSED] != 0.0
+    tau_factor = tau_p_factor = 1.0
     out_hr = out_hl = out_kr = out_kl = 0.0
     fell = False
     event = False
@@ -163,8 +178,17 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
         # the stages of one step, as the lane kernel runs them
         t_r = 1.0 if st.contact_r else 0.0
         t_l = 1.0 if st.contact_l else 0.0
+        if sensed:  # the slope layout (eqs. 5.10, 5.11), in the order the lanes' CPG stage runs it
+            gradient = sensed_gradient(gradient, t_r, t_l, prev_r, prev_l, st.foot_rx, st.foot_ry, st.foot_lx,
+                                       st.foot_ly, model[M_SLOPE_FILTER], model[M_SLOPE_MIN_SPAN],
+                                       model[M_SLOPE_LIMIT])
+            tau_factor, tau_p_factor, beta, u0, a1, a2, a3, a4_per_mass, reset = scheduled_parameters(
+                model, params, gradient, b.inv_mass)
         f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, a3, st.theta1, st.hip_r, st.hip_l, st.knee_r,
                                                               st.knee_l, t_r, t_l, b.knee_other)
+        if sensed:  # eq. 5.12: the slope term into both hips
+            f_hip_r = fma(params[P_A5], gradient, f_hip_r)
+            f_hip_l = fma(params[P_A5], gradient, f_hip_l)
         if placement:
             f_hip_r, f_hip_l = placement_feedback(f_hip_r, f_hip_l, a4_per_mass, st.mom_x, t_r, t_l)
         write_unit_feedback(feedback, f_hip_r, f_hip_l, f_knee_r, f_knee_l)
@@ -173,7 +197,8 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
         if resetting:
             reset_hip_units(u, y, reset, u0, t_r, t_l, prev_r, prev_l)
             prev_r, prev_l = t_r, t_l
-        cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
+        cpg_step_scheduled(u, v, y, act, feedback, dt_tau, dt_tau_p, tau_factor, tau_p_factor, beta, u0, conn_to,
+                           conn_from, conn_w)
         out_hr, out_hl, out_kr, out_kl = unit_outputs(y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7])
         if outputs_diverged(out_hr, out_hl, out_kr, out_kl):
             fell = True
@@ -210,7 +235,24 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
             done = step + 1
             break
     return (st, fell, t_end, hip_y_max, rows, not outputs_diverged(out_hr, out_hl, out_kr, out_kl), event,
-            air_r, air_l, done, counters, prev_r, prev_l, score_x)
+            air_r, air_l, done, counters, prev_r, prev_l, score_x, gradient)
+
+
+@njit(cache=True, inline="always")
+def scheduled_parameters(model, params, gradient, inv_mass):
+    """The slope layout's scheduled parameters at the sensed gradient (eq. 5.11): (tau0 / tau, tau0' / tau',
+    beta, u0, a1, a2, a3, a4 / M, reset), as the lanes' CPG stage computes them."""
+    lo, hi = M_SCHEDULE_LO, M_SCHEDULE_HI
+    tau_f = time_factor(params[P_TAU], params[P_SLOPE], gradient, model[lo], model[hi])
+    tau_p_f = time_factor(params[P_TAU_PRIME], params[P_SLOPE + 1], gradient, model[lo + 1], model[hi + 1])
+    beta = scheduled_value(params[P_BETA], params[P_SLOPE + 2], gradient, model[lo + 2], model[hi + 2])
+    u0 = scheduled_value(params[P_U0], params[P_SLOPE + 3], gradient, model[lo + 3], model[hi + 3])
+    a1 = scheduled_value(params[P_A1], params[P_SLOPE + 4], gradient, model[lo + 4], model[hi + 4])
+    a2 = scheduled_value(params[P_A2], params[P_SLOPE + 5], gradient, model[lo + 5], model[hi + 5])
+    a3 = scheduled_value(params[P_A3], params[P_SLOPE + 6], gradient, model[lo + 6], model[hi + 6])
+    a4 = scheduled_value(params[P_A4], params[P_SLOPE + 7], gradient, model[lo + 7], model[hi + 7])
+    reset = scheduled_value(params[P_RESET], params[P_SLOPE + 8], gradient, model[lo + 8], model[hi + 8])
+    return tau_f, tau_p_f, beta, u0, a1, a2, a3, a4 * inv_mass, reset
 
 
 @njit(cache=True, inline="always")
@@ -288,19 +330,20 @@ def _continued(b, model, fourier_a, fourier_b, step_x, step_height, params, conn
     """`_advance` from a full state and the state reached stored: (fitness, fell, t_end, hip_y_max,
     rows, event, steps done)."""
     u, v, y = scratch[0], scratch[1], scratch[2]
-    st, fell, t_end, hip_y_max, rows, finite, event, air_r, air_l, done, _, prev_r, prev_l, score_x = _advance(
+    (st, fell, t_end, hip_y_max, rows, finite, event, air_r, air_l, done, _, prev_r, prev_l, score_x,
+     gradient) = _advance(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, scratch[3],
         scratch[4], scratch[5], scratch[6], st, int(state[S_STEP]), state[S_HIP_Y_MAX], rec, rec_every, rows,
         stop_side, min_air_steps, int(state[S_AIR_R]), int(state[S_AIR_L]), state[S_PREV_R], state[S_PREV_L],
-        state[S_SCORE_X], stop_step, modulated, modulation)
+        state[S_SCORE_X], stop_step, modulated, modulation, state[S_GRADIENT])
     fitness, diverged = final_fitness(b, st, score_x, finite)
     _store_state(state_out, st, u, v, y, done, state[S_HIP_X_START], hip_y_max, air_r, air_l, prev_r, prev_l,
-                 score_x)
+                 score_x, gradient)
     return fitness, fell or diverged, t_end, hip_y_max, rows, event, done
 
 
 @njit(cache=True, inline="always")
-def _store_state(out, st, u, v, y, step, hip_x_start, hip_y_max, air_r, air_l, prev_r, prev_l, score_x):
+def _store_state(out, st, u, v, y, step, hip_x_start, hip_y_max, air_r, air_l, prev_r, prev_l, score_x, gradient):
     """A full state vector (`layout.N_STATE`) from the body record, the CPG and the counters."""
     store_body(out, S_BODY, 1, st)
     for i in range(8):
@@ -315,6 +358,7 @@ def _store_state(out, st, u, v, y, step, hip_x_start, hip_y_max, air_r, air_l, p
     out[S_PREV_R] = prev_r
     out[S_PREV_L] = prev_l
     out[S_SCORE_X] = score_x
+    out[S_GRADIENT] = gradient
 
 
 @njit(cache=True, inline="always")

@@ -45,6 +45,7 @@ from .counters import (  # noqa: F401
 from .cpgstep import (  # noqa: F401
     add_tonic_offsets,
     cpg_step,
+    cpg_step_scheduled,
     extensor_feedback,
     feedback_terms,
     modulation_flag,
@@ -54,7 +55,10 @@ from .cpgstep import (  # noqa: F401
     placement_feedback,
     relu,
     reset_hip_units,
+    scheduled_value,
+    sensed_gradient,
     time_constants,
+    time_factor,
     unit_outputs,
     write_feedback,
     write_unit_feedback,

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..config import GENE_LAYOUTS, NEURONS, WEIGHT_NAMES, Config
 from ..errors import GenomeError
+from ..spec.genes import SCHEDULE_GRADIENT
 
 # the decoded parameter vector the compiled core reads (declared in cpgwalk.spec.params)
 from ..spec.params import (  # noqa: F401, E402  (re-exported: cpgwalk.cpg.genome has always offered them)
@@ -23,15 +24,18 @@ from ..spec.params import (  # noqa: F401, E402  (re-exported: cpgwalk.cpg.genom
     P_A2,
     P_A3,
     P_A4,
+    P_A5,
     P_BETA,
     P_BODY,
     P_RESET,
+    P_SLOPE,
     P_TAU,
     P_TAU_PRIME,
     P_U0,
     P_W,
     P_W1,
     PARAM_NAMES,
+    SCHEDULED,
 )
 
 LAYOUTS = GENE_LAYOUTS  # docs/model.md §6, declared in cpgwalk.config (name, parameter, kind, range, unit)
@@ -59,12 +63,17 @@ class Network:
     a3: float = 0.0  # Link 1 tilt feedback into the hips (genome.layout = "tilt" or "balance"; 0: none)
     a4: float = 0.0  # foot placement: the body's velocity into the swing hip (layout "balance"; eq. 5.8)
     reset: float = 0.0  # touchdown phase-reset strength in [0, 1] (layout "balance"; eq. 5.9)
+    a5: float = 0.0  # the sensed gradient into both hips (layout "slope"; eq. 5.12)
+    # layout "slope": each of SCHEDULED's change per unit of the sensed gradient (eq. 5.11); (): none
+    slopes: tuple[float, ...] = ()
 
     def to_params(self) -> np.ndarray:
         """The parameter vector of PARAM_NAMES order (float64, shape (N_PARAMS,))."""
         p = np.zeros(N_PARAMS)
         p[:P_BODY] = [self.tau, self.tau_prime, self.beta, self.u0, self.w, *self.weights,
                       self.a1, self.a2, self.a3, self.a4, self.reset]
+        p[P_A5] = self.a5
+        p[P_SLOPE:P_SLOPE + len(self.slopes)] = self.slopes
         return p  # (the body parameters, genome.body's, 0: a network has none)
 
     @classmethod
@@ -72,7 +81,8 @@ class Network:
         p = [float(x) for x in p]
         return cls(p[P_TAU], p[P_TAU_PRIME], p[P_BETA], p[P_U0], p[P_W], tuple(p[P_W1:P_W1 + 8]),
                    p[P_A1], p[P_A2], p[P_A3] if len(p) > P_A3 else 0.0, p[P_A4] if len(p) > P_A4 else 0.0,
-                   p[P_RESET] if len(p) > P_RESET else 0.0)
+                   p[P_RESET] if len(p) > P_RESET else 0.0, p[P_A5] if len(p) > P_A5 else 0.0,
+                   tuple(p[P_SLOPE:P_SLOPE + len(SCHEDULED)]) if any(p[P_SLOPE:P_SLOPE + len(SCHEDULED)]) else ())
 
     @property
     def feedback_off(self) -> bool:
@@ -83,6 +93,12 @@ class Network:
         """Parameters with names and units, for best.json and reports."""
         d = asdict(self)
         d["weights"] = list(self.weights)
+        if self.slopes:  # the slope layout's schedule (eq. 5.11), per unit of the sensed gradient
+            d["slopes"] = dict(zip(SCHEDULED, self.slopes, strict=True))
+        else:
+            del d["slopes"]
+        if not self.a5:
+            del d["a5"]
         return {"values": d, "units": {"tau": "s", "tau_prime": "s", "knee time constants": "tau * knee_tau_ratio"}}
 
 
@@ -124,10 +140,16 @@ def decode(genes: Any, cfg: Config) -> np.ndarray:
         if gene.kind == "value":
             lo, hi = getattr(gc, gene.range_key)
             params[:, PARAM_NAMES.index(gene.parameter)] = lo + arr[:, col] * (hi - lo)
+        elif gene.kind == "schedule":  # eq. 5.11: p1 in [-c, c]
+            lo, hi = getattr(gc, gene.range_key)
+            c = gc.schedule_range * (hi - lo) / SCHEDULE_GRADIENT
+            params[:, PARAM_NAMES.index(gene.parameter)] = c * (2.0 * arr[:, col] - 1.0)
         else:
             on[gene.parameter] = arr[:, col] >= gc.switch_threshold
     for name, mask in on.items():
         params[~mask, PARAM_NAMES.index(name)] = 0.0
+        if name in SCHEDULED:  # a path switched off is not scheduled either
+            params[~mask, P_SLOPE + SCHEDULED.index(name)] = 0.0
     if gc.body and gc.body_total_mass:  # the masses scaled to the [body] section's total
         b = cfg.body
         m, m1, m2 = params[:, P_BODY], params[:, P_BODY + 1], params[:, P_BODY + 3]
@@ -173,6 +195,13 @@ def encode_network(net: Network, cfg: Config) -> np.ndarray:
             genes[col] = 1.0 if p[idx] != 0 else 0.0
             continue
         lo, hi = getattr(cfg.genome, gene.range_key)
+        if gene.kind == "schedule":
+            c = cfg.genome.schedule_range * (hi - lo) / SCHEDULE_GRADIENT
+            x = 0.5 if c == 0 else 0.5 * (p[idx] / c + 1.0)
+            if not -1e-12 <= x <= 1 + 1e-12:
+                raise GenomeError(f"{gene.parameter} = {p[idx]} is outside +-{c:g} (genome.schedule_range)")
+            genes[col] = min(max(x, 0.0), 1.0)
+            continue
         if p[idx] == 0 and gene.parameter in PARAM_NAMES[P_W1:]:
             genes[col] = (0 - lo) / (hi - lo) if lo <= 0 <= hi else 0.0
             continue

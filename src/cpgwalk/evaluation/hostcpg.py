@@ -7,9 +7,26 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import BALANCE_LAYOUTS, Config
+from ..core.body import leg_points
+from ..core.cpgstep import sensed_gradient
 from ..core.hostcpg import advance_sensed, warm_up
-from ..cpg.genome import P_A1, P_A2, P_A3, P_A4, P_BETA, P_RESET, P_TAU, P_TAU_PRIME, P_U0, template_weights
-from .pack import steps
+from ..core.rollout import scheduled_parameters
+from ..cpg.genome import (
+    P_A1,
+    P_A2,
+    P_A3,
+    P_A4,
+    P_A5,
+    P_BETA,
+    P_BODY,
+    P_RESET,
+    P_TAU,
+    P_TAU_PRIME,
+    P_U0,
+    template_weights,
+)
+from ..spec.genes import SENSED_LAYOUTS
+from .pack import model_arrays, steps
 
 
 class WarmCpg:
@@ -29,7 +46,12 @@ class WarmCpg:
         self.modulation = np.zeros(8)  # a CPG-RL action's (`modulate`); zeros: none
         self.knee_other = cfg.cpg.knee_feedback == "other"
         self.balance = cfg.genome.layout in BALANCE_LAYOUTS
-        self._body = np.zeros(6)  # what advance_sensed hands the core: the sensed body and velocity
+        self.sensed = cfg.genome.layout in SENSED_LAYOUTS  # the slope layout: eqs. 5.10-5.12
+        self._model = model_arrays(cfg).model
+        # the legs' lengths (m): the genome's own with genome.body
+        self.legs = (self.p[P_BODY + 2], self.p[P_BODY + 4]) if cfg.genome.body else (cfg.body.l1, cfg.body.l2)
+        # what advance_sensed hands the core: the sensed body and velocity (and the slope term's a5, g)
+        self._body = np.zeros(8 if self.sensed else 6)
         self.reset()
 
     def reset(self) -> None:
@@ -39,6 +61,7 @@ class WarmCpg:
         self.v, self.act, self.fb = np.zeros(8), np.zeros(8), np.zeros(8)
         self.y = np.maximum(self.u, 0.0)
         self.prev_contacts = np.zeros(2)  # the phase reset's: the contacts at the previous call
+        self.gradient = 0.0  # the slope layout's sensed ground gradient (eq. 5.10)
         warm_up(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, self.p[P_BETA],
                 self.p[P_U0], *self.connections, steps(self.cfg.cpg.warmup, self.cfg.evaluation.dt))
 
@@ -47,8 +70,8 @@ class WarmCpg:
         time-constant scales) over the next calls; zeros and ones: none."""
         self.modulation[:] = modulation
         scale = np.repeat(np.asarray(tau_scale, dtype=np.float64), 2)  # a scale of 1 divides exactly
-        self.dt_tau[:] = self._dt_tau / scale
-        self.dt_tau_p[:] = self._dt_tau_p / scale
+        self._scaled = self._dt_tau / scale, self._dt_tau_p / scale
+        self.dt_tau[:], self.dt_tau_p[:] = self._scaled
 
     def advance_sensed(self, sensed: np.ndarray, t_r: float, t_l: float, commanded: np.ndarray,
                        limits: np.ndarray, omega_dt: float, n_steps: int, velocity: float = 0.0) -> bool:
@@ -60,10 +83,29 @@ class WarmCpg:
         body = self._body
         body[:5] = sensed[:5]
         body[5] = velocity
-        return advance_sensed(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, p[P_BETA],
-                              p[P_U0], p[P_A1], p[P_A2], p[P_A3], p[P_A4], p[P_RESET], self.balance,
-                              *self.connections, body, t_r, t_l, self.prev_contacts, self.knee_other, commanded,
-                              limits, omega_dt, n_steps, self.modulation)
+        values = p[P_BETA], p[P_U0], p[P_A1], p[P_A2], p[P_A3], p[P_A4], p[P_RESET]
+        if self.sensed:  # the gradient from the feet the joint angles and the tilt place (eqs. 1.3, 5.10)
+            values = self._scheduled(sensed, t_r, t_l)
+            body[6], body[7] = p[P_A5], self.gradient
+        return advance_sensed(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, *values,
+                              self.balance, *self.connections, body, t_r, t_l, self.prev_contacts, self.knee_other,
+                              commanded, limits, omega_dt, n_steps, self.modulation)
+
+    def _scheduled(self, sensed: np.ndarray, t_r: float, t_l: float) -> tuple[float, ...]:
+        """The slope layout: the sensed gradient after this call's contacts (eq. 5.10), the time
+        constants scheduled on it into dt_tau, dt_tau_p, and (beta, u0, a1, a2, a3, a4, reset) at it (eq. 5.11)."""
+        theta1, hip_r, hip_l, knee_r, knee_l = (float(x) for x in sensed[:5])
+        c = self.cfg.cpg
+        l1, l2 = self.legs
+        _, _, foot_rx, foot_ry, *_ = leg_points(l1, l2, theta1, hip_r, knee_r)
+        _, _, foot_lx, foot_ly, *_ = leg_points(l1, l2, theta1, hip_l, knee_l)
+        self.gradient = sensed_gradient(self.gradient, float(t_r), float(t_l), self.prev_contacts[0],
+                                        self.prev_contacts[1], foot_rx, foot_ry, foot_lx, foot_ly, c.slope_filter,
+                                        c.slope_min_span, c.slope_limit)
+        tau_f, tau_p_f, *values = scheduled_parameters(self._model, self.p, self.gradient, 1.0)
+        self.dt_tau[:] = self._scaled[0] * tau_f
+        self.dt_tau_p[:] = self._scaled[1] * tau_p_f
+        return tuple(values)
 
     def outputs(self) -> np.ndarray:
         """The four unit outputs o = y_F - y_E (eq. 5.4): hip R, hip L, knee R, knee L."""

@@ -10,6 +10,7 @@ import numpy as np
 from ..config import BALANCE_LAYOUTS, Config
 from ..core import layout as L
 from ..errors import ConfigError
+from ..spec.genes import SENSED_LAYOUTS, scheduled_ranges
 
 
 @dataclass(frozen=True)
@@ -82,8 +83,23 @@ def model_arrays(cfg: Config) -> ModelArrays:
     vec[L.M_SCORE_STEP] = steps(max(st.hold, 0.0) + ev.score_after, ev.dt) if ev.score_after > 0 else 0
     vec[L.M_BODY_GENES] = 1.0 if cfg.genome.body else 0.0
     vec[L.M_SCORE_TOUCHDOWNS] = ev.score_from_touchdown
+    vec[L.M_SENSED] = 1.0 if cfg.genome.layout in SENSED_LAYOUTS else 0.0
+    vec[L.M_SLOPE_FILTER], vec[L.M_SLOPE_MIN_SPAN], vec[L.M_SLOPE_LIMIT] = (cpg.slope_filter, cpg.slope_min_span,
+                                                                            cpg.slope_limit)
+    for j, (lo, hi) in enumerate(scheduled_ranges(cfg.genome)):
+        vec[L.M_SCHEDULE_LO + j], vec[L.M_SCHEDULE_HI + j] = lo, hi
     return ModelArrays(vec, np.array(te.fourier_a, dtype=np.float64), np.array(te.fourier_b, dtype=np.float64),
                        np.array(te.step_x, dtype=np.float64), np.array(te.step_height, dtype=np.float64))
+
+
+def sensed_constants(cfg: Config) -> tuple | None:
+    """The slope layout's constants the generated CPG stage writes in (`core.cpgcode.stage_source`):
+    (cpg.slope_filter, cpg.slope_min_span, cpg.slope_limit, the scheduled parameters' ranges); None for a
+    layout that does not sense the slope."""
+    if cfg.genome.layout not in SENSED_LAYOUTS:
+        return None
+    c = cfg.cpg
+    return float(c.slope_filter), float(c.slope_min_span), float(c.slope_limit), scheduled_ranges(cfg.genome)
 
 
 def ground_profile(cfg: Config, x: np.ndarray) -> np.ndarray:

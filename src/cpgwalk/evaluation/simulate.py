@@ -21,7 +21,7 @@ from ..core.rollout import start_state as start_state_kernel
 from ..cpg.genome import N_PARAMS, Network, decode, template_weights
 from ..errors import ConfigError
 from ..spec.descriptors import DESCRIPTORS, N_DESCRIPTORS
-from .pack import ground_profile, model_arrays, steps
+from .pack import ground_profile, model_arrays, sensed_constants, steps
 from .protocol import EvaluationResult
 
 
@@ -251,12 +251,17 @@ def _groups(n: int, threads: int) -> int:
     return max(1, min(n // (4 * LANES), 4 * threads)) if n >= 4 * LANES * threads else max(1, min(threads, n))
 
 
+def _cpg_stage(conn_to: np.ndarray, conn_from: np.ndarray, config: Config):
+    """The lane kernel's CPG stage for the configuration's template and layout (`core.cpgcode`)."""
+    return cpg_stage(conn_to, conn_from, config.genome.layout in BALANCE_LAYOUTS, sensed_constants(config))
+
+
 def warm_states(params: np.ndarray, config: Config, threads: int | None = None) -> np.ndarray:
     """The CPG states after the warm-up (N, lanes.WARM_SIZE) of parameter rows (N, N_PARAMS) under `config`:
     they depend on the CPG settings alone, so one array serves every terrain (`evaluate_params`' warm)."""
     n = params.shape[0]
     conn_to, conn_from, conn_w = template_weights(params, config)
-    cpg = cpg_stage(conn_to, conn_from, config.genome.layout in BALANCE_LAYOUTS)  # the one evaluate_params uses
+    cpg = _cpg_stage(conn_to, conn_from, config)  # the one evaluate_params uses
     warm = np.empty((n, WARM_SIZE))
     n_threads = int(threads) if threads else max_threads()
     n_groups = _groups(n, n_threads)
@@ -275,7 +280,7 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
     n = params.shape[0]
     arrays = model_arrays(config)
     conn_to, conn_from, conn_w = template_weights(params, config)
-    cpg = cpg_stage(conn_to, conn_from, config.genome.layout in BALANCE_LAYOUTS)
+    cpg = _cpg_stage(conn_to, conn_from, config)
     fitness = np.empty(n)
     fell = np.empty(n, dtype=np.bool_)
     t_end = np.empty(n)

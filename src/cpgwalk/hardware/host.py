@@ -8,7 +8,7 @@ import numpy as np
 
 from ..config import Config
 from ..core.hostcpg import advance_joints
-from ..cpg.genome import P_A1, P_A2, P_A3, P_A4, P_BETA, P_RESET, P_U0
+from ..cpg.genome import P_A1, P_A2, P_A3, P_A4, P_A5, P_BETA, P_RESET, P_SLOPE, P_U0, SCHEDULED
 from ..errors import CpgwalkError
 from ..evaluation.hostcpg import WarmCpg
 from ..evaluation.pack import steps
@@ -37,6 +37,11 @@ class HostCpg:
         self.unsensed = [f"{name} = {p[i]:.3g} ({what})" for name, i, what in
                          (("a3", P_A3, "the tilt feedback: no tilt is sensed"),
                           ("a4", P_A4, "foot placement: no velocity is sensed")) if self.feedback and p[i] != 0.0]
+        if self.cpg.sensed and self.feedback and (np.any(p[P_SLOPE:P_SLOPE + len(SCHEDULED)] != 0.0)
+                                                       or p[P_A5] != 0.0):
+            # eq. 5.10 needs the feet on the ground and Link 1's tilt: the host has neither
+            self.unsensed.append(f"a5 = {p[P_A5]:.3g} and the slope schedule (the sensed slope: no tilt or foot "
+                                 "contact is sensed, so the gradient stays 0 and the flat-ground parameters run)")
         self.advance(0.0)  # compile before any deadline: the first frame must not wait for the JIT
 
     def initial_pose(self) -> np.ndarray:

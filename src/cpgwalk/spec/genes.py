@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from .params import SCHEDULED
+
 NEURONS = ("RH-F", "RH-E", "LH-F", "LH-E", "RK-F", "RK-E", "LK-F", "LK-E")
 WEIGHT_NAMES = ("w",) + tuple(f"w{i}" for i in range(1, 9))
 
@@ -26,12 +28,15 @@ DEFAULT_TEMPLATE: tuple[tuple[str, str, str], ...] = (
 class Gene:
     """One gene of a layout (genes live in [0, 1]). A value gene maps linearly onto the range
     `genome.<range_key>` of its parameter; a switch gene turns its parameter on when it is at
-    least `genome.switch_threshold` (off: the parameter is 0)."""
+    least `genome.switch_threshold` (off: the parameter is 0); a schedule gene (the slope layout)
+    maps onto its base parameter's change per unit of the sensed gradient, p1 in
+    [-c, c] with c = genome.schedule_range (hi - lo) / SCHEDULE_GRADIENT (eq. 5.11; 0 where the base
+    parameter is switched off)."""
 
     name: str             # as in genome files, e.g. "w1" or "w1_on"
     parameter: str        # the decoded parameter it sets (cpgwalk.cpg.genome.PARAM_NAMES)
-    kind: str             # "value" or "switch"
-    range_key: str = ""   # value genes: the genome section's key of its range
+    kind: str             # "value", "switch" or "schedule"
+    range_key: str = ""   # value and schedule genes: the genome section's key of its (base parameter's) range
     unit: str = ""
     doc: str = ""
 
@@ -68,8 +73,32 @@ GENE_LAYOUTS: dict[str, tuple[Gene, ...]] = {
     # tilt's genes and two balance paths: foot placement (eq. 5.8) and touchdown phase resetting (eq. 5.9)
     "balance": (*_PAPER_GENES, _A3, _switch("a3"), _A4, _switch("a4"), _RESET, _switch("reset")),
 }
+# the slope layout: balance's genes, the slope term a5 into both hips (eq. 5.12) and a schedule gene for
+# each of SCHEDULED (eq. 5.11): p = p0 + p1 g on the sensed ground gradient g (eq. 5.10)
+_BASE_RANGES = {"tau": "tau_range", "tau_prime": "tau_prime_range", "beta": "beta_range", "u0": "u0_range",
+                "a1": "feedback_range", "a2": "feedback_range", "a3": "tilt_feedback_range",
+                "a4": "placement_feedback_range", "reset": "reset_range"}
+assert tuple(_BASE_RANGES) == SCHEDULED
+_A5 = _value("a5", "slope_feedback_range", "the sensed gradient into both hips' flexors (eq. 5.12)")
+_SCHEDULE = tuple(Gene(f"{name}_slope", f"{name}_slope", "schedule", key,
+                       doc=f"{name}'s change per unit of the sensed gradient (eq. 5.11)")
+                  for name, key in _BASE_RANGES.items())
+GENE_LAYOUTS["slope"] = (*GENE_LAYOUTS["balance"], _A5, _SCHEDULE[0], *_SCHEDULE[1:])
+# the gradient at which a schedule gene's extreme moves its parameter by genome.schedule_range of its
+# range: 5 degrees, the target's steepest slope
+SCHEDULE_GRADIENT = 0.08748866352592401  # tan(5 deg)
 # the layouts whose feedback paths (eqs. 5.8, 5.9) the kernels compute
-BALANCE_LAYOUTS = ("balance",)
+BALANCE_LAYOUTS = ("balance", "slope")
+
+
+def scheduled_ranges(genome) -> tuple[tuple[float, float], ...]:
+    """The ranges (lo, hi) of SCHEDULED's parameters in a genome section (`config.Genome`), which hold
+    their scheduled values (eq. 5.11)."""
+    return tuple(tuple(getattr(genome, key)) for key in _BASE_RANGES.values())
+
+
+# the layouts whose CPG senses the slope and schedules its parameters on it (eqs. 5.10-5.12)
+SENSED_LAYOUTS = ("slope",)
 
 # genome.body: the body gene block after any layout's genes, under the [body] names (docs/model.md §6)
 BODY_GENES: tuple[Gene, ...] = (
