@@ -178,6 +178,20 @@ CANDIDATES.update({
                                                      "ga.generations": 150, "incremental.generations": 120,
                                                      "vary.widen_generations": 80, "evaluation.dt": 1e-4},
                                                     dict(ROBUST_BODY)),
+    # round three's lever 3: the gated candidate with the slope layout (the balance paths, the gradient sensed at
+    # each touchdown, nine parameters scheduled on it and a slope term into the hips, docs/model.md §5)
+    "slope+qd5x+vary8x2+gated-target-validate-run@1e-4": ({**STAGED, "genome.layout": "slope", "vary.conditions": 8,
+                                                           **START_VARIED, **SLOPE_WIDENING, "vary.validate": True,
+                                                           "vary.battery": "target", "vary.validate_from": "run",
+                                                           "vary.battery_gate": True, "ga.generations": 150,
+                                                           **STAGE2_X2, "evaluation.dt": 1e-4},
+                                                          {**ROBUST_BODY, "genome.layout": "slope"}),
+    # ... and stage 2 started from stage 1's gaits with their slope genes neutral (incremental.neutral_slope)
+    "slope-neutral+qd5x+vary8x2+gated-target-validate-run@1e-4": (
+        {**STAGED, "genome.layout": "slope", "incremental.neutral_slope": True, "vary.conditions": 8,
+         **START_VARIED, **SLOPE_WIDENING, "vary.validate": True, "vary.battery": "target",
+         "vary.validate_from": "run", "vary.battery_gate": True, "ga.generations": 150, **STAGE2_X2,
+         "evaluation.dt": 1e-4}, {**ROBUST_BODY, "genome.layout": "slope"}),
     # the target's push in stage 2's conditions: an impulse of up to 0.05 N s either way at a time drawn in
     # [1, 4] s, i.e. at any phase of the step (and at both bounds in the validation battery)
     "qd5x+vary8x2+push+validate@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,

@@ -11,6 +11,7 @@ from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING
 
 from ..errors import ConfigError
+from ..spec.genes import SENSED_LAYOUTS
 from ..spec.optimizers import quality_diversity
 from .sections import BATTERY_PUSH_PHASES, VARIED
 from .values import plain
@@ -24,6 +25,9 @@ MAX_CELLS = 10**6  # a quality-diversity archive's cells (its arrays: about 300 
 
 def check_whole(cfg: Config) -> None:
     """Checks that involve more than one value."""
+    if cfg.incremental.neutral_slope and cfg.genome.layout not in SENSED_LAYOUTS:
+        raise ConfigError(f"incremental.neutral_slope = true is invalid with genome.layout = {cfg.genome.layout!r}: "
+                          f"only a layout that senses the slope ({', '.join(SENSED_LAYOUTS)}) has slope genes")
     t = cfg.terrain
     if len(t.fourier_a) != len(t.fourier_b):
         raise ConfigError(f"terrain.fourier_b has {len(t.fourier_b)} values but terrain.fourier_a has "

@@ -333,6 +333,9 @@ class Incremental:
                                 "limits, it goes this far in evaluation.duration without a fall", "m", nonnegative)
     min_touchdowns: int = _spec(10, "... with at least this many alternating touchdowns (steps, not a shuffle)",
                                 "", whole(0))
+    neutral_slope: bool = _spec(False, "slope layout: the first stage's genomes start the second with their slope "
+                                "genes (a5 and the schedule) neutral, so that it evolves the schedule from gaits "
+                                "that do not yet react to the slope", "", boolean)
 
 
 SECTIONS: dict[str, type] = {
