@@ -6,7 +6,7 @@ each slope of the target (-5..+5 deg), at the fine step, against the slope it wa
 For each seed of the candidate's rows (OUT/CANDIDATE.jsonl, a slope-layout candidate of robust_study.py):
 each slope's outcome (walked: no fall and >= 0.5 m, `analysis.stats.walked`), the sensed gradient at
 the end (docs/model.md eq. 5.10, as an angle) and, over the slopes walked, the mean and largest error of
-the sensed angle. Writes OUT/sensed-slope.json and prints a table.
+the sensed angle. Writes OUT/CANDIDATE.sensed.json and prints a table.
 """
 
 from __future__ import annotations
@@ -61,8 +61,8 @@ def main() -> None:
         marks = " ".join(f"{r['sensed_deg']:+5.1f}" if not r["fell"] else "    x" for r in rows)
         mean = f"{np.mean(errors):8.2f} {np.max(errors):7.2f}" if errors else f"{'-':>8} {'-':>7}"
         print(f"{row['seed']:4d} {len(errors):6d}  {marks} {mean}")
-    (out / "sensed-slope.json").write_text(json.dumps({"candidate": args.candidate, "seeds": report}, indent=1)
-                                           + "\n")
+    record = json.dumps({"candidate": args.candidate, "seeds": report}, indent=1)
+    (out / f"{args.candidate}.sensed.json").write_text(record + "\n")
 
 
 if __name__ == "__main__":
