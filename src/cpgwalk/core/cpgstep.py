@@ -5,6 +5,7 @@ from numba import njit
 
 from ..spec.params import P_TAU, P_TAU_PRIME
 from .fused import fma
+from .layout import M_SCHEDULE_HI, M_SCHEDULE_LO
 from .records import PI
 
 
@@ -205,3 +206,21 @@ def unit_outputs(y_rh_f, y_rh_e, y_lh_f, y_lh_e, y_rk_f, y_rk_e, y_lk_f, y_lk_e)
 def outputs_diverged(out_hr, out_hl, out_kr, out_kl):
     """True when a unit output is not finite."""
     return not (abs(out_hr) + abs(out_hl) + abs(out_kr) + abs(out_kl) < 1e300)
+
+
+@njit(cache=True, inline="always")
+def schedule(model, base, slope, gradient, inv_mass):
+    """The slope layout's scheduled parameters at the sensed gradient (eq. 5.11) from their bases p0 and
+    slopes p1 (tuples in spec.params.SCHEDULED order: tau, tau', beta, u0, a1, a2, a3, a4, reset) and the
+    ranges in model: (tau0 / tau, tau0' / tau', beta, u0, a1, a2, a3, a4 inv_mass, reset). The scalar path
+    and the lanes' schedule stage both call it."""
+    lo, hi = M_SCHEDULE_LO, M_SCHEDULE_HI
+    return (time_factor(base[0], slope[0], gradient, model[lo], model[hi]),
+            time_factor(base[1], slope[1], gradient, model[lo + 1], model[hi + 1]),
+            scheduled_value(base[2], slope[2], gradient, model[lo + 2], model[hi + 2]),
+            scheduled_value(base[3], slope[3], gradient, model[lo + 3], model[hi + 3]),
+            scheduled_value(base[4], slope[4], gradient, model[lo + 4], model[hi + 4]),
+            scheduled_value(base[5], slope[5], gradient, model[lo + 5], model[hi + 5]),
+            scheduled_value(base[6], slope[6], gradient, model[lo + 6], model[hi + 6]),
+            scheduled_value(base[7], slope[7], gradient, model[lo + 7], model[hi + 7]) * inv_mass,
+            scheduled_value(base[8], slope[8], gradient, model[lo + 8], model[hi + 8]))

@@ -48,6 +48,9 @@ ROWS = (
     "gradient", "a5", "tau_base", "tau_p_base", "a4_base",
     "tau_slope", "tau_prime_slope", "beta_slope", "u0_slope", "a1_slope", "a2_slope", "a3_slope", "a4_slope",
     "reset_slope",
+    # ... and the scheduled values at the lane's gradient, which the CPG stage reads (`lanestages.stage_schedule`
+    # writes them when the gradient changes): tau0 / tau, tau0' / tau', beta, u0, a1, a2, a3, a4 / M, reset
+    "tau_f", "tau_p_f", "beta_now", "u0_now", "a1_now", "a2_now", "a3_now", "a4_per_mass_now", "reset_now",
     # genome.body: each lane's body constants (`step.Body` fields that depend on the body)
     "l1", "l2", "mass", "inv_mass", "w_thigh", "w_shank", "inertia_rods", "leg_cross", "thigh_rate", "shank_rate",
 )
@@ -62,6 +65,7 @@ assert ROWS[:len(BODY_FIELDS)] == BODY_FIELDS
  BETA, U0, A1, A2, A3, DT_TAU_HIP, DT_TAU_KNEE, DT_TAU_P_HIP, DT_TAU_P_KNEE,
  A4_PER_MASS, RESET,
  GRADIENT, A5, TAU_BASE, TAU_P_BASE, A4_BASE, SCHEDULE, _, _, _, _, _, _, _, _,
+ TAU_F, TAU_P_F, BETA_NOW, U0_NOW, A1_NOW, A2_NOW, A3_NOW, A4_PER_MASS_NOW, RESET_NOW,
  L1, L2, MASS, INV_MASS, W_THIGH, W_SHANK, INERTIA_RODS, LEG_CROSS, THIGH_RATE, SHANK_RATE) = (
     i * LANES for i in range(len(ROWS)))
 # CPG: eight rows each (neuron i at +i*LANES); then the T connection weights (T rows)

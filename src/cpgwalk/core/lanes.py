@@ -64,11 +64,12 @@ from .lanestages import (
     stage_prepare_multibody_bodies,
     stage_prepare_simplified,
     stage_prepare_simplified_bodies,
+    stage_schedule,
     stage_score,
     start_lane,
     warm_up,
 )
-from .layout import M_SLOPE_TAN, M_WAVELENGTH
+from .layout import M_SENSED, M_SLOPE_TAN, M_WAVELENGTH
 from .step import body_constants, counters_start, final_fitness, individual_body, write_descriptors
 
 __all__ = ["LANES", "WARM_SIZE", "group_kernel", "warm_group"]
@@ -108,7 +109,10 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
     running = int((lane_of >= 0).sum())
 
     n_lanes = lanes_needed(running)  # (a run-time value: a constant would compile every stage twice)
+    sensed = model[M_SENSED] != 0.0  # the slope layout: the gradient and the schedule before each CPG step
     while running > 0:
+        if sensed:
+            stage_schedule(s, n_lanes, model)
         cpg(s.ctypes, s.size, n_lanes, b.knee_other, True, b.hold_steps, plane, slope_tan)
         if plane and multibody and bodies:
             ended = stage_body_on_plane_multibody_bodies(s, n_lanes, b, slope_tan, b.n_steps)

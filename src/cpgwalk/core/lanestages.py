@@ -10,14 +10,21 @@ from numba import njit
 from ..spec.params import P_A1, P_A2, P_A3, P_A4, P_A5, P_BETA, P_RESET, P_SLOPE, P_TAU, P_TAU_PRIME, P_U0, SCHEDULED
 from .lanerows import (
     A1,
+    A1_NOW,
     A2,
+    A2_NOW,
     A3,
+    A3_NOW,
     A4_BASE,
     A4_PER_MASS,
+    A4_PER_MASS_NOW,
     A5,
     ACTIVE,
     BETA,
+    BETA_NOW,
     CONN_W,
+    CONTACT_L,
+    CONTACT_R,
     DIVERGED,
     DT_TAU_HIP,
     DT_TAU_KNEE,
@@ -25,6 +32,10 @@ from .lanerows import (
     DT_TAU_P_KNEE,
     ENDED,
     FELL,
+    FOOT_LX,
+    FOOT_LY,
+    FOOT_RX,
+    FOOT_RY,
     GRADIENT,
     GROUND_HIP,
     GROUND_L,
@@ -36,15 +47,19 @@ from .lanerows import (
     PREV_L,
     PREV_R,
     RESET,
+    RESET_NOW,
     SCHEDULE,
     SCORE_X,
     SEEN_L,
     SEEN_R,
     STEP,
     TAU_BASE,
+    TAU_F,
     TAU_P_BASE,
+    TAU_P_F,
     TOUCHDOWNS,
     U0,
+    U0_NOW,
     WARM_U,
     WARM_V,
     WARM_Y,
@@ -64,7 +79,16 @@ from .lanerows import (
     start_counters,
     store_lane_body,
 )
-from .layout import M_HIP_X0, M_SLOPE_TAN, M_U_INIT, M_WARM_STEPS, M_WAVELENGTH
+from .layout import (
+    M_HIP_X0,
+    M_SLOPE_FILTER,
+    M_SLOPE_LIMIT,
+    M_SLOPE_MIN_SPAN,
+    M_SLOPE_TAN,
+    M_U_INIT,
+    M_WARM_STEPS,
+    M_WAVELENGTH,
+)
 from .step import (
     body_advance,
     body_prepare,
@@ -75,7 +99,9 @@ from .step import (
     pushed_body,
     raised_peak,
     relu,
+    schedule,
     scored_from,
+    sensed_gradient,
     time_constants,
 )
 from .terrain import fourier_term, ground_height
@@ -219,6 +245,35 @@ def _load_cpg(s, k, model, params, conn_w, b):
     s[INV_MASS + k] = b.inv_mass  # (genome.body: the lane's body, whose rows store_lane_body wrote alike)
     for j in range(len(SCHEDULED)):
         s[SCHEDULE + j * LANES + k] = params[P_SLOPE + j]
+    # the scheduled values at g = 0: the bases exactly (eq. 5.11)
+    s[TAU_F + k], s[TAU_P_F + k] = 1.0, 1.0
+    s[BETA_NOW + k], s[U0_NOW + k], s[RESET_NOW + k] = s[BETA + k], s[U0 + k], s[RESET + k]
+    s[A1_NOW + k], s[A2_NOW + k], s[A3_NOW + k] = s[A1 + k], s[A2 + k], s[A3 + k]
+    s[A4_PER_MASS_NOW + k] = s[A4_PER_MASS + k]
+
+
+@njit(cache=True, error_model="numpy")
+def stage_schedule(s, n_lanes, model):
+    """The slope layout, before each CPG step: each lane's sensed gradient after the contacts the last body
+    step reached (`step.sensed_gradient`, eq. 5.10) and, where it changed, its scheduled values (`step.schedule`,
+    eq. 5.11) into the rows the CPG stage reads. A scalar loop: the gradient changes at touchdowns only, so
+    the CPG stage's every step reads rows instead of computing nine parameters (the scalar path computes them
+    every step from the same gradient: the same values)."""
+    gain, span, limit = model[M_SLOPE_FILTER], model[M_SLOPE_MIN_SPAN], model[M_SLOPE_LIMIT]
+    for k in range(n_lanes):
+        g = s[GRADIENT + k]
+        new = sensed_gradient(g, s[CONTACT_R + k], s[CONTACT_L + k], s[PREV_R + k], s[PREV_L + k], s[FOOT_RX + k],
+                              s[FOOT_RY + k], s[FOOT_LX + k], s[FOOT_LY + k], gain, span, limit)
+        if new == g:
+            continue
+        s[GRADIENT + k] = new
+        j = SCHEDULE + k
+        (s[TAU_F + k], s[TAU_P_F + k], s[BETA_NOW + k], s[U0_NOW + k], s[A1_NOW + k], s[A2_NOW + k], s[A3_NOW + k],
+         s[A4_PER_MASS_NOW + k], s[RESET_NOW + k]) = schedule(
+            model, (s[TAU_BASE + k], s[TAU_P_BASE + k], s[BETA + k], s[U0 + k], s[A1 + k], s[A2 + k], s[A3 + k],
+                    s[A4_BASE + k], s[RESET + k]),
+            (s[j], s[j + LANES], s[j + 2 * LANES], s[j + 3 * LANES], s[j + 4 * LANES], s[j + 5 * LANES],
+             s[j + 6 * LANES], s[j + 7 * LANES], s[j + 8 * LANES]), new, s[INV_MASS + k])
 
 
 @njit(cache=True, error_model="numpy")

@@ -14,8 +14,6 @@ from ..spec.params import P_A1, P_A2, P_A3, P_A4, P_A5, P_BETA, P_RESET, P_SLOPE
 from .fused import fma
 from .layout import (
     M_HIP_X0,
-    M_SCHEDULE_HI,
-    M_SCHEDULE_LO,
     M_SENSED,
     M_SLOPE_FILTER,
     M_SLOPE_LIMIT,
@@ -59,12 +57,11 @@ from .step import (
     raised_peak,
     relu,
     reset_hip_units,
-    scheduled_value,
+    schedule,
     scored_from,
     sensed_gradient,
     store_body,
     time_constants,
-    time_factor,
     unit_outputs,
     write_descriptors,
     write_unit_feedback,
@@ -240,19 +237,13 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
 
 @njit(cache=True, inline="always")
 def scheduled_parameters(model, params, gradient, inv_mass):
-    """The slope layout's scheduled parameters at the sensed gradient (eq. 5.11): (tau0 / tau, tau0' / tau',
-    beta, u0, a1, a2, a3, a4 / M, reset), as the lanes' CPG stage computes them."""
-    lo, hi = M_SCHEDULE_LO, M_SCHEDULE_HI
-    tau_f = time_factor(params[P_TAU], params[P_SLOPE], gradient, model[lo], model[hi])
-    tau_p_f = time_factor(params[P_TAU_PRIME], params[P_SLOPE + 1], gradient, model[lo + 1], model[hi + 1])
-    beta = scheduled_value(params[P_BETA], params[P_SLOPE + 2], gradient, model[lo + 2], model[hi + 2])
-    u0 = scheduled_value(params[P_U0], params[P_SLOPE + 3], gradient, model[lo + 3], model[hi + 3])
-    a1 = scheduled_value(params[P_A1], params[P_SLOPE + 4], gradient, model[lo + 4], model[hi + 4])
-    a2 = scheduled_value(params[P_A2], params[P_SLOPE + 5], gradient, model[lo + 5], model[hi + 5])
-    a3 = scheduled_value(params[P_A3], params[P_SLOPE + 6], gradient, model[lo + 6], model[hi + 6])
-    a4 = scheduled_value(params[P_A4], params[P_SLOPE + 7], gradient, model[lo + 7], model[hi + 7])
-    reset = scheduled_value(params[P_RESET], params[P_SLOPE + 8], gradient, model[lo + 8], model[hi + 8])
-    return tau_f, tau_p_f, beta, u0, a1, a2, a3, a4 * inv_mass, reset
+    """The slope layout's scheduled parameters of a parameter row at the sensed gradient (eq. 5.11):
+    `step.schedule`'s (tau0 / tau, tau0' / tau', beta, u0, a1, a2, a3, a4 / M, reset)."""
+    p, j = params, P_SLOPE
+    return schedule(model, (p[P_TAU], p[P_TAU_PRIME], p[P_BETA], p[P_U0], p[P_A1], p[P_A2], p[P_A3], p[P_A4],
+                            p[P_RESET]),
+                    (p[j], p[j + 1], p[j + 2], p[j + 3], p[j + 4], p[j + 5], p[j + 6], p[j + 7], p[j + 8]),
+                    gradient, inv_mass)
 
 
 @njit(cache=True, inline="always")

@@ -55,6 +55,7 @@ from .cpgstep import (  # noqa: F401
     placement_feedback,
     relu,
     reset_hip_units,
+    schedule,
     scheduled_value,
     sensed_gradient,
     time_constants,

@@ -92,16 +92,6 @@ def model_arrays(cfg: Config) -> ModelArrays:
                        np.array(te.step_x, dtype=np.float64), np.array(te.step_height, dtype=np.float64))
 
 
-def sensed_constants(cfg: Config) -> tuple | None:
-    """The slope layout's constants the generated CPG stage writes in (`core.cpgcode.stage_source`):
-    (cpg.slope_filter, cpg.slope_min_span, cpg.slope_limit, the scheduled parameters' ranges); None for a
-    layout that does not sense the slope."""
-    if cfg.genome.layout not in SENSED_LAYOUTS:
-        return None
-    c = cfg.cpg
-    return float(c.slope_filter), float(c.slope_min_span), float(c.slope_limit), scheduled_ranges(cfg.genome)
-
-
 def ground_profile(cfg: Config, x: np.ndarray) -> np.ndarray:
     """p(x) in metres, vectorised (for plots and checks)."""
     te = cfg.terrain

@@ -21,7 +21,8 @@ from ..core.rollout import start_state as start_state_kernel
 from ..cpg.genome import N_PARAMS, Network, decode, template_weights
 from ..errors import ConfigError
 from ..spec.descriptors import DESCRIPTORS, N_DESCRIPTORS
-from .pack import ground_profile, model_arrays, sensed_constants, steps
+from ..spec.genes import SENSED_LAYOUTS
+from .pack import ground_profile, model_arrays, steps
 from .protocol import EvaluationResult
 
 
@@ -253,7 +254,8 @@ def _groups(n: int, threads: int) -> int:
 
 def _cpg_stage(conn_to: np.ndarray, conn_from: np.ndarray, config: Config):
     """The lane kernel's CPG stage for the configuration's template and layout (`core.cpgcode`)."""
-    return cpg_stage(conn_to, conn_from, config.genome.layout in BALANCE_LAYOUTS, sensed_constants(config))
+    layout = config.genome.layout
+    return cpg_stage(conn_to, conn_from, layout in BALANCE_LAYOUTS, layout in SENSED_LAYOUTS)
 
 
 def warm_states(params: np.ndarray, config: Config, threads: int | None = None) -> np.ndarray:
