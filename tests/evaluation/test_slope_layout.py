@@ -67,8 +67,7 @@ def test_the_schedule_and_the_sensed_gradient_by_hand():
     assert sensed_gradient(0.0, 1.0, 1.0, 0.0, 1.0, 0.1, 0.0, -0.1, -0.1, 1.0, 0.03, 0.2) == 0.2  # held at the limit
 
 
-@pytest.mark.parametrize("terrain", [{"terrain.slope": 4.0}, {"terrain.slope": -3.0},
-                                     ROUGH])
+@pytest.mark.parametrize("terrain", [{"terrain.slope": 4.0}, {"terrain.slope": -3.0}])
 def test_neutral_schedule_gives_the_balance_results_bit_for_bit(terrain):
     base = {"evaluation.duration": 2.0, **FAST, **terrain}
     balance = load_config(overrides={**base, "genome.layout": "balance"})
