@@ -134,18 +134,14 @@ def stage_source(conn_to: np.ndarray, conn_from: np.ndarray, balance: bool = Fal
                     f"{_FEEDBACK[i]}, dt_tau_{kind}, dt_tau_p_{kind}, beta, u0)",
                     f"s[U + {i} * LANES + k] = u", f"s[V + {i} * LANES + k] = v", f"s[Y + {i} * LANES + k] = relu(u)"]
     neurons_block = "\n".join("            " + line for line in neurons) + "\n"
+    if sensed and not balance:
+        raise ValueError("a sensing layout runs the balance layout's paths too")
     with_feedback = (_HEADER.format(template=", ".join(f"{t}<-{f}" for t, f in pairs) or "(none)",
-                                    balance=_BALANCE if balance else "", slope_term="{slope_term}")
+                                    balance=_BALANCE if balance else "", slope_term=_SLOPE_TERM if sensed else "")
                      + neurons_block)
-    if not sensed:
-        with_feedback = with_feedback.replace("{slope_term}", "")
-    else:
-        if not balance:
-            raise ValueError("a sensing layout runs the balance layout's paths too")
-        head, body = with_feedback.split("def cpg_stage", 1)
+    if sensed:  # the feedback loop reads the scheduled rows (the warm-up's, appended below, the constants)
         for old, new in _SCHEDULED_ROWS.items():
-            body = body.replace(old, new)
-        with_feedback = head + "def cpg_stage" + body.replace("{slope_term}", _SLOPE_TERM)
+            with_feedback = with_feedback.replace(old, new)
     return with_feedback + _WITHOUT_FEEDBACK + neurons_block
 
 

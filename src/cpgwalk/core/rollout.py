@@ -164,6 +164,9 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
     placement, resetting, score_step, score_touchdowns = b.paths
     sensed = model[M_SENSED] != 0.0
     tau_factor = tau_p_factor = 1.0
+    if sensed:  # the slope layout: the parameters scheduled at the gradient carried in (eq. 5.11)
+        tau_factor, tau_p_factor, beta, u0, a1, a2, a3, a4_per_mass, reset = scheduled_parameters(
+            model, params, gradient, b.inv_mass)
     out_hr = out_hl = out_kr = out_kl = 0.0
     fell = False
     event = False
@@ -175,12 +178,14 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
         # the stages of one step, as the lane kernel runs them
         t_r = 1.0 if st.contact_r else 0.0
         t_l = 1.0 if st.contact_l else 0.0
-        if sensed:  # the slope layout (eqs. 5.10, 5.11), in the order the lanes' CPG stage runs it
-            gradient = sensed_gradient(gradient, t_r, t_l, prev_r, prev_l, st.foot_rx, st.foot_ry, st.foot_lx,
-                                       st.foot_ly, model[M_SLOPE_FILTER], model[M_SLOPE_MIN_SPAN],
-                                       model[M_SLOPE_LIMIT])
-            tau_factor, tau_p_factor, beta, u0, a1, a2, a3, a4_per_mass, reset = scheduled_parameters(
-                model, params, gradient, b.inv_mass)
+        if sensed:  # the slope layout (eqs. 5.10, 5.11), as the lanes' `stage_schedule` runs it before the CPG
+            sensed_now = sensed_gradient(gradient, t_r, t_l, prev_r, prev_l, st.foot_rx, st.foot_ry, st.foot_lx,
+                                         st.foot_ly, model[M_SLOPE_FILTER], model[M_SLOPE_MIN_SPAN],
+                                         model[M_SLOPE_LIMIT])
+            if sensed_now != gradient:  # a touchdown measured it: the schedule moves (else it holds)
+                gradient = sensed_now
+                tau_factor, tau_p_factor, beta, u0, a1, a2, a3, a4_per_mass, reset = scheduled_parameters(
+                    model, params, gradient, b.inv_mass)
         f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, a3, st.theta1, st.hip_r, st.hip_l, st.knee_r,
                                                               st.knee_l, t_r, t_l, b.knee_other)
         if sensed:  # eq. 5.12: the slope term into both hips

@@ -83,7 +83,7 @@ _A5 = _value("a5", "slope_feedback_range", "the sensed gradient into both hips' 
 _SCHEDULE = tuple(Gene(f"{name}_slope", f"{name}_slope", "schedule", key,
                        doc=f"{name}'s change per unit of the sensed gradient (eq. 5.11)")
                   for name, key in _BASE_RANGES.items())
-GENE_LAYOUTS["slope"] = (*GENE_LAYOUTS["balance"], _A5, _SCHEDULE[0], *_SCHEDULE[1:])
+GENE_LAYOUTS["slope"] = (*GENE_LAYOUTS["balance"], _A5, *_SCHEDULE)
 # the gradient at which a schedule gene's extreme moves its parameter by genome.schedule_range of its
 # range: 5 degrees, the target's steepest slope
 SCHEDULE_GRADIENT = 0.08748866352592401  # tan(5 deg)
