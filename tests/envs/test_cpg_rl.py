@@ -81,7 +81,7 @@ def changed_parameters(cfg, net, u0=0.0, tau_scale=1.0):
     every = round(0.01 / cfg.evaluation.dt)
     rec = np.full((round(cfg.evaluation.duration / cfg.evaluation.dt) // every + 2, N_CHANNELS), np.nan)
     _, fell, _, _, rows, _ = run_from(*arrays.args(), params[0], conn_to, conn_from, conn_w[0], np.empty((7, 8)),
-                                      state, rec, every, -1, 0, np.empty(len(state)))
+                                      state, rec, every, -1, 0, np.empty(len(state)), np.empty((0, 8)))
     return rec[:rows, CH["hip_x"]], bool(fell)
 
 

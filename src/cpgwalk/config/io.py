@@ -15,6 +15,7 @@ import tomli_w
 from ..errors import ConfigError
 from .checks import check_whole_steps
 from .presets import PRESET_VALUES, PRESETS
+from .repertoire import check_repertoire, resolve_paths
 from .resolve import Config, apply_values
 from .sections import SECTIONS
 from .values import plain
@@ -63,6 +64,8 @@ def load_config(path: str | Path | None = None, preset: str = "paper",
             if file_preset != cfg.preset and base is None:  # the file's preset is the base its values refer to
                 cfg = load_config(None, file_preset)
             cfg = apply_values(cfg, data, str(p))
+        if "repertoire" in data.get("cpg", {}):  # a path in the file is relative to the file
+            cfg = resolve_paths(cfg, p.parent)
     if overrides:
         nested: dict[str, dict[str, Any]] = {}
         items = overrides.items() if isinstance(overrides, Mapping) else (
@@ -77,6 +80,7 @@ def load_config(path: str | Path | None = None, preset: str = "paper",
             nested.setdefault(section, {})[key] = value
         cfg = apply_values(cfg, nested, "overrides")
     check_whole_steps(cfg)
+    check_repertoire(cfg)
     return cfg
 
 

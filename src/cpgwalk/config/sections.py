@@ -31,6 +31,7 @@ from .values import (
     slope_degrees,
     slopes_list,
     studied_step,
+    text,
     unit_interval,
     unit_interval_pair,
     whole,
@@ -102,13 +103,17 @@ class Cpg:
                              + ",".join(NEURONS), "", eight)
     template: tuple = _spec(DEFAULT_TEMPLATE, "connections [to, from, weight name]", "",
                           connection_template)
-    slope_filter: float = _spec(0.5, "slope layout: each touchdown moves the sensed gradient this fraction of the "
-                                "way to the line through both feet (eq. 5.10; 1: no filtering)", "",
-                                unit_interval)
-    slope_min_span: float = _spec(0.05, "slope layout: a touchdown re-measures the gradient only when the feet "
-                                  "are at least this far apart along x (eq. 5.10)", "m", nonnegative)
-    slope_limit: float = _spec(0.2, "slope layout: the sensed gradient is held within +- this (0.2: 11.3 "
-                               "degrees)", "", nonnegative)
+    slope_filter: float = _spec(0.5, "slope layout and cpg.repertoire: each touchdown moves the sensed gradient "
+                                "this fraction of the way to the line through both feet (eq. 5.10; 1: no filtering)",
+                                "", unit_interval)
+    slope_min_span: float = _spec(0.05, "slope layout and cpg.repertoire: a touchdown re-measures the gradient "
+                                  "only when the feet are at least this far apart along x (eq. 5.10)", "m",
+                                  nonnegative)
+    slope_limit: float = _spec(0.2, "slope layout and cpg.repertoire: the sensed gradient is held within +- "
+                               "this (0.2: 11.3 degrees)", "", nonnegative)
+    repertoire: str = _spec("", "a repertoire's JSON file (`cpgwalk repertoire`; relative to the config file "
+                            "that names it): the elite whose slope is nearest the sensed one drives the CPG (eq. "
+                            "5.13); empty: none", "", text)
 
 
 @dataclass(frozen=True)

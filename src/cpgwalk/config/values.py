@@ -104,6 +104,12 @@ def whole(low: int) -> Check:
     return check
 
 
+def text(key: str, value: Any) -> str:
+    if not isinstance(value, str):
+        fail(key, value, "must be a string")
+    return value
+
+
 def one_of(*choices: str) -> Check:
     def check(key: str, value: Any) -> str:
         if value not in choices:

@@ -1,6 +1,8 @@
 """The CPG's part of a step (docs/model.md §5): the feedback (eqs. 5.5-5.9), one explicit Euler step of the
 eight Matsuoka neurons (5.1-5.3) and the units' outputs (5.4)."""
 
+import math
+
 from numba import njit
 
 from ..spec.params import P_TAU, P_TAU_PRIME
@@ -73,6 +75,18 @@ def sensed_gradient(gradient, t_r, t_l, prev_r, prev_l, foot_rx, foot_ry, foot_l
     # eq. 5.10: g <- g + gain (m - g), clipped
     moved = min(max(fma(gain, m - gradient, gradient), -limit), limit)
     return moved if measured else gradient
+
+
+@njit(cache=True, inline="always")
+def first_gradient(t_r, t_l, prev_r, prev_l, foot_rx, foot_ry, foot_lx, foot_ly, min_span, limit):
+    """A switching controller's first measurement of the gradient (eq. 5.13): eq. 5.10's line through
+    both feet taken whole (gain 1) at the first touchdown that measures it, held within +-limit; nan
+    while none has."""
+    touchdown = t_r * (1.0 - prev_r) + t_l * (1.0 - prev_l)
+    dx = foot_rx - foot_lx
+    if touchdown > 0.0 and t_r * t_l > 0.0 and abs(dx) >= min_span:
+        return min(max((foot_ry - foot_ly) / dx, -limit), limit)
+    return math.nan
 
 
 @njit(cache=True, inline="always")

@@ -10,7 +10,20 @@ import math
 import numpy as np
 from numba import njit
 
-from ..spec.params import P_A1, P_A2, P_A3, P_A4, P_A5, P_BETA, P_RESET, P_SLOPE, P_TAU, P_TAU_PRIME, P_U0
+from ..spec.params import (
+    N_PARAMS,
+    P_A1,
+    P_A2,
+    P_A3,
+    P_A4,
+    P_A5,
+    P_BETA,
+    P_RESET,
+    P_SLOPE,
+    P_TAU,
+    P_TAU_PRIME,
+    P_U0,
+)
 from .fused import fma
 from .layout import (
     M_HIP_X0,
@@ -46,6 +59,7 @@ from .step import (
     cpg_step_scheduled,
     feedback_terms,
     final_fitness,
+    first_gradient,
     has_fallen,
     individual_body,
     load_body,
@@ -99,7 +113,35 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
     st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters, _, _, score_x, _ = _advance(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
         feedback, dt_tau, dt_tau_p, st, _I0, hip_y_max, rec, rec_every, rows, _I0 - 1, _I0, _I0, _I0, 0.0, 0.0,
-        hip_x_start, b.n_steps, _I0, act, 0.0)
+        hip_x_start, b.n_steps, _I0, act, 0.0, scratch[:0])
+    fitness, diverged = final_fitness(b, st, score_x, finite)
+    write_descriptors(desc, counters, st, hip_x_start, done, b.dt, b.hold_steps, diverged)
+    return fitness, fell or diverged, t_end, hip_y_max, rows
+
+
+@njit(cache=True, error_model="numpy", nogil=True)
+def run_switching(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch,
+                  rec, rec_every, desc, repertoire):
+    """`run_one` with a repertoire's switching controller (docs/model.md eq. 5.13): `params` warms the
+    CPG up; from placing, the elite whose slope is nearest the sensed gradient drives it (`_advance`;
+    the gradient starts unmeasured, nan, and the first measurement is taken whole, `first_gradient`).
+
+    repertoire: (K, 1 + N_PARAMS + T) rows of (the elite's gradient tan(slope), its parameter row, its
+    T connection weights), K >= 1. params and conn_w are overwritten with the elite's (pass copies)."""
+    b = individual_body(model, params)
+    u, v, y, act, feedback, dt_tau, dt_tau_p = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], \
+        scratch[5], scratch[6]
+    st = _start(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
+                feedback, dt_tau, dt_tau_p)
+    hip_x_start = st.hip_x
+    rows = 0
+    if rec_every > 0 and rec.shape[0] > 0:
+        _record(rec, 0, 0.0, st, y, b.multibody)
+        rows = 1
+    st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters, _, _, score_x, _ = _advance(
+        b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
+        feedback, dt_tau, dt_tau_p, st, _I0, st.hip_y, rec, rec_every, rows, _I0 - 1, _I0, _I0, _I0, 0.0, 0.0,
+        hip_x_start, b.n_steps, _I0, act, math.nan, repertoire)
     fitness, diverged = final_fitness(b, st, score_x, finite)
     write_descriptors(desc, counters, st, hip_x_start, done, b.dt, b.hold_steps, diverged)
     return fitness, fell or diverged, t_end, hip_y_max, rows
@@ -141,7 +183,7 @@ def start_state(model, fourier_a, fourier_b, step_x, step_height, params, conn_t
 @njit(cache=True, error_model="numpy", nogil=True)
 def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
              feedback, dt_tau, dt_tau_p, st, first_step, hip_y_max, rec, rec_every, rows, stop_side, min_air_steps,
-             air_r, air_l, prev_r, prev_l, score_x, stop_step, modulated, modulation, gradient):
+             air_r, air_l, prev_r, prev_l, score_x, stop_step, modulated, modulation, gradient, repertoire):
     """The evaluation's time loop from body step `first_step` to its end, or to body step `stop_step`
     if that comes first (docs/model.md §7 step 3).
 
@@ -153,7 +195,11 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
     neurons' u0, eq. 5.1), [4:8] to each unit's output before the joint takes it (eq. 1.5), hip right,
     hip left, knee right, knee left (`cpgwalk.envs.cpg_rl`); 0 reads nothing of it (an int, not a bool:
     a literal bool would compile a second signature).
-    gradient: the slope layout's sensed ground gradient so far (eq. 5.10; model[M_SENSED] = 0: unused).
+    gradient: the slope layout's sensed ground gradient so far (eq. 5.10; model[M_SENSED] = 0 and no
+    repertoire: unused).
+    repertoire: a switching controller's elites (`run_switching`; 0 rows: none): from the start and at every
+    touchdown that moves the sensed gradient, the elite nearest it drives the CPG (eq. 5.13), its
+    parameters and weights copied into params and conn_w, the CPG's state carried on.
     Returns (state, fell, t_end, hip_y_max, rows, outputs finite, stopped at the event, air_r, air_l,
     steps done since placing, the gait counters from first_step on, prev_r, prev_l, score_x, gradient).
     """
@@ -163,6 +209,13 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
     a4_per_mass, reset = params[P_A4] * b.inv_mass, params[P_RESET]
     placement, resetting, score_step, score_touchdowns = b.paths
     sensed = model[M_SENSED] != 0.0
+    switching = repertoire.shape[0] > 0
+    active = -1
+    if switching:  # the elite at the gradient carried in (unmeasured: the flat one's)
+        active = nearest_elite(repertoire, 0.0 if math.isnan(gradient) else gradient)
+        load_elite(repertoire, active, params, conn_w, dt_tau, dt_tau_p, b.dt, b.knee_tau_ratio)
+        beta, u0, a1, a2, a3 = params[P_BETA], params[P_U0], params[P_A1], params[P_A2], params[P_A3]
+        a4_per_mass, reset = params[P_A4] * b.inv_mass, params[P_RESET]
     tau_factor = tau_p_factor = 1.0
     if sensed:  # the slope layout: the parameters scheduled at the gradient carried in (eq. 5.11)
         tau_factor, tau_p_factor, beta, u0, a1, a2, a3, a4_per_mass, reset = scheduled_parameters(
@@ -178,14 +231,26 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
         # the stages of one step, as the lane kernel runs them
         t_r = 1.0 if st.contact_r else 0.0
         t_l = 1.0 if st.contact_l else 0.0
-        if sensed:  # the slope layout (eqs. 5.10, 5.11), as the lanes' `stage_schedule` runs it before the CPG
-            sensed_now = sensed_gradient(gradient, t_r, t_l, prev_r, prev_l, st.foot_rx, st.foot_ry, st.foot_lx,
-                                         st.foot_ly, model[M_SLOPE_FILTER], model[M_SLOPE_MIN_SPAN],
-                                         model[M_SLOPE_LIMIT])
-            if sensed_now != gradient:  # a touchdown measured it: the schedule moves (else it holds)
+        if sensed or switching:  # the slope layout (eqs. 5.10, 5.11), as the lanes' `stage_schedule` runs it
+            if switching and math.isnan(gradient):  # eq. 5.13: the first measurement, whole
+                sensed_now = first_gradient(t_r, t_l, prev_r, prev_l, st.foot_rx, st.foot_ry, st.foot_lx, st.foot_ly,
+                                            model[M_SLOPE_MIN_SPAN], model[M_SLOPE_LIMIT])
+            else:
+                sensed_now = sensed_gradient(gradient, t_r, t_l, prev_r, prev_l, st.foot_rx, st.foot_ry, st.foot_lx,
+                                             st.foot_ly, model[M_SLOPE_FILTER], model[M_SLOPE_MIN_SPAN],
+                                             model[M_SLOPE_LIMIT])
+            if sensed_now != gradient and not math.isnan(sensed_now):  # a touchdown measured it: it moves
                 gradient = sensed_now
-                tau_factor, tau_p_factor, beta, u0, a1, a2, a3, a4_per_mass, reset = scheduled_parameters(
-                    model, params, gradient, b.inv_mass)
+                if switching:  # eq. 5.13: the nearest elite takes over, the CPG's state carried
+                    k = nearest_elite(repertoire, gradient)
+                    if k != active:
+                        active = k
+                        load_elite(repertoire, k, params, conn_w, dt_tau, dt_tau_p, b.dt, b.knee_tau_ratio)
+                        beta, u0, a1, a2, a3 = params[P_BETA], params[P_U0], params[P_A1], params[P_A2], params[P_A3]
+                        a4_per_mass, reset = params[P_A4] * b.inv_mass, params[P_RESET]
+                if sensed:
+                    tau_factor, tau_p_factor, beta, u0, a1, a2, a3, a4_per_mass, reset = scheduled_parameters(
+                        model, params, gradient, b.inv_mass)
         f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, a3, st.theta1, st.hip_r, st.hip_l, st.knee_r,
                                                               st.knee_l, t_r, t_l, b.knee_other)
         if sensed:  # eq. 5.12: the slope term into both hips
@@ -198,6 +263,8 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
             add_tonic_offsets(feedback, modulation)
         if resetting:
             reset_hip_units(u, y, reset, u0, t_r, t_l, prev_r, prev_l)
+            prev_r, prev_l = t_r, t_l
+        elif switching:  # the contacts eq. 5.10's touchdowns are seen against
             prev_r, prev_l = t_r, t_l
         cpg_step_scheduled(u, v, y, act, feedback, dt_tau, dt_tau_p, tau_factor, tau_p_factor, beta, u0, conn_to,
                            conn_from, conn_w)
@@ -241,6 +308,29 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
 
 
 @njit(cache=True, inline="always")
+def nearest_elite(repertoire, gradient):
+    """The repertoire's row whose gradient (column 0) is nearest `gradient` (the first of a tie)."""
+    best, best_distance = 0, abs(repertoire[0, 0] - gradient)
+    for k in range(1, repertoire.shape[0]):
+        distance = abs(repertoire[k, 0] - gradient)
+        if distance < best_distance:
+            best, best_distance = k, distance
+    return best
+
+
+@njit(cache=True, inline="always")
+def load_elite(repertoire, k, params, conn_w, dt_tau, dt_tau_p, dt, knee_tau_ratio):
+    """Elite k's parameter row and connection weights into params and conn_w, and its time constants
+    into dt_tau, dt_tau_p (the CPG's u, v, y are left as they are)."""
+    for j in range(N_PARAMS):
+        params[j] = repertoire[k, 1 + j]
+    for j in range(conn_w.shape[0]):
+        conn_w[j] = repertoire[k, 1 + N_PARAMS + j]
+    for i in range(8):
+        dt_tau[i], dt_tau_p[i] = time_constants(params, i, dt, knee_tau_ratio)
+
+
+@njit(cache=True, inline="always")
 def scheduled_parameters(model, params, gradient, inv_mass):
     """The slope layout's scheduled parameters of a parameter row at the sensed gradient (eq. 5.11):
     `step.schedule`'s (tau0 / tau, tau0' / tau', beta, u0, a1, a2, a3, a4 / M, reset)."""
@@ -265,10 +355,11 @@ def body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, steps_done, slope_tan
 
 @njit(cache=True, error_model="numpy", nogil=True)
 def run_from(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, state,
-             rec, rec_every, stop_side, min_air_steps, state_out):
+             rec, rec_every, stop_side, min_air_steps, state_out, repertoire):
     """Continue an evaluation from a full state (`layout.N_STATE` values: body, CPG, counters), as
     `run_one` would have continued it, to its end or to a touchdown event (see `_advance`). The
-    state reached is written to state_out. Returns (fitness, fell, t_end, hip_y_max, rows, event)."""
+    state reached is written to state_out. Returns (fitness, fell, t_end, hip_y_max, rows, event).
+    repertoire: as `run_switching`'s (0 rows: none; a (0, 8) slice of scratch will do)."""
     b = individual_body(model, params)
     st = _resumed(b, params, scratch, state)
     rows = 0
@@ -277,7 +368,7 @@ def run_from(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, 
         rows = 1
     fitness, fell, t_end, hip_y_max, rows, event, _ = _continued(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, state, st,
-        rec, rec_every, rows, stop_side, min_air_steps, b.n_steps, _I0, scratch[3], state_out)
+        rec, rec_every, rows, stop_side, min_air_steps, b.n_steps, _I0, scratch[3], state_out, repertoire)
     return fitness, fell, t_end, hip_y_max, rows, event
 
 
@@ -302,7 +393,7 @@ def run_modulated(model, fourier_a, fourier_b, step_x, step_height, params, conn
     fitness, fell, _, _, rows, _, done = _continued(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, state, st,
         rec, rec_every, rows, _I0 - 1, _I0, int(state[S_STEP]) + n_run, _I0 + modulation_flag(modulation),
-        modulation, state_out)  # _I0 +: a typed int, or the loop compiles again for a literal
+        modulation, state_out, scratch[:0])  # _I0 +: a typed int, or the loop compiles again for a literal
     return fitness, fell, done, rows
 
 
@@ -322,7 +413,7 @@ def _resumed(b, params, scratch, state):
 @njit(cache=True, inline="always")
 def _continued(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch,
                state, st, rec, rec_every, rows, stop_side, min_air_steps, stop_step, modulated, modulation,
-               state_out):
+               state_out, repertoire):
     """`_advance` from a full state and the state reached stored: (fitness, fell, t_end, hip_y_max,
     rows, event, steps done)."""
     u, v, y = scratch[0], scratch[1], scratch[2]
@@ -331,7 +422,7 @@ def _continued(b, model, fourier_a, fourier_b, step_x, step_height, params, conn
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, scratch[3],
         scratch[4], scratch[5], scratch[6], st, int(state[S_STEP]), state[S_HIP_Y_MAX], rec, rec_every, rows,
         stop_side, min_air_steps, int(state[S_AIR_R]), int(state[S_AIR_L]), state[S_PREV_R], state[S_PREV_L],
-        state[S_SCORE_X], stop_step, modulated, modulation, state[S_GRADIENT])
+        state[S_SCORE_X], stop_step, modulated, modulation, state[S_GRADIENT], repertoire)
     fitness, diverged = final_fitness(b, st, score_x, finite)
     _store_state(state_out, st, u, v, y, done, state[S_HIP_X_START], hip_y_max, air_r, air_l, prev_r, prev_l,
                  score_x, gradient)

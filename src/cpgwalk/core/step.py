@@ -48,6 +48,7 @@ from .cpgstep import (  # noqa: F401
     cpg_step_scheduled,
     extensor_feedback,
     feedback_terms,
+    first_gradient,
     modulation_flag,
     neuron_update,
     outputs_diverged,

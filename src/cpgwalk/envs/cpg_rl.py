@@ -73,6 +73,9 @@ class _CpgWalker:
         if cfg.evaluation.score_from_touchdown:
             raise ConfigError(f"evaluation.score_from_touchdown = {cfg.evaluation.score_from_touchdown} is "
                               "invalid here: the environment's fitness counts from placing or score_after (0)")
+        if cfg.cpg.repertoire:
+            raise ConfigError(f"cpg.repertoire = {cfg.cpg.repertoire!r} is invalid here: the policy modulates one "
+                              "genome's CPG, not a switching controller (set cpg.repertoire = \"\")")
         self.ranges = _vary_ranges(cfg, vary)
         self.config = cfg.without_vary()
         self.substeps = control_substeps(control_hz, cfg.evaluation.dt)

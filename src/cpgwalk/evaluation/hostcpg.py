@@ -4,11 +4,13 @@ and the Gymnasium policy drive it."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..config import BALANCE_LAYOUTS, Config
 from ..core.body import leg_points
-from ..core.cpgstep import sensed_gradient
+from ..core.cpgstep import first_gradient, sensed_gradient
 from ..core.hostcpg import advance_sensed, warm_up
 from ..core.rollout import scheduled_parameters
 from ..cpg.genome import (
@@ -26,7 +28,9 @@ from ..cpg.genome import (
     template_weights,
 )
 from ..spec.genes import SENSED_LAYOUTS
+from ..spec.params import N_PARAMS
 from .pack import model_arrays, steps
+from .simulate import repertoire_rows
 
 
 class WarmCpg:
@@ -34,19 +38,17 @@ class WarmCpg:
     u, v, y after the 1 s warm-up without feedback, the per-step time constants and the connections."""
 
     def __init__(self, params: np.ndarray, cfg: Config):
-        self.p = np.asarray(params, dtype=np.float64)
+        self.start_params = np.asarray(params, dtype=np.float64).copy()
         self.cfg = cfg
-        conn_to, conn_from, weights = template_weights(self.p, cfg)
-        self.connections = (conn_to, conn_from, weights[0])
-        dt = cfg.evaluation.dt
-        ratio = np.where(np.arange(8) < 4, 1.0, cfg.cpg.knee_tau_ratio)  # knee units: slower
-        self._dt_tau = dt / (self.p[P_TAU] * ratio)
-        self._dt_tau_p = dt / (self.p[P_TAU_PRIME] * ratio)
-        self.dt_tau, self.dt_tau_p = self._dt_tau.copy(), self._dt_tau_p.copy()
         self.modulation = np.zeros(8)  # a CPG-RL action's (`modulate`); zeros: none
+        self._tau_scale = np.ones(4)
+        self._use(self.start_params)
         self.knee_other = cfg.cpg.knee_feedback == "other"
         self.balance = cfg.genome.layout in BALANCE_LAYOUTS
         self.sensed = cfg.genome.layout in SENSED_LAYOUTS  # the slope layout: eqs. 5.10-5.12
+        # a switching controller's elites (cpg.repertoire, eq. 5.13): rows of (tan slope, parameters, weights)
+        self.elites = repertoire_rows(cfg)
+        self.active = -1  # the elite driving the CPG (-1: none, the parameters given)
         self._model = model_arrays(cfg).model
         # the legs' lengths (m): the genome's own with genome.body
         self.legs = (self.p[P_BODY + 2], self.p[P_BODY + 4]) if cfg.genome.body else (cfg.body.l1, cfg.body.l2)
@@ -54,22 +56,51 @@ class WarmCpg:
         self._body = np.zeros(8 if self.sensed else 6)
         self.reset()
 
+    def _use(self, params: np.ndarray) -> None:
+        """Run the CPG with this parameter row from now on: its connections and time constants (the
+        modulation's scale kept), the neurons' state left as it is."""
+        self.p = np.array(params, dtype=np.float64)
+        conn_to, conn_from, weights = template_weights(self.p, self.cfg)
+        self.connections = (conn_to, conn_from, weights[0])
+        dt = self.cfg.evaluation.dt
+        ratio = np.where(np.arange(8) < 4, 1.0, self.cfg.cpg.knee_tau_ratio)  # knee units: slower
+        self._dt_tau = dt / (self.p[P_TAU] * ratio)
+        self._dt_tau_p = dt / (self.p[P_TAU_PRIME] * ratio)
+        self.dt_tau, self.dt_tau_p = self._dt_tau.copy(), self._dt_tau_p.copy()
+        self.modulate(self.modulation.copy(), self._tau_scale)
+
+    def _switch(self) -> None:
+        """A repertoire: the elite nearest the sensed gradient drives the CPG (eq. 5.13; `rollout._advance`)."""
+        g = 0.0 if math.isnan(self.gradient) else self.gradient  # unmeasured: the flat elite's
+        k = int(np.argmin(np.abs(self.elites[:, 0] - g)))  # the first of a tie, as the kernel
+        if k != self.active:
+            self.active = k
+            self._use(self.elites[k, 1:1 + N_PARAMS])  # its weights: the row's, as the kernel's columns hold
+
     def reset(self) -> None:
-        """The CPG at its start (docs/model.md §5), after the warm-up (unmodulated)."""
+        """The CPG at its start (docs/model.md §5), after the warm-up (unmodulated) with the parameters
+        given; a repertoire's elite nearest the gradient 0 takes over from there."""
+        self.active = -1
+        self.modulation = np.zeros(8)
+        self._use(self.start_params)
         self.modulate(np.zeros(8), np.ones(4))
         self.u = np.array(self.cfg.cpg.u_initial, dtype=np.float64)
         self.v, self.act, self.fb = np.zeros(8), np.zeros(8), np.zeros(8)
         self.y = np.maximum(self.u, 0.0)
         self.prev_contacts = np.zeros(2)  # the phase reset's: the contacts at the previous call
-        self.gradient = 0.0  # the slope layout's sensed ground gradient (eq. 5.10)
+        # the sensed ground gradient (eq. 5.10); a repertoire's starts unmeasured (eq. 5.13)
+        self.gradient = 0.0 if self.elites is None else math.nan
         warm_up(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, self.p[P_BETA],
                 self.p[P_U0], *self.connections, steps(self.cfg.cpg.warmup, self.cfg.evaluation.dt))
+        if self.elites is not None:
+            self._switch()
 
     def modulate(self, modulation: np.ndarray, tau_scale: np.ndarray) -> None:
         """Hold a CPG-RL action's modulation (`cpgwalk.cpg.modulation.modulation_of`: 8 offsets, 4
         time-constant scales) over the next calls; zeros and ones: none."""
         self.modulation[:] = modulation
-        scale = np.repeat(np.asarray(tau_scale, dtype=np.float64), 2)  # a scale of 1 divides exactly
+        self._tau_scale = np.array(tau_scale, dtype=np.float64)
+        scale = np.repeat(self._tau_scale, 2)  # a scale of 1 divides exactly
         self._scaled = self._dt_tau / scale, self._dt_tau_p / scale
         self.dt_tau[:], self.dt_tau_p[:] = self._scaled
 
@@ -79,29 +110,48 @@ class WarmCpg:
         knee_r, knee_l], held for n_steps steps; commanded joints advanced when given). velocity: the
         body's horizontal velocity (m/s), for the balance layout's foot placement. False: the outputs
         stopped being finite."""
-        p = self.p
         body = self._body
         body[:5] = sensed[:5]
         body[5] = velocity
+        if self.sensed or self.elites is not None:  # the gradient from the feet (eqs. 1.3, 5.10)
+            changed = self._sense(sensed, t_r, t_l)
+            if changed and self.elites is not None:
+                self._switch()
+        p = self.p
         values = p[P_BETA], p[P_U0], p[P_A1], p[P_A2], p[P_A3], p[P_A4], p[P_RESET]
-        if self.sensed:  # the gradient from the feet the joint angles and the tilt place (eqs. 1.3, 5.10)
-            values = self._scheduled(sensed, t_r, t_l)
+        if self.sensed:
+            values = self._scheduled()
             body[6], body[7] = p[P_A5], self.gradient
-        return advance_sensed(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, *values,
-                              self.balance, *self.connections, body, t_r, t_l, self.prev_contacts, self.knee_other,
-                              commanded, limits, omega_dt, n_steps, self.modulation)
+        finite = advance_sensed(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, *values,
+                                self.balance, *self.connections, body, t_r, t_l, self.prev_contacts, self.knee_other,
+                                commanded, limits, omega_dt, n_steps, self.modulation)
+        if self.elites is not None and not self.balance:  # eq. 5.10's touchdowns need the contacts seen last
+            self.prev_contacts[:] = t_r, t_l
+        return finite
 
-    def _scheduled(self, sensed: np.ndarray, t_r: float, t_l: float) -> tuple[float, ...]:
-        """The slope layout: the sensed gradient after this call's contacts (eq. 5.10), the time
-        constants scheduled on it into dt_tau, dt_tau_p, and (beta, u0, a1, a2, a3, a4, reset) at it (eq. 5.11)."""
+    def _sense(self, sensed: np.ndarray, t_r: float, t_l: float) -> bool:
+        """The sensed gradient after this call's contacts (eq. 5.10), from the feet the joint angles and
+        the tilt place (eq. 1.3). Returns whether it moved."""
         theta1, hip_r, hip_l, knee_r, knee_l = (float(x) for x in sensed[:5])
         c = self.cfg.cpg
         l1, l2 = self.legs
         _, _, foot_rx, foot_ry, *_ = leg_points(l1, l2, theta1, hip_r, knee_r)
         _, _, foot_lx, foot_ly, *_ = leg_points(l1, l2, theta1, hip_l, knee_l)
-        self.gradient = sensed_gradient(self.gradient, float(t_r), float(t_l), self.prev_contacts[0],
-                                        self.prev_contacts[1], foot_rx, foot_ry, foot_lx, foot_ly, c.slope_filter,
-                                        c.slope_min_span, c.slope_limit)
+        before = self.gradient
+        if math.isnan(before):  # a repertoire's first measurement, whole (eq. 5.13)
+            now = first_gradient(float(t_r), float(t_l), self.prev_contacts[0], self.prev_contacts[1], foot_rx,
+                                 foot_ry, foot_lx, foot_ly, c.slope_min_span, c.slope_limit)
+        else:
+            now = sensed_gradient(before, float(t_r), float(t_l), self.prev_contacts[0], self.prev_contacts[1],
+                                  foot_rx, foot_ry, foot_lx, foot_ly, c.slope_filter, c.slope_min_span, c.slope_limit)
+        if math.isnan(now):
+            return False
+        self.gradient = now
+        return now != before
+
+    def _scheduled(self) -> tuple[float, ...]:
+        """The slope layout: the time constants scheduled on the sensed gradient into dt_tau, dt_tau_p, and
+        (beta, u0, a1, a2, a3, a4, reset) at it (eq. 5.11)."""
         tau_f, tau_p_f, *values = scheduled_parameters(self._model, self.p, self.gradient, 1.0)
         self.dt_tau[:] = self._scaled[0] * tau_f
         self.dt_tau_p[:] = self._scaled[1] * tau_p_f

@@ -12,11 +12,23 @@ from typing import Any
 import numba
 import numpy as np
 
-from ..config import BALANCE_LAYOUTS, Config
+from ..config import BALANCE_LAYOUTS, Config, read_repertoire
 from ..core.cpgcode import cpg_stage
 from ..core.lanes import LANES, WARM_SIZE, group_kernel, warm_group
-from ..core.layout import BODY_FIELDS, CH, CHANNELS, N_CHANNELS, N_STATE, S_BODY, S_STEP, S_U, S_V, S_Y
-from ..core.rollout import run_from, run_one
+from ..core.layout import (
+    BODY_FIELDS,
+    CH,
+    CHANNELS,
+    N_CHANNELS,
+    N_STATE,
+    S_BODY,
+    S_GRADIENT,
+    S_STEP,
+    S_U,
+    S_V,
+    S_Y,
+)
+from ..core.rollout import run_from, run_one, run_switching
 from ..core.rollout import start_state as start_state_kernel
 from ..cpg.genome import N_PARAMS, Network, decode, template_weights
 from ..errors import ConfigError
@@ -106,9 +118,33 @@ def simulate(network_or_genes: Network | Any, config: Config, record_every: int 
     rows = n_steps // every + 1 if every else 0
     rec = np.full((rows, N_CHANNELS), np.nan)
     desc = np.empty(N_DESCRIPTORS)
-    fitness, fell, t_end, hip_y_max, filled = run_one(*arrays.args(), params[0], conn_to, conn_from,
-                                                      conn_w[0], np.empty((7, 8)), rec, every, desc)
+    fitness, fell, t_end, hip_y_max, filled = _run(arrays, params[0], conn_to, conn_from, conn_w[0], rec, every, desc,
+                                                   repertoire_rows(config))
     return rollout_from_rows(config, fitness, fell, t_end, hip_y_max, rec, filled, every, desc)
+
+
+def _run(arrays, params: np.ndarray, conn_to: np.ndarray, conn_from: np.ndarray, conn_w: np.ndarray,
+         rec: np.ndarray, every: int, desc: np.ndarray, repertoire: np.ndarray | None):
+    """One network's evaluation by the scalar kernel: `run_one`, or `run_switching` with a repertoire."""
+    if repertoire is None:
+        return run_one(*arrays.args(), params, conn_to, conn_from, conn_w, np.empty((7, 8)), rec, every, desc)
+    return run_switching(*arrays.args(), params.copy(), conn_to, conn_from, conn_w.copy(), np.empty((7, 8)), rec,
+                         every, desc, repertoire)
+
+
+def repertoire_rows(config: Config) -> np.ndarray | None:
+    """The configuration's repertoire (cpg.repertoire) in the kernels' form, (K, 1 + N_PARAMS + T): each
+    elite's gradient tan(slope), its parameter row and its T connection weights; None without one."""
+    repertoire = read_repertoire(config)
+    if repertoire is None:
+        return None
+    return elite_rows(repertoire.gradients, decode(repertoire.genes, config), config)
+
+
+def elite_rows(gradients: np.ndarray, params: np.ndarray, config: Config) -> np.ndarray:
+    """A repertoire in the kernels' form from its elites' gradients (K,) and parameter rows (K, N_PARAMS)."""
+    weights = template_weights(params, config)[2]
+    return np.ascontiguousarray(np.column_stack([gradients, params, weights]), dtype=np.float64)
 
 
 @dataclass(frozen=True)
@@ -164,6 +200,8 @@ def start_state(network_or_genes: Network | Any, config: Config) -> EvaluationSt
     params, arrays, conn = prepared(network_or_genes, config)
     out = np.empty(N_STATE)
     start_state_kernel(*arrays.args(), params[0], conn[0], conn[1], conn[2][0], np.empty((7, 8)), out)
+    if config.cpg.repertoire:  # a switching controller's gradient: unmeasured until a touchdown (eq. 5.13)
+        out[S_GRADIENT] = math.nan
     return EvaluationState(out, config.evaluation.dt)
 
 
@@ -188,9 +226,14 @@ def continue_from(network_or_genes: Network | Any, config: Config, state: Evalua
     fitness, fell, t_end, hip_y_max, filled, event = run_from(
         *arrays.args(), params[0], conn[0], conn[1], conn[2][0], np.empty((7, 8)),
         np.ascontiguousarray(state.values, dtype=np.float64), rec, every, stop,
-        steps(min_swing, config.evaluation.dt), out)
+        steps(min_swing, config.evaluation.dt), out, _repertoire_or_none(config))
     rollout = rollout_from_rows(config, fitness, fell, t_end, hip_y_max, rec, filled, every)
     return rollout, EvaluationState(out, config.evaluation.dt), bool(event)
+
+
+def _repertoire_or_none(config: Config) -> np.ndarray:
+    rows = repertoire_rows(config)
+    return np.empty((0, 8)) if rows is None else rows
 
 
 def rollout_from_rows(config: Config, fitness: float, fell: bool, t_end: float, hip_y_max: float,
@@ -282,6 +325,8 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
     n = params.shape[0]
     arrays = model_arrays(config)
     conn_to, conn_from, conn_w = template_weights(params, config)
+    if config.cpg.repertoire:
+        return _evaluate_switching(params, config, threads, arrays, conn_to, conn_from, conn_w)
     cpg = _cpg_stage(conn_to, conn_from, config)
     fitness = np.empty(n)
     fell = np.empty(n, dtype=np.bool_)
@@ -306,6 +351,47 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
     bounds = [(g * n // n_groups, (g + 1) * n // n_groups) for g in range(n_groups)]
     parallel_map(lambda group: kernel(*args, *group, *outputs), bounds, n_threads)
     return EvaluationResult(fitness, fell, t_end, hip_y_max, desc)
+
+
+def _evaluate_switching(params: np.ndarray, config: Config, threads: int | None, arrays, conn_to: np.ndarray,
+                        conn_from: np.ndarray, conn_w: np.ndarray) -> EvaluationResult:
+    """`evaluate_params` with a repertoire (cpg.repertoire): each row by the scalar `run_switching`, the rows
+    spread over the threads (a switching controller is judged, not searched: the lanes do not run it)."""
+    check_threads(threads)
+    repertoire = repertoire_rows(config)
+    n = params.shape[0]
+    desc = np.empty((n, N_DESCRIPTORS))
+
+    def one(i: int):
+        return _run(arrays, params[i], conn_to, conn_from, conn_w[i], np.empty((0, N_CHANNELS)), 0, desc[i],
+                    repertoire)
+    return _results(parallel_map(one, range(n), threads), desc)
+
+
+def evaluate_switching(start_params: np.ndarray, repertoires: Sequence[np.ndarray], config: Config,
+                       threads: int | None = None) -> EvaluationResult:
+    """Switching controllers, one a repertoire (each (K, 1 + N_PARAMS + T) as `repertoire_rows` gives,
+    K >= 1), every one warmed up by the parameter row `start_params`, evaluated under `config` (its own
+    cpg.repertoire ignored) by the scalar `run_switching`, spread over the threads."""
+    check_threads(threads)
+    arrays = model_arrays(config)
+    params = np.ascontiguousarray(np.atleast_2d(start_params), dtype=np.float64)
+    conn_to, conn_from, conn_w = template_weights(params, config)
+    n = len(repertoires)
+    desc = np.empty((n, N_DESCRIPTORS))
+
+    def one(i: int):
+        return _run(arrays, params[0], conn_to, conn_from, conn_w[0], np.empty((0, N_CHANNELS)), 0, desc[i],
+                    np.ascontiguousarray(repertoires[i], dtype=np.float64))
+    return _results(parallel_map(one, range(n), threads), desc)
+
+
+def _results(results: list, desc: np.ndarray) -> EvaluationResult:
+    """An EvaluationResult from the scalar kernel's (fitness, fell, t_end, hip_y_max, rows) of each row."""
+    return EvaluationResult(np.array([r[0] for r in results], dtype=np.float64),
+                            np.array([r[1] for r in results], dtype=np.bool_),
+                            np.array([r[2] for r in results], dtype=np.float64),
+                            np.array([r[3] for r in results], dtype=np.float64), desc)
 
 
 def prepare_kernels(config: Config) -> None:

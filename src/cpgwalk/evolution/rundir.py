@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .._version import __version__
-from ..config import Config, config_from_dict, config_to_dict, config_to_toml
+from ..config import Config, check_repertoire, config_from_dict, config_to_dict, config_to_toml, resolve_paths
 from ..cpg.genome import FEEDBACK_OFF_BELOW, P_A1, P_A2
 from ..errors import ConfigError, RunDirError
 from ..files import LOCK_NAME, atomic_write, in_use_message, lock_run_dir, read_npz, run_in_use, write_text
@@ -183,11 +183,13 @@ def load_run_config(run_dir: str | Path) -> Config:
     """The resolved configuration stored in a run directory."""
     path = Path(run_dir) / "config.toml"
     try:
-        return config_from_dict(tomllib.loads(path.read_text()))
+        cfg = resolve_paths(config_from_dict(tomllib.loads(path.read_text())), run_dir)
     except FileNotFoundError:
         raise RunDirError(f"{run_dir} is not a run directory: no config.toml") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path} is not valid TOML: {exc}") from None
+    check_repertoire(cfg)
+    return cfg
 
 
 def resumed_config(out: Path, config: Config | None) -> Config:

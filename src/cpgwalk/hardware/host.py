@@ -42,6 +42,10 @@ class HostCpg:
             # eq. 5.10 needs the feet on the ground and Link 1's tilt: the host has neither
             self.unsensed.append(f"a5 = {p[P_A5]:.3g} and the slope schedule (the sensed slope: no tilt or foot "
                                  "contact is sensed, so the gradient stays 0 and the flat-ground parameters run)")
+        if self.cpg.elites is not None:  # eq. 5.13 switches on the sensed slope, which stays 0 here
+            slopes = np.degrees(np.arctan(self.cpg.elites[:, 0]))
+            self.unsensed.append(f"the repertoire of {len(slopes)} elites (cpg.repertoire: no slope is sensed, so "
+                                 f"the {slopes[self.cpg.active]:+.0f} deg elite, the one nearest 0, runs throughout)")
         self.advance(0.0)  # compile before any deadline: the first frame must not wait for the JIT
 
     def initial_pose(self) -> np.ndarray:

@@ -1,0 +1,115 @@
+"""A repertoire's file (`cpg.repertoire`): the elites of a switching controller, one a slope
+(docs/model.md eq. 5.13; built by `cpgwalk repertoire`, docs/howto/robust.md).
+
+The file is JSON (no code is read): ``{"format": "cpgwalk-repertoire/1", "slopes_deg": [...],
+"genes": [[...], ...], "fitness": [...], "record": {...}}``, one elite per slope, its genes in the
+configuration's gene layout. A relative ``cpg.repertoire`` in a TOML file is relative to that file's
+folder (`resolve_paths`), so a run directory's config.toml names its own ``repertoire.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..spec.genes import SENSED_LAYOUTS
+
+if TYPE_CHECKING:
+    from .resolve import Config
+
+FORMAT = "cpgwalk-repertoire/1"
+MAX_ELITES = 64
+KEY = "cpg.repertoire"
+
+
+@dataclass(frozen=True)
+class Repertoire:
+    """The elites: slopes_deg (K,) in degrees, distinct and ascending; genes (K, n_genes) in [0, 1];
+    fitness (K,) each elite's fitness on its slope where it was searched; record: how it was made."""
+
+    slopes_deg: np.ndarray
+    genes: np.ndarray
+    fitness: np.ndarray
+    record: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def gradients(self) -> np.ndarray:
+        """tan(slope) of each elite: what the sensed gradient (eq. 5.10) is compared with."""
+        return np.tan(np.radians(self.slopes_deg))
+
+
+def resolve_paths(cfg: Config, folder: str | Path) -> Config:
+    """`cfg` with a relative cpg.repertoire made relative to `folder` (the folder of the file that named it)."""
+    name = cfg.cpg.repertoire
+    if not name or Path(name).is_absolute():
+        return cfg
+    return cfg.replace(cpg={"repertoire": str((Path(folder) / name).resolve())})
+
+
+def _bad(path: str, why: str) -> ConfigError:
+    return ConfigError(f"{KEY} = {path!r} is invalid: {why}")
+
+
+def read_repertoire(cfg: Config) -> Repertoire | None:
+    """The configuration's repertoire, checked against its gene layout (None when cpg.repertoire is
+    empty); ConfigError naming cpg.repertoire and what is wrong otherwise."""
+    path = cfg.cpg.repertoire
+    if not path:
+        return None
+    try:
+        data = json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise _bad(path, "no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise _bad(path, f"it cannot be read ({exc})") from None
+    except json.JSONDecodeError as exc:
+        raise _bad(path, f"it is not JSON ({exc})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise _bad(path, f"not a repertoire file (expected \"format\": \"{FORMAT}\")")
+    try:
+        slopes = np.array(data["slopes_deg"], dtype=np.float64)
+        genes = np.array(data["genes"], dtype=np.float64)
+        fitness = np.array(data.get("fitness", [math.nan] * len(slopes)), dtype=np.float64)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise _bad(path, f"slopes_deg, genes and fitness must be lists of numbers ({exc})") from None
+    k = len(slopes)
+    if slopes.ndim != 1 or not 1 <= k <= MAX_ELITES:
+        raise _bad(path, f"slopes_deg must list 1 to {MAX_ELITES} slopes, got shape {slopes.shape}")
+    if genes.shape != (k, cfg.n_genes):
+        raise _bad(path, f"genes has shape {genes.shape}: expected ({k}, {cfg.n_genes}), one genome of the "
+                         f"{cfg.genome.layout} layout a slope")
+    if fitness.shape != (k,):
+        raise _bad(path, f"fitness has shape {fitness.shape}: expected ({k},)")
+    if not np.all(np.isfinite(slopes)) or np.any(np.abs(slopes) >= 45.0) or np.any(np.diff(slopes) <= 0):
+        raise _bad(path, f"slopes_deg {slopes.tolist()} must be finite, within +-45 deg and strictly ascending")
+    if not np.all(np.isfinite(genes)) or genes.min() < 0.0 or genes.max() > 1.0:
+        raise _bad(path, "every gene must be a number in [0, 1]")
+    record = data.get("record", {})
+    return Repertoire(slopes, genes, fitness, record if isinstance(record, dict) else {})
+
+
+def check_repertoire(cfg: Config) -> None:
+    """The repertoire a configuration names, read and checked up front (one-line ConfigError)."""
+    if cfg.cpg.repertoire and cfg.genome.body:
+        raise ConfigError(f"{KEY} = {cfg.cpg.repertoire!r} is invalid with genome.body = true: a switching "
+                          "controller changes the CPG, not the body it walks with")
+    if cfg.cpg.repertoire and cfg.genome.layout in SENSED_LAYOUTS:
+        raise ConfigError(f"{KEY} = {cfg.cpg.repertoire!r} is invalid with genome.layout = {cfg.genome.layout!r}: "
+                          "the controller switches between gaits of fixed gains, and that layout schedules its own")
+    read_repertoire(cfg)
+
+
+def write_repertoire(path: str | Path, repertoire: Repertoire) -> None:
+    """The repertoire as its JSON file at `path` (written atomically)."""
+    from ..files import atomic_write
+    data = {"format": FORMAT, "slopes_deg": [float(s) for s in repertoire.slopes_deg],
+            "genes": [[float(g) for g in row] for row in repertoire.genes],
+            "fitness": [float(f) if math.isfinite(f) else None for f in repertoire.fitness],
+            "record": repertoire.record}
+    atomic_write(Path(path), lambda p: p.write_text(json.dumps(data, indent=1) + "\n"))
