@@ -28,7 +28,7 @@ _UMASK_LOCK = threading.Lock()
 
 # every file a run directory may hold (docs/rundir.md); no command's output may replace one of them
 RUN_FILES = ("config.toml", "run.json", "history.csv", "best.json", "checkpoint.npz", "archive.npz", "init.npz",
-             "analysis.json", "seeds.json")
+             "analysis.json", "seeds.json", "repertoire.json")
 
 
 def umask() -> int:

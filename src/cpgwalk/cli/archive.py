@@ -43,7 +43,7 @@ def cmd_archive(args: argparse.Namespace) -> int:
     from ..evolution.rundir import load_run_config
     run_dir = Path(args.run_dir)
     archive = run_archive(run_dir)
-    cfg = load_run_config(run_dir)
+    cfg = load_run_config(run_dir).replace(cpg={"repertoire": ""})  # each elite alone, not a run's controller
     if args.export:
         check_export_dir(Path(args.export))  # before any elite is measured
     q = query(archive, cfg, args.where, args.sort, args.top, args.measure, args.analyze)

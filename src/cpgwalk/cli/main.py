@@ -9,11 +9,11 @@ import sys
 
 from .._version import __version__
 from ..errors import CpgwalkError
-from . import analyze, archive, evolve, hardware, mujoco, show, simulate
+from . import analyze, archive, evolve, hardware, mujoco, repertoire, show, simulate
 
 DESCRIPTION = ("Evolve Matsuoka CPG controllers for a five-link planar biped "
                "(Baydin, 'Evolution of central pattern generators ...').")
-GROUPS = (evolve, simulate, analyze, archive, mujoco, hardware, show)
+GROUPS = (evolve, simulate, analyze, archive, repertoire, mujoco, hardware, show)
 
 
 def build_parser() -> argparse.ArgumentParser:

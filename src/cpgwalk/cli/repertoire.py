@@ -1,0 +1,71 @@
+"""`cpgwalk repertoire`: a finished run's repertoire of gaits, one a slope, by multi-task MAP-Elites, written
+into the run directory as its switching controller (`cpgwalk.evolution.repertoire`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def _slopes(text: str) -> tuple[int, int]:
+    from ..errors import ConfigError
+    try:
+        lo, hi = (int(x) for x in text.split(":"))
+    except ValueError:
+        raise ConfigError(f"--slopes {text!r} is invalid: expected LO:HI in whole degrees, e.g. -5:5") from None
+    return lo, hi
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add this module's command, with its handler."""
+    rep = sub.add_parser("repertoire", help="a run's repertoire of gaits, one a slope, switched on the sensed slope",
+                         description="Multi-task MAP-Elites (pyribs) with the slope as the task, started from every "
+                                     "genome RUN_DIR holds; each task's elite judged at the fine step on its slope; "
+                                     "written as RUN_DIR/repertoire.json and named in RUN_DIR/config.toml "
+                                     "(cpg.repertoire), so that simulate, analyze, show, mujoco and hardware on "
+                                     "RUN_DIR run the switching controller (docs/howto/robust.md).")
+    rep.add_argument("run_dir", metavar="RUN_DIR")
+    rep.add_argument("--slopes", default="-5:5", metavar="LO:HI",
+                     help="the tasks: every whole degree from LO to HI, 0 among them (default -5:5)")
+    rep.add_argument("--iterations", type=int, default=100, help="MT-ME iterations after the start (default 100)")
+    rep.add_argument("--batch", type=int, default=64, help="mutants an iteration (default 64)")
+    rep.add_argument("--min-span", type=float, default=None, metavar="M",
+                     help="cpg.slope_min_span for the controller's sensing (m; default: the run's, 0.05): a "
+                          "touchdown measures the slope when the feet are at least this far apart")
+    rep.add_argument("--judge-top", type=int, default=8, metavar="N",
+                     help="each task's N fittest genomes at the search step are judged at the fine step, the one "
+                          "that walks its slope farthest kept (default 8)")
+    rep.add_argument("--no-courses", action="store_true",
+                     help="choose the controller by the task slopes alone, not also by the sixteen courses whose "
+                          "slope changes along the way")
+    rep.add_argument("--threads", type=int, default=None, help="threads (default: all cores)")
+    rep.add_argument("--quiet", action="store_true", help="no progress line")
+    rep.set_defaults(handler=cmd_repertoire)
+
+
+def cmd_repertoire(args: argparse.Namespace) -> int:
+    from ..evaluation.simulate import check_threads
+    from ..evolution.repertoire import build_repertoire
+
+    check_threads(args.threads)
+
+    def progress(i: int, n: int, coverage: float) -> None:
+        if not args.quiet:
+            print(f"\riteration {i}/{n}  tasks filled {coverage:.0%}", end="", file=sys.stderr, flush=True)
+    built = build_repertoire(args.run_dir, _slopes(args.slopes), args.iterations, args.batch, threads=args.threads,
+                             min_span=args.min_span, judge_top=args.judge_top,
+                             courses=not args.no_courses, progress=progress)
+    if not args.quiet:
+        print(file=sys.stderr)
+    rec = built.repertoire.record
+    print(f"{args.run_dir}/repertoire.json: {len(built.repertoire.slopes_deg)} elites of {len(built.tasks)} tasks "
+          f"({built.evaluations} evaluations at dt = {rec['search_dt']:g} s, judged at {rec['judge_dt']:g} s, "
+          f"{built.seconds:.0f} s)")
+    print(f"{'slope':>6} {'search fitness':>15} {'fine-step m':>12} {'kept':>5}")
+    for slope, fit, dist, walks in zip(built.tasks, rec["task_fitness"], rec["fine_distance"], rec["walks"],
+                                       strict=True):
+        kept = "yes" if slope in built.repertoire.slopes_deg else "no"
+        fit_s = "-" if fit is None else f"{fit:.3f}"
+        dist_s = "-" if dist is None else f"{dist:.3f}" + ("" if walks else " (falls)")
+        print(f"{slope:>+6.0f} {fit_s:>15} {dist_s:>12} {kept:>5}")
+    return 0
