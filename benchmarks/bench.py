@@ -8,7 +8,8 @@ Then the cost of one 10 s evaluation as the user sees it, at each preset's own t
 Then random genomes (seed 0) of the paper and robust presets (10 s, the robust preset's posture
 constraints on, on flat ground), ns per body step with the warm-up included; last, genome.body: the
 paper walkers each with its own body (the paper's, perturbed by up to 2 %) against one shared body;
-before it, the feedback layouts on the same gaits (tilt, balance, slope).
+before it, the feedback layouts on the same gaits (tilt, balance, slope) and a repertoire's switching
+controller (the scalar path).
 
 An individual-step is one body step (CPG + joints + body + ground) of one individual;
 the 1 s CPG warm-up (CPG-only steps) is included in the time but not in the step count,
@@ -118,6 +119,20 @@ def layouts(duration: float, population: int, repeat: int) -> None:
                            objective={"survival": False})
         wall, steps, res = measure(cfg, decode(genes, cfg), 1, repeat)
         print(f"{name:24} {wall / steps * 1e9:12.1f} {int((~res.fell).sum()):4d}/{population:<3d}")
+    # a repertoire (cpg.repertoire) runs the scalar path: one elite (it never switches: the scalar path and
+    # the sensing) and eleven (the study bests at -5..+5 deg in turn: it switches as the sensed slope says)
+    import tempfile
+
+    from cpgwalk.config import Repertoire, write_repertoire
+    cfg = base.replace(evaluation={"duration": duration}, objective={"survival": False})
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, slopes in (("tilt, repertoire of 1", [0.0]), ("tilt, repertoire of 11", list(range(-5, 6)))):
+            path = Path(tmp) / f"{len(slopes)}.json"
+            elites = tilt[np.arange(len(slopes)) % len(tilt)]
+            write_repertoire(path, Repertoire(np.array(slopes, dtype=float), elites, np.zeros(len(slopes))))
+            rep = cfg.replace(cpg={"repertoire": str(path)})
+            wall, steps, res = measure(rep, decode(tilt, rep), 1, repeat)
+            print(f"{name:24} {wall / steps * 1e9:12.1f} {int((~res.fell).sum()):4d}/{population:<3d}")
 
 
 def main() -> None:

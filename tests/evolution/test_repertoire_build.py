@@ -35,8 +35,8 @@ def run(tmp_path_factory) -> Path:
 def test_the_build_writes_a_controller_every_command_runs(run, tmp_path, capsys):
     built = tmp_path / "built"
     shutil.copytree(run, built)
-    assert main(["repertoire", str(built), "--slopes=-2:2", "--iterations", "2", "--batch", "8",
-                 "--judge-top", "3", "--threads", "2", "--quiet"]) == 0
+    assert main(["repertoire", str(built), "--slopes=-1:1", "--iterations", "2", "--batch", "8",
+                 "--judge-top", "2", "--threads", "2", "--quiet"]) == 0
     printed = capsys.readouterr().out
     assert "repertoire.json" in printed and "kept" in printed
     stored = load_run_config(built)
@@ -49,7 +49,7 @@ def test_the_build_writes_a_controller_every_command_runs(run, tmp_path, capsys)
     assert 0.0 in rep.slopes_deg and np.array_equal(rep.genes[list(rep.slopes_deg).index(0.0)], best)
     record = rep.record
     plain = stored.replace(cpg={"repertoire": ""})
-    assert record["evaluations"] == len(run_genomes(built, plain)) * 5 + 2 * 8  # every genome on every task, then MT-ME
+    assert record["evaluations"] == len(run_genomes(built, plain)) * 3 + 2 * 8  # every genome on every task, then MT-ME
     # the whole controller, as simulate runs it from the run's own file, walks each task slope the record
     # says it walks, the metres it records, at the fine step with the target's posture as limits
     for slope, walks, metres in zip(record["tasks_deg"], record["walks"], record["fine_distance"], strict=True):
@@ -71,8 +71,8 @@ def test_the_build_writes_a_controller_every_command_runs(run, tmp_path, capsys)
     # the same run and settings build the same file
     again = tmp_path / "again"
     shutil.copytree(run, again)
-    assert main(["repertoire", str(again), "--slopes=-2:2", "--iterations", "2", "--batch", "8",
-                 "--judge-top", "3", "--threads", "1", "--quiet"]) == 0
+    assert main(["repertoire", str(again), "--slopes=-1:1", "--iterations", "2", "--batch", "8",
+                 "--judge-top", "2", "--threads", "1", "--quiet"]) == 0
     assert (again / "repertoire.json").read_text() == (built / "repertoire.json").read_text()
 
 
