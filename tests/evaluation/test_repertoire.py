@@ -201,3 +201,10 @@ def test_the_cpg_rl_environment_refuses_a_repertoire(tmp_path):
     rep = _with(tmp_path, cfg, [0.0], [_walker(cfg)])
     with pytest.raises(ConfigError, match="cpg.repertoire"):
         FiveLinkCpgEnv(network=str(DATA), config=rep)
+
+
+def test_the_gpu_backend_refuses_a_repertoire(tmp_path):
+    from cpgwalk.evaluation.cuda import CudaEvaluator
+    cfg = load_config(overrides=BASE)
+    with pytest.raises(ConfigError, match="cpg.repertoire .* --backend cuda"):
+        CudaEvaluator(_with(tmp_path, cfg, [0.0], [_walker(cfg)]))

@@ -22,7 +22,7 @@ from ..config import Config
 from ..core import rollout
 from ..core.layout import N_CHANNELS
 from ..cpg.genome import decode, template_weights
-from ..errors import CpgwalkError
+from ..errors import ConfigError, CpgwalkError
 from ..extras import require
 from ..spec.descriptors import N_DESCRIPTORS
 from .pack import model_arrays
@@ -89,6 +89,9 @@ class CudaEvaluator(Closing):
     """`evaluate(genes, progress)` on the GPU (or the CUDA simulator)."""
 
     def __init__(self, config: Config):
+        if config.cpg.repertoire:
+            raise ConfigError(f"cpg.repertoire = {config.cpg.repertoire!r} is invalid with --backend cuda: a "
+                              "repertoire's switching controller runs on the CPU (local or ray)")
         cuda = _cuda()
         if not simulator() and not cuda.is_available():
             raise CpgwalkError("--backend cuda: no CUDA GPU is available (numba.cuda.is_available() is False)")
