@@ -97,26 +97,8 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
     rec: (rows, N_CHANNELS) array filled every `rec_every` steps (row 0 = the placed body);
     rec_every = 0 records nothing. Fitness is -inf for a non-finite or diverging state.
     """
-    b = individual_body(model, params)
-    u, v, y, act, feedback, dt_tau, dt_tau_p = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], \
-        scratch[5], scratch[6]
-    st = _start(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
-                feedback, dt_tau, dt_tau_p)
-    hip_x_start = st.hip_x
-
-    hip_y_max = st.hip_y
-    rows = 0
-    if rec_every > 0 and rec.shape[0] > 0:
-        _record(rec, 0, 0.0, st, y, b.multibody)
-        rows = 1
-
-    st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters, _, _, score_x, _ = _advance(
-        b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
-        feedback, dt_tau, dt_tau_p, st, _I0, hip_y_max, rec, rec_every, rows, _I0 - 1, _I0, _I0, _I0, 0.0, 0.0,
-        hip_x_start, b.n_steps, _I0, act, 0.0, scratch[:0])
-    fitness, diverged = final_fitness(b, st, score_x, finite)
-    write_descriptors(desc, counters, st, hip_x_start, done, b.dt, b.hold_steps, diverged)
-    return fitness, fell or diverged, t_end, hip_y_max, rows
+    return _evaluation(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch,
+                       rec, rec_every, desc, 0.0, scratch[:0])
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -128,6 +110,15 @@ def run_switching(model, fourier_a, fourier_b, step_x, step_height, params, conn
 
     repertoire: (K, 1 + N_PARAMS + T) rows of (the elite's gradient tan(slope), its parameter row, its
     T connection weights), K >= 1. params and conn_w are overwritten with the elite's (pass copies)."""
+    return _evaluation(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch,
+                       rec, rec_every, desc, math.nan, repertoire)
+
+
+@njit(cache=True, inline="always")
+def _evaluation(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, rec,
+                rec_every, desc, gradient, repertoire):
+    """`run_one` and `run_switching`: the set-up, `_advance` from placing with this gradient and
+    repertoire (0 rows: none), the fitness and the descriptors."""
     b = individual_body(model, params)
     u, v, y, act, feedback, dt_tau, dt_tau_p = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], \
         scratch[5], scratch[6]
@@ -141,7 +132,7 @@ def run_switching(model, fourier_a, fourier_b, step_x, step_height, params, conn
     st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters, _, _, score_x, _ = _advance(
         b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
         feedback, dt_tau, dt_tau_p, st, _I0, st.hip_y, rec, rec_every, rows, _I0 - 1, _I0, _I0, _I0, 0.0, 0.0,
-        hip_x_start, b.n_steps, _I0, act, math.nan, repertoire)
+        hip_x_start, b.n_steps, _I0, act, gradient, repertoire)
     fitness, diverged = final_fitness(b, st, score_x, finite)
     write_descriptors(desc, counters, st, hip_x_start, done, b.dt, b.hold_steps, diverged)
     return fitness, fell or diverged, t_end, hip_y_max, rows
