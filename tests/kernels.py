@@ -1,5 +1,5 @@
-"""Checks several test modules share: the lane kernel against the scalar path; a run killed with
-SIGKILL and resumed."""
+"""Checks several test modules share: the lane kernel against the scalar path; the feet's line placed by
+hand; a run killed with SIGKILL and resumed."""
 
 import os
 import signal
@@ -18,6 +18,17 @@ def assert_lanes_equal_scalar(genes: np.ndarray, cfg) -> None:
     for i in range(len(genes)):
         r = simulate(genes[i], cfg)
         assert (lanes.fitness[i], lanes.fell[i], lanes.t_end[i]) == (r.fitness, r.fell, r.t_end), i
+
+
+def feet_line(body, theta1: float, hips, knees) -> float:
+    """The gradient of the line through both feet placed by hand from the angles (eq. 1.3: each foot
+    relative to the hip, Link 1 tilted by theta1), (y_R - y_L) / (x_R - x_L): what eq. 5.10 measures."""
+    feet = []
+    for hip, knee in zip(hips, knees, strict=True):
+        phi = theta1 + hip - np.pi
+        psi = phi - knee
+        feet.append((body.l1 * np.sin(phi) + body.l2 * np.sin(psi), -body.l1 * np.cos(phi) - body.l2 * np.cos(psi)))
+    return (feet[0][1] - feet[1][1]) / (feet[0][0] - feet[1][0])
 
 
 def kill_and_resume(args: list[str], run, rows: int) -> int:

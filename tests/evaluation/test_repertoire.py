@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from kernels import feet_line
 
 from cpgwalk import load_config, simulate
 from cpgwalk.config import Repertoire, read_repertoire, write_repertoire
@@ -160,13 +161,7 @@ def test_the_host_cpg_switches_on_the_slope_its_feet_sense(tmp_path):
     g1 = _other(g0)
     rep = _with(tmp_path, cfg, [0.0, 5.0], [g0, g1])
     theta1, hips, knees = 0.07, (np.pi + 0.3, np.pi - 0.3), (0.0, 0.0)  # straight legs tilted: a 4 deg line
-    b = cfg.body
-    feet = []
-    for hip, knee in zip(hips, knees, strict=True):
-        phi = theta1 + hip - np.pi
-        psi = phi - knee
-        feet.append((b.l1 * np.sin(phi) + b.l2 * np.sin(psi), -b.l1 * np.cos(phi) - b.l2 * np.cos(psi)))
-    m = (feet[0][1] - feet[1][1]) / (feet[0][0] - feet[1][0])
+    m = feet_line(cfg.body, theta1, hips, knees)
     assert m > math.tan(math.radians(2.5))  # nearer the 5 deg elite than the flat one
     sensed = np.array([theta1, hips[0], hips[1], knees[0], knees[1]])
     cpg = WarmCpg(decode(g0, cfg)[0], rep)

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from kernels import assert_lanes_equal_scalar
+from kernels import assert_lanes_equal_scalar, feet_line
 
 from cpgwalk import evaluate, load_config, simulate
 from cpgwalk.config import GENE_LAYOUTS
@@ -172,13 +172,7 @@ def test_the_host_cpg_senses_the_gradient_from_the_joint_angles_and_the_tilt():
     genes = _walking_genes(cfg)
     theta1, hips, knees = 0.05, (np.pi + 0.3, np.pi - 0.25), (0.2, 0.4)
     sensed = np.array([theta1, hips[0], hips[1], knees[0], knees[1]])
-    b = cfg.body
-    feet = []
-    for hip, knee in zip(hips, knees, strict=True):
-        phi = theta1 + hip - np.pi
-        psi = phi - knee
-        feet.append((b.l1 * np.sin(phi) + b.l2 * np.sin(psi), -b.l1 * np.cos(phi) - b.l2 * np.cos(psi)))
-    m = (feet[0][1] - feet[1][1]) / (feet[0][0] - feet[1][0])
+    m = feet_line(cfg.body, theta1, hips, knees)
     cpg = WarmCpg(decode(genes[None, :], cfg)[0], cfg)
     assert cpg.advance_sensed(sensed, 0.0, 1.0, np.zeros(0), np.zeros(4), 0.0, 20)  # left in stance
     assert cpg.gradient == 0.0
