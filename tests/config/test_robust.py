@@ -31,21 +31,22 @@ def test_robust_is_the_paper_preset_plus_the_studys_candidate():
 
 
 SMALL = {"ga.population": 100, "ga.generations": 40, "incremental.generations": 16, "qd.emitters": 5,
-         "vary.widen_generations": 10}
+         "vary.conditions": 4, "vary.widen_generations": 10}
 SEEDS = range(5)
 
 
 @pytest.mark.slow
 def test_small_robust_runs_evolve_upright_walkers_on_most_seeds(tmp_path):
-    """The preset's pipeline at a small budget (100 x 40 MAP-Elites, then 16 GA generations under eight
+    """The preset's pipeline at a small budget (100 x 40 MAP-Elites, then 16 GA generations under four
     condition sets a generation, at the preset's 1e-4 s, the best chosen among the whole run by the target's
-    battery behind the gait gate; 40-140 s a seed here) on seeds 0-4, every one counted: at least 3 of 5 bests
+    battery behind the gait gate; 20-85 s a seed here) on seeds 0-4, every one counted: at least 3 of 5 bests
     walk 10 s upright (no fall, >= 0.5 m, hip >= 0.12 m, |theta1| <= 0.6 rad) and at least 2 of 5 also step
     (>= 10 alternating touchdowns, >= 1 m), measured at the fine step with the objective off as `cpgwalk
     analyze` does. The survey of the same seeds (benchmarks/robust_preset_survey.py, written to
     docs/study/robust-preset-test-survey.jsonl): 5 upright walkers, 3 of them stepping (seeds 1, 3, 4: 43, 41
     and 49 steps, 2.8-3.2 m); on seeds 0 and 2 no genome of the small run passes the gate and the battery's
-    count chooses a creeper (1.5 and 0.6 m, 1 and 3 steps)."""
+    count chooses a creeper (1.5 and 0.6 m, 1 and 3 steps). The same five bests as under the preset's eight
+    condition sets, in 212 s against 367 s."""
     upright, stepping = 0, 0
     for seed in SEEDS:
         cfg = load_config(preset="robust", overrides=SMALL)

@@ -15,8 +15,10 @@ import numpy as np
 from cpgwalk import evaluate, load_config
 from cpgwalk.evaluation.cuda import CudaEvaluator, simulator
 assert simulator()
-for preset, extra in (("paper", {}), ("original", {}),
-                      ("paper", {"genome.layout": "balance", "evaluation.score_after": 0.03, "genome.body": True}),
+# at the fine step (1e-5 s) a short run: the simulator takes ~0.5 s per 100 steps of three individuals
+for preset, extra in (("paper", {"evaluation.duration": 0.05}), ("original", {"evaluation.duration": 0.04}),
+                      ("paper", {"genome.layout": "balance", "evaluation.score_after": 0.03, "genome.body": True,
+                                 "evaluation.dt": 1e-4}),
                       ("paper", {"evaluation.dt": 1e-4}), ("original", {"evaluation.dt": 5e-4}),
                       ("paper", {"genome.layout": "slope", "terrain.slope": 3.0, "evaluation.dt": 1e-4,
                                  "cpg.slope_min_span": 0.0})):
