@@ -121,6 +121,9 @@ def check_vary(cfg: Config) -> None:
     if v.battery_gate and v.battery != "target":
         raise ConfigError(f"vary.battery_gate = true is set but vary.battery = {v.battery!r}: the gate is the target "
                           f"battery's (set vary.battery = 'target', or vary.battery_gate = false)")
+    if v.battery_draws and not v.validate:
+        raise ConfigError(f"vary.battery_draws = {v.battery_draws!r} is set but vary.validate = false: the draws join "
+                          f"vary.validate's battery (set vary.validate = true, or vary.battery_draws = 0)")
     if v.battery != "bounds" and not v.validate:
         raise ConfigError(f"vary.battery = {v.battery!r} is set but vary.validate = false: the battery is "
                           f"vary.validate's (set vary.validate = true, or vary.battery = 'bounds')")

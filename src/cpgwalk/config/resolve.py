@@ -63,7 +63,7 @@ class Config:
         """This configuration with [vary] off (no condition sets, no ranges) and one stage (no
         [incremental]): the fixed conditions it was configured with."""
         return apply_values(self, {"vary": {"conditions": 0, "validate": False, "battery": "bounds",
-                                            "validate_from": "population", "battery_gate": False,
+                                            "validate_from": "population", "battery_gate": False, "battery_draws": 0,
                                             **{name: () for name in VARIED}},
                              "incremental": {"generations": 0}}, "replace")
 

@@ -321,6 +321,10 @@ class Vary:
                                "genome); the count ranks among them", "", boolean)
     battery_push: float = _spec(0.05, "vary.battery = target: the pushes' impulse, forward and backward, at "
                                 "objective.push_time + 0, 0.05, 0.1, 0.15 s (0: no pushes)", "N s", nonnegative)
+    battery_draws: int = _spec(0, "vary.validate: this many condition sets drawn afresh from the whole ranges, every "
+                               "varied quantity at once, from a stream of the run's seed that the search never "
+                               "draws from, added to the battery (the elites judged under conditions they were not "
+                               "chosen under)", "", whole(0))
 
 
 @dataclass(frozen=True)

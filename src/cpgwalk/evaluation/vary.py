@@ -23,6 +23,7 @@ from .objective import combined_result, evaluate_each
 from .protocol import Closing, EvaluationResult, Evaluator, Progress
 
 VARY_STREAM = 0x76617279  # "vary": the generator's third seed word, apart from every other stream
+FRESH_STREAM = 0x66726573  # "fres": vary.battery_draws' stream, which the search never draws from
 # the quantities drawn from the main stream, the first of VARIED; each one added later (dt) draws from a
 # stream of its own, so that adding it left the draws of every earlier configuration as they were
 MAIN_DRAWS = VARIED[:VARIED.index("dt")]
@@ -61,14 +62,27 @@ def draw_conditions(config: Config, seed: int, generation: int) -> list[dict[str
     others' values."""
     v = config.vary
     block = generation // v.every
-    fraction = widen_fraction(config, block * v.every)
-    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), int(block), VARY_STREAM])))
-    apart = {name: np.random.Generator(np.random.PCG64(np.random.SeedSequence([int(seed), int(block), VARY_STREAM,
-                                                                                word]))).random(v.conditions)
+    return _draw(config, [int(seed), int(block), VARY_STREAM], v.conditions, widen_fraction(config, block * v.every))
+
+
+def fresh_conditions(config: Config, seed: int) -> list[dict[str, Any]]:
+    """vary.battery_draws condition sets for vary.validate's battery, drawn as `draw_conditions` draws (every
+    varied quantity at once) over the whole ranges, from the run seed's FRESH_STREAM: conditions no
+    generation of the run was evaluated under. The step is not drawn: the battery runs at the fine step."""
+    sets = _draw(config, [int(seed), FRESH_STREAM], config.vary.battery_draws, 1.0)
+    return [{name: value for name, value in drawn.items() if name != "dt"} for drawn in sets]
+
+
+def _draw(config: Config, words: list[int], count: int, fraction: float) -> list[dict[str, Any]]:
+    """`count` condition sets from the generator seeded by `words` (APART's quantities from streams of their
+    own), each range at `fraction` of its width about the configured value."""
+    v = config.vary
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(words)))
+    apart = {name: np.random.Generator(np.random.PCG64(np.random.SeedSequence([*words, word]))).random(count)
              for name, word in APART.items()}
     nominal = nominal_conditions(config)
     sets = []
-    for i in range(v.conditions):
+    for i in range(count):
         uniform = [*rng.random(len(MAIN_DRAWS)), *(apart[name][i] for name in APART)]
         normal = rng.standard_normal(2 * v.rough_harmonics)
         drawn: dict[str, Any] = {}
@@ -101,12 +115,17 @@ START_QUANTITIES = ("hold", "hip_height", "hip_split", "theta1")
 WALKED = 0.5  # m in the evaluation without a fall: a condition walked (the robust-walking study's)
 
 
-def validation_conditions(config: Config) -> list[dict[str, Any]]:
-    """vary.validate's fixed battery. vary.battery = bounds: the configured conditions ({}), then each
+def validation_conditions(config: Config, seed: int = 0) -> list[dict[str, Any]]:
+    """vary.validate's battery. vary.battery = bounds: the configured conditions ({}), then each
     varied quantity of VALIDATED at the low and at the high end of its whole range, the others as
     configured. target: the configured conditions, every whole degree of vary.slope's range but the
     configured slope, pushes of +-vary.battery_push at objective.push_time + BATTERY_PUSH_PHASES, and each varied
-    start quantity at either end."""
+    start quantity at either end. Either way followed by vary.battery_draws sets of `fresh_conditions(config,
+    seed)` (`seed`: the run's)."""
+    return _fixed_battery(config) + fresh_conditions(config, seed)
+
+
+def _fixed_battery(config: Config) -> list[dict[str, Any]]:
     v = config.vary
     battery: list[dict[str, Any]] = [{}]
     if v.battery == "bounds":
@@ -128,14 +147,14 @@ def validation_conditions(config: Config) -> list[dict[str, Any]]:
     return battery
 
 
-def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Config], Evaluator]
+def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Config], Evaluator], seed: int = 0
                      ) -> tuple[int, dict[str, Any]]:
     """The index of the genome that counts the most of `validation_conditions` (vary.battery = bounds: those
     it survives, no fall; target: those it walks, no fall and a fitness >= WALKED), then has the highest
     mean fitness over them, and a record of the choice. With vary.battery_gate the choice is among the
     genomes that pass `gait_gate` (every genome when none does), and the rest of the battery is evaluated
     on those alone: the choice ranks them first whatever the others score."""
-    battery = validation_conditions(config)
+    battery = validation_conditions(config, seed)
 
     def evaluate_under(drawn: dict[str, Any], subset: np.ndarray) -> EvaluationResult:
         with inner_for(condition_config(config, drawn)) as inner:
@@ -154,6 +173,8 @@ def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Con
     best = int(among[chosen])
     record = {"conditions": battery, "survived": int(survived[chosen]), "of": len(battery),
               "mean_fitness": float(mean[chosen]), "candidates": int(genes.shape[0]), "battery": config.vary.battery}
+    if config.vary.battery_draws:
+        record["fresh"] = config.vary.battery_draws  # the battery's last conditions
     if config.vary.battery_gate:
         record["gate"] = {"passed": bool(passed[best]), "candidates_passed": int(passed.sum())}
     return best, record
