@@ -165,6 +165,14 @@ CANDIDATES.update({
                                                      "vary.validate_from": "run", "vary.battery_gate": True,
                                                      "ga.generations": 150, **STAGE2_X2, "evaluation.dt": 1e-4},
                                                     dict(ROBUST_BODY)),
+    # ... with 16 condition sets drawn afresh in the battery (vary.battery_draws; lever 2: every varied quantity at
+    # once, from a stream no generation draws from)
+    "qd5x+vary8x2+gated-target-fresh16-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
+                                                             **SLOPE_WIDENING, "vary.validate": True,
+                                                             "vary.battery": "target", "vary.validate_from": "run",
+                                                             "vary.battery_gate": True, "vary.battery_draws": 16,
+                                                             "ga.generations": 150, **STAGE2_X2,
+                                                             "evaluation.dt": 1e-4}, dict(ROBUST_BODY)),
     # ... at twenty times round two's stage-1 budget (200 x 600 MAP-Elites; lever 1's 20x)
     "qd20x+vary8x2+gated-target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
                                                       **SLOPE_WIDENING, "vary.validate": True, "vary.battery": "target",
