@@ -39,10 +39,11 @@ INVALID = -1e6  # m: what pyribs is told for a diverged evaluation (it needs fin
 QD_OPTIMIZERS = tuple(name for name, spec in OPTIMIZERS.items() if spec.quality_diversity)
 
 
-def _ribs():
+def ribs_library(feature: str = "--optimizer map-elites / cma-me"):
+    """pyribs with the parts used here; a one-line error naming `feature` where it is missing."""
     for part in ("ribs.archives", "ribs.emitters", "ribs.schedulers"):
-        require(part, "--optimizer map-elites / cma-me")
-    return require("ribs", "--optimizer map-elites / cma-me")
+        require(part, feature)
+    return require("ribs", feature)
 
 
 @dataclass(frozen=True)
@@ -64,7 +65,7 @@ class QualityDiversity(Counted):
     def __init__(self, config: Config, seed: int, initial: np.ndarray | None = None):
         """initial: genomes (k, n_genes) to start from: MAP-Elites' first iteration is them and their
         mutants (`ga.seeded_population`), CMA-ME's emitters start at them in turn."""
-        ribs = _ribs()
+        ribs = ribs_library()
         self.config = config
         self.settings = config.ga
         self.name = config.ga.optimizer

@@ -49,7 +49,7 @@ from ..evaluation.judge import fine_config
 from ..evaluation.protocol import EvaluationResult
 from ..evaluation.simulate import elite_rows, evaluate_switching
 from ..files import atomic_write, in_use_message, lock_run_dir, run_in_use, unlock_run_dir
-from .qd import INVALID, _ribs, load_archive
+from .qd import INVALID, load_archive, ribs_library
 from .rundir import load_run_config, read_checkpoint, read_history, run_seed
 
 FILE = "repertoire.json"
@@ -187,7 +187,7 @@ def build_repertoire(run: str | Path, slopes: tuple[int, int] = (-5, 5), iterati
     if cfg.genome.body:
         raise ConfigError("genome.body = true is invalid for a repertoire: a switching controller changes the CPG, "
                           "not the body it walks with")
-    ribs = _ribs()
+    ribs = ribs_library("cpgwalk repertoire")
     genes = run_genomes(run, cfg)
     best = genes[0]
     seed = run_seed(run)
