@@ -68,9 +68,8 @@ def sensed_gradient(gradient, t_r, t_l, prev_r, prev_l, foot_rx, foot_ry, foot_l
     kinematics, eq. 1.3, turned by Link 1's tilt: what a walker's encoders and IMU give), and
     g <- g + gain (m - g), held within +-limit. Otherwise g unchanged. Written without a branch the
     lanes' loop cannot select."""
-    touchdown = t_r * (1.0 - prev_r) + t_l * (1.0 - prev_l)  # > 0: a foot came down this step
     dx = foot_rx - foot_lx
-    measured = (touchdown > 0.0) & (t_r * t_l > 0.0) & (abs(dx) >= min_span)
+    measured = measures_line(t_r, t_l, prev_r, prev_l, dx, min_span)
     m = (foot_ry - foot_ly) / (dx if measured else 1.0)
     # eq. 5.10: g <- g + gain (m - g), clipped
     moved = min(max(fma(gain, m - gradient, gradient), -limit), limit)
@@ -82,11 +81,19 @@ def first_gradient(t_r, t_l, prev_r, prev_l, foot_rx, foot_ry, foot_lx, foot_ly,
     """A switching controller's first measurement of the gradient (eq. 5.13): eq. 5.10's line through
     both feet taken whole (gain 1) at the first touchdown that measures it, held within +-limit; nan
     while none has."""
-    touchdown = t_r * (1.0 - prev_r) + t_l * (1.0 - prev_l)
     dx = foot_rx - foot_lx
-    if touchdown > 0.0 and t_r * t_l > 0.0 and abs(dx) >= min_span:
+    if measures_line(t_r, t_l, prev_r, prev_l, dx, min_span):
         return min(max((foot_ry - foot_ly) / dx, -limit), limit)
     return math.nan
+
+
+@njit(cache=True, inline="always")
+def measures_line(t_r, t_l, prev_r, prev_l, dx, min_span):
+    """Whether this CPG step's contacts measure the line through both feet (eq. 5.10): a foot touched
+    down (in contact now, not at the previous CPG step), the other is on the ground, and the feet are
+    dx >= min_span apart along x. Without a branch, for the lanes."""
+    touchdown = t_r * (1.0 - prev_r) + t_l * (1.0 - prev_l)  # > 0: a foot came down this step
+    return (touchdown > 0.0) & (t_r * t_l > 0.0) & (abs(dx) >= min_span)
 
 
 @njit(cache=True, inline="always")
