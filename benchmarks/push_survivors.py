@@ -1,0 +1,63 @@
+"""What a `robust` run holds against the target's pushes: of every genome it keeps (stage 1's archive and
+stage 2's last population), how many pass the gait gate on flat ground, and of those how many walk on
+(no fall, >= 0.5 m) after a 0.05 N s push forward, backward, or both, at each of the target battery's
+four phases (objective.push_time + 0, 0.05, 0.1, 0.15 s), at the fine step.
+
+    python benchmarks/push_survivors.py RUN [RUN ...] [--out docs/study/push-survivors.jsonl]
+
+RUN: a finished two-stage run of the preset (`cpgwalk evolve --preset robust --seed N --out RUN`).
+One JSON line a run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+
+from cpgwalk import evaluate, load_config
+from cpgwalk.config import BATTERY_PUSH_PHASES
+from cpgwalk.evaluation.judge import fine_config
+from cpgwalk.evaluation.vary import WALKED, gait_gate
+from cpgwalk.evolution.rundir import read_checkpoint
+from cpgwalk.evolution.stages import first_stage_genomes
+
+PUSH = 0.05  # N s, the target's
+
+
+def survivors(run: Path, threads: int) -> dict:
+    cfg = fine_config(load_config(path=run / "config.toml")).without_vary()
+    genes = np.unique(np.vstack([first_stage_genomes(run / "stage1")[0],
+                                 read_checkpoint(run / "stage2")["evaluated_population"]]), axis=0)
+    passed = gait_gate(evaluate(genes, cfg, threads=threads))
+    among = genes[passed]
+    walks = {}
+    for name, sign in (("forward", 1.0), ("backward", -1.0)):
+        ok = np.ones(len(among), dtype=bool)
+        for phase in BATTERY_PUSH_PHASES:
+            pushed = cfg.replace(objective={"push_impulse": sign * PUSH, "push_time": cfg.objective.push_time + phase})
+            r = evaluate(among, pushed, threads=threads)
+            ok &= ~r.fell & (r.fitness >= WALKED)
+        walks[name] = ok
+    return {"run": str(run), "genomes": int(len(genes)), "gate": int(passed.sum()),
+            "forward": int(walks["forward"].sum()), "backward": int(walks["backward"].sum()),
+            "both": int((walks["forward"] & walks["backward"]).sum())}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("runs", nargs="+", type=Path)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--out", type=Path, default=Path(__file__).parents[1] / "docs" / "study" / "push-survivors.jsonl")
+    args = ap.parse_args()
+    for run in args.runs:
+        row = survivors(run, args.threads)
+        with args.out.open("a") as fh:
+            fh.write(json.dumps(row) + "\n")
+        print(json.dumps(row), flush=True)
+
+
+if __name__ == "__main__":
+    main()
