@@ -1,7 +1,7 @@
 """What a `robust` run holds against the target's pushes: of every genome it keeps (stage 1's archive and
 stage 2's last population), how many pass the gait gate on flat ground, and of those how many walk on
-(no fall, >= 0.5 m) after a 0.05 N s push forward, backward, or both, at each of the target battery's
-four phases (objective.push_time + 0, 0.05, 0.1, 0.15 s), at the fine step.
+(no fall, >= 0.5 m) after the run's target battery's push (vary.battery_push, 0.05 N s in the preset)
+forward, backward, or both, at each of its four phases, at the fine step.
 
     python benchmarks/push_survivors.py RUN [RUN ...] [--out docs/study/push-survivors.jsonl]
 
@@ -18,27 +18,25 @@ from pathlib import Path
 import numpy as np
 
 from cpgwalk import evaluate, load_config
-from cpgwalk.config import BATTERY_PUSH_PHASES
 from cpgwalk.evaluation.judge import fine_config
-from cpgwalk.evaluation.vary import WALKED, gait_gate
+from cpgwalk.evaluation.vary import WALKED, condition_config, gait_gate, validation_conditions
 from cpgwalk.evolution.rundir import read_checkpoint
 from cpgwalk.evolution.stages import first_stage_genomes
 
-PUSH = 0.05  # N s, the target's
-
 
 def survivors(run: Path, threads: int) -> dict:
-    cfg = fine_config(load_config(path=run / "config.toml")).without_vary()
+    config = fine_config(load_config(path=run / "config.toml"))
+    # the run's own target battery's pushes: +-vary.battery_push at each of its phases
+    pushes = [c for c in validation_conditions(config) if "push_impulse" in c]
     genes = np.unique(np.vstack([first_stage_genomes(run / "stage1")[0],
                                  read_checkpoint(run / "stage2")["evaluated_population"]]), axis=0)
-    passed = gait_gate(evaluate(genes, cfg, threads=threads))
+    passed = gait_gate(evaluate(genes, condition_config(config, {}), threads=threads))
     among = genes[passed]
     walks = {}
     for name, sign in (("forward", 1.0), ("backward", -1.0)):
         ok = np.ones(len(among), dtype=bool)
-        for phase in BATTERY_PUSH_PHASES:
-            pushed = cfg.replace(objective={"push_impulse": sign * PUSH, "push_time": cfg.objective.push_time + phase})
-            r = evaluate(among, pushed, threads=threads)
+        for push in (c for c in pushes if sign * c["push_impulse"] > 0):
+            r = evaluate(among, condition_config(config, push), threads=threads)
             ok &= ~r.fell & (r.fitness >= WALKED)
         walks[name] = ok
     return {"run": str(run), "genomes": int(len(genes)), "gate": int(passed.sum()),
