@@ -206,6 +206,15 @@ CANDIDATES.update({
                                          "vary.validate": True, "ga.generations": 150, **STAGE2_X2,
                                          "evaluation.dt": 1e-4, "vary.push_impulse": [-0.05, 0.05],
                                          "vary.push_time": [1.0, 4.0]}, dict(ROBUST_BODY)),
+    # the preset's pipeline (the gated choice among the whole run) with the target's push among stage 2's
+    # conditions: the push survivors found few genomes walking a forward 0.05 N s push, so the search pays for it
+    "qd5x+vary8x2+push+gated-target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
+                                                          **SLOPE_WIDENING, "vary.validate": True,
+                                                          "vary.battery": "target", "vary.validate_from": "run",
+                                                          "vary.battery_gate": True, "ga.generations": 150,
+                                                          **STAGE2_X2, "evaluation.dt": 1e-4,
+                                                          "vary.push_impulse": [-0.05, 0.05],
+                                                          "vary.push_time": [1.0, 4.0]}, dict(ROBUST_BODY)),
 })
 
 MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shuffles or slides
