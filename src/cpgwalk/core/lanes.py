@@ -50,20 +50,11 @@ from .lanestages import (
     compact_lanes,
     lanes_needed,
     placed_on_ground,
-    stage_advance_multibody,
-    stage_advance_multibody_bodies,
-    stage_advance_simplified,
-    stage_advance_simplified_bodies,
-    stage_body_on_plane_multibody,
-    stage_body_on_plane_multibody_bodies,
-    stage_body_on_plane_simplified,
-    stage_body_on_plane_simplified_bodies,
+    stage_advance,
+    stage_body_on_plane,
     stage_end,
     stage_ground,
-    stage_prepare_multibody,
-    stage_prepare_multibody_bodies,
-    stage_prepare_simplified,
-    stage_prepare_simplified_bodies,
+    stage_prepare,
     stage_schedule,
     stage_score,
     start_lane,
@@ -83,7 +74,7 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
     warm_all: (N, WARM_SIZE) the CPG states after the warm-up, rows first..last-1 filled here
     unless warm_ready (`warm_group` filled them: one warm-up serves a genome's every terrain).
     multibody, plane: literal flags (the dynamics; ground without Fourier terms or steps), so that
-    each of the `run_group_*` variants compiles only the stages it runs; bodies: the literal flag of
+    each of `_group_variant`'s variants compiles only the stages it runs; bodies: the literal flag of
     genome.body (each lane its own body)."""
     b = _body_constants(model)
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
@@ -114,33 +105,13 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
         if sensed:
             stage_schedule(s, n_lanes, model)
         cpg(s.ctypes, s.size, n_lanes, b.knee_other, True, b.hold_steps, plane, slope_tan)
-        if plane and multibody and bodies:
-            ended = stage_body_on_plane_multibody_bodies(s, n_lanes, b, slope_tan, b.n_steps)
-        elif plane and multibody:
-            ended = stage_body_on_plane_multibody(s, n_lanes, b, slope_tan, b.n_steps)
-        elif plane and bodies:
-            ended = stage_body_on_plane_simplified_bodies(s, n_lanes, b, slope_tan, b.n_steps)
-        elif plane:
-            ended = stage_body_on_plane_simplified(s, n_lanes, b, slope_tan, b.n_steps)
+        if plane:
+            ended = stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, b.n_steps, bodies)
         else:
-            if multibody and bodies:
-                stage_prepare_multibody_bodies(s, n_lanes, b)
-            elif multibody:
-                stage_prepare_multibody(s, n_lanes, b)
-            elif bodies:
-                stage_prepare_simplified_bodies(s, n_lanes, b)
-            else:
-                stage_prepare_simplified(s, n_lanes, b)
+            stage_prepare(s, n_lanes, b, multibody, bodies)
             stage_ground(s, n_lanes, X_R, GROUND_R, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
             stage_ground(s, n_lanes, X_L, GROUND_L, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-            if multibody and bodies:
-                stage_advance_multibody_bodies(s, n_lanes, b)
-            elif multibody:
-                stage_advance_multibody(s, n_lanes, b)
-            elif bodies:
-                stage_advance_simplified_bodies(s, n_lanes, b)
-            else:
-                stage_advance_simplified(s, n_lanes, b)
+            stage_advance(s, n_lanes, b, multibody, bodies)
             stage_ground(s, n_lanes, HIP_X, GROUND_HIP, slope_tan, fourier_a, fourier_b, wavelength, step_x,
                          step_height)
             ended = stage_end(s, n_lanes, b)
@@ -204,70 +175,6 @@ def _finish_lane(s, k, i, b, hip_x_start, fitness, fell, t_end, hip_y_max, desc,
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_group_multibody_plane(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
-        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
-    """`_run_group` for the multibody dynamics on ground p(x) = x tan(slope)."""
-    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, True, True, False)
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
-def run_group_multibody_plane_bodies(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
-        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
-    """`_run_group` for the multibody dynamics on ground p(x) = x tan(slope); a body each (genome.body)."""
-    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, True, True, True)
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
-def run_group_multibody_rough(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
-        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
-    """`_run_group` for the multibody dynamics on ground with Fourier terms or steps."""
-    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, True, False, False)
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
-def run_group_multibody_rough_bodies(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
-        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
-    """`_run_group` for the multibody dynamics on rough or stepped ground; a body each (genome.body)."""
-    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, True, False, True)
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
-def run_group_simplified_plane(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
-        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
-    """`_run_group` for the simplified dynamics on ground p(x) = x tan(slope)."""
-    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, False, True, False)
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
-def run_group_simplified_plane_bodies(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
-        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
-    """`_run_group` for the simplified dynamics on ground p(x) = x tan(slope); a body each (genome.body)."""
-    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, False, True, True)
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
-def run_group_simplified_rough(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
-        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
-    """`_run_group` for the simplified dynamics on ground with Fourier terms or steps."""
-    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, False, False, False)
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
-def run_group_simplified_rough_bodies(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first,
-        last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
-    """`_run_group` for the simplified dynamics on rough or stepped ground; a body each (genome.body)."""
-    _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, False, False, True)
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
 def warm_group(model, params, cpg, conn_w, first, last, warm_all):
     """The CPG warm-up (docs/model.md §5) of individuals first..last-1 into rows first..last-1 of
     warm_all (N, WARM_SIZE), as `_run_group` does it: it depends on no terrain."""
@@ -277,9 +184,25 @@ def warm_group(model, params, cpg, conn_w, first, last, warm_all):
 
 
 
-_GROUP_KERNELS = {(mb, pl, bo): globals()[f"run_group_{'multibody' if mb else 'simplified'}_"
-                                         f"{'plane' if pl else 'rough'}{'_bodies' if bo else ''}"]
-                  for mb in (True, False) for pl in (True, False) for bo in (True, False)}
+def _group_variant(multibody: bool, plane: bool, bodies: bool):
+    """`_run_group` compiled for one dynamics, ground kind and body kind: the flags are constants of
+    the closure (Numba freezes them, and caches each variant under its name and their values)."""
+    def run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last, fitness,
+                  fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
+        _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
+                   fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, multibody, plane, bodies)
+
+    name = (f"run_group_{'multibody' if multibody else 'simplified'}_{'plane' if plane else 'rough'}"
+            f"{'_bodies' if bodies else ''}")
+    run_group.__name__ = run_group.__qualname__ = name
+    run_group.__doc__ = (f"`_run_group` for the {'multibody' if multibody else 'simplified'} dynamics on "
+                         f"{'ground p(x) = x tan(slope)' if plane else 'ground with Fourier terms or steps'}"
+                         f"{'; a body each (genome.body)' if bodies else ''}.")
+    return njit(cache=True, error_model="numpy", nogil=True)(run_group)
+
+
+_GROUP_KERNELS = {(mb, pl, bo): _group_variant(mb, pl, bo) for mb in (True, False) for pl in (True, False)
+                  for bo in (True, False)}
 
 
 def group_kernel(multibody: bool, plane: bool, bodies: bool = False):
