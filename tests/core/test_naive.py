@@ -18,7 +18,7 @@ from cpgwalk.evaluation.pack import model_arrays
 
 
 @njit
-def compiled_step(model, fourier_a, fourier_b, step_x, step_height, s, outputs):
+def compiled_step(model, ground, s, outputs):
     """One body step through the kernels' own stage functions, in `rollout.run_one`'s order (not held)."""
     b = body_constants(model)
     slope_tan, wavelength = model[30], model[31]
@@ -27,8 +27,8 @@ def compiled_step(model, fourier_a, fourier_b, step_x, step_height, s, outputs):
                    s[S_CONTACT_R] != 0.0, s[S_CONTACT_L] != 0.0, s[S_ANCHOR_RX], s[S_ANCHOR_RY], s[S_ANCHOR_LX],
                    s[S_ANCHOR_LY], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     st, between = body_prepare(b, b.multibody, False, st, outputs[0], outputs[1], outputs[2], outputs[3])
-    ground_r = ground_height(between.x_r, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-    ground_l = ground_height(between.x_l, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+    ground_r = ground_height(between.x_r, slope_tan, wavelength, ground)
+    ground_l = ground_height(between.x_l, slope_tan, wavelength, ground)
     st = body_advance(b, b.multibody, False, st, between, ground_r, ground_l)
     return np.array([st.theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l, st.hip_x, st.hip_y, st.com_x, st.com_y,
                      st.mom_x, st.mom_y, st.ang, st.vel_x, st.vel_y, 1.0 if st.contact_r else 0.0,

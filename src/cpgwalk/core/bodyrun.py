@@ -37,11 +37,10 @@ from .terrain import ground_height
 
 
 @njit(cache=True, error_model="numpy")
-def body_start(model, fourier_a, fourier_b, step_x, step_height, state_out):
+def body_start(model, ground, state_out):
     """The placed body (docs/model.md §7) into the body part and counters of state_out."""
     b = body_constants(model)
-    ground_start = ground_height(model[M_HIP_X0], model[M_SLOPE_TAN], fourier_a, fourier_b, model[M_WAVELENGTH],
-                                 step_x, step_height)
+    ground_start = ground_height(model[M_HIP_X0], model[M_SLOPE_TAN], model[M_WAVELENGTH], ground)
     st = placed_body(model, b, ground_start)
     store_body(state_out, S_BODY, 1, st)
     state_out[S_STEP] = 0
@@ -56,7 +55,7 @@ def body_start(model, fourier_a, fourier_b, step_x, step_height, state_out):
 
 
 @njit(cache=True, error_model="numpy", nogil=True, inline="always")
-def _body_run(b, model, fourier_a, fourier_b, step_x, step_height, state, out_hr, out_hl, out_kr, out_kl, n_steps):
+def _body_run(b, model, ground, state, out_hr, out_hl, out_kr, out_kl, n_steps):
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
     st = load_body(state, S_BODY, 1)
     first = int(state[S_STEP])
@@ -71,15 +70,14 @@ def _body_run(b, model, fourier_a, fourier_b, step_x, step_height, state, out_hr
     else:
         for step in range(first, min(first + n_steps, b.n_steps)):
             held = step <= b.hold_steps
-            st = body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, step + 1, slope_tan, fourier_a, fourier_b,
-                           wavelength, step_x, step_height)
+            st = body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, step + 1, slope_tan, wavelength, ground)
             hip_y_max = raised_peak(hip_y_max, st, False)
             if score_step > 0:  # (the body alone counts no touchdowns: evaluation.score_from_touchdown is not run)
                 score_x = scored_from(score_x, st.hip_x, step + 1, score_step, 0.0, 0.0)
             done = step + 1
             air_r = 0 if st.contact_r else air_r + 1
             air_l = 0 if st.contact_l else air_l + 1
-            ground_hip = ground_height(st.hip_x, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+            ground_hip = ground_height(st.hip_x, slope_tan, wavelength, ground)
             if has_fallen(st, ground_hip, b.limits):
                 fell = True
                 break
@@ -94,23 +92,23 @@ def _body_run(b, model, fourier_a, fourier_b, step_x, step_height, state, out_hr
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def body_run(model, fourier_a, fourier_b, step_x, step_height, state, outputs, n_steps):
+def body_run(model, ground, state, outputs, n_steps):
     """Advance the walker of `state` (updated in place) by up to n_steps body steps with the unit
     outputs [hip_r, hip_l, knee_r, knee_l] held (eq. 1.5 clips them), stopping at a fall or at the
     evaluation's end. Returns (fell, fitness of the state reached (eqs. 7.1/7.2), reached the end)."""
     b = body_constants(model)
-    return _body_run(b, model, fourier_a, fourier_b, step_x, step_height, state, outputs[0], outputs[1],
+    return _body_run(b, model, ground, state, outputs[0], outputs[1],
                      outputs[2], outputs[3], n_steps)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def body_run_many(model, fourier_a, fourier_b, step_x, step_height, states, outputs, n_steps, active, fell,
+def body_run_many(model, ground, states, outputs, n_steps, active, fell,
                   fitness, ended):
     """`body_run` for the walkers i with active[i] (rows of states and outputs); results into
     fell[i], fitness[i], ended[i]."""
     b = body_constants(model)
     for i in range(states.shape[0]):
         if active[i]:
-            f, fit, end = _body_run(b, model, fourier_a, fourier_b, step_x, step_height, states[i], outputs[i, 0],
+            f, fit, end = _body_run(b, model, ground, states[i], outputs[i, 0],
                                     outputs[i, 1], outputs[i, 2], outputs[i, 3], n_steps)
             fell[i], fitness[i], ended[i] = f, fit, end

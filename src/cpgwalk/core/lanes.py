@@ -67,8 +67,8 @@ __all__ = ["LANES", "WARM_SIZE", "group_kernel", "warm_group"]
 
 
 @njit(cache=True, inline="always")
-def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-               fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, multibody, plane, bodies):
+def _run_group(model, ground, params, cpg, conn_w, first, last, fitness, fell, t_end, hip_y_max, desc, done,
+               warm_all, warm_ready, multibody, plane, bodies):
     """Evaluate individuals first..last-1 (rows of params / conn_w) into the output arrays.
     cpg: the CPG stage for the template of conn_w's columns (`cpgwalk.core.cpgcode.cpg_stage`).
     warm_all: (N, WARM_SIZE) the CPG states after the warm-up, rows first..last-1 filled here
@@ -78,12 +78,11 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
     genome.body (each lane its own body)."""
     b = _body_constants(model)
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
-    placed = placed_on_ground(model, b, fourier_a, fourier_b, step_x, step_height)
+    placed = placed_on_ground(model, b, ground)
     if b.n_steps <= 0:  # nothing to simulate: the placed body is the result (as in run_one)
         for i in range(first, last):
             if bodies:
-                placed = placed_on_ground(model, individual_body(model, params[i]), fourier_a, fourier_b, step_x,
-                                          step_height)
+                placed = placed_on_ground(model, individual_body(model, params[i]), ground)
             _placed_results(b, placed, i, i + 1, fitness, fell, t_end, hip_y_max, desc, done)
         return
 
@@ -96,7 +95,7 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
     next_individual = first
     for k in range(LANES):
         next_individual = start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b, warm,
-                                      placed, fourier_a, fourier_b, step_x, step_height, bodies)
+                                      placed, ground, bodies)
     running = int((lane_of >= 0).sum())
 
     n_lanes = lanes_needed(running)  # (a run-time value: a constant would compile every stage twice)
@@ -109,11 +108,10 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
             ended = stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, b.n_steps, bodies)
         else:
             stage_prepare(s, n_lanes, b, multibody, bodies)
-            stage_ground(s, n_lanes, X_R, GROUND_R, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-            stage_ground(s, n_lanes, X_L, GROUND_L, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+            stage_ground(s, n_lanes, X_R, GROUND_R, slope_tan, wavelength, ground)
+            stage_ground(s, n_lanes, X_L, GROUND_L, slope_tan, wavelength, ground)
             stage_advance(s, n_lanes, b, multibody, bodies)
-            stage_ground(s, n_lanes, HIP_X, GROUND_HIP, slope_tan, fourier_a, fourier_b, wavelength, step_x,
-                         step_height)
+            stage_ground(s, n_lanes, HIP_X, GROUND_HIP, slope_tan, wavelength, ground)
             ended = stage_end(s, n_lanes, b)
         if b.paths[2] > 0 or b.paths[3] > 0:
             stage_score(s, n_lanes, b.paths[2], b.paths[3])
@@ -125,7 +123,7 @@ def _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, co
             i = lane_of[k]
             _finish_lane(s, k, i, b, placed.hip_x, fitness, fell, t_end, hip_y_max, desc, done, plane, slope_tan)
             next_individual = start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b,
-                                          warm, placed, fourier_a, fourier_b, step_x, step_height, bodies)
+                                          warm, placed, ground, bodies)
             if lane_of[k] < 0:
                 running -= 1
         if next_individual >= last and lanes_needed(running) < n_lanes:
@@ -187,10 +185,10 @@ def warm_group(model, params, cpg, conn_w, first, last, warm_all):
 def _group_variant(multibody: bool, plane: bool, bodies: bool):
     """`_run_group` compiled for one dynamics, ground kind and body kind: the flags are constants of
     the closure (Numba freezes them, and caches each variant under its name and their values)."""
-    def run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last, fitness,
-                  fell, t_end, hip_y_max, desc, done, warm_all, warm_ready):
-        _run_group(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w, first, last,
-                   fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready, multibody, plane, bodies)
+    def run_group(model, ground, params, cpg, conn_w, first, last, fitness, fell, t_end, hip_y_max, desc, done,
+                  warm_all, warm_ready):
+        _run_group(model, ground, params, cpg, conn_w, first, last, fitness, fell, t_end, hip_y_max, desc, done,
+                   warm_all, warm_ready, multibody, plane, bodies)
 
     name = (f"run_group_{'multibody' if multibody else 'simplified'}_{'plane' if plane else 'rough'}"
             f"{'_bodies' if bodies else ''}")
@@ -208,8 +206,7 @@ _GROUP_KERNELS = {(mb, pl, bo): _group_variant(mb, pl, bo) for mb in (True, Fals
 def group_kernel(multibody: bool, plane: bool, bodies: bool = False):
     """The group evaluator for a dynamics and ground kind, and for a body per individual (genome.body)
     or the model's (each compiles on its first use only).
-    Call it as ``kernel(model, fourier_a, fourier_b, step_x, step_height, params, cpg, conn_w,
-    first, last, fitness, fell, t_end, hip_y_max, desc, done, warm_all, warm_ready)`` (desc: (N,
-    N_DESCRIPTORS) gait descriptors); it releases the GIL, so threads can
-    run several groups at once."""
+    Call it as ``kernel(model, ground, params, cpg, conn_w, first, last, fitness, fell, t_end, hip_y_max,
+    desc, done, warm_all, warm_ready)`` (ground: a `terrain.Ground`; desc: (N, N_DESCRIPTORS) gait
+    descriptors); it releases the GIL, so threads can run several groups at once."""
     return _GROUP_KERNELS[(bool(multibody), bool(plane), bool(bodies))]

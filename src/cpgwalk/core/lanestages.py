@@ -128,8 +128,9 @@ def _stage_prepare(s, n_lanes, b, multibody, bodies):
 
 
 @njit(cache=True, inline="always")
-def _stage_ground(s, n_lanes, x_row, out_row, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height):
+def _stage_ground(s, n_lanes, x_row, out_row, slope_tan, wavelength, ground):
     """p(x) of every lane (`terrain.ground_height`, term by term in the same order)."""
+    fourier_a, fourier_b, step_x, step_height = ground
     for k in range(n_lanes):
         s[out_row + k] = s[x_row + k] * slope_tan
     for f in range(fourier_a.shape[0]):
@@ -342,8 +343,8 @@ def compact_lanes(s, lane_of, n_lanes, running):
 
 
 @njit(cache=True, error_model="numpy")
-def start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b, warm, placed,
-                fourier_a, fourier_b, step_x, step_height, bodies):
+def start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_w, b, warm, placed, ground,
+               bodies):
     """Lane k takes the group's next individual, or, when none is left, idles on a copy of the
     first one (lane_of[k] = -1, results ignored). Returns the new next individual. bodies: each
     individual its own body (genome.body), placed and stored in the lane's body rows."""
@@ -351,7 +352,7 @@ def start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_
     body = b
     if bodies:
         body = individual_body(model, params[i])  # (its mass also scales the placement gain, eq. 5.8)
-        placed = placed_on_ground(model, body, fourier_a, fourier_b, step_x, step_height)
+        placed = placed_on_ground(model, body, ground)
         store_lane_body(s, k, body)
     if next_individual < last:
         _load(s, k, model, params[i], conn_w[i], body, warm[i - first], placed, 1.0)
@@ -388,8 +389,8 @@ def stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies):
 
 
 @njit(cache=True, error_model="numpy")
-def stage_ground(s, n_lanes, x_row, out_row, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height):
-    _stage_ground(s, n_lanes, x_row, out_row, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+def stage_ground(s, n_lanes, x_row, out_row, slope_tan, wavelength, ground):
+    _stage_ground(s, n_lanes, x_row, out_row, slope_tan, wavelength, ground)
 
 
 @njit(cache=True, error_model="numpy")
@@ -398,8 +399,7 @@ def stage_end(s, n_lanes, b):
 
 
 @njit(cache=True, error_model="numpy")
-def placed_on_ground(model, b, fourier_a, fourier_b, step_x, step_height):
+def placed_on_ground(model, b, ground):
     """The placed body (`step.placed_body`) over the ground at the start."""
-    ground_start = ground_height(model[M_HIP_X0], model[M_SLOPE_TAN], fourier_a, fourier_b, model[M_WAVELENGTH],
-                                 step_x, step_height)
+    ground_start = ground_height(model[M_HIP_X0], model[M_SLOPE_TAN], model[M_WAVELENGTH], ground)
     return placed_body(model, b, ground_start)

@@ -86,7 +86,7 @@ _I0 = np.int64(0)  # a typed zero: literal ints would make `_advance` compile a 
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, rec,
+def run_one(model, ground, params, conn_to, conn_from, conn_w, scratch, rec,
             rec_every, desc):
     """Simulate one network. Returns (fitness, fell, t_end, hip_y_max, rows_recorded); the gait
     descriptors (`step.DESCRIPTORS`) go into desc (N_DESCRIPTORS float64).
@@ -97,12 +97,12 @@ def run_one(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, c
     rec: (rows, N_CHANNELS) array filled every `rec_every` steps (row 0 = the placed body);
     rec_every = 0 records nothing. Fitness is -inf for a non-finite or diverging state.
     """
-    return _evaluation(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch,
+    return _evaluation(model, ground, params, conn_to, conn_from, conn_w, scratch,
                        rec, rec_every, desc, 0.0, scratch[:0])
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_switching(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch,
+def run_switching(model, ground, params, conn_to, conn_from, conn_w, scratch,
                   rec, rec_every, desc, repertoire):
     """`run_one` with a repertoire's switching controller (docs/model.md eq. 5.13): `params` warms the
     CPG up; from placing, the elite whose slope is nearest the sensed gradient drives it (`_advance`;
@@ -110,19 +110,19 @@ def run_switching(model, fourier_a, fourier_b, step_x, step_height, params, conn
 
     repertoire: (K, 1 + N_PARAMS + T) rows of (the elite's gradient tan(slope), its parameter row, its
     T connection weights), K >= 1. params and conn_w are overwritten with the elite's (pass copies)."""
-    return _evaluation(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch,
+    return _evaluation(model, ground, params, conn_to, conn_from, conn_w, scratch,
                        rec, rec_every, desc, math.nan, repertoire)
 
 
 @njit(cache=True, inline="always")
-def _evaluation(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, rec,
+def _evaluation(model, ground, params, conn_to, conn_from, conn_w, scratch, rec,
                 rec_every, desc, gradient, repertoire):
     """`run_one` and `run_switching`: the set-up, `_advance` from placing with this gradient and
     repertoire (0 rows: none), the fitness and the descriptors."""
     b = individual_body(model, params)
     u, v, y, act, feedback, dt_tau, dt_tau_p = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], \
         scratch[5], scratch[6]
-    st = _start(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
+    st = _start(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
                 feedback, dt_tau, dt_tau_p)
     hip_x_start = st.hip_x
     rows = 0
@@ -130,7 +130,7 @@ def _evaluation(model, fourier_a, fourier_b, step_x, step_height, params, conn_t
         _record(rec, 0, 0.0, st, y, b.multibody)
         rows = 1
     st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters, _, _, score_x, _ = _advance(
-        b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
+        b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
         feedback, dt_tau, dt_tau_p, st, _I0, st.hip_y, rec, rec_every, rows, _I0 - 1, _I0, _I0, _I0, 0.0, 0.0,
         hip_x_start, b.n_steps, _I0, act, gradient, repertoire)
     fitness, diverged = final_fitness(b, st, score_x, finite)
@@ -139,7 +139,7 @@ def _evaluation(model, fourier_a, fourier_b, step_x, step_height, params, conn_t
 
 
 @njit(cache=True, inline="always")
-def _start(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
+def _start(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
            feedback, dt_tau, dt_tau_p):
     """The CPG's set-up and 1 s warm-up without feedback (into u, v, y), then the placed body's
     `BodyState` (docs/model.md §5, §7)."""
@@ -152,19 +152,18 @@ def _start(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to,
         dt_tau[i], dt_tau_p[i] = time_constants(params, i, b.dt, b.knee_tau_ratio)
     for _ in range(int(model[M_WARM_STEPS])):
         cpg_step(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_from, conn_w)
-    ground_start = ground_height(model[M_HIP_X0], model[M_SLOPE_TAN], fourier_a, fourier_b, model[M_WAVELENGTH],
-                                 step_x, step_height)
+    ground_start = ground_height(model[M_HIP_X0], model[M_SLOPE_TAN], model[M_WAVELENGTH], ground)
     return placed_body(model, b, ground_start)
 
 
 @njit(cache=True, error_model="numpy")
-def start_state(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch,
+def start_state(model, ground, params, conn_to, conn_from, conn_w, scratch,
                 state_out):
     """The full state (`layout.N_STATE` values) at placing, after the CPG's warm-up: where `run_one`
     starts its time loop. For `run_from`."""
     b = individual_body(model, params)
     u, v, y = scratch[0], scratch[1], scratch[2]
-    st = _start(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y,
+    st = _start(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y,
                 scratch[3], scratch[4], scratch[5], scratch[6])
     _store_state(state_out, st, u, v, y, 0, st.hip_x, st.hip_y, 0, 0, 0.0, 0.0, st.hip_x, 0.0)
 
@@ -172,7 +171,7 @@ def start_state(model, fourier_a, fourier_b, step_x, step_height, params, conn_t
 # a function of its own, not inlined: run_one and run_from call the one compiled time loop, which
 # halves the scalar kernels' first compilation (docs/performance.md, "The first run")
 @njit(cache=True, error_model="numpy", nogil=True)
-def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, act,
+def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
              feedback, dt_tau, dt_tau_p, st, first_step, hip_y_max, rec, rec_every, rows, stop_side, min_air_steps,
              air_r, air_l, prev_r, prev_l, score_x, stop_step, modulated, modulation, gradient, repertoire):
     """The evaluation's time loop from body step `first_step` to its end, or to body step `stop_step`
@@ -268,10 +267,9 @@ def _advance(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_t
         if modulated:
             out_hr, out_hl = out_hr + modulation[4], out_hl + modulation[5]
             out_kr, out_kl = out_kr + modulation[6], out_kl + modulation[7]
-        st = body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, step + 1, slope_tan, fourier_a, fourier_b,
-                       wavelength, step_x, step_height)
+        st = body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, step + 1, slope_tan, wavelength, ground)
         hip_y_max = raised_peak(hip_y_max, st, False)
-        ground_hip = ground_height(st.hip_x, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+        ground_hip = ground_height(st.hip_x, slope_tan, wavelength, ground)
         counters = counted(counters, st, ground_hip, held, b.min_swing_steps)
         if score_step > 0 or score_touchdowns > 0:
             score_x = scored_from(score_x, st.hip_x, step + 1, score_step, counters.touchdowns, score_touchdowns)
@@ -333,19 +331,18 @@ def scheduled_parameters(model, params, gradient, inv_mass):
 
 
 @njit(cache=True, inline="always")
-def body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, steps_done, slope_tan, fourier_a, fourier_b, wavelength,
-              step_x, step_height):
+def body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, steps_done, slope_tan, wavelength, ground):
     """The body's part of one step after the CPG (docs/model.md §7 step 3): `body_prepare`, p(x) under
     the feet, `body_advance`, and the objective's push if it lands after `steps_done` steps."""
     st, between = body_prepare(b, b.multibody, held, st, out_hr, out_hl, out_kr, out_kl)
-    ground_r = ground_height(between.x_r, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
-    ground_l = ground_height(between.x_l, slope_tan, fourier_a, fourier_b, wavelength, step_x, step_height)
+    ground_r = ground_height(between.x_r, slope_tan, wavelength, ground)
+    ground_l = ground_height(between.x_l, slope_tan, wavelength, ground)
     return pushed_body(b, b.multibody, body_advance(b, b.multibody, held, st, between, ground_r, ground_l),
                        steps_done)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_from(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, state,
+def run_from(model, ground, params, conn_to, conn_from, conn_w, scratch, state,
              rec, rec_every, stop_side, min_air_steps, state_out, repertoire):
     """Continue an evaluation from a full state (`layout.N_STATE` values: body, CPG, counters), as
     `run_one` would have continued it, to its end or to a touchdown event (see `_advance`). The
@@ -358,13 +355,13 @@ def run_from(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, 
         _record(rec, 0, state[S_STEP] * b.dt, st, scratch[2], b.multibody)
         rows = 1
     fitness, fell, t_end, hip_y_max, rows, event, _ = _continued(
-        b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, state, st,
+        b, model, ground, params, conn_to, conn_from, conn_w, scratch, state, st,
         rec, rec_every, rows, stop_side, min_air_steps, b.n_steps, _I0, scratch[3], state_out, repertoire)
     return fitness, fell, t_end, hip_y_max, rows, event
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_modulated(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch,
+def run_modulated(model, ground, params, conn_to, conn_from, conn_w, scratch,
                   state, n_run, modulation, tau_scale, rec, rec_every, rows, state_out):
     """Continue an evaluation from a full state for at most `n_run` body steps with the CPG modulated:
     `modulation` (8 values: each unit's tonic-drive offset, then each unit's output offset, see
@@ -382,7 +379,7 @@ def run_modulated(model, fourier_a, fourier_b, step_x, step_height, params, conn
         scratch[5, i] /= tau_scale[i // 2]
         scratch[6, i] /= tau_scale[i // 2]
     fitness, fell, _, _, rows, _, done = _continued(
-        b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch, state, st,
+        b, model, ground, params, conn_to, conn_from, conn_w, scratch, state, st,
         rec, rec_every, rows, _I0 - 1, _I0, int(state[S_STEP]) + n_run, _I0 + modulation_flag(modulation),
         modulation, state_out, scratch[:0])  # _I0 +: a typed int, or the loop compiles again for a literal
     return fitness, fell, done, rows
@@ -402,7 +399,7 @@ def _resumed(b, params, scratch, state):
 
 
 @njit(cache=True, inline="always")
-def _continued(b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, scratch,
+def _continued(b, model, ground, params, conn_to, conn_from, conn_w, scratch,
                state, st, rec, rec_every, rows, stop_side, min_air_steps, stop_step, modulated, modulation,
                state_out, repertoire):
     """`_advance` from a full state and the state reached stored: (fitness, fell, t_end, hip_y_max,
@@ -410,7 +407,7 @@ def _continued(b, model, fourier_a, fourier_b, step_x, step_height, params, conn
     u, v, y = scratch[0], scratch[1], scratch[2]
     (st, fell, t_end, hip_y_max, rows, finite, event, air_r, air_l, done, _, prev_r, prev_l, score_x,
      gradient) = _advance(
-        b, model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w, u, v, y, scratch[3],
+        b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, scratch[3],
         scratch[4], scratch[5], scratch[6], st, int(state[S_STEP]), state[S_HIP_Y_MAX], rec, rec_every, rows,
         stop_side, min_air_steps, int(state[S_AIR_R]), int(state[S_AIR_L]), state[S_PREV_R], state[S_PREV_L],
         state[S_SCORE_X], stop_step, modulated, modulation, state[S_GRADIENT], repertoire)

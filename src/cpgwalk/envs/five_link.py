@@ -115,8 +115,7 @@ class _Walkers:
         return state
 
     def ground(self, x: float) -> float:
-        _, fa, fb, sx, sh = self.arrays
-        return ground_height(x, self.slope_tan, fa, fb, self.config.terrain.wavelength, sx, sh)
+        return ground_height(x, self.slope_tan, self.config.terrain.wavelength, self.arrays[1])
 
     def observe(self, state: np.ndarray, previous: np.ndarray, elapsed: float) -> np.ndarray:
         obs = np.empty(len(OBSERVATION))

@@ -74,8 +74,9 @@ def _kernel():
                             scratch, rec, fitness, fell, t_end, hip_y_max, desc):
             i = cuda.grid(1)
             if i < params.shape[0]:
-                f, fl, te, hy, _ = run(model, fourier_a, fourier_b, step_x, step_height, params[i], conn_to,
-                                       conn_from, conn_w[i], scratch[i], rec, 0, desc[i])
+                ground = (fourier_a, fourier_b, step_x, step_height)  # core.terrain.Ground's fields
+                f, fl, te, hy, _ = run(model, ground, params[i], conn_to, conn_from, conn_w[i], scratch[i], rec, 0,
+                                       desc[i])
                 fitness[i] = f
                 fell[i] = fl
                 t_end[i] = te
@@ -104,7 +105,7 @@ class CudaEvaluator(Closing):
         n = params.shape[0]
         conn_to, conn_from, conn_w = template_weights(params, self.config)
         to_dev = cuda.to_device
-        args = [to_dev(np.ascontiguousarray(a)) for a in self.arrays.args()]
+        args = [to_dev(np.ascontiguousarray(a)) for a in (self.arrays.model, *self.arrays.ground)]
         args += [to_dev(params), to_dev(conn_to), to_dev(conn_from), to_dev(conn_w), to_dev(np.zeros((n, 7, 8))),
                  to_dev(np.zeros((0, N_CHANNELS)))]
         outs = [to_dev(np.zeros(n)), to_dev(np.zeros(n, dtype=np.bool_)), to_dev(np.zeros(n)), to_dev(np.zeros(n)),

@@ -9,22 +9,21 @@ import numpy as np
 
 from ..config import BALANCE_LAYOUTS, Config
 from ..core import layout as L
+from ..core.terrain import Ground
 from ..errors import ConfigError
 from ..spec.genes import SENSED_LAYOUTS, scheduled_ranges
 
 
 @dataclass(frozen=True)
 class ModelArrays:
-    """The constants vector and the terrain arrays of one configuration."""
+    """The constants vector and the terrain record of one configuration."""
 
     model: np.ndarray
-    fourier_a: np.ndarray
-    fourier_b: np.ndarray
-    step_x: np.ndarray
-    step_height: np.ndarray
+    ground: Ground
 
-    def args(self) -> tuple[np.ndarray, ...]:
-        return self.model, self.fourier_a, self.fourier_b, self.step_x, self.step_height
+    def args(self) -> tuple[np.ndarray, Ground]:
+        """The kernels' first two arguments: (model, ground)."""
+        return self.model, self.ground
 
 
 def steps(seconds: float, dt: float) -> int:
@@ -88,8 +87,7 @@ def model_arrays(cfg: Config) -> ModelArrays:
                                                                             cpg.slope_limit)
     for j, (lo, hi) in enumerate(scheduled_ranges(cfg.genome)):
         vec[L.M_SCHEDULE_LO + j], vec[L.M_SCHEDULE_HI + j] = lo, hi
-    return ModelArrays(vec, np.array(te.fourier_a, dtype=np.float64), np.array(te.fourier_b, dtype=np.float64),
-                       np.array(te.step_x, dtype=np.float64), np.array(te.step_height, dtype=np.float64))
+    return ModelArrays(vec, Ground(*(np.array(getattr(te, name), dtype=np.float64) for name in Ground._fields)))
 
 
 def ground_profile(cfg: Config, x: np.ndarray) -> np.ndarray:
