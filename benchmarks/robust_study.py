@@ -242,7 +242,24 @@ def upright_walker(row: dict[str, Any]) -> bool:
             and max(abs(row["theta1_min"]), abs(row["theta1_max"])) <= TARGET["tilt"])
 
 
-def run_seed(name: str, seed: int, threads: int, generations: int, population: int) -> dict[str, Any]:
+RUN_FIELDS = ("candidate", "seed", "wall_s", "best_fitness", "stages", "validated", "genes", "judged_as")
+
+
+def judged_rows(out: Path) -> dict[tuple[str, tuple[float, ...]], dict[str, Any]]:
+    """Every stored row of --out by (its candidate's analysis settings, its genes): a best genome that another
+    candidate's run found too is judged once (the judging is deterministic), its measures reused."""
+    index = {}
+    for cand, (_evolve_over, analyse_over) in CANDIDATES.items():
+        path = out / f"{cand}.jsonl"
+        if path.exists():
+            for line in path.read_text().splitlines():
+                row = json.loads(line)
+                index.setdefault((json.dumps(analyse_over, sort_keys=True), tuple(row["genes"])), row)
+    return index
+
+
+def run_seed(name: str, seed: int, threads: int, generations: int, population: int,
+             judged: dict[tuple[str, tuple[float, ...]], dict[str, Any]] | None = None) -> dict[str, Any]:
     evolve_over, analyse_over = CANDIDATES[name]
     cfg = load_config(overrides={"ga.generations": generations, "ga.population": population, **evolve_over})
     started = time.perf_counter()
@@ -255,6 +272,15 @@ def run_seed(name: str, seed: int, threads: int, generations: int, population: i
                       "stage2_seeds": len(record["chosen"]), "how": record["how"]}
         validated = json.loads((Path(tmp) / "run" / "best.json").read_text()).get("validated")
     wall = time.perf_counter() - started
+    genes = [float(g) for g in result.best_genes]
+    before = (judged or {}).get((json.dumps(analyse_over, sort_keys=True), tuple(genes)))
+    if before is not None:  # the same genome, judged under the same settings: its measures
+        row = {"candidate": name, "seed": seed, "wall_s": round(wall, 1), "best_fitness": result.best_fitness,
+               **{k: v for k, v in before.items() if k not in RUN_FIELDS}, "genes": genes, "stages": stages,
+               "judged_as": before.get("judged_as") or f"{before['candidate']} seed {before['seed']}"}
+        if validated is not None:
+            row["validated"] = {key: value for key, value in validated.items() if key != "conditions"}
+        return row
     a = analyze(result.best_genes, load_config(overrides=analyse_over), roughness=False)
     d = a.to_dict()
     row = {"candidate": name, "seed": seed, "wall_s": round(wall, 1), "best_fitness": result.best_fitness,
@@ -459,7 +485,7 @@ def main() -> None:
         for seed in seeds:
             if seed in done:
                 continue
-            row = run_seed(name, seed, args.threads, args.generations, args.population)
+            row = run_seed(name, seed, args.threads, args.generations, args.population, judged_rows(out))
             rows.append(row)
             with open(path, "a") as fh:
                 fh.write(json.dumps(row) + "\n")
