@@ -31,10 +31,24 @@ def cross(a: np.ndarray, b: np.ndarray) -> float:
     return float(a[0] * b[1] - a[1] * b[0])
 
 
+def _slope_line(x: float, te) -> float:
+    """The slope and the ramps: the line x tan(slope) up to the first ramp_x, then piece by piece the
+    height reached plus the run on each piece times its gradient tan(ramp_slope[j])."""
+    if not te.ramp_x or x < te.ramp_x[0]:
+        return x * math.tan(math.radians(te.slope))
+    y = te.ramp_x[0] * math.tan(math.radians(te.slope))
+    ends = (*te.ramp_x[1:], math.inf)
+    for start, end, angle in zip(te.ramp_x, ends, te.ramp_slope, strict=True):
+        y += (min(x, end) - start) * math.tan(math.radians(angle))
+        if x < end:
+            break
+    return y
+
+
 def ground(x: float, cfg) -> float:
     """p(x), eq. 4.1."""
     te = cfg.terrain
-    y = x * math.tan(math.radians(te.slope))
+    y = _slope_line(x, te)
     for k, (a, b) in enumerate(zip(te.fourier_a, te.fourier_b, strict=True), start=1):
         arg = 2 * math.pi * k * x / te.wavelength
         y += a * math.cos(arg) + b * math.sin(arg)

@@ -17,7 +17,8 @@ from cpgwalk.core.lanes import LANES
 from cpgwalk.core.trig import sincos
 
 ROUGH = {"terrain.slope": 2.0, "terrain.fourier_a": [0.01, 0.004], "terrain.fourier_b": [0.0, 0.006],
-         "terrain.step_x": [0.3, 0.8], "terrain.step_height": [0.015, -0.01]}
+         "terrain.step_x": [0.3, 0.8], "terrain.step_height": [0.015, -0.01], "terrain.ramp_x": [0.2, 0.6],
+         "terrain.ramp_slope": [4.0, 0.5]}
 
 
 def _population(cfg, n, seed):

@@ -84,6 +84,8 @@ CASES = {
     "paper": ({}, "paper"),
     "paper, rough slope": ({"terrain.slope": 3.0, "terrain.fourier_a": [0.004], "terrain.fourier_b": [-0.002],
                             "terrain.wavelength": 0.3}, "paper"),
+    "paper, ramps": ({"terrain.slope": 1.0, "terrain.ramp_x": [-0.1, 0.15], "terrain.ramp_slope": [4.0, -3.0]},
+                     "paper"),
     "paper, mu = 0.4": ({"ground.mu": 0.4}, "paper"),
     "paper, mu = inf": ({"ground.mu": math.inf}, "paper"),
     "paper, Link 1 inertia": ({"body.link1_inertia": 2e-3}, "paper"),

@@ -35,6 +35,11 @@ def check_whole(cfg: Config) -> None:
     if len(t.step_x) != len(t.step_height):
         raise ConfigError(f"terrain.step_height has {len(t.step_height)} values but terrain.step_x has "
                           f"{len(t.step_x)}: they must be the same length")
+    if len(t.ramp_x) != len(t.ramp_slope):
+        raise ConfigError(f"terrain.ramp_slope has {len(t.ramp_slope)} values but terrain.ramp_x has "
+                          f"{len(t.ramp_x)}: they must be the same length")
+    if any(b <= a for a, b in zip(t.ramp_x, t.ramp_x[1:], strict=False)):
+        raise ConfigError(f"terrain.ramp_x = {list(t.ramp_x)!r} is invalid: the positions must increase")
     ev = cfg.evaluation
     if ev.dt > ev.duration:
         raise ConfigError(f"evaluation.dt = {ev.dt!r} is invalid: must be <= evaluation.duration ({ev.duration})")

@@ -29,6 +29,7 @@ from .values import (
     positive_interval,
     positive_or_inf,
     slope_degrees,
+    slopes_degrees,
     slopes_list,
     studied_step,
     text,
@@ -81,7 +82,7 @@ class Ground:
 
 @dataclass(frozen=True)
 class Terrain:
-    """docs/model.md §4: p(x) = x tan(slope) + Fourier series + steps."""
+    """docs/model.md §4: p(x) = x tan(slope) + Fourier series + steps + ramps."""
 
     slope: float = _spec(0.0, "ground slope (positive = uphill ahead)", "deg", slope_degrees)
     fourier_a: tuple = _spec((), "cosine coefficients a_k, k = 1..K", "m", floats)
@@ -89,6 +90,13 @@ class Terrain:
     wavelength: float = _spec(1.0, "Fourier base wavelength lambda", "m", positive)
     step_x: tuple = _spec((), "positions of steps", "m", floats)
     step_height: tuple = _spec((), "heights of steps (rise at step_x)", "m", floats)
+    ramp_x: tuple = _spec((), "positions where the slope changes, increasing", "m", floats)
+    ramp_slope: tuple = _spec((), "the ground's slope beyond each ramp_x (a kink, no jump)", "deg", slopes_degrees)
+
+    @property
+    def is_plane(self) -> bool:
+        """No Fourier term, step or ramp is listed: p(x) = x tan(slope), the kernels' plane variant."""
+        return not self.fourier_a and not self.step_x and not self.ramp_x
 
 
 @dataclass(frozen=True)

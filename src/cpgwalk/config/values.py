@@ -158,6 +158,14 @@ def floats(key: str, value: Any) -> tuple[float, ...]:
     return floats_list(key, value)
 
 
+def slopes_degrees(key: str, value: Any) -> tuple[float, ...]:
+    """A list of slopes, each in (-45, 45) degrees."""
+    vals = floats_list(key, value)
+    if any(not -45 < v < 45 for v in vals):
+        fail(key, value, "every slope must be in (-45, 45) degrees")
+    return vals
+
+
 def eight(key: str, value: Any) -> tuple[float, ...]:
     """Eight finite numbers, one per neuron."""
     vals = floats_list(key, value)

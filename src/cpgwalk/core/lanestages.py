@@ -130,7 +130,7 @@ def _stage_prepare(s, n_lanes, b, multibody, bodies):
 @njit(cache=True, inline="always")
 def _stage_ground(s, n_lanes, x_row, out_row, slope_tan, wavelength, ground):
     """p(x) of every lane (`terrain.ground_height`, term by term in the same order)."""
-    fourier_a, fourier_b, step_x, step_height = ground
+    fourier_a, fourier_b, step_x, step_height, ramp_x, ramp_grade = ground
     for k in range(n_lanes):
         s[out_row + k] = s[x_row + k] * slope_tan
     for f in range(fourier_a.shape[0]):
@@ -141,6 +141,10 @@ def _stage_ground(s, n_lanes, x_row, out_row, slope_tan, wavelength, ground):
         edge, rise = step_x[j], step_height[j]
         for k in range(n_lanes):
             s[out_row + k] += rise if s[x_row + k] >= edge else 0.0
+    for j in range(ramp_x.shape[0]):
+        edge, grade = ramp_x[j], ramp_grade[j]
+        for k in range(n_lanes):
+            s[out_row + k] += (s[x_row + k] - edge) * grade if s[x_row + k] >= edge else 0.0
 
 
 @njit(cache=True, inline="always")

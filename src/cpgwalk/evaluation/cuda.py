@@ -70,11 +70,12 @@ def _kernel():
         run = python_twin(rollout.run_one.py_func) if sim else rollout.run_one
 
         @cuda.jit
-        def evaluate_kernel(model, fourier_a, fourier_b, step_x, step_height, params, conn_to, conn_from, conn_w,
+        def evaluate_kernel(model, fourier_a, fourier_b, step_x, step_height, ramp_x, ramp_grade, params, conn_to,
+                            conn_from, conn_w,
                             scratch, rec, fitness, fell, t_end, hip_y_max, desc):
             i = cuda.grid(1)
             if i < params.shape[0]:
-                ground = (fourier_a, fourier_b, step_x, step_height)  # core.terrain.Ground's fields
+                ground = (fourier_a, fourier_b, step_x, step_height, ramp_x, ramp_grade)  # core.terrain.Ground's
                 f, fl, te, hy, _ = run(model, ground, params[i], conn_to, conn_from, conn_w[i], scratch[i], rec, 0,
                                        desc[i])
                 fitness[i] = f

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..config import BALANCE_LAYOUTS, Config
 from ..core import layout as L
-from ..core.terrain import Ground
+from ..core.terrain import Ground, ground_heights
 from ..errors import ConfigError
 from ..spec.genes import SENSED_LAYOUTS, scheduled_ranges
 
@@ -87,17 +87,22 @@ def model_arrays(cfg: Config) -> ModelArrays:
                                                                             cpg.slope_limit)
     for j, (lo, hi) in enumerate(scheduled_ranges(cfg.genome)):
         vec[L.M_SCHEDULE_LO + j], vec[L.M_SCHEDULE_HI + j] = lo, hi
-    return ModelArrays(vec, Ground(*(np.array(getattr(te, name), dtype=np.float64) for name in Ground._fields)))
+    return ModelArrays(vec, _ground(te))
 
 
 def ground_profile(cfg: Config, x: np.ndarray) -> np.ndarray:
-    """p(x) in metres, vectorised (for plots and checks)."""
+    """p(x) in metres at the positions x (metres), by the kernels' own `terrain.ground_height`."""
     te = cfg.terrain
-    x = np.asarray(x, dtype=np.float64)
-    y = x * math.tan(math.radians(te.slope))
-    for k, (a, bk) in enumerate(zip(te.fourier_a, te.fourier_b, strict=True), start=1):
-        arg = 2 * math.pi * k * x / te.wavelength
-        y = y + a * np.cos(arg) + bk * np.sin(arg)
-    for sx, sh in zip(te.step_x, te.step_height, strict=True):
-        y = y + np.where(x >= sx, sh, 0.0)
-    return y
+    xs = np.asarray(x, dtype=np.float64)
+    flat = np.ascontiguousarray(xs.ravel())
+    return ground_heights(flat, math.tan(math.radians(te.slope)), float(te.wavelength), _ground(te)).reshape(xs.shape)
+
+
+def _ground(te) -> Ground:
+    """The terrain record of config's Terrain (`core.terrain.Ground`): the ramps' slopes as the changes of
+    the gradient at each ramp_x, the first from terrain.slope's."""
+    gradients = [math.tan(math.radians(a)) for a in (te.slope, *te.ramp_slope)]
+    grades = [after - before for before, after in zip(gradients, gradients[1:], strict=False)]
+    f64 = np.float64
+    return Ground(np.array(te.fourier_a, dtype=f64), np.array(te.fourier_b, dtype=f64), np.array(te.step_x, dtype=f64),
+                  np.array(te.step_height, dtype=f64), np.array(te.ramp_x, dtype=f64), np.array(grades, dtype=f64))

@@ -339,7 +339,7 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
     n_threads = int(threads) if threads else max_threads()
     n_groups = _groups(n, n_threads)
     kernel = group_kernel(config.body.dynamics == "multibody",
-                          not config.terrain.fourier_a and not config.terrain.step_x, config.genome.body)
+                          config.terrain.is_plane, config.genome.body)
     params = np.ascontiguousarray(params)
     args = (*arrays.args(), params, cpg, conn_w)
     warm_ready = warm is not None

@@ -60,12 +60,12 @@ def link1_inertia(config: Config) -> float:
 
 
 def check_exportable(config: Config) -> None:
-    """The MJCF export covers a plane at terrain.slope (Fourier terms and steps are not exported).
+    """The MJCF export covers a plane at terrain.slope (Fourier terms, steps and ramps are not exported).
     Either dynamics exports the same body: MuJoCo simulates the body itself (the `simplified`
     dynamics and its damping are the original's approximation of it)."""
     te = config.terrain
-    if any(te.fourier_a) or any(te.fourier_b) or te.step_x:
-        raise ConfigError("terrain with Fourier terms or steps cannot be exported to MuJoCo yet: only "
+    if any(te.fourier_a) or any(te.fourier_b) or te.step_x or te.ramp_x:
+        raise ConfigError("terrain with Fourier terms, steps or ramps cannot be exported to MuJoCo yet: only "
                           "terrain.slope (a plane)")
 
 
