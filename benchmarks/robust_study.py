@@ -215,6 +215,17 @@ CANDIDATES.update({
                                                           **STAGE2_X2, "evaluation.dt": 1e-4,
                                                           "vary.push_impulse": [-0.05, 0.05],
                                                           "vary.push_time": [1.0, 4.0]}, dict(ROBUST_BODY)),
+    # ... and the forward push in the objective of both stages instead (objective.push_impulse: 0.05 N s at 2 s in
+    # every evaluation): the preset's choice is a stage-1 archive genome on most seeds, which stage 2's conditions
+    # cannot change
+    "qd5x+push-objective+vary8x2+gated-target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
+                                                                    **SLOPE_WIDENING, "vary.validate": True,
+                                                                    "vary.battery": "target",
+                                                                    "vary.validate_from": "run",
+                                                                    "vary.battery_gate": True, "ga.generations": 150,
+                                                                    **STAGE2_X2, "evaluation.dt": 1e-4,
+                                                                    "objective.push_impulse": 0.05,
+                                                                    "objective.push_time": 2.0}, dict(ROBUST_BODY)),
 })
 
 MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shuffles or slides
