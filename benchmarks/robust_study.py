@@ -234,12 +234,39 @@ MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shu
 TARGET = {"distance": 1.0, "slip": 0.01, "hip": 0.12, "tilt": 0.6, "push": 0.05}
 
 
+# the push test's bisection (`floquet.largest_push`) resolves 1/256 N s: a largest push within that below the
+# target's leaves the target's own push undecided, which `check_target_pushes` then tries itself
+PUSH_RESOLUTION = 1.0 / 256
+
+
+def push_meets_target(row: dict[str, Any], key: str) -> bool:
+    """The target's push survived at every phase: by the bisection's value, or where that left it undecided,
+    by the push itself (`<key>_at_target`)."""
+    return (row[key] or 0) >= TARGET["push"] or row.get(f"{key}_at_target") is True
+
+
+def check_target_pushes(row: dict[str, Any], cfg) -> None:
+    """For each direction whose largest push lies within the bisection's resolution below the target's: the
+    target's push itself at every phase of the test (`floquet.largest_push` with it as the largest impulse
+    tried and no bisection), into `<key>_at_target`."""
+    from cpgwalk.analysis import floquet as fl
+    from cpgwalk.evaluation.judge import fine_config
+    assert fl.PUSH_MAX / 2 ** fl.PUSH_ITERATIONS == PUSH_RESOLUTION
+    for key, direction in (("push_forward", 1.0), ("push_backward", -1.0)):
+        value = row.get(key)
+        if value is not None and TARGET["push"] - PUSH_RESOLUTION <= value < TARGET["push"]:
+            largest = fl.largest_push(np.array(row["genes"]), fine_config(cfg), direction, push_max=TARGET["push"],
+                                      iterations=0)
+            row[f"{key}_at_target"] = largest == TARGET["push"]
+
+
 def meets_target(row: dict[str, Any]) -> bool:
     return (not row["fell"] and row["distance"] >= TARGET["distance"] and row["slopes_walked"] == 11
             and row["slip_median"] is not None and row["slip_median"] < TARGET["slip"]
             and row["hip_height_min"] >= TARGET["hip"]
             and max(abs(row["theta1_min"]), abs(row["theta1_max"])) <= TARGET["tilt"]
-            and row["stable"] is True and min(row["push_forward"] or 0, row["push_backward"] or 0) >= TARGET["push"]
+            and row["stable"] is True and push_meets_target(row, "push_forward")
+            and push_meets_target(row, "push_backward")
             and row.get("mujoco_10s", True) is not False
             and (row.get("mujoco_distance") is None or row["mujoco_distance"] >= TARGET["distance"]))
 
@@ -305,6 +332,7 @@ def run_seed(name: str, seed: int, threads: int, generations: int, population: i
     row["fd_stable"] = (a.max_multiplier < 1.0) if a.multipliers_converged else None
     row["fit_stable"], row["fit_max_multiplier"] = a.fit_stable, a.fit_max_multiplier
     row["courses_walked"], row["courses"] = d["courses_walked"], _course_marks(d["courses"])
+    check_target_pushes(row, load_config(overrides=analyse_over))
     row["target"] = meets_target(row)
     return row
 
@@ -388,6 +416,23 @@ def measure_mujoco(out: Path, names: list[str]) -> None:
         print(f"{name}: MuJoCo measured", flush=True)
 
 
+def remeasure_target_pushes(out: Path) -> None:
+    """`check_target_pushes` for every stored row of --out whose largest push left the target's undecided."""
+    for path in sorted(out.glob("*.jsonl")):
+        if path.stem not in CANDIDATES:
+            continue
+        rows = [json.loads(x) for x in path.read_text().splitlines()]
+        cfg = load_config(overrides=CANDIDATES[path.stem][1])
+        for row in rows:
+            check_target_pushes(row, cfg)
+            for key in ("push_forward", "push_backward"):
+                if f"{key}_at_target" in row:
+                    print(f"{path.stem} seed {row['seed']}: {key} {row[key]}, the target's own "
+                          f"{'survived' if row[key + '_at_target'] else 'not survived'}", flush=True)
+            row["target"] = meets_target(row)
+        path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+
+
 def remeasure_pushes(out: Path) -> None:
     """push_forward / push_backward (and the target) of every stored row again, with the current code."""
     from cpgwalk.analysis import floquet as fl
@@ -458,6 +503,9 @@ def main() -> None:
     ap.add_argument("--remeasure-courses", action="store_true", help="measure the courses whose slope changes "
                     "along the way for the stored rows of the named candidates (none: all in --out), instead of "
                     "evolving")
+    ap.add_argument("--remeasure-target-pushes", action="store_true",
+                    help="try the target's push itself where a stored largest push left it undecided (within the "
+                         "bisection's 1/256 N s below it)")
     ap.add_argument("--remeasure-pushes", action="store_true",
                     help="measure the pushes of every stored best genome again (after a change of the push test)")
     args = ap.parse_args()
@@ -473,6 +521,9 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     if args.remeasure_pushes:
         remeasure_pushes(out)
+    if args.remeasure_target_pushes:
+        remeasure_target_pushes(out)
+        return
     if args.remeasure_courses:
         remeasure_courses(out, args.candidates)
         return
