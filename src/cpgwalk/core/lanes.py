@@ -50,11 +50,20 @@ from .lanestages import (
     compact_lanes,
     lanes_needed,
     placed_on_ground,
-    stage_advance,
-    stage_body_on_plane,
+    stage_advance_multibody,
+    stage_advance_multibody_bodies,
+    stage_advance_simplified,
+    stage_advance_simplified_bodies,
+    stage_body_on_plane_multibody,
+    stage_body_on_plane_multibody_bodies,
+    stage_body_on_plane_simplified,
+    stage_body_on_plane_simplified_bodies,
     stage_end,
     stage_ground,
-    stage_prepare,
+    stage_prepare_multibody,
+    stage_prepare_multibody_bodies,
+    stage_prepare_simplified,
+    stage_prepare_simplified_bodies,
     stage_schedule,
     stage_score,
     start_lane,
@@ -104,13 +113,33 @@ def _run_group(model, ground, params, cpg, conn_w, first, last, fitness, fell, t
         if sensed:
             stage_schedule(s, n_lanes, model)
         cpg(s.ctypes, s.size, n_lanes, b.knee_other, True, b.hold_steps, plane, slope_tan)
-        if plane:
-            ended = stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, b.n_steps, bodies)
+        if plane and multibody and bodies:
+            ended = stage_body_on_plane_multibody_bodies(s, n_lanes, b, slope_tan, b.n_steps)
+        elif plane and multibody:
+            ended = stage_body_on_plane_multibody(s, n_lanes, b, slope_tan, b.n_steps)
+        elif plane and bodies:
+            ended = stage_body_on_plane_simplified_bodies(s, n_lanes, b, slope_tan, b.n_steps)
+        elif plane:
+            ended = stage_body_on_plane_simplified(s, n_lanes, b, slope_tan, b.n_steps)
         else:
-            stage_prepare(s, n_lanes, b, multibody, bodies)
+            if multibody and bodies:
+                stage_prepare_multibody_bodies(s, n_lanes, b)
+            elif multibody:
+                stage_prepare_multibody(s, n_lanes, b)
+            elif bodies:
+                stage_prepare_simplified_bodies(s, n_lanes, b)
+            else:
+                stage_prepare_simplified(s, n_lanes, b)
             stage_ground(s, n_lanes, X_R, GROUND_R, slope_tan, wavelength, ground)
             stage_ground(s, n_lanes, X_L, GROUND_L, slope_tan, wavelength, ground)
-            stage_advance(s, n_lanes, b, multibody, bodies)
+            if multibody and bodies:
+                stage_advance_multibody_bodies(s, n_lanes, b)
+            elif multibody:
+                stage_advance_multibody(s, n_lanes, b)
+            elif bodies:
+                stage_advance_simplified_bodies(s, n_lanes, b)
+            else:
+                stage_advance_simplified(s, n_lanes, b)
             stage_ground(s, n_lanes, HIP_X, GROUND_HIP, slope_tan, wavelength, ground)
             ended = stage_end(s, n_lanes, b)
         if b.paths[2] > 0 or b.paths[3] > 0:

@@ -2,10 +2,10 @@
 
 Each stage is a loop over the lanes that calls `cpgwalk.core.step`'s scalar arithmetic element by
 element (so that LLVM vectorises it; see `cpgwalk.core.lanes`), compiled once for each dynamics and
-body kind as a function of its own (`stage_*`, the kinds literal flags).
+body kind as a function of its own (`stage_*`).
 """
 
-from numba import literally, njit
+from numba import njit
 
 from ..spec.params import P_A1, P_A2, P_A3, P_A4, P_A5, P_BETA, P_RESET, P_SLOPE, P_TAU, P_TAU_PRIME, P_U0, SCHEDULED
 from .lanerows import (
@@ -368,28 +368,67 @@ def start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_
 
 
 # Each stage compiles once as a function of its own: inlining them all into the time loop gives
-# LLVM one huge function and made the first compilation take ~90 s instead of ~20. The dynamics and
-# the body kind are literal flags (numba.literally): one compiled version, with the other kind's
-# branches pruned, for each pair of values the kernel's variants pass.
+# LLVM one huge function and made the first compilation take ~90 s instead of ~20. The dynamics and body
+# kind are literal constants of each (not literal-typed arguments, numba.literally: inside a function of
+# its own such a flag is a run-time value, and the lanes measured 4 % slower).
 @njit(cache=True, error_model="numpy")
-def stage_prepare(s, n_lanes, b, multibody, bodies):
-    literally(multibody)
-    literally(bodies)
-    _stage_prepare(s, n_lanes, b, multibody, bodies)
+def stage_prepare_multibody(s, n_lanes, b):
+    _stage_prepare(s, n_lanes, b, True, False)
 
 
 @njit(cache=True, error_model="numpy")
-def stage_advance(s, n_lanes, b, multibody, bodies):
-    literally(multibody)
-    literally(bodies)
-    _stage_advance(s, n_lanes, b, multibody, bodies)
+def stage_prepare_multibody_bodies(s, n_lanes, b):
+    _stage_prepare(s, n_lanes, b, True, True)
 
 
 @njit(cache=True, error_model="numpy")
-def stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies):
-    literally(multibody)
-    literally(bodies)
-    return _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies)
+def stage_prepare_simplified(s, n_lanes, b):
+    _stage_prepare(s, n_lanes, b, False, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_prepare_simplified_bodies(s, n_lanes, b):
+    _stage_prepare(s, n_lanes, b, False, True)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_advance_multibody(s, n_lanes, b):
+    _stage_advance(s, n_lanes, b, True, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_advance_multibody_bodies(s, n_lanes, b):
+    _stage_advance(s, n_lanes, b, True, True)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_advance_simplified(s, n_lanes, b):
+    _stage_advance(s, n_lanes, b, False, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_advance_simplified_bodies(s, n_lanes, b):
+    _stage_advance(s, n_lanes, b, False, True)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_body_on_plane_multibody(s, n_lanes, b, slope_tan, n_steps):
+    return _stage_body_on_plane(s, n_lanes, b, True, slope_tan, n_steps, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_body_on_plane_multibody_bodies(s, n_lanes, b, slope_tan, n_steps):
+    return _stage_body_on_plane(s, n_lanes, b, True, slope_tan, n_steps, True)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_body_on_plane_simplified(s, n_lanes, b, slope_tan, n_steps):
+    return _stage_body_on_plane(s, n_lanes, b, False, slope_tan, n_steps, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_body_on_plane_simplified_bodies(s, n_lanes, b, slope_tan, n_steps):
+    return _stage_body_on_plane(s, n_lanes, b, False, slope_tan, n_steps, True)
 
 
 @njit(cache=True, error_model="numpy")
