@@ -311,28 +311,32 @@ def run_seed(name: str, seed: int, threads: int, generations: int, population: i
         validated = json.loads((Path(tmp) / "run" / "best.json").read_text()).get("validated")
     wall = time.perf_counter() - started
     genes = [float(g) for g in result.best_genes]
+    row = {"candidate": name, "seed": seed, "wall_s": round(wall, 1), "best_fitness": result.best_fitness}
     before = (judged or {}).get((json.dumps(analyse_over, sort_keys=True), tuple(genes)))
     if before is not None:  # the same genome, judged under the same settings: its measures
-        row = {"candidate": name, "seed": seed, "wall_s": round(wall, 1), "best_fitness": result.best_fitness,
-               **{k: v for k, v in before.items() if k not in RUN_FIELDS}, "genes": genes, "stages": stages,
-               "judged_as": before.get("judged_as") or f"{before['candidate']} seed {before['seed']}"}
-        if validated is not None:
-            row["validated"] = {key: value for key, value in validated.items() if key != "conditions"}
-        return row
-    a = analyze(result.best_genes, load_config(overrides=analyse_over), roughness=False)
-    d = a.to_dict()
-    row = {"candidate": name, "seed": seed, "wall_s": round(wall, 1), "best_fitness": result.best_fitness,
-           **{k: d[k] for k in ("fell", "t_end", "distance", "slopes_walked", "slip_median", "hip_height_min",
-                                "theta1_min", "theta1_max", "stable", "max_multiplier", "contraction",
-                                "push_forward", "push_backward", "steps", "period")},
-           "genes": [float(g) for g in result.best_genes], "stages": stages}
+        row.update({k: v for k, v in before.items() if k not in RUN_FIELDS})
+        row["judged_as"] = before.get("judged_as") or f"{before['candidate']} seed {before['seed']}"
+    else:
+        row.update(judge(result.best_genes, load_config(overrides=analyse_over)))
+    row["genes"], row["stages"] = genes, stages
     if validated is not None:  # the validation's choice, without its list of conditions
         row["validated"] = {key: value for key, value in validated.items() if key != "conditions"}
-    row["mujoco_10s"], row["mujoco_distance"] = mujoco_run(result.best_genes, load_config(overrides=analyse_over))
+    return row
+
+
+def judge(genes: np.ndarray, cfg) -> dict[str, Any]:
+    """Every part of the target for one genome at the fine step and in MuJoCo (cfg: the analysis' settings)."""
+    a = analyze(genes, cfg, roughness=False)
+    d = a.to_dict()
+    row = {k: d[k] for k in ("fell", "t_end", "distance", "slopes_walked", "slip_median", "hip_height_min",
+                             "theta1_min", "theta1_max", "stable", "max_multiplier", "contraction",
+                             "push_forward", "push_backward", "steps", "period")}
+    row["genes"] = [float(g) for g in genes]  # (check_target_pushes reads them)
+    row["mujoco_10s"], row["mujoco_distance"] = mujoco_run(genes, cfg)
     row["fd_stable"] = (a.max_multiplier < 1.0) if a.multipliers_converged else None
     row["fit_stable"], row["fit_max_multiplier"] = a.fit_stable, a.fit_max_multiplier
     row["courses_walked"], row["courses"] = d["courses_walked"], _course_marks(d["courses"])
-    check_target_pushes(row, load_config(overrides=analyse_over))
+    check_target_pushes(row, cfg)
     row["target"] = meets_target(row)
     return row
 

@@ -97,18 +97,16 @@ def body_run(model, ground, state, outputs, n_steps):
     outputs [hip_r, hip_l, knee_r, knee_l] held (eq. 1.5 clips them), stopping at a fall or at the
     evaluation's end. Returns (fell, fitness of the state reached (eqs. 7.1/7.2), reached the end)."""
     b = body_constants(model)
-    return _body_run(b, model, ground, state, outputs[0], outputs[1],
-                     outputs[2], outputs[3], n_steps)
+    return _body_run(b, model, ground, state, outputs[0], outputs[1], outputs[2], outputs[3], n_steps)
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def body_run_many(model, ground, states, outputs, n_steps, active, fell,
-                  fitness, ended):
+def body_run_many(model, ground, states, outputs, n_steps, active, fell, fitness, ended):
     """`body_run` for the walkers i with active[i] (rows of states and outputs); results into
     fell[i], fitness[i], ended[i]."""
     b = body_constants(model)
     for i in range(states.shape[0]):
         if active[i]:
-            f, fit, end = _body_run(b, model, ground, states[i], outputs[i, 0],
-                                    outputs[i, 1], outputs[i, 2], outputs[i, 3], n_steps)
+            f, fit, end = _body_run(b, model, ground, states[i], outputs[i, 0], outputs[i, 1], outputs[i, 2],
+                                    outputs[i, 3], n_steps)
             fell[i], fitness[i], ended[i] = f, fit, end

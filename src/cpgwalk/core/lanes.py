@@ -82,7 +82,7 @@ def _run_group(model, ground, params, cpg, conn_w, first, last, fitness, fell, t
     cpg: the CPG stage for the template of conn_w's columns (`cpgwalk.core.cpgcode.cpg_stage`).
     warm_all: (N, WARM_SIZE) the CPG states after the warm-up, rows first..last-1 filled here
     unless warm_ready (`warm_group` filled them: one warm-up serves a genome's every terrain).
-    multibody, plane: literal flags (the dynamics; ground without Fourier terms or steps), so that
+    multibody, plane: literal flags (the dynamics; ground without Fourier terms, steps or ramps), so that
     each of `_group_variant`'s variants compiles only the stages it runs; bodies: the literal flag of
     genome.body (each lane its own body)."""
     b = _body_constants(model)
@@ -223,7 +223,7 @@ def _group_variant(multibody: bool, plane: bool, bodies: bool):
             f"{'_bodies' if bodies else ''}")
     run_group.__name__ = run_group.__qualname__ = name
     run_group.__doc__ = (f"`_run_group` for the {'multibody' if multibody else 'simplified'} dynamics on "
-                         f"{'ground p(x) = x tan(slope)' if plane else 'ground with Fourier terms or steps'}"
+                         f"{'ground p(x) = x tan(slope)' if plane else 'ground with Fourier terms, steps or ramps'}"
                          f"{'; a body each (genome.body)' if bodies else ''}.")
     return njit(cache=True, error_model="numpy", nogil=True)(run_group)
 

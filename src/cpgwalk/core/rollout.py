@@ -86,8 +86,7 @@ _I0 = np.int64(0)  # a typed zero: literal ints would make `_advance` compile a 
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_one(model, ground, params, conn_to, conn_from, conn_w, scratch, rec,
-            rec_every, desc):
+def run_one(model, ground, params, conn_to, conn_from, conn_w, scratch, rec, rec_every, desc):
     """Simulate one network. Returns (fitness, fell, t_end, hip_y_max, rows_recorded); the gait
     descriptors (`step.DESCRIPTORS`) go into desc (N_DESCRIPTORS float64).
 
@@ -97,33 +96,31 @@ def run_one(model, ground, params, conn_to, conn_from, conn_w, scratch, rec,
     rec: (rows, N_CHANNELS) array filled every `rec_every` steps (row 0 = the placed body);
     rec_every = 0 records nothing. Fitness is -inf for a non-finite or diverging state.
     """
-    return _evaluation(model, ground, params, conn_to, conn_from, conn_w, scratch,
-                       rec, rec_every, desc, 0.0, scratch[:0])
+    return _evaluation(model, ground, params, conn_to, conn_from, conn_w, scratch, rec, rec_every, desc, 0.0,
+                       scratch[:0])
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
-def run_switching(model, ground, params, conn_to, conn_from, conn_w, scratch,
-                  rec, rec_every, desc, repertoire):
+def run_switching(model, ground, params, conn_to, conn_from, conn_w, scratch, rec, rec_every, desc, repertoire):
     """`run_one` with a repertoire's switching controller (docs/model.md eq. 5.13): `params` warms the
     CPG up; from placing, the elite whose slope is nearest the sensed gradient drives it (`_advance`;
     the gradient starts unmeasured, nan, and the first measurement is taken whole, `first_gradient`).
 
     repertoire: (K, 1 + N_PARAMS + T) rows of (the elite's gradient tan(slope), its parameter row, its
     T connection weights), K >= 1. params and conn_w are overwritten with the elite's (pass copies)."""
-    return _evaluation(model, ground, params, conn_to, conn_from, conn_w, scratch,
-                       rec, rec_every, desc, math.nan, repertoire)
+    return _evaluation(model, ground, params, conn_to, conn_from, conn_w, scratch, rec, rec_every, desc, math.nan,
+                       repertoire)
 
 
 @njit(cache=True, inline="always")
-def _evaluation(model, ground, params, conn_to, conn_from, conn_w, scratch, rec,
-                rec_every, desc, gradient, repertoire):
+def _evaluation(model, ground, params, conn_to, conn_from, conn_w, scratch, rec, rec_every, desc, gradient,
+                repertoire):
     """`run_one` and `run_switching`: the set-up, `_advance` from placing with this gradient and
     repertoire (0 rows: none), the fitness and the descriptors."""
     b = individual_body(model, params)
     u, v, y, act, feedback, dt_tau, dt_tau_p = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], \
         scratch[5], scratch[6]
-    st = _start(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
-                feedback, dt_tau, dt_tau_p)
+    st = _start(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act, feedback, dt_tau, dt_tau_p)
     hip_x_start = st.hip_x
     rows = 0
     if rec_every > 0 and rec.shape[0] > 0:
@@ -139,8 +136,7 @@ def _evaluation(model, ground, params, conn_to, conn_from, conn_w, scratch, rec,
 
 
 @njit(cache=True, inline="always")
-def _start(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
-           feedback, dt_tau, dt_tau_p):
+def _start(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act, feedback, dt_tau, dt_tau_p):
     """The CPG's set-up and 1 s warm-up without feedback (into u, v, y), then the placed body's
     `BodyState` (docs/model.md §5, §7)."""
     beta, u0 = params[P_BETA], params[P_U0]
@@ -157,14 +153,13 @@ def _start(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
 
 
 @njit(cache=True, error_model="numpy")
-def start_state(model, ground, params, conn_to, conn_from, conn_w, scratch,
-                state_out):
+def start_state(model, ground, params, conn_to, conn_from, conn_w, scratch, state_out):
     """The full state (`layout.N_STATE` values) at placing, after the CPG's warm-up: where `run_one`
     starts its time loop. For `run_from`."""
     b = individual_body(model, params)
     u, v, y = scratch[0], scratch[1], scratch[2]
-    st = _start(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y,
-                scratch[3], scratch[4], scratch[5], scratch[6])
+    st = _start(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, scratch[3], scratch[4], scratch[5],
+                scratch[6])
     _store_state(state_out, st, u, v, y, 0, st.hip_x, st.hip_y, 0, 0, 0.0, 0.0, st.hip_x, 0.0)
 
 

@@ -13,7 +13,7 @@ from .trig import sincos
 class Ground(NamedTuple):
     """The terrain's terms as every kernel takes them, one record (a tuple of arrays to Numba): a new
     term is a field here, its arithmetic in `ground_height` (and `lanestages._stage_ground`), its
-    values in config's `Terrain` and `evaluation.pack.model_arrays`; the kernels pass it on unchanged.
+    values in config's `Terrain` and `evaluation.pack._ground`; the kernels pass it on unchanged.
     The slope and the wavelength are constants of the model vector (`layout.M_SLOPE_TAN`, `M_WAVELENGTH`)."""
 
     fourier_a: np.ndarray  # (K,) m, cosine coefficients of the series' harmonics 1..K

@@ -71,8 +71,7 @@ def _kernel():
 
         @cuda.jit
         def evaluate_kernel(model, fourier_a, fourier_b, step_x, step_height, ramp_x, ramp_grade, params, conn_to,
-                            conn_from, conn_w,
-                            scratch, rec, fitness, fell, t_end, hip_y_max, desc):
+                            conn_from, conn_w, scratch, rec, fitness, fell, t_end, hip_y_max, desc):
             i = cuda.grid(1)
             if i < params.shape[0]:
                 ground = (fourier_a, fourier_b, step_x, step_height, ramp_x, ramp_grade)  # core.terrain.Ground's
