@@ -226,6 +226,14 @@ CANDIDATES.update({
                                                                     **STAGE2_X2, "evaluation.dt": 1e-4,
                                                                     "objective.push_impulse": 0.05,
                                                                     "objective.push_time": 2.0}, dict(ROBUST_BODY)),
+    # ... and both push directions at two phases half a step apart in stage 1's objective (objective.pushes: every
+    # MAP-Elites evaluation four pushed walks, scored by the worst), the target's push drawn in stage 2's conditions
+    "qd5x+pushes4+vary8x2+push+gated-target-validate-run@1e-4": (
+        {**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING, "vary.validate": True,
+         "vary.battery": "target", "vary.validate_from": "run", "vary.battery_gate": True, "ga.generations": 150,
+         **STAGE2_X2, "evaluation.dt": 1e-4, "objective.pushes": [[0.05, 2.0], [-0.05, 2.0], [0.05, 2.1], [-0.05, 2.1]],
+         "incremental.objective_pushes": False, "vary.push_impulse": [-0.05, 0.05], "vary.push_time": [1.0, 4.0]},
+        dict(ROBUST_BODY)),
 })
 
 MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shuffles or slides

@@ -145,3 +145,45 @@ def test_a_push_outside_the_evaluation_is_refused():
         load_config(overrides={"objective.push_impulse": 0.05, "objective.push_time": 0.1})  # in the hold
     with pytest.raises(ConfigError, match="objective.push_time"):
         load_config(overrides={"objective.push_impulse": 0.05, "objective.push_time": 12.0})
+
+
+def test_several_pushes_equal_the_separate_pushed_evaluations_crossed_with_the_slopes():
+    pushes, slopes = [(0.05, 0.3), (-0.05, 0.3), (0.0, 0.32)], [-2.0, 2.0]  # random genomes fall by 0.4 s
+    base = load_config(overrides={"evaluation.duration": 2.0, "objective.survival": True})
+    genes = np.random.default_rng(5).random((32, base.n_genes))
+    combined = evaluate(genes, base.replace(objective={"pushes": pushes, "slopes": slopes, "aggregate": "mean"}),
+                        threads=2)
+    # each (slope, push) its own evaluation with the one push of objective.push_impulse, scaled by survival
+    single = [evaluate(genes, base.replace(terrain={"slope": s}, objective={"push_impulse": i, "push_time": t}))
+              for s in slopes for i, t in pushes]
+    fit = np.stack([r.fitness for r in single])
+    assert np.array_equal(combined.fitness, np.where(np.isfinite(fit).all(0), fit.mean(0), -np.inf))
+    assert np.array_equal(combined.fell, np.stack([r.fell for r in single]).any(0))
+    # the pushes matter: a push of 0.05 N s changes some genome's fitness
+    assert not np.array_equal(single[0].fitness, single[2].fitness)
+
+
+def test_pushes_are_checked_against_the_other_pushes_and_the_times():
+    for overrides, message in (
+            ({"objective.pushes": [[0.05]]}, "objective.pushes = \\[\\[0.05\\]\\] is invalid: must be a list of "
+                                             "\\[impulse, time\\] pairs"),
+            ({"objective.pushes": [[0.05, 2.0]], "objective.push_impulse": 0.1}, "choose one"),
+            ({"objective.pushes": [[0.05, 0.1]]}, "every push must land after the hold \\(0.2 s\\)"),
+            ({"objective.pushes": [[0.05, 20.0]]}, "before evaluation.duration \\(10.0 s\\)")):
+        with pytest.raises(ConfigError, match=message):
+            load_config(overrides=overrides)
+    assert load_config(overrides={"objective.pushes": [[0.0, 0.1]]}).objective.pushes == ((0.0, 0.1),)  # no push
+
+
+def test_the_second_stage_drops_the_pushes_when_told_and_vary_may_then_push():
+    from cpgwalk.evolution.stages import stage_configs
+    varied = {"vary.push_impulse": [-0.05, 0.05], "vary.push_time": [1.0, 4.0]}
+    robust = {"objective.pushes": [[0.05, 2.0], [-0.05, 2.1]]}
+    with pytest.raises(ConfigError, match="invalid with vary.push_impulse or vary.push_time set"):
+        load_config(preset="robust", overrides={**robust, **varied})
+    cfg = load_config(preset="robust", overrides={**robust, **varied, "incremental.objective_pushes": False})
+    first, second = stage_configs(cfg)
+    assert first.objective.pushes == ((0.05, 2.0), (-0.05, 2.1)) and second.objective.pushes == ()
+    assert second.vary.push_impulse == (-0.05, 0.05)
+    kept = stage_configs(load_config(preset="robust", overrides=robust))[1]
+    assert kept.objective.pushes == ((0.05, 2.0), (-0.05, 2.1))

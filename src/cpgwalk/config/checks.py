@@ -78,6 +78,7 @@ def check_whole(cfg: Config) -> None:
     if ob.push_impulse != 0.0 and not cfg.start.hold < ob.push_time < ev.duration:
         raise ConfigError(f"objective.push_time = {ob.push_time!r} is invalid: the push must land after start.hold "
                           f"({cfg.start.hold} s) and before evaluation.duration ({ev.duration} s)")
+    check_pushes(cfg)
     split = cfg.start.hip_split
     if not _hips_in_range(cfg, split):
         raise ConfigError(f"start.hip_split = {split!r} is invalid: both hips (start.hip_angle +- split/2) must lie "
@@ -114,6 +115,28 @@ def check_whole(cfg: Config) -> None:
     cells = math.prod(qd.bins)
     if cells > MAX_CELLS:
         raise ConfigError(f"qd.bins = {list(qd.bins)!r} is invalid: {cells} cells, at most {MAX_CELLS}")
+
+
+def check_pushes(cfg: Config) -> None:
+    """objective.pushes against the other pushes and the evaluation's times: every push lands after the
+    (longest) hold and before evaluation.duration."""
+    ob, v = cfg.objective, cfg.vary
+    if not ob.pushes:
+        return
+    if ob.push_impulse != 0.0:
+        raise ConfigError(f"objective.pushes = {plain(ob.pushes)!r} is invalid with objective.push_impulse = "
+                          f"{ob.push_impulse!r}: choose one (a push of objective.pushes may be [0, t], none)")
+    in_stage_with_vary = cfg.incremental.objective_pushes or not cfg.incremental.generations
+    if (v.push_impulse or v.push_time) and in_stage_with_vary:
+        raise ConfigError(f"objective.pushes = {plain(ob.pushes)!r} is invalid with vary.push_impulse or "
+                          f"vary.push_time set: the objective's pushes replace the drawn one (choose one, or "
+                          f"incremental.objective_pushes = false to keep objective.pushes in the first stage)")
+    hold = v.hold[1] if v.hold and in_stage_with_vary else cfg.start.hold
+    for impulse, time in ob.pushes:
+        if impulse != 0.0 and not hold < time < cfg.evaluation.duration:
+            raise ConfigError(f"objective.pushes = {plain(ob.pushes)!r} is invalid: every push must land after "
+                              f"the {'longest ' if hold != cfg.start.hold else ''}hold ({hold} s) and before "
+                              f"evaluation.duration ({cfg.evaluation.duration} s)")
 
 
 def check_vary(cfg: Config) -> None:

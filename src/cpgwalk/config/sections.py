@@ -28,6 +28,7 @@ from .values import (
     positive,
     positive_interval,
     positive_or_inf,
+    pushes_list,
     slope_degrees,
     slopes_degrees,
     slopes_list,
@@ -240,6 +241,9 @@ class Objective:
     push_impulse: float = _spec(0.0, "a horizontal push at the hip during every evaluation (positive forward; "
                                 "0: none)", "N s", finite)
     push_time: float = _spec(2.0, "when the push lands, after placing (after start.hold)", "s", positive)
+    pushes: tuple = _spec((), "score each genome under each of these [impulse, time] pushes (N s, s; impulse 0: "
+                          "none), crossed with objective.slopes and combined by objective.aggregate, instead of "
+                          "objective.push_impulse; empty: the one push of objective.push_impulse", "", pushes_list)
     survival: bool = _spec(False, "a fall scales a positive fitness by the fraction of evaluation.duration "
                            "survived (fitness x t_fall / duration): a lunge no longer pays", "", boolean)
 
@@ -350,6 +354,8 @@ class Incremental:
                                 "limits, it goes this far in evaluation.duration without a fall", "m", nonnegative)
     min_touchdowns: int = _spec(10, "... with at least this many alternating touchdowns (steps, not a shuffle)",
                                 "", whole(0))
+    objective_pushes: bool = _spec(True, "the second stage scores under objective.pushes too (false: the first "
+                                   "stage only; [vary]'s pushes may then stand in for them)", "", boolean)
     neutral_slope: bool = _spec(False, "slope layout: the first stage's genomes start the second with their slope "
                                 "genes (a5 and the schedule) neutral, so that it evolves the schedule from gaits "
                                 "that do not yet react to the slope", "", boolean)

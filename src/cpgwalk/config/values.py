@@ -229,6 +229,19 @@ def slopes_list(key: str, value: Any) -> tuple[float, ...]:
     return vals
 
 
+def pushes_list(key: str, value: Any) -> tuple[tuple[float, float], ...]:
+    """A list of [impulse, time] pairs: a finite impulse (N s; 0: no push) and a time > 0 (s)."""
+    if not isinstance(value, (list, tuple)):
+        fail(key, value, "must be a list of [impulse, time] pairs")
+    out = []
+    for v in value:
+        pair = floats_list(key, v) if isinstance(v, (list, tuple)) else ()
+        if len(pair) != 2 or not pair[1] > 0:
+            fail(key, value, "must be a list of [impulse, time] pairs, the impulse finite (N s) and the time > 0 (s)")
+        out.append(pair)
+    return tuple(out)
+
+
 def descriptor_names(key: str, value: Any) -> tuple[str, ...]:
     """1 to 3 distinct names of gait descriptors (cpgwalk.core.step.DESCRIPTORS)."""
     from ..spec.descriptors import DESCRIPTORS

@@ -105,15 +105,16 @@ def make_evaluator(backend: str, config: Config, threads: int | None = None,
                    address: str | None = None) -> Evaluator:
     """The evaluator of a backend: "local" (this machine's `threads`), "ray" (a Ray cluster at
     `address`, or a local Ray started for it; call its `close()`), "cuda" (one GPU thread per
-    individual). Ray and CUDA are imported only when chosen. With `objective.slopes` the evaluator
-    scores each genome on every terrain and combines them (`cpgwalk.evaluation.objective`); with
-    `vary.conditions`, under every condition set in force (`cpgwalk.evaluation.vary`; its `at(seed,
-    generation)` chooses them)."""
+    individual). Ray and CUDA are imported only when chosen. With `objective.slopes` or `.pushes` the
+    evaluator scores each genome on every terrain and under every push and combines them
+    (`cpgwalk.evaluation.objective`); with `vary.conditions`, under every condition set in force
+    (`cpgwalk.evaluation.vary`; its `at(seed, generation)` chooses them)."""
     if backend not in BACKENDS:
         raise ConfigError(f"backend = {backend!r} is invalid: allowed: {', '.join(BACKENDS)}")
     if address is not None and backend != "ray":
         raise ConfigError("--address goes with --backend ray")
-    composite = bool(config.vary.conditions or config.objective.slopes or config.objective.survival)
+    composite = bool(config.vary.conditions or config.objective.slopes or config.objective.pushes
+                     or config.objective.survival)
     # on Ray the inner evaluators (a terrain, a condition set each) share one connection, which the
     # composite closes last
     session = None
@@ -127,7 +128,7 @@ def make_evaluator(backend: str, config: Config, threads: int | None = None,
                                 session)
     if composite:
         from .objective import ObjectiveEvaluator
-        # terrain_configs clears objective.slopes and .survival, so the inner evaluators are plain ones
+        # terrain_configs clears objective.slopes, .pushes and .survival, so the inner evaluators are plain ones
         return ObjectiveEvaluator(config, lambda terrain: make_evaluator(backend, terrain, threads, address),
                                   session)
     if backend == "local":

@@ -1,7 +1,8 @@
-"""Scoring a genome on several terrains (`objective.slopes`), each through the population kernel,
-and the survival scaling of a fall's fitness (`objective.survival`).
+"""Scoring a genome on several terrains (`objective.slopes`) and under several pushes
+(`objective.pushes`), each through the population kernel, and the survival scaling of a fall's
+fitness (`objective.survival`).
 
-The population is evaluated once per terrain (every terrain a whole population's run in the SIMD
+The population is evaluated once per terrain and push (each a whole population's run in the SIMD
 lanes), then each genome's results are combined: fitness by `objective.aggregate`, fell if it fell
 on any terrain, t_end the shortest, hip_y_max the highest. With `objective.survival`, each terrain's
 positive fitness is first multiplied by the fraction of the evaluation survived.
@@ -20,11 +21,13 @@ LEXICOGRAPHIC_WEIGHT = 1000.0  # m: one more terrain walked outweighs any distan
 
 
 def terrain_configs(config: Config) -> list[Config]:
-    """One configuration per terrain of the objective (the configuration itself when it has none)."""
-    plain = {"slopes": (), "survival": False}
-    if not config.objective.slopes:
-        return [config.replace(objective=plain)]
-    return [config.replace(terrain={"slope": float(s)}, objective=plain) for s in config.objective.slopes]
+    """One configuration per terrain and push of the objective, the pushes within each slope (the
+    configuration itself when it has neither)."""
+    plain = {"slopes": (), "pushes": (), "survival": False}
+    ob = config.objective
+    terrains = [{"slope": float(s)} for s in ob.slopes] or [{}]
+    pushes = [{"push_impulse": float(i), "push_time": float(t)} for i, t in ob.pushes] or [{}]
+    return [config.replace(terrain=terrain, objective={**plain, **push}) for terrain in terrains for push in pushes]
 
 
 def survival_scaled(result: EvaluationResult, duration: float) -> EvaluationResult:
@@ -97,11 +100,11 @@ class ObjectiveEvaluator(Closing):
     def evaluate(self, genes: np.ndarray, progress: Progress | None = None,
                  warm: np.ndarray | None = None) -> EvaluationResult:
         """warm: the genomes' `simulate.warm_states` (None: computed here when more than one terrain)."""
-        # one CPG warm-up for all terrains: it depends on no terrain (only the slope differs)
+        # one CPG warm-up for all terrains and pushes: it depends on neither (only the slope or the push differs)
         results = evaluate_each(self.inners, genes, self.config, progress, warm)
         if self.config.objective.survival:
             results = [survival_scaled(r, self.config.evaluation.duration) for r in results]
-        if not self.config.objective.slopes:
+        if len(results) == 1:
             return results[0]
         return aggregate(results, self.config.objective.aggregate)
 

@@ -58,12 +58,14 @@ def estimate_run(cfg: Config, threads: int) -> RunEstimate:
     (steps_per_generation then their mean over all generations)."""
     ev = cfg.evaluation
     one = cfg.ga.population * (round(cfg.cpg.warmup / ev.dt) + round(ev.duration / ev.dt))
-    # each terrain, and each condition set of [vary], is a whole evaluation of the population
-    terrains = max(1, len(cfg.objective.slopes))
+    # each terrain and push of the objective, and each condition set of [vary], is a whole evaluation of the
+    # population
+    terrains = max(1, len(cfg.objective.slopes)) * max(1, len(cfg.objective.pushes))
     conditions = max(1, cfg.vary.conditions)
     g1, g2 = cfg.ga.generations, cfg.incremental.generations
     if g2:
-        total = terrains * one * (g1 + conditions * g2)
+        second = terrains if cfg.incremental.objective_pushes else max(1, len(cfg.objective.slopes))
+        total = one * (terrains * g1 + second * conditions * g2)
     else:
         total = terrains * conditions * one * g1
     return RunEstimate(float(total / (g1 + g2)), g1 + g2, float(cfg.ga.population * BYTES_PER_INDIVIDUAL),
