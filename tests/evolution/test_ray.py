@@ -67,7 +67,8 @@ def test_vary_its_battery_and_two_stages_on_ray_equal_the_local_run(tmp_path):
     over = {"ga.population": 12, "ga.generations": 2, "incremental.generations": 2, "evaluation.duration": 1.0,
             "evaluation.dt": 1e-4, "objective.survival": True, "vary.conditions": 2, "vary.slope": [-2.0, 2.0],
             "vary.hold": [0.1, 0.3], "vary.validate": True, "vary.battery": "target", "vary.validate_from": "run",
-            "objective.push_time": 0.5}
+            "objective.push_time": 0.5, "objective.pushes": [[0.05, 0.5], [-0.05, 0.5]],
+            "incremental.objective_pushes": False}
     cfg = load_config(overrides=over)
     local = evolve(cfg, seed=4, out_dir=tmp_path / "local")
     remote = evolve(cfg, seed=4, out_dir=tmp_path / "ray", evaluator_for=lambda c: make_evaluator("ray", c))
@@ -77,8 +78,12 @@ def test_vary_its_battery_and_two_stages_on_ray_equal_the_local_run(tmp_path):
     assert a["validated"] == b["validated"] and a["genes"] == b["genes"]
     for name in ("seeds.json",):
         assert (tmp_path / "local" / name).read_text() == (tmp_path / "ray" / name).read_text()
-    # several terrains alike
-    slopes = load_config(overrides={"evaluation.duration": 1.0, "objective.slopes": [-2.0, 0.0, 2.0]})
+    # the objective's pushes in the first stage only (incremental.objective_pushes = false)
+    stage1, stage2 = (load_config(path=tmp_path / "local" / s / "config.toml") for s in ("stage1", "stage2"))
+    assert len(stage1.objective.pushes) == 2 and stage2.objective.pushes == ()
+    # several terrains and pushes alike
+    slopes = load_config(overrides={"evaluation.duration": 1.0, "objective.slopes": [-2.0, 0.0, 2.0],
+                                    "objective.pushes": [[0.05, 0.3], [-0.05, 0.3]]})
     genes = np.random.default_rng(2).random((6, 25))
     x, y = evaluate(genes, slopes), evaluate(genes, slopes, backend="ray")
     assert np.array_equal(x.fitness, y.fitness) and np.array_equal(x.descriptors, y.descriptors, equal_nan=True)
