@@ -7,11 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..config import BALANCE_LAYOUTS, Config
+from ..config import Config
 from ..core import layout as L
 from ..core.terrain import Ground, ground_heights
 from ..errors import ConfigError
-from ..spec.genes import SENSED_LAYOUTS, scheduled_ranges
+from ..spec.genes import FEEDBACK_PATHS, LAYOUT_PATHS, scheduled_ranges
 
 
 @dataclass(frozen=True)
@@ -76,13 +76,14 @@ def model_arrays(cfg: Config) -> ModelArrays:
     # the push lands after the body step that reaches push_time (-1: none)
     vec[L.M_PUSH_STEP] = steps(ob.push_time, ev.dt) if ob.push_impulse != 0.0 else -1
     vec[L.M_PUSH_IMPULSE] = ob.push_impulse
-    balance = cfg.genome.layout in BALANCE_LAYOUTS
-    vec[L.M_PLACEMENT] = vec[L.M_RESET] = 1.0 if balance else 0.0
+    # the model flags of the feedback paths the layout has (the kernels compute a flagged path only where on)
+    for path in FEEDBACK_PATHS.values():
+        if path.model_flag:
+            vec[getattr(L, path.model_flag)] = 1.0 if path.name in LAYOUT_PATHS[cfg.genome.layout] else 0.0
     # the fitness counts from the body step that ends score_after after the hold (0: from placing)
     vec[L.M_SCORE_STEP] = steps(max(st.hold, 0.0) + ev.score_after, ev.dt) if ev.score_after > 0 else 0
     vec[L.M_BODY_GENES] = 1.0 if cfg.genome.body else 0.0
     vec[L.M_SCORE_TOUCHDOWNS] = ev.score_from_touchdown
-    vec[L.M_SENSED] = 1.0 if cfg.genome.layout in SENSED_LAYOUTS else 0.0
     vec[L.M_SLOPE_FILTER], vec[L.M_SLOPE_MIN_SPAN], vec[L.M_SLOPE_LIMIT] = (cpg.slope_filter, cpg.slope_min_span,
                                                                             cpg.slope_limit)
     for j, (lo, hi) in enumerate(scheduled_ranges(cfg.genome)):

@@ -8,10 +8,20 @@ import numpy as np
 
 from ..config import Config
 from ..core.hostcpg import advance_joints
-from ..cpg.genome import P_A1, P_A2, P_A3, P_A4, P_A5, P_BETA, P_RESET, P_SLOPE, P_U0, SCHEDULED
+from ..cpg.genome import P_A1, P_A2, P_BETA, P_RESET, P_U0, PARAM_NAMES
 from ..errors import CpgwalkError
 from ..evaluation.hostcpg import WarmCpg
 from ..evaluation.pack import steps
+from ..spec.genes import FEEDBACK_PATHS, LAYOUT_PATHS
+
+
+def unsensed_path(name: str, params: np.ndarray) -> str:
+    """What a host that senses nothing says of a feedback path whose gains `params` sets: the gains, then why."""
+    path = FEEDBACK_PATHS[name]
+    set_gains = [q for q in path.parameters if params[PARAM_NAMES.index(q)] != 0.0]
+    gains = ", ".join(f"{q} = {params[PARAM_NAMES.index(q)]:.3g}" for q in set_gains[:2])
+    more = f" and {len(set_gains) - 2} more of its gains" if len(set_gains) > 2 else ""
+    return f"{gains}{more} ({path.unsensed})"
 
 
 class HostCpg:
@@ -34,14 +44,10 @@ class HostCpg:
         p = self.cpg.p
         # the host streams commands and senses nothing: contacts come from the commanded pose (so the
         # phase reset runs on them), Link 1 is taken upright and the velocity is unknown
-        self.unsensed = [f"{name} = {p[i]:.3g} ({what})" for name, i, what in
-                         (("a3", P_A3, "the tilt feedback: no tilt is sensed"),
-                          ("a4", P_A4, "foot placement: no velocity is sensed")) if self.feedback and p[i] != 0.0]
-        if self.cpg.sensed and self.feedback and (np.any(p[P_SLOPE:P_SLOPE + len(SCHEDULED)] != 0.0)
-                                                       or p[P_A5] != 0.0):
-            # eq. 5.10 needs the feet on the ground and Link 1's tilt: the host has neither
-            self.unsensed.append(f"a5 = {p[P_A5]:.3g} and the slope schedule (the sensed slope: no tilt or foot "
-                                 "contact is sensed, so the gradient stays 0 and the flat-ground parameters run)")
+        # the feedback paths this host cannot sense, where their gains are set (spec.genes.FEEDBACK_PATHS)
+        self.unsensed = [unsensed_path(name, p) for name in LAYOUT_PATHS[cfg.genome.layout]
+                         if self.feedback and FEEDBACK_PATHS[name].unsensed
+                         and any(p[PARAM_NAMES.index(q)] != 0.0 for q in FEEDBACK_PATHS[name].parameters)]
         if self.cpg.elites is not None:  # eq. 5.13 switches on the sensed slope, which stays 0 here
             slopes = np.degrees(np.arctan(self.cpg.elites[:, 0]))
             self.unsensed.append(f"the repertoire of {len(slopes)} elites (cpg.repertoire: no slope is sensed, so "

@@ -63,18 +63,8 @@ _A4 = _value("a4", "placement_feedback_range", "foot placement: the body's horiz
 _RESET = _value("reset", "reset_range", "touchdown phase reset: how far the hip units' states move to the set "
                 "phase at a touchdown (eq. 5.9)")
 
-_PAPER_GENES = (_value("w", "w_range", "flexor-extensor weight in every unit"), _U0, _TAU, _TAU_PRIME, _BETA,
-                *_WEIGHTS, *_WEIGHT_SWITCHES, _A1, _A2, _switch("a1"), _switch("a2"))
-GENE_LAYOUTS: dict[str, tuple[Gene, ...]] = {
-    "paper": _PAPER_GENES,
-    "original": (*_WEIGHTS, *_WEIGHT_SWITCHES, _U0, _TAU, _TAU_PRIME, _BETA, _A1, _A2),
-    # the paper's genes and a vestibular path: Link 1's tilt fed to both hip units (eq. 5.7)
-    "tilt": (*_PAPER_GENES, _A3, _switch("a3")),
-    # tilt's genes and two balance paths: foot placement (eq. 5.8) and touchdown phase resetting (eq. 5.9)
-    "balance": (*_PAPER_GENES, _A3, _switch("a3"), _A4, _switch("a4"), _RESET, _switch("reset")),
-}
-# the slope layout: balance's genes, the slope term a5 into both hips (eq. 5.12) and a schedule gene for
-# each of SCHEDULED (eq. 5.11): p = p0 + p1 g on the sensed ground gradient g (eq. 5.10)
+# the slope layout's schedule: a gene for each of SCHEDULED (eq. 5.11), p = p0 + p1 g on the sensed ground
+# gradient g (eq. 5.10), over its base parameter's range
 _BASE_RANGES = {"tau": "tau_range", "tau_prime": "tau_prime_range", "beta": "beta_range", "u0": "u0_range",
                 "a1": "feedback_range", "a2": "feedback_range", "a3": "tilt_feedback_range",
                 "a4": "placement_feedback_range", "reset": "reset_range"}
@@ -83,12 +73,74 @@ _A5 = _value("a5", "slope_feedback_range", "the sensed gradient into both hips' 
 _SCHEDULE = tuple(Gene(f"{name}_slope", f"{name}_slope", "schedule", key,
                        doc=f"{name}'s change per unit of the sensed gradient (eq. 5.11)")
                   for name, key in _BASE_RANGES.items())
-GENE_LAYOUTS["slope"] = (*GENE_LAYOUTS["balance"], _A5, *_SCHEDULE)
+
+
+@dataclass(frozen=True)
+class FeedbackPath:
+    """One sensory feedback path into the CPG (docs/model.md §5), declared once: its genes (in layout
+    order), the decoded parameters that carry its gains (a path whose gains are all 0 does nothing), the
+    model vector's flag the kernels test before computing it (`core.layout`'s name; "": always computed,
+    its gain 0 where off), what a real walker senses for it, and what a host that senses nothing (the
+    hardware host, `hardware.host.HostCpg`) says when the path's gains are set. Its arithmetic is the
+    kernels' (docs/architecture.md, "A feedback path")."""
+
+    name: str
+    equations: str
+    genes: tuple[Gene, ...]
+    parameters: tuple[str, ...]
+    model_flag: str = ""
+    senses: str = ""
+    unsensed: str = ""  # "": a host without sensors runs it (from the commanded pose)
+
+
+FEEDBACK_PATHS: dict[str, FeedbackPath] = {path.name: path for path in (
+    FeedbackPath("joint", "5.5, 5.6", (_A1, _A2, _switch("a1"), _switch("a2")), ("a1", "a2"),
+                 senses="the hip and knee angles (the servos' positions)"),
+    FeedbackPath("tilt", "5.7", (_A3, _switch("a3")), ("a3",), senses="Link 1's tilt (an IMU)",
+                 unsensed="the tilt feedback: no tilt is sensed"),
+    FeedbackPath("placement", "5.8", (_A4, _switch("a4")), ("a4",), "M_PLACEMENT",
+                 senses="the body's horizontal velocity", unsensed="foot placement: no velocity is sensed"),
+    FeedbackPath("reset", "5.9", (_RESET, _switch("reset")), ("reset",), "M_RESET",
+                 senses="the feet's touchdowns (contact switches)"),
+    FeedbackPath("slope", "5.10-5.12", (_A5, *_SCHEDULE), ("a5", *(gene.parameter for gene in _SCHEDULE)),
+                 "M_SENSED", senses="the feet's contacts, the joint angles and Link 1's tilt (the line through both "
+                 "feet at each touchdown)",
+                 unsensed="the sensed slope: no tilt or foot contact is sensed, so the gradient stays 0 and the "
+                 "flat-ground parameters run"),
+)}
+
+# each layout: its genes before the feedback paths, then its paths' genes in order
+_PAPER_BASE = (_value("w", "w_range", "flexor-extensor weight in every unit"), _U0, _TAU, _TAU_PRIME, _BETA,
+               *_WEIGHTS, *_WEIGHT_SWITCHES)
+LAYOUT_PATHS: dict[str, tuple[str, ...]] = {
+    "paper": ("joint",),
+    "original": ("joint",),
+    # the paper's genes and a vestibular path: Link 1's tilt fed to both hip units (eq. 5.7)
+    "tilt": ("joint", "tilt"),
+    # tilt's genes and two balance paths: foot placement (eq. 5.8) and touchdown phase resetting (eq. 5.9)
+    "balance": ("joint", "tilt", "placement", "reset"),
+    # balance's and the sensed slope: the slope term a5 into both hips (eq. 5.12) and the schedule (eq. 5.11)
+    "slope": ("joint", "tilt", "placement", "reset", "slope"),
+}
+# the original's layout keeps the stored network's order, and its feedback gains have no switches
+_ORIGINAL = (*_WEIGHTS, *_WEIGHT_SWITCHES, _U0, _TAU, _TAU_PRIME, _BETA, _A1, _A2)
+GENE_LAYOUTS: dict[str, tuple[Gene, ...]] = {
+    layout: _ORIGINAL if layout == "original" else
+    _PAPER_BASE + tuple(gene for name in paths for gene in FEEDBACK_PATHS[name].genes)
+    for layout, paths in LAYOUT_PATHS.items()}
 # the gradient at which a schedule gene's extreme moves its parameter by genome.schedule_range of its
 # range: 5 degrees, the target's steepest slope
 SCHEDULE_GRADIENT = 0.08748866352592401  # tan(5 deg)
+
+
+def layouts_with(path: str) -> tuple[str, ...]:
+    """The layouts whose CPG has this feedback path."""
+    return tuple(layout for layout, paths in LAYOUT_PATHS.items() if path in paths)
+
+
 # the layouts whose feedback paths (eqs. 5.8, 5.9) the kernels compute
-BALANCE_LAYOUTS = ("balance", "slope")
+BALANCE_LAYOUTS = layouts_with("placement")
+assert BALANCE_LAYOUTS == layouts_with("reset")
 
 
 def scheduled_ranges(genome) -> tuple[tuple[float, float], ...]:
@@ -98,7 +150,7 @@ def scheduled_ranges(genome) -> tuple[tuple[float, float], ...]:
 
 
 # the layouts whose CPG senses the slope and schedules its parameters on it (eqs. 5.10-5.12)
-SENSED_LAYOUTS = ("slope",)
+SENSED_LAYOUTS = layouts_with("slope")
 
 # genome.body: the body gene block after any layout's genes, under the [body] names (docs/model.md §6)
 BODY_GENES: tuple[Gene, ...] = (
