@@ -1,31 +1,62 @@
-"""Index names for the flat arrays the compiled core reads and writes.
+"""Index names for the flat arrays the compiled core reads and writes, each array declared once as an
+ordered table of named fields: an index is its field's place in the table, so a field is added by adding
+its line (the indices after it follow).
 
 `model` is one float64 vector of constants (built by `cpgwalk.evaluation.pack.model_arrays`);
-recorded trajectories are (rows, N_CHANNELS) arrays with the channels below.
+recorded trajectories are (rows, N_CHANNELS) arrays with the channels below; a full evaluation state
+(`rollout.run_from`) is one N_STATE vector.
 """
 
-# model vector
-M_M, M_M1, M_L1, M_M2, M_L2, M_G, M_OMEGA = 0, 1, 2, 3, 4, 5, 6
-M_HIP_LO, M_HIP_HI, M_KNEE_LO, M_KNEE_HI = 7, 8, 9, 10
-M_DYNAMICS, M_DAMPING = 11, 12          # dynamics: 0 multibody, 1 simplified
-M_KX, M_KY, M_BX, M_BY, M_MU, M_CLIP = 13, 14, 15, 16, 17, 18
-M_DT, M_NSTEPS, M_HOLD_STEPS, M_WARM_STEPS = 19, 20, 21, 22
-M_HIP_X0, M_HIP_HEIGHT, M_THETA1, M_HIP_ANGLE0, M_KNEE_ANGLE0 = 23, 24, 25, 26, 27
-M_FITNESS, M_KNEE_FB, M_SLOPE_TAN, M_WAVELENGTH, M_KNEE_TAU_RATIO = 28, 29, 30, 31, 32
-M_U_INIT = 33                           # 8 values: 33..40
-M_MIN_HIP, M_MAX_TILT, M_SLIP_WEIGHT = 41, 42, 43  # the objective's constraints and slip penalty
-M_LINK1_INERTIA = 44                    # body option: Link 1's inertia about the hip (kg m^2)
-M_HIP_SPLIT = 45                        # start option: right hip ahead of the left by this (rad)
-M_PUSH_STEP, M_PUSH_IMPULSE = 46, 47          # objective option: a push at the hip after this many steps (N s)
-M_PLACEMENT, M_RESET = 48, 49           # feedback paths of the balance layout on (1.0) or off (eqs. 5.8, 5.9)
-M_SCORE_STEP = 50                       # evaluation.score_after: the fitness counts from this body step (0: placing)
-M_BODY_GENES = 51                       # genome.body: each individual's body from its parameters (1.0) or the model's
-M_SCORE_TOUCHDOWNS = 52                 # evaluation.score_from_touchdown: or from this alternating touchdown (0: off)
-M_SENSED = 53                           # the slope layout's sensed gradient and schedule on (1.0) or off
-M_SLOPE_FILTER, M_SLOPE_MIN_SPAN, M_SLOPE_LIMIT = 54, 55, 56  # cpg.slope_filter, _min_span (m), _limit (eq. 5.10)
-M_SCHEDULE_LO = 57                      # 9 values: the ranges of the scheduled parameters (spec.params.SCHEDULED),
-M_SCHEDULE_HI = 66                      # which hold them (eq. 5.11)
-N_MODEL = 75
+from __future__ import annotations
+
+
+class Fields:
+    """An ordered table of named fields of a flat float64 vector: `add` gives a field the next `width`
+    slots and returns its first index; `size` is the vector's length, `names` the fields in order."""
+
+    def __init__(self) -> None:
+        self.size = 0
+        self.names: dict[str, tuple[int, int]] = {}  # name: (first index, width)
+
+    def add(self, name: str, width: int = 1) -> int:
+        if name in self.names:
+            raise ValueError(f"field {name!r} declared twice")
+        first, self.size = self.size, self.size + width
+        self.names[name] = (first, width)
+        return first
+
+
+# model vector: the body, the ground and the run's constants (in this order)
+MODEL = Fields()
+M_M, M_M1, M_L1, M_M2, M_L2 = (MODEL.add(n) for n in ("m", "m1", "l1", "m2", "l2"))
+M_G, M_OMEGA = MODEL.add("g"), MODEL.add("omega")
+M_HIP_LO, M_HIP_HI, M_KNEE_LO, M_KNEE_HI = (MODEL.add(n) for n in ("hip_lo", "hip_hi", "knee_lo", "knee_hi"))
+M_DYNAMICS = MODEL.add("dynamics")      # 0 multibody, 1 simplified
+M_DAMPING = MODEL.add("damping")
+M_KX, M_KY, M_BX, M_BY, M_MU, M_CLIP = (MODEL.add(n) for n in ("kx", "ky", "bx", "by", "mu", "clip"))
+M_DT, M_NSTEPS, M_HOLD_STEPS, M_WARM_STEPS = (MODEL.add(n) for n in ("dt", "nsteps", "hold_steps", "warm_steps"))
+M_HIP_X0, M_HIP_HEIGHT, M_THETA1, M_HIP_ANGLE0, M_KNEE_ANGLE0 = (
+    MODEL.add(n) for n in ("hip_x0", "hip_height", "theta1", "hip_angle0", "knee_angle0"))
+M_FITNESS, M_KNEE_FB, M_SLOPE_TAN, M_WAVELENGTH, M_KNEE_TAU_RATIO = (
+    MODEL.add(n) for n in ("fitness", "knee_fb", "slope_tan", "wavelength", "knee_tau_ratio"))
+M_U_INIT = MODEL.add("u_init", 8)       # the neurons' initial u
+M_MIN_HIP, M_MAX_TILT, M_SLIP_WEIGHT = (  # the objective's constraints and slip penalty
+    MODEL.add(n) for n in ("min_hip", "max_tilt", "slip_weight"))
+M_LINK1_INERTIA = MODEL.add("link1_inertia")  # body option: Link 1's inertia about the hip (kg m^2)
+M_HIP_SPLIT = MODEL.add("hip_split")    # start option: right hip ahead of the left by this (rad)
+M_PUSH_STEP, M_PUSH_IMPULSE = MODEL.add("push_step"), MODEL.add("push_impulse")  # a push at the hip after
+# this many steps (N s; objective.push_impulse)
+# feedback paths' flags (spec.genes.FeedbackPath.model_flag): on (1.0) or off
+M_PLACEMENT, M_RESET = MODEL.add("placement"), MODEL.add("reset")  # the balance layout's (eqs. 5.8, 5.9)
+M_SCORE_STEP = MODEL.add("score_step")  # evaluation.score_after: the fitness counts from this body step (0: placing)
+M_BODY_GENES = MODEL.add("body_genes")  # genome.body: each individual's body from its parameters (1.0) or the model's
+M_SCORE_TOUCHDOWNS = MODEL.add("score_touchdowns")  # evaluation.score_from_touchdown: from this touchdown (0: off)
+M_SENSED = MODEL.add("sensed")          # the slope layout's sensed gradient and schedule on (1.0) or off
+M_SLOPE_FILTER, M_SLOPE_MIN_SPAN, M_SLOPE_LIMIT = (  # cpg.slope_filter, _min_span (m), _limit (eq. 5.10)
+    MODEL.add(n) for n in ("slope_filter", "slope_min_span", "slope_limit"))
+M_SCHEDULE_LO = MODEL.add("schedule_lo", 9)  # the ranges of the scheduled parameters (spec.params.SCHEDULED),
+M_SCHEDULE_HI = MODEL.add("schedule_hi", 9)  # which hold them (eq. 5.11)
+N_MODEL = MODEL.size
 
 DYN_MULTIBODY, DYN_SIMPLIFIED = 0, 1
 FIT_HIP, FIT_REARMOST = 0, 1
@@ -51,13 +82,14 @@ BODY_FIELDS = (
     "mom_x", "mom_y", "ang", "vel_x", "vel_y", "contact_r", "contact_l", "anchor_rx", "anchor_ry", "anchor_lx",
     "anchor_ly", "knee_rx", "knee_ry", "knee_lx", "knee_ly", "foot_rx", "foot_ry", "foot_lx", "foot_ly", "slip",
 )
-S_BODY = 0                      # 29 values, BODY_FIELDS order
-S_U, S_V, S_Y = 29, 37, 45      # 8 values each, neuron order
-S_STEP = 53                     # body steps done since placing
-S_HIP_X_START = 54              # hip x at placing (for the fitness)
-S_HIP_Y_MAX = 55                # highest hip height so far
-S_AIR_R, S_AIR_L = 56, 57       # steps each foot has been in the air (for touchdown events)
-S_PREV_R, S_PREV_L = 58, 59     # the contacts the last CPG step saw (the phase reset's touchdowns, eq. 5.9)
-S_SCORE_X = 60                  # hip x the fitness counts from (hip x at placing, or at evaluation.score_after)
-S_GRADIENT = 61                 # the slope layout's sensed ground gradient (eq. 5.10; 0 at placing)
-N_STATE = 62
+STATE = Fields()
+S_BODY = STATE.add("body", len(BODY_FIELDS))  # BODY_FIELDS order
+S_U, S_V, S_Y = STATE.add("u", 8), STATE.add("v", 8), STATE.add("y", 8)  # neuron order
+S_STEP = STATE.add("step")              # body steps done since placing
+S_HIP_X_START = STATE.add("hip_x_start")  # hip x at placing (for the fitness)
+S_HIP_Y_MAX = STATE.add("hip_y_max")    # highest hip height so far
+S_AIR_R, S_AIR_L = STATE.add("air_r"), STATE.add("air_l")  # steps each foot has been in the air (touchdowns)
+S_PREV_R, S_PREV_L = STATE.add("prev_r"), STATE.add("prev_l")  # the contacts the last CPG step saw (eq. 5.9)
+S_SCORE_X = STATE.add("score_x")        # hip x the fitness counts from (at placing, or at evaluation.score_after)
+S_GRADIENT = STATE.add("gradient")      # the slope layout's sensed ground gradient (eq. 5.10; 0 at placing)
+N_STATE = STATE.size
