@@ -117,3 +117,13 @@ def test_a_long_legal_run_shows_its_work_before_it_starts(tmp_path):
     # at 20 ns per step on 2 threads: 2.2 s a generation, 66 s for 30
     assert est.seconds == pytest.approx(66.0)
     assert "30 generations of 2.2e+08 individual-steps" in describe(est) and "66 s on 2 threads" in describe(est)
+
+
+@pytest.mark.parametrize("option", ["objective.push_impulse=0.05", "objective.pushes=[[0.05, 0.5], [-0.05, 0.5]]",
+                                    "evaluation.score_after=0.3"])
+def test_evolve_loads_its_kernels_with_options_a_ten_step_evaluation_cannot_hold(option, tmp_path, capsys):
+    # the kernels are loaded before the run on a ten-step evaluation, which these options do not fit in
+    out = tmp_path / "run"
+    assert main(["evolve", "--population", "8", "--generations", "1", "--duration", "1.0", "--set",
+                 "objective.push_time=0.5", "--set", option, "--out", str(out)]) == 0, capsys.readouterr().err
+    assert (out / "best.json").exists()
