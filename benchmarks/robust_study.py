@@ -234,6 +234,14 @@ CANDIDATES.update({
          **STAGE2_X2, "evaluation.dt": 1e-4, "objective.pushes": [[0.05, 2.0], [-0.05, 2.0], [0.05, 2.1], [-0.05, 2.1]],
          "incremental.objective_pushes": False, "vary.push_impulse": [-0.05, 0.05], "vary.push_time": [1.0, 4.0]},
         dict(ROBUST_BODY)),
+    # ... with the four pushed walks combined lexicographically (pushes survived first, then the mean distance):
+    # a fall after a push no longer keeps part of the fitness
+    "qd5x+pushes4-lex+vary8x2+push+gated-target-validate-run@1e-4": (
+        {**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING, "vary.validate": True,
+         "vary.battery": "target", "vary.validate_from": "run", "vary.battery_gate": True, "ga.generations": 150,
+         **STAGE2_X2, "evaluation.dt": 1e-4, "objective.pushes": [[0.05, 2.0], [-0.05, 2.0], [0.05, 2.1], [-0.05, 2.1]],
+         "objective.aggregate": "lexicographic", "incremental.objective_pushes": False,
+         "vary.push_impulse": [-0.05, 0.05], "vary.push_time": [1.0, 4.0]}, dict(ROBUST_BODY)),
 })
 
 MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shuffles or slides
