@@ -15,10 +15,13 @@ from ..evaluation.pack import steps
 from ..spec.genes import FEEDBACK_PATHS, LAYOUT_PATHS
 
 
-def unsensed_path(name: str, params: np.ndarray) -> str:
-    """What a host that senses nothing says of a feedback path whose gains `params` sets: the gains, then why."""
+def unsensed_path(name: str, params: np.ndarray) -> str | None:
+    """What a host that senses nothing says of a feedback path: its gains that `params` sets, then why it
+    cannot run them; None where the host runs the path or none of its gains is set."""
     path = FEEDBACK_PATHS[name]
     set_gains = [q for q in path.parameters if params[PARAM_NAMES.index(q)] != 0.0]
+    if not path.unsensed or not set_gains:
+        return None
     gains = ", ".join(f"{q} = {params[PARAM_NAMES.index(q)]:.3g}" for q in set_gains[:2])
     more = f" and {len(set_gains) - 2} more of its gains" if len(set_gains) > 2 else ""
     return f"{gains}{more} ({path.unsensed})"
@@ -45,9 +48,8 @@ class HostCpg:
         # the host streams commands and senses nothing: contacts come from the commanded pose (so the
         # phase reset runs on them), Link 1 is taken upright and the velocity is unknown
         # the feedback paths this host cannot sense, where their gains are set (spec.genes.FEEDBACK_PATHS)
-        self.unsensed = [unsensed_path(name, p) for name in LAYOUT_PATHS[cfg.genome.layout]
-                         if self.feedback and FEEDBACK_PATHS[name].unsensed
-                         and any(p[PARAM_NAMES.index(q)] != 0.0 for q in FEEDBACK_PATHS[name].parameters)]
+        notes = [unsensed_path(name, p) for name in LAYOUT_PATHS[cfg.genome.layout]] if self.feedback else []
+        self.unsensed = [note for note in notes if note is not None]
         if self.cpg.elites is not None:  # eq. 5.13 switches on the sensed slope, which stays 0 here
             slopes = np.degrees(np.arctan(self.cpg.elites[:, 0]))
             self.unsensed.append(f"the repertoire of {len(slopes)} elites (cpg.repertoire: no slope is sensed, so "
