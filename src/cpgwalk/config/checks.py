@@ -75,9 +75,9 @@ def check_whole(cfg: Config) -> None:
         raise ConfigError(f"start.hip_angle = {cfg.start.hip_angle!r} is invalid: must lie in body.hip_range "
                           f"[{lo}, {hi}]")
     ob = cfg.objective
-    if ob.push_impulse != 0.0 and not cfg.start.hold < ob.push_time < ev.duration:
-        raise ConfigError(f"objective.push_time = {ob.push_time!r} is invalid: the push must land after start.hold "
-                          f"({cfg.start.hold} s) and before evaluation.duration ({ev.duration} s)")
+    if ob.push_impulse != 0.0:
+        check_push_window(cfg, "objective.push_time", ob.push_time, ob.push_time, ob.push_time, cfg.start.hold,
+                          "the push", "start.hold")
     check_pushes(cfg)
     split = cfg.start.hip_split
     if not _hips_in_range(cfg, split):
@@ -132,11 +132,19 @@ def check_pushes(cfg: Config) -> None:
                           f"vary.push_time set: the objective's pushes replace the drawn one (choose one, or "
                           f"incremental.objective_pushes = false to keep objective.pushes in the first stage)")
     hold = v.hold[1] if v.hold and in_stage_with_vary else cfg.start.hold
-    for impulse, time in ob.pushes:
-        if impulse != 0.0 and not hold < time < cfg.evaluation.duration:
-            raise ConfigError(f"objective.pushes = {plain(ob.pushes)!r} is invalid: every push must land after "
-                              f"the {'longest ' if hold != cfg.start.hold else ''}hold ({hold} s) and before "
-                              f"evaluation.duration ({cfg.evaluation.duration} s)")
+    times = [time for impulse, time in ob.pushes if impulse != 0.0]
+    if times:
+        check_push_window(cfg, "objective.pushes", plain(ob.pushes), min(times), max(times), hold, "every push",
+                          f"the {'longest ' if hold != cfg.start.hold else ''}hold")
+
+
+def check_push_window(cfg: Config, key: str, value, first: float, last: float, hold: float, pushes: str,
+                      after: str) -> None:
+    """ConfigError naming `key` unless every push, landing at first..last s, lands after `hold` (s; named
+    `after`) and before evaluation.duration."""
+    if not (hold < first and last < cfg.evaluation.duration):
+        raise ConfigError(f"{key} = {value!r} is invalid: {pushes} must land after {after} ({hold} s) and before "
+                          f"evaluation.duration ({cfg.evaluation.duration} s)")
 
 
 def check_vary(cfg: Config) -> None:
@@ -171,9 +179,7 @@ def check_vary(cfg: Config) -> None:
     hold_max = v.hold[1] if v.hold else cfg.start.hold
     if v.push_impulse or cfg.objective.push_impulse:
         lo, hi = v.push_time or (cfg.objective.push_time, cfg.objective.push_time)
-        if not (hold_max < lo and hi < cfg.evaluation.duration):
-            raise ConfigError(f"vary.push_time = {[lo, hi]!r} is invalid: every push must land after the longest "
-                              f"hold ({hold_max} s) and before evaluation.duration ({cfg.evaluation.duration} s)")
+        check_push_window(cfg, "vary.push_time", [lo, hi], lo, hi, hold_max, "every push", "the longest hold")
     if v.hip_split and not _hips_in_range(cfg, max(abs(s) for s in v.hip_split)):
         lo, hi = cfg.body.hip_range
         raise ConfigError(f"vary.hip_split = {list(v.hip_split)!r} is invalid: both hips (start.hip_angle +- "
