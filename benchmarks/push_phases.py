@@ -26,8 +26,8 @@ from cpgwalk.evaluation.judge import fine_config  # noqa: E402
 
 OWN = (2.0, 2.1)
 OTHERS = (2.05, 2.15, 2.2, 2.3, 3.0, 3.1)
-NO_PUSHES = {"objective.pushes": [], "incremental.objective_pushes": True, "vary.push_impulse": [],
-             "vary.push_time": []}
+NO_PUSHES = {"objective.pushes": [], "objective.push_count": 1, "incremental.objective_pushes": True,
+             "vary.push_impulse": [], "vary.push_time": []}
 
 
 def survived(genes: np.ndarray, cfg, impulse: float, times) -> np.ndarray:

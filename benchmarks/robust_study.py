@@ -242,6 +242,15 @@ CANDIDATES.update({
          **STAGE2_X2, "evaluation.dt": 1e-4, "objective.pushes": [[0.05, 2.0], [-0.05, 2.0], [0.05, 2.1], [-0.05, 2.1]],
          "objective.aggregate": "lexicographic", "incremental.objective_pushes": False,
          "vary.push_impulse": [-0.05, 0.05], "vary.push_time": [1.0, 4.0]}, dict(ROBUST_BODY)),
+    # ... with a push train instead (objective.push_count): two pushed walks in stage 1's objective, each six
+    # pushes of 0.05 N s 1.37 s apart alternating in sign (one walk starting forward, one backward), so that the
+    # pushes land at six phases of the step and the search cannot time them; scored by the worse walk
+    "qd5x+train6x2+vary8x2+push+gated-target-validate-run@1e-4": (
+        {**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING, "vary.validate": True,
+         "vary.battery": "target", "vary.validate_from": "run", "vary.battery_gate": True, "ga.generations": 150,
+         **STAGE2_X2, "evaluation.dt": 1e-4, "objective.pushes": [[0.05, 2.0], [-0.05, 2.0]],
+         "objective.push_count": 6, "objective.push_interval": 1.37, "incremental.objective_pushes": False,
+         "vary.push_impulse": [-0.05, 0.05], "vary.push_time": [1.0, 4.0]}, dict(ROBUST_BODY)),
 })
 
 MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shuffles or slides

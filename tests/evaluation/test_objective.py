@@ -126,6 +126,57 @@ def test_a_push_during_the_evaluation_equals_a_restart_with_the_pushed_state(pre
     assert_lanes_equal_scalar(np.random.default_rng(4).random((16, pushed_cfg.n_genes)), pushed_cfg)
 
 
+def test_a_push_train_equals_a_restart_pushed_by_hand_at_each_push():
+    from cpgwalk import simulate
+    from cpgwalk.cpg import networks
+    from cpgwalk.evaluation.simulate import continue_from, start_state
+    net = networks.original_best()
+    plain = load_config(preset="original", overrides={"evaluation.duration": 4.0})
+    train = plain.replace(objective={"push_impulse": 0.03, "push_time": 1.5, "push_count": 3, "push_interval": 0.6})
+    with_train = simulate(net, train)
+    # by hand: +0.03 N s at 1.5 s, -0.03 at 2.1 s, +0.03 at 2.7 s, each after the step that reaches its time
+    state = start_state(net, plain)
+    for time, impulse in ((1.5, 0.03), (2.1, -0.03), (2.7, 0.03)):
+        _, state, _ = continue_from(net, plain.replace(evaluation={"duration": time}), state)
+        assert state.step == round(time / plain.evaluation.dt)
+        state = state.pushed(impulse, plain)
+    rest, _, _ = continue_from(net, plain, state)
+    assert not rest.fell
+    assert (with_train.fitness, with_train.fell, with_train.t_end) == (rest.fitness, rest.fell, rest.t_end)
+    # the train is not its first push alone
+    assert with_train.fitness != simulate(net, train.replace(objective={"push_count": 1})).fitness
+    # the lane kernel too, a four-push train at the search's step
+    coarse = load_config(overrides={"evaluation.duration": 2.0, "evaluation.dt": 1e-4, "objective.push_impulse": 0.05,
+                                    "objective.push_time": 0.3, "objective.push_count": 4,
+                                    "objective.push_interval": 0.37})
+    assert_lanes_equal_scalar(np.random.default_rng(6).random((16, coarse.n_genes)), coarse)
+
+
+def test_a_push_train_is_checked_against_its_push_the_duration_and_vary():
+    from cpgwalk.evolution.stages import stage_configs
+    for overrides, message in (
+            ({"objective.push_count": 3}, "objective.push_count = 3 is invalid: there is no push to repeat"),
+            ({"objective.push_count": 0}, "objective.push_count = 0 is invalid"),
+            ({"objective.push_impulse": 0.05, "objective.push_count": 9, "objective.push_interval": 1.0},
+             "the last push lands at 10 s, which must be before evaluation.duration \\(10.0 s\\)"),
+            ({"objective.pushes": [[0.05, 2.0], [-0.05, 3.0]], "objective.push_count": 4,
+              "objective.push_interval": 2.5}, "the last push lands at 10.5 s")):
+        with pytest.raises(ConfigError, match=message):
+            load_config(overrides=overrides)
+    train = {"objective.pushes": [[0.05, 2.0], [0.0, 2.0]], "objective.push_count": 3, "objective.push_interval": 1.3}
+    varied = {"vary.push_impulse": [-0.05, 0.05], "vary.push_time": [1.0, 4.0]}
+    with pytest.raises(ConfigError, match="objective.push_count = 3 is invalid with vary.push_impulse"):
+        load_config(preset="robust", overrides={"objective.push_impulse": 0.05, "objective.push_count": 3, **varied})
+    cfg = load_config(preset="robust", overrides={**train, **varied, "incremental.objective_pushes": False})
+    first, second = stage_configs(cfg)
+    assert first.objective.push_count == 3 and second.objective.push_count == 1
+    # a drawn push is one push; the objective's [0, t] entry neither pushes nor repeats
+    assert cfg.under_conditions({"push_impulse": 0.05, "push_time": 2.0}).objective.push_count == 1
+    from cpgwalk.evaluation.objective import terrain_configs
+    assert [(c.objective.push_impulse, c.objective.push_count) for c in terrain_configs(first)] == [(0.05, 3),
+                                                                                                   (0.0, 1)]
+
+
 def test_a_push_at_the_hip_turns_the_body_about_its_centre_of_mass():
     from cpgwalk.cpg import networks
     from cpgwalk.evaluation.simulate import continue_from, start_state

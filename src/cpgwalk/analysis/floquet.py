@@ -275,7 +275,7 @@ def largest_push_through(simulator, config: Config, direction: float, phases: Se
 
     def survives_at(time: float, impulse: float) -> bool:
         cfg = config.replace(evaluation={"duration": time + PUSH_HORIZON},
-                             objective={"push_impulse": impulse, "push_time": time})
+                             objective={"push_impulse": impulse, "push_time": time, "push_count": 1})
         return not simulator(cfg, record_interval(cfg, 0.01)).fell
 
     def largest_at(phase: float) -> float:

@@ -79,6 +79,7 @@ def check_whole(cfg: Config) -> None:
         check_push_window(cfg, "objective.push_time", ob.push_time, ob.push_time, ob.push_time, cfg.start.hold,
                           "the push", "start.hold")
     check_pushes(cfg)
+    check_push_train(cfg)
     split = cfg.start.hip_split
     if not _hips_in_range(cfg, split):
         raise ConfigError(f"start.hip_split = {split!r} is invalid: both hips (start.hip_angle +- split/2) must lie "
@@ -136,6 +137,29 @@ def check_pushes(cfg: Config) -> None:
     if times:
         check_push_window(cfg, "objective.pushes", plain(ob.pushes), min(times), max(times), hold, "every push",
                           f"the {'longest ' if hold != cfg.start.hold else ''}hold")
+
+
+def check_push_train(cfg: Config) -> None:
+    """objective.push_count > 1: a push to repeat, no push drawn by [vary] in the same stage (the drawn push is
+    one push), and the train's last push before evaluation.duration."""
+    ob, v = cfg.objective, cfg.vary
+    if ob.push_count < 2:
+        return
+    times = [time for impulse, time in ob.pushes if impulse != 0.0] or (
+        [ob.push_time] if ob.push_impulse != 0.0 else [])
+    if not times:
+        raise ConfigError(f"objective.push_count = {ob.push_count!r} is invalid: there is no push to repeat (set "
+                          f"objective.push_impulse or objective.pushes, or objective.push_count = 1)")
+    in_stage_with_vary = cfg.incremental.objective_pushes or not cfg.incremental.generations
+    if (v.push_impulse or v.push_time) and in_stage_with_vary:
+        raise ConfigError(f"objective.push_count = {ob.push_count!r} is invalid with vary.push_impulse or "
+                          f"vary.push_time set: the drawn push is one push (choose one, or "
+                          f"incremental.objective_pushes = false to keep the train in the first stage)")
+    last = max(times) + (ob.push_count - 1) * ob.push_interval
+    if not last < cfg.evaluation.duration:
+        raise ConfigError(f"objective.push_count = {ob.push_count!r} is invalid with objective.push_interval = "
+                          f"{ob.push_interval!r}: the last push lands at {last:g} s, which must be before "
+                          f"evaluation.duration ({cfg.evaluation.duration} s)")
 
 
 def check_push_window(cfg: Config, key: str, value, first: float, last: float, hold: float, pushes: str,

@@ -70,14 +70,15 @@ class Config:
     def under_conditions(self, drawn: Mapping[str, Any]) -> Config:
         """This configuration under one of [vary]'s condition sets, {quantity: value} (VARIED, and a rough
         ground's "fourier_a", "fourier_b"): the drawn values in place (mass_scale scales [body]'s masses
-        and Link 1's inertia, a drawn push replaces objective.pushes) and [vary] off."""
+        and Link 1's inertia, a drawn push replaces objective.pushes and the train) and [vary] off."""
         sections: dict[str, dict[str, Any]] = {}
         for name, value in drawn.items():
             if name in VARY_PLACES:
                 section, key = VARY_PLACES[name]
                 sections.setdefault(section, {})[key] = value
         if "push_impulse" in drawn or "push_time" in drawn:
-            sections.setdefault("objective", {})["pushes"] = ()  # the drawn push is the push
+            # the drawn push is the push, one push
+            sections.setdefault("objective", {}).update(pushes=(), push_count=1)
         if "mass_scale" in drawn:
             b, k = self.body, drawn["mass_scale"]
             sections["body"] = {"m": b.m * k, "m1": b.m1 * k, "m2": b.m2 * k, "link1_inertia": b.link1_inertia * k}

@@ -241,6 +241,11 @@ class Objective:
     push_impulse: float = _spec(0.0, "a horizontal push at the hip during every evaluation (positive forward; "
                                 "0: none)", "N s", finite)
     push_time: float = _spec(2.0, "when the push lands, after placing (after start.hold)", "s", positive)
+    push_count: int = _spec(1, "pushes in each pushed walk: the push (objective.push_impulse, or each of "
+                            "objective.pushes) and push_count - 1 more, objective.push_interval apart, each "
+                            "opposite in sign to the one before (1: the one push)", "", whole(1))
+    push_interval: float = _spec(1.0, "time between the pushes of a train (objective.push_count > 1)", "s",
+                                 positive)
     pushes: tuple = _spec((), "score each genome under each of these [impulse, time] pushes (N s, s; impulse 0: "
                           "none), crossed with objective.slopes and combined by objective.aggregate, instead of "
                           "objective.push_impulse; empty: the one push of objective.push_impulse", "", pushes_list)
@@ -354,8 +359,9 @@ class Incremental:
                                 "limits, it goes this far in evaluation.duration without a fall", "m", nonnegative)
     min_touchdowns: int = _spec(10, "... with at least this many alternating touchdowns (steps, not a shuffle)",
                                 "", whole(0))
-    objective_pushes: bool = _spec(True, "the second stage scores under objective.pushes too (false: the first "
-                                   "stage only; [vary]'s pushes may then stand in for them)", "", boolean)
+    objective_pushes: bool = _spec(True, "the second stage scores under objective.pushes and the push train "
+                                   "(objective.push_count) too (false: the first stage only; [vary]'s pushes may "
+                                   "then stand in for them)", "", boolean)
     neutral_slope: bool = _spec(False, "slope layout: the first stage's genomes start the second with their slope "
                                 "genes (a5 and the schedule) neutral, so that it evolves the schedule from gaits "
                                 "that do not yet react to the slope", "", boolean)

@@ -233,12 +233,20 @@ def body_advance(b, multibody, held, st, between, ground_r, ground_l):
 
 @njit(cache=True, inline="always")
 def pushed_body(b, multibody, st, steps_done):
-    """The objective's push (b.push) if it lands now, after `steps_done` body steps: a horizontal
+    """The objective's push (b.push) if one lands now, after `steps_done` body steps: a horizontal
     impulse J at the hip. Multibody: P_x += J and, about C, L += (H - C) x (J, 0) = -(y_H - y_C) J;
-    simplified: v_x += J / M (its momentum row follows)."""
-    if steps_done != b.push[0]:
-        return st
-    impulse = b.push[1]
+    simplified: v_x += J / M (its momentum row follows). A train (objective.push_count): push k
+    (k = 0 .. count - 1) lands k * interval steps after the first, with impulse (-1)^k J."""
+    first, impulse, interval, count = b.push
+    after = steps_done - first
+    if after != 0:
+        if after < 0 or count < 2:
+            return st
+        k = after // interval
+        if k >= count or after != k * interval:
+            return st
+        if k % 2 == 1:
+            impulse = -impulse
     mom_x, ang, vel_x = st.mom_x, st.ang, st.vel_x
     if multibody:
         mom_x = mom_x + impulse

@@ -46,6 +46,8 @@ M_LINK1_INERTIA = MODEL.add("link1_inertia")  # body option: Link 1's inertia ab
 M_HIP_SPLIT = MODEL.add("hip_split")    # start option: right hip ahead of the left by this (rad)
 M_PUSH_STEP, M_PUSH_IMPULSE = MODEL.add("push_step"), MODEL.add("push_impulse")  # a push at the hip after
 # this many steps (N s; objective.push_impulse)
+M_PUSH_INTERVAL, M_PUSH_COUNT = (  # objective.push_count pushes that many steps apart, alternating in sign
+    MODEL.add("push_interval"), MODEL.add("push_count"))
 # feedback paths' flags (spec.genes.FeedbackPath.model_flag): on (1.0) or off
 M_PLACEMENT, M_RESET = MODEL.add("placement"), MODEL.add("reset")  # the balance layout's (eqs. 5.8, 5.9)
 M_SCORE_STEP = MODEL.add("score_step")  # evaluation.score_after: the fitness counts from this body step (0: placing)

@@ -44,7 +44,9 @@ from .layout import (
     M_NSTEPS,
     M_OMEGA,
     M_PLACEMENT,
+    M_PUSH_COUNT,
     M_PUSH_IMPULSE,
+    M_PUSH_INTERVAL,
     M_PUSH_STEP,
     M_RESET,
     M_SCORE_STEP,
@@ -75,7 +77,8 @@ Body = namedtuple("Body", (
     "ground",  # (k_x, 1/k_x, k_y, b_x, b_y, mu, clip)
     "multibody", "knee_other", "rearmost", "n_steps", "hold_steps", "knee_tau_ratio",
     "limits",  # the objective's (min_hip_height, max_tilt, slip_weight)
-    "push",    # the objective's push: (body steps after which it lands, -1: none; impulse N s)
+    "push",    # the objective's push: (body steps after which the first lands, -1: none; its impulse N s; steps
+               # between pushes; pushes, alternating in sign)
     "min_swing_steps",  # MIN_SWING in body steps
     "paths",   # (foot placement on, phase reset on, the body step the fitness counts from (0: placing), and
                # the alternating touchdown it counts from (0: none))
@@ -207,7 +210,8 @@ def body_constants_of(model, m, m1, l1, m2, l2, link1_inertia):
         int(model[M_FITNESS]) == FIT_REARMOST,
         int(model[M_NSTEPS]), int(model[M_HOLD_STEPS]), model[M_KNEE_TAU_RATIO],
         (model[M_MIN_HIP], model[M_MAX_TILT], model[M_SLIP_WEIGHT]),
-        (int(model[M_PUSH_STEP]), model[M_PUSH_IMPULSE]),
+        (int(model[M_PUSH_STEP]), model[M_PUSH_IMPULSE], int(model[M_PUSH_INTERVAL]),
+         int(model[M_PUSH_COUNT])),
         float(int(MIN_SWING / dt + 0.5)),
         (model[M_PLACEMENT] != 0.0, model[M_RESET] != 0.0, int(model[M_SCORE_STEP]), model[M_SCORE_TOUCHDOWNS]),
     )

@@ -26,7 +26,9 @@ def terrain_configs(config: Config) -> list[Config]:
     plain = {"slopes": (), "pushes": (), "survival": False}
     ob = config.objective
     terrains = [{"slope": float(s)} for s in ob.slopes] or [{}]
-    pushes = [{"push_impulse": float(i), "push_time": float(t)} for i, t in ob.pushes] or [{}]
+    # each push of objective.pushes with the objective's train (push_count); [0, t]: no push, no train
+    pushes = [{"push_impulse": float(i), "push_time": float(t), **({} if i else {"push_count": 1})}
+              for i, t in ob.pushes] or [{}]
     return [config.replace(terrain=terrain, objective={**plain, **push}) for terrain in terrains for push in pushes]
 
 

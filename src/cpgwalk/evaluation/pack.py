@@ -76,6 +76,9 @@ def model_arrays(cfg: Config) -> ModelArrays:
     # the push lands after the body step that reaches push_time (-1: none)
     vec[L.M_PUSH_STEP] = steps(ob.push_time, ev.dt) if ob.push_impulse != 0.0 else -1
     vec[L.M_PUSH_IMPULSE] = ob.push_impulse
+    # a train: objective.push_count pushes objective.push_interval apart (1: the one push)
+    vec[L.M_PUSH_INTERVAL] = steps(ob.push_interval, ev.dt) if ob.push_count > 1 else 0
+    vec[L.M_PUSH_COUNT] = ob.push_count
     # the model flags of the feedback paths the layout has (the kernels compute a flagged path only where on)
     for path in FEEDBACK_PATHS.values():
         if path.model_flag:

@@ -153,11 +153,11 @@ def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Con
     it survives, no fall; target: those it walks, no fall and a fitness >= WALKED), then has the highest
     mean fitness over them, and a record of the choice. With vary.battery_gate the choice is among the
     genomes that pass `gait_gate` (every genome when none does), and the rest of the battery is evaluated
-    on those alone: the choice ranks them first whatever the others score. objective.pushes is off in the
-    battery (its own pushes are the target's)."""
+    on those alone: the choice ranks them first whatever the others score. objective.pushes and the push
+    train are off in the battery (its own pushes are the target's)."""
     battery = validation_conditions(config, seed)
     # the battery is the target's test, each condition measured as it is: not under objective.pushes too
-    config = config.replace(objective={"pushes": ()})
+    config = config.replace(objective={"pushes": (), "push_count": 1})
 
     def evaluate_under(drawn: dict[str, Any], subset: np.ndarray) -> EvaluationResult:
         with inner_for(condition_config(config, drawn)) as inner:

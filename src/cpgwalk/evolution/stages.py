@@ -46,12 +46,12 @@ STAGES = ("stage1", "stage2")
 def stage_configs(config: Config) -> tuple[Config, Config]:
     """The two stages' configurations: the first without [vary] and [incremental]; the second with
     incremental.optimizer for incremental.generations generations and [vary] as configured (and without
-    objective.pushes where incremental.objective_pushes is false)."""
+    objective.pushes and the push train where incremental.objective_pushes is false)."""
     inc = config.incremental
     first = config.without_vary()
     second = config.replace(ga={"optimizer": inc.optimizer, "generations": inc.generations},
                             incremental={"generations": 0, "objective_pushes": True},
-                            objective={} if inc.objective_pushes else {"pushes": ()})
+                            objective={} if inc.objective_pushes else {"pushes": (), "push_count": 1})
     return first, second
 
 
