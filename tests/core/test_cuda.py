@@ -21,7 +21,8 @@ for preset, extra in (("paper", {"evaluation.duration": 0.05}), ("original", {"e
                                  "evaluation.dt": 1e-4}),
                       ("paper", {"evaluation.dt": 1e-4}), ("original", {"evaluation.dt": 5e-4}),
                       ("paper", {"genome.layout": "slope", "terrain.slope": 3.0, "evaluation.dt": 1e-4,
-                                 "cpg.slope_min_span": 0.0})):
+                                 "cpg.slope_min_span": 0.0}),
+                      ("paper", {"genome.layout": "gyro", "evaluation.dt": 1e-4})):
     cfg = load_config(preset=preset, overrides={"evaluation.duration": 0.1, "cpg.warmup": 0.005,
                                                 "start.hold": 0.02, **extra})
     genes = np.random.default_rng(7).random((3, cfg.n_genes))

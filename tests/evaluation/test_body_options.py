@@ -84,7 +84,7 @@ def test_tilt_feedback_drives_the_hips_as_eq_5_7_says():
     ok = advance_sensed(u2, v2, y2, np.zeros(8), np.zeros(8), dt / (tau * ratio), dt / (tau_p * ratio), beta, u0,
                         a1, a2, a3, 0.0, 0.0, False, conn_to, conn_from, conn_w[0],
                         np.array([theta1, hips[0], hips[1], knees[0], knees[1], 0.0]), t_r, t_l, np.zeros(2), True,
-                        np.zeros(0), np.zeros(4), 0.0, 50, np.zeros(8))
+                        np.zeros(0), np.zeros(4), 0.0, 50, np.zeros(8), False, 0.0, 0.0)
     assert ok
     np.testing.assert_allclose(u2, uu, rtol=1e-12, atol=1e-13)
     np.testing.assert_allclose(v2, vv, rtol=1e-12, atol=1e-13)

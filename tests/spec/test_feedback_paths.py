@@ -13,15 +13,15 @@ from cpgwalk.hardware.host import HostCpg
 from cpgwalk.spec.genes import FEEDBACK_PATHS, GENE_LAYOUTS, LAYOUT_PATHS
 
 # docs/model.md §5-6 by hand: each layout's gene count, and which of the flagged paths (eqs. 5.8-5.12) it runs
-GENES = {"paper": 25, "original": 22, "tilt": 27, "balance": 31, "slope": 41}
+GENES = {"paper": 25, "original": 22, "tilt": 27, "balance": 31, "slope": 41, "gyro": 33}
 FLAGGED = {"paper": (), "original": (), "tilt": (), "balance": ("placement", "reset"),
-           "slope": ("placement", "reset", "slope")}
+           "slope": ("placement", "reset", "slope"), "gyro": ("placement", "reset", "gyro")}
 
 
 def test_every_layout_is_its_base_genes_then_its_paths_genes():
     assert {layout: len(genes) for layout, genes in GENE_LAYOUTS.items()} == GENES
     paper_base = GENE_LAYOUTS["paper"][:GENES["paper"] - 4]  # all but a1, a2 and their switches
-    for layout in ("paper", "tilt", "balance", "slope"):
+    for layout in ("paper", "tilt", "balance", "slope", "gyro"):
         own = tuple(g for name in LAYOUT_PATHS[layout] for g in FEEDBACK_PATHS[name].genes)
         assert GENE_LAYOUTS[layout] == paper_base + own, layout
     # a path's parameters are the genes' parameters it sets (switches set the same parameter)
@@ -32,7 +32,7 @@ def test_every_layout_is_its_base_genes_then_its_paths_genes():
 @pytest.mark.parametrize("layout", list(GENES))
 def test_the_model_flags_are_those_of_the_layouts_paths(layout):
     model = model_arrays(load_config(overrides={"genome.layout": layout})).model
-    flags = {"placement": L.M_PLACEMENT, "reset": L.M_RESET, "slope": L.M_SENSED}
+    flags = {"placement": L.M_PLACEMENT, "reset": L.M_RESET, "slope": L.M_SENSED, "gyro": L.M_GYRO}
     assert {name for name, i in flags.items() if model[i] == 1.0} == set(FLAGGED[layout])
     assert all(model[i] in (0.0, 1.0) for i in flags.values())
 

@@ -145,6 +145,8 @@ class Genome:
                                        interval)
     placement_feedback_range: tuple = _spec((-4.0, 4.0), "foot placement gain a4 (balance layout, eq. 5.8)", "s/m",
                                             interval)
+    gyro_feedback_range: tuple = _spec((-0.5, 0.5), "tilt-rate feedback gain a6 (gyro layout, eq. 5.14)", "s/rad",
+                                       interval)
     reset_range: tuple = _spec((0.0, 1.0), "touchdown phase-reset strength (balance layout, eq. 5.9)", "",
                                unit_interval_pair)
     slope_feedback_range: tuple = _spec((-10.0, 10.0), "slope term a5: the sensed gradient into both hips (slope "

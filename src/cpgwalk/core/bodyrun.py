@@ -20,6 +20,7 @@ from .layout import (
     S_PREV_R,
     S_SCORE_X,
     S_STEP,
+    S_TILT_PREV,
 )
 from .rollout import body_step
 from .step import (
@@ -52,6 +53,7 @@ def body_start(model, ground, state_out):
     state_out[S_PREV_L] = 0.0
     state_out[S_SCORE_X] = st.hip_x
     state_out[S_GRADIENT] = 0.0
+    state_out[S_TILT_PREV] = st.theta1
 
 
 @njit(cache=True, error_model="numpy", nogil=True, inline="always")

@@ -51,9 +51,10 @@ from cpgwalk.core.lanerows import (A1, A1_NOW, A2, A2_NOW, A3, A3_NOW, A4_PER_MA
                                    DT_TAU_P_KNEE, GRADIENT, GROUND_HIP, HIP_HEIGHT_SUM, HIP_L, HIP_R, HIP_X, HIP_Y,
                                    KNEE_L, KNEE_R, LANES, MOM_X, PREV_L, PREV_R, RESET, RESET_NOW, STEP, TAU_F,
                                    TAU_P_F, THETA1, TILT_MAX, U, U0, U0_NOW, V, Y, lane_posture)
+from cpgwalk.core.lanerows import A6_PER_DT, TILT_PREV
 from cpgwalk.core.fused import fma
-from cpgwalk.core.cpgstep import (extensor_feedback, feedback_terms, neuron_update, phase_reset, placement_feedback,
-                                  relu)
+from cpgwalk.core.cpgstep import (extensor_feedback, feedback_terms, gyro_feedback, neuron_update, phase_reset,
+                                  placement_feedback, relu)
 
 SIGNATURE = types.void(types.CPointer(types.float64), types.intp, types.intp, types.boolean, types.boolean,
                        types.float64, types.boolean, types.float64)
@@ -75,7 +76,7 @@ def cpg_stage(state, size, n_lanes, knee_other, with_feedback, hold_steps, plane
                 s[STEP + k], hold_steps, plane, slope_tan)
             f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(
                 s[A1 + k], s[A2 + k], s[A3 + k], s[THETA1 + k], s[HIP_R + k], s[HIP_L + k], s[KNEE_R + k],
-                s[KNEE_L + k], s[CONTACT_R + k], s[CONTACT_L + k], knee_other){slope_term}{balance}
+                s[KNEE_L + k], s[CONTACT_R + k], s[CONTACT_L + k], knee_other){slope_term}{gyro}{balance}
 '''
 
 # the warm-up's loop, a loop of its own (with the feedback's loop, the branch in one loop made the
@@ -102,6 +103,11 @@ _SLOPE_TERM = """
             f_hip_r = fma(s[A5 + k], s[GRADIENT + k], f_hip_r)
             f_hip_l = fma(s[A5 + k], s[GRADIENT + k], f_hip_l)"""
 
+# eq. 5.14, after eq. 5.12's term and before eq. 5.8's, as `rollout._advance` adds it
+_GYRO = """
+            f_hip_r, f_hip_l = gyro_feedback(f_hip_r, f_hip_l, s[A6_PER_DT + k], s[THETA1 + k], s[TILT_PREV + k])
+            s[TILT_PREV + k] = s[THETA1 + k]"""
+
 # in the feedback loop of a layout that senses the slope, the rows of the scheduled values
 # (`lanestages.stage_schedule` writes them at the gradient, eq. 5.11) for those of the constants
 _SCHEDULED_ROWS = {"s[A1 + k], s[A2 + k], s[A3 + k]": "s[A1_NOW + k], s[A2_NOW + k], s[A3_NOW + k]",
@@ -116,11 +122,15 @@ _FEEDBACK = ("f_hip_r", "extensor_feedback(f_hip_r)", "f_hip_l", "extensor_feedb
              "f_knee_r", "extensor_feedback(f_knee_r)", "f_knee_l", "extensor_feedback(f_knee_l)")
 
 
-def stage_source(conn_to: np.ndarray, conn_from: np.ndarray, balance: bool = False, sensed: bool = False) -> str:
-    """Python source of the CPG stage for connections conn_to[t] <- conn_from[t] (neuron indices);
-    balance: with the balance layout's foot placement and phase reset (eqs. 5.8, 5.9); sensed: with
-    the slope layout's scheduled parameters and slope term (eqs. 5.11, 5.12), read from the rows that
-    `lanestages.stage_schedule` writes before each step."""
+def stage_source(conn_to: np.ndarray, conn_from: np.ndarray, paths: tuple[str, ...] = ("joint",)) -> str:
+    """Python source of the CPG stage for connections conn_to[t] <- conn_from[t] (neuron indices) and a
+    layout's feedback paths (`spec.genes.LAYOUT_PATHS`; joint and tilt are eq. 5.7's, always computed):
+    placement and reset, the balance layout's foot placement and phase reset (eqs. 5.8, 5.9); slope, the
+    scheduled parameters and slope term (eqs. 5.11, 5.12), read from the rows that
+    `lanestages.stage_schedule` writes before each step; gyro, the tilt-rate feedback (eq. 5.14)."""
+    balance, sensed, gyro = "placement" in paths, "slope" in paths, "gyro" in paths
+    if balance != ("reset" in paths):
+        raise ValueError("the balance paths, placement and reset, run together")
     pairs = list(zip((int(t) for t in conn_to), (int(f) for f in conn_from), strict=True))
     neurons = ["beta = s[BETA + k]", "u0 = s[U0 + k]",
                "dt_tau_hip, dt_tau_p_hip = s[DT_TAU_HIP + k], s[DT_TAU_P_HIP + k]",
@@ -137,7 +147,8 @@ def stage_source(conn_to: np.ndarray, conn_from: np.ndarray, balance: bool = Fal
     if sensed and not balance:
         raise ValueError("a sensing layout runs the balance layout's paths too")
     with_feedback = (_HEADER.format(template=", ".join(f"{t}<-{f}" for t, f in pairs) or "(none)",
-                                    balance=_BALANCE if balance else "", slope_term=_SLOPE_TERM if sensed else "")
+                                    balance=_BALANCE if balance else "", slope_term=_SLOPE_TERM if sensed else "",
+                                    gyro=_GYRO if gyro else "")
                      + neurons_block)
     if sensed:  # the feedback loop reads the scheduled rows (the warm-up's, appended below, the constants)
         for old, new in _SCHEDULED_ROWS.items():
@@ -169,13 +180,13 @@ def _digest(source: str) -> str:
     return hashlib.sha256((source + sources_hash()).encode()).hexdigest()[:16]
 
 
-def cpg_stage(conn_to: np.ndarray, conn_from: np.ndarray, balance: bool = False, sensed: bool = False):
-    """The compiled CPG stage (a Numba cfunc) for these connections (and the balance layout's paths,
-    and the slope layout's: `stage_source`), generated and cached."""
-    key = (tuple(int(t) for t in conn_to), tuple(int(f) for f in conn_from), bool(balance), bool(sensed))
+def cpg_stage(conn_to: np.ndarray, conn_from: np.ndarray, paths: tuple[str, ...] = ("joint",)):
+    """The compiled CPG stage (a Numba cfunc) for these connections and feedback paths (`stage_source`),
+    generated and cached."""
+    key = (tuple(int(t) for t in conn_to), tuple(int(f) for f in conn_from), tuple(sorted(paths)))
     if key in _loaded:
         return _loaded[key]
-    source = stage_source(conn_to, conn_from, balance, sensed)
+    source = stage_source(conn_to, conn_from, paths)
     name = f"cpgwalk_cpg_v{_VERSION}_{_digest(source)}"
     path = _folder() / f"{name}.py"
     if not path.exists() or path.read_text() != source:

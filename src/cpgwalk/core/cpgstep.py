@@ -130,6 +130,16 @@ def feedback_terms(a1, a2, a3, theta1, hip_r, hip_l, knee_r, knee_l, t_r, t_l, k
 
 
 @njit(cache=True, inline="always")
+def gyro_feedback(f_hip_r, f_hip_l, a6_per_dt, theta1, tilt_prev):
+    """The gyro layout's tilt-rate feedback (eq. 5.14): both hips' flexors get a6 dtheta1/dt (the
+    extensors minus it), the rate estimated from the tilt this CPG step sees and the one the last
+    saw, (theta1 - theta1') / dt, as a walker's IMU differenced over a control step gives it.
+    a6_per_dt = a6 / dt. Returns (f_hip_r, f_hip_l)."""
+    drive = a6_per_dt * (theta1 - tilt_prev)  # a6 (theta1 - theta1') / dt
+    return f_hip_r + drive, f_hip_l + drive
+
+
+@njit(cache=True, inline="always")
 def placement_feedback(f_hip_r, f_hip_l, a4_per_mass, mom_x, t_r, t_l):
     """Foot placement (eq. 5.8), the CPG form of Raibert's: the swing leg's hip unit (foot off the
     ground, t = 0) gets a4 v_x, the body's horizontal velocity v_x = P_x / M (centre of mass), added

@@ -14,6 +14,7 @@ from .step import (
     add_tonic_offsets,
     cpg_step,
     feedback_terms,
+    gyro_feedback,
     joint_update,
     modulation_flag,
     outputs_diverged,
@@ -76,7 +77,7 @@ def warm_up(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, conn_to, conn_fr
 @njit(cache=True, error_model="numpy")
 def advance_sensed(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, a3, a4, reset, balance, conn_to,
                    conn_from, conn_w, sensed, t_r, t_l, prev, knee_other, commanded, limits, omega_dt, n_steps,
-                   modulation):
+                   modulation, gyro, a6_per_dt, tilt_prev):
     """n_steps CPG steps with the feedback of docs/model.md §5 from a sensed body, held over them:
     sensed = [theta1, hip_r, hip_l, knee_r, knee_l (rad), v_x (m/s): the body's horizontal velocity], and
     for the slope layout two more, [a5, g]: its slope term's gain and the sensed gradient (eq. 5.12),
@@ -85,13 +86,16 @@ def advance_sensed(u, v, y, act, feedback, dt_tau, dt_tau_p, beta, u0, a1, a2, a
     (strength `reset`, eq. 5.9; prev = the contacts at the previous call, updated). The commanded
     joint angles [hip_r, hip_l, knee_r, knee_l] advance with the outputs as in eq. 1.5 (an empty
     array: none). modulation: a CPG-RL action's (`cpgwalk.cpg.modulation`; 8 values, each unit's tonic
-    offset then its output offset, added as `rollout._advance` adds them; all 0: none). Returns False
-    if the CPG outputs stopped being finite (a fall)."""
+    offset then its output offset, added as `rollout._advance` adds them; all 0: none). gyro: the gyro
+    layout's tilt-rate feedback (eq. 5.14), a6_per_dt (theta1 - tilt_prev) with a6_per_dt = a6 / the time
+    since tilt_prev was sensed. Returns False if the CPG outputs stopped being finite (a fall)."""
     f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, a3, sensed[0], sensed[1], sensed[2], sensed[3],
                                                           sensed[4], t_r, t_l, knee_other)
     if sensed.shape[0] >= 8:  # eq. 5.12
         f_hip_r = fma(sensed[6], sensed[7], f_hip_r)
         f_hip_l = fma(sensed[6], sensed[7], f_hip_l)
+    if gyro:  # eq. 5.14
+        f_hip_r, f_hip_l = gyro_feedback(f_hip_r, f_hip_l, a6_per_dt, sensed[0], tilt_prev)
     if balance:
         f_hip_r, f_hip_l = placement_feedback(f_hip_r, f_hip_l, a4, sensed[5], t_r, t_l)
         reset_hip_units(u, y, reset, u0, t_r, t_l, prev[0], prev[1])

@@ -51,6 +51,8 @@ ROWS = (
     # ... and the scheduled values at the lane's gradient, which the CPG stage reads (`lanestages.stage_schedule`
     # writes them when the gradient changes): tau0 / tau, tau0' / tau', beta, u0, a1, a2, a3, a4 / M, reset
     "tau_f", "tau_p_f", "beta_now", "u0_now", "a1_now", "a2_now", "a3_now", "a4_per_mass_now", "reset_now",
+    # the gyro layout (eq. 5.14): a6 / dt and the tilt the last CPG step saw
+    "a6_per_dt", "tilt_prev",
     # genome.body: each lane's body constants (`step.Body` fields that depend on the body)
     "l1", "l2", "mass", "inv_mass", "w_thigh", "w_shank", "inertia_rods", "leg_cross", "thigh_rate", "shank_rate",
 )
@@ -66,6 +68,7 @@ assert ROWS[:len(BODY_FIELDS)] == BODY_FIELDS
  A4_PER_MASS, RESET,
  GRADIENT, A5, TAU_BASE, TAU_P_BASE, A4_BASE, SCHEDULE, _, _, _, _, _, _, _, _,
  TAU_F, TAU_P_F, BETA_NOW, U0_NOW, A1_NOW, A2_NOW, A3_NOW, A4_PER_MASS_NOW, RESET_NOW,
+ A6_PER_DT, TILT_PREV,
  L1, L2, MASS, INV_MASS, W_THIGH, W_SHANK, INERTIA_RODS, LEG_CROSS, THIGH_RATE, SHANK_RATE) = (
     i * LANES for i in range(len(ROWS)))
 # CPG: eight rows each (neuron i at +i*LANES); then the T connection weights (T rows)

@@ -7,7 +7,21 @@ body kind as a function of its own (`stage_*`).
 
 from numba import njit
 
-from ..spec.params import P_A1, P_A2, P_A3, P_A4, P_A5, P_BETA, P_RESET, P_SLOPE, P_TAU, P_TAU_PRIME, P_U0, SCHEDULED
+from ..spec.params import (
+    P_A1,
+    P_A2,
+    P_A3,
+    P_A4,
+    P_A5,
+    P_A6,
+    P_BETA,
+    P_RESET,
+    P_SLOPE,
+    P_TAU,
+    P_TAU_PRIME,
+    P_U0,
+    SCHEDULED,
+)
 from .lanerows import (
     A1,
     A1_NOW,
@@ -19,6 +33,7 @@ from .lanerows import (
     A4_PER_MASS,
     A4_PER_MASS_NOW,
     A5,
+    A6_PER_DT,
     ACTIVE,
     BETA,
     BETA_NOW,
@@ -57,6 +72,7 @@ from .lanerows import (
     TAU_F,
     TAU_P_BASE,
     TAU_P_F,
+    TILT_PREV,
     TOUCHDOWNS,
     U0,
     U0_NOW,
@@ -255,6 +271,7 @@ def _load_cpg(s, k, model, params, conn_w, b):
     s[BETA_NOW + k], s[U0_NOW + k], s[RESET_NOW + k] = s[BETA + k], s[U0 + k], s[RESET + k]
     s[A1_NOW + k], s[A2_NOW + k], s[A3_NOW + k] = s[A1 + k], s[A2 + k], s[A3 + k]
     s[A4_PER_MASS_NOW + k] = s[A4_PER_MASS + k]
+    s[A6_PER_DT + k] = params[P_A6] * b.inv_dt  # the gyro layout's (eq. 5.14; `cpgcode` reads it there)
 
 
 @njit(cache=True, error_model="numpy")
@@ -311,6 +328,7 @@ def _load(s, k, model, params, conn_w, b, warm_row, placed, active):
     for row in (STEP, ENDED, FELL, DIVERGED, PREV_R, PREV_L, GRADIENT):
         s[row + k] = 0.0
     s[SCORE_X + k] = placed.hip_x
+    s[TILT_PREV + k] = placed.theta1  # the gyro layout's rate starts at 0 (eq. 5.14)
     s[HIP_Y_MAX + k] = placed.hip_y
     s[ACTIVE + k] = active
 

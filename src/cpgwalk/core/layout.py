@@ -53,6 +53,7 @@ M_PLACEMENT, M_RESET = MODEL.add("placement"), MODEL.add("reset")  # the balance
 M_SCORE_STEP = MODEL.add("score_step")  # evaluation.score_after: the fitness counts from this body step (0: placing)
 M_BODY_GENES = MODEL.add("body_genes")  # genome.body: each individual's body from its parameters (1.0) or the model's
 M_SCORE_TOUCHDOWNS = MODEL.add("score_touchdowns")  # evaluation.score_from_touchdown: from this touchdown (0: off)
+M_GYRO = MODEL.add("gyro")              # the gyro layout's tilt-rate feedback on (1.0) or off (eq. 5.14)
 M_SENSED = MODEL.add("sensed")          # the slope layout's sensed gradient and schedule on (1.0) or off
 M_SLOPE_FILTER, M_SLOPE_MIN_SPAN, M_SLOPE_LIMIT = (  # cpg.slope_filter, _min_span (m), _limit (eq. 5.10)
     MODEL.add(n) for n in ("slope_filter", "slope_min_span", "slope_limit"))
@@ -94,4 +95,5 @@ S_AIR_R, S_AIR_L = STATE.add("air_r"), STATE.add("air_l")  # steps each foot has
 S_PREV_R, S_PREV_L = STATE.add("prev_r"), STATE.add("prev_l")  # the contacts the last CPG step saw (eq. 5.9)
 S_SCORE_X = STATE.add("score_x")        # hip x the fitness counts from (at placing, or at evaluation.score_after)
 S_GRADIENT = STATE.add("gradient")      # the slope layout's sensed ground gradient (eq. 5.10; 0 at placing)
+S_TILT_PREV = STATE.add("tilt_prev")    # the tilt the last CPG step saw (the gyro layout's rate, eq. 5.14)
 N_STATE = STATE.size

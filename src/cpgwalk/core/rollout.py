@@ -17,6 +17,7 @@ from ..spec.params import (
     P_A3,
     P_A4,
     P_A5,
+    P_A6,
     P_BETA,
     P_RESET,
     P_SLOPE,
@@ -26,6 +27,7 @@ from ..spec.params import (
 )
 from .fused import fma
 from .layout import (
+    M_GYRO,
     M_HIP_X0,
     M_SENSED,
     M_SLOPE_FILTER,
@@ -45,6 +47,7 @@ from .layout import (
     S_PREV_R,
     S_SCORE_X,
     S_STEP,
+    S_TILT_PREV,
     S_U,
     S_V,
     S_Y,
@@ -60,6 +63,7 @@ from .step import (
     feedback_terms,
     final_fitness,
     first_gradient,
+    gyro_feedback,
     has_fallen,
     individual_body,
     load_body,
@@ -126,10 +130,10 @@ def _evaluation(model, ground, params, conn_to, conn_from, conn_w, scratch, rec,
     if rec_every > 0 and rec.shape[0] > 0:
         _record(rec, 0, 0.0, st, y, b.multibody)
         rows = 1
-    st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters, _, _, score_x, _ = _advance(
+    st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters, _, _, score_x, _, _ = _advance(
         b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
         feedback, dt_tau, dt_tau_p, st, _I0, st.hip_y, rec, rec_every, rows, _I0 - 1, _I0, _I0, _I0, 0.0, 0.0,
-        hip_x_start, b.n_steps, _I0, act, gradient, repertoire)
+        hip_x_start, b.n_steps, _I0, act, gradient, st.theta1, repertoire)
     fitness, diverged = final_fitness(b, st, score_x, finite)
     write_descriptors(desc, counters, st, hip_x_start, done, b.dt, b.hold_steps, diverged)
     return fitness, fell or diverged, t_end, hip_y_max, rows
@@ -160,7 +164,7 @@ def start_state(model, ground, params, conn_to, conn_from, conn_w, scratch, stat
     u, v, y = scratch[0], scratch[1], scratch[2]
     st = _start(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, scratch[3], scratch[4], scratch[5],
                 scratch[6])
-    _store_state(state_out, st, u, v, y, 0, st.hip_x, st.hip_y, 0, 0, 0.0, 0.0, st.hip_x, 0.0)
+    _store_state(state_out, st, u, v, y, 0, st.hip_x, st.hip_y, 0, 0, 0.0, 0.0, st.hip_x, 0.0, st.theta1)
 
 
 # a function of its own, not inlined: run_one and run_from call the one compiled time loop, which
@@ -168,7 +172,8 @@ def start_state(model, ground, params, conn_to, conn_from, conn_w, scratch, stat
 @njit(cache=True, error_model="numpy", nogil=True)
 def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
              feedback, dt_tau, dt_tau_p, st, first_step, hip_y_max, rec, rec_every, rows, stop_side, min_air_steps,
-             air_r, air_l, prev_r, prev_l, score_x, stop_step, modulated, modulation, gradient, repertoire):
+             air_r, air_l, prev_r, prev_l, score_x, stop_step, modulated, modulation, gradient, tilt_prev,
+             repertoire):
     """The evaluation's time loop from body step `first_step` to its end, or to body step `stop_step`
     if that comes first (docs/model.md §7 step 3).
 
@@ -182,11 +187,12 @@ def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
     a literal bool would compile a second signature).
     gradient: the slope layout's sensed ground gradient so far (eq. 5.10; model[M_SENSED] = 0 and no
     repertoire: unused).
+    tilt_prev: the tilt the last CPG step saw (the gyro layout's rate, eq. 5.14; theta1 at placing).
     repertoire: a switching controller's elites (`run_switching`; 0 rows: none): from the start and at every
     touchdown that moves the sensed gradient, the elite nearest it drives the CPG (eq. 5.13), its
     parameters and weights copied into params and conn_w, the CPG's state carried on.
     Returns (state, fell, t_end, hip_y_max, rows, outputs finite, stopped at the event, air_r, air_l,
-    steps done since placing, the gait counters from first_step on, prev_r, prev_l, score_x, gradient).
+    steps done since placing, the gait counters from first_step on, prev_r, prev_l, score_x, gradient, tilt_prev).
     """
     counters = counters_start()
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
@@ -194,6 +200,7 @@ def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
     a4_per_mass, reset = params[P_A4] * b.inv_mass, params[P_RESET]
     placement, resetting, score_step, score_touchdowns = b.paths
     sensed = model[M_SENSED] != 0.0
+    gyro, a6_per_dt = model[M_GYRO] != 0.0, params[P_A6] * b.inv_dt
     switching = repertoire.shape[0] > 0
     active = -1
     if switching:  # the elite at the gradient carried in (unmeasured: the flat one's)
@@ -241,6 +248,9 @@ def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
         if sensed:  # eq. 5.12: the slope term into both hips
             f_hip_r = fma(params[P_A5], gradient, f_hip_r)
             f_hip_l = fma(params[P_A5], gradient, f_hip_l)
+        if gyro:  # eq. 5.14: the rate of tilt into both hips
+            f_hip_r, f_hip_l = gyro_feedback(f_hip_r, f_hip_l, a6_per_dt, st.theta1, tilt_prev)
+            tilt_prev = st.theta1
         if placement:
             f_hip_r, f_hip_l = placement_feedback(f_hip_r, f_hip_l, a4_per_mass, st.mom_x, t_r, t_l)
         write_unit_feedback(feedback, f_hip_r, f_hip_l, f_knee_r, f_knee_l)
@@ -288,7 +298,7 @@ def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
             done = step + 1
             break
     return (st, fell, t_end, hip_y_max, rows, not outputs_diverged(out_hr, out_hl, out_kr, out_kl), event,
-            air_r, air_l, done, counters, prev_r, prev_l, score_x, gradient)
+            air_r, air_l, done, counters, prev_r, prev_l, score_x, gradient, tilt_prev)
 
 
 @njit(cache=True, inline="always")
@@ -401,19 +411,20 @@ def _continued(b, model, ground, params, conn_to, conn_from, conn_w, scratch,
     rows, event, steps done)."""
     u, v, y = scratch[0], scratch[1], scratch[2]
     (st, fell, t_end, hip_y_max, rows, finite, event, air_r, air_l, done, _, prev_r, prev_l, score_x,
-     gradient) = _advance(
+     gradient, tilt_prev) = _advance(
         b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, scratch[3],
         scratch[4], scratch[5], scratch[6], st, int(state[S_STEP]), state[S_HIP_Y_MAX], rec, rec_every, rows,
         stop_side, min_air_steps, int(state[S_AIR_R]), int(state[S_AIR_L]), state[S_PREV_R], state[S_PREV_L],
-        state[S_SCORE_X], stop_step, modulated, modulation, state[S_GRADIENT], repertoire)
+        state[S_SCORE_X], stop_step, modulated, modulation, state[S_GRADIENT], state[S_TILT_PREV], repertoire)
     fitness, diverged = final_fitness(b, st, score_x, finite)
     _store_state(state_out, st, u, v, y, done, state[S_HIP_X_START], hip_y_max, air_r, air_l, prev_r, prev_l,
-                 score_x, gradient)
+                 score_x, gradient, tilt_prev)
     return fitness, fell or diverged, t_end, hip_y_max, rows, event, done
 
 
 @njit(cache=True, inline="always")
-def _store_state(out, st, u, v, y, step, hip_x_start, hip_y_max, air_r, air_l, prev_r, prev_l, score_x, gradient):
+def _store_state(out, st, u, v, y, step, hip_x_start, hip_y_max, air_r, air_l, prev_r, prev_l, score_x, gradient,
+                 tilt_prev):
     """A full state vector (`layout.N_STATE`) from the body record, the CPG and the counters."""
     store_body(out, S_BODY, 1, st)
     for i in range(8):
@@ -429,6 +440,7 @@ def _store_state(out, st, u, v, y, step, hip_x_start, hip_y_max, air_r, air_l, p
     out[S_PREV_L] = prev_l
     out[S_SCORE_X] = score_x
     out[S_GRADIENT] = gradient
+    out[S_TILT_PREV] = tilt_prev
 
 
 @njit(cache=True, inline="always")

@@ -49,6 +49,7 @@ from .cpgstep import (  # noqa: F401
     extensor_feedback,
     feedback_terms,
     first_gradient,
+    gyro_feedback,
     modulation_flag,
     neuron_update,
     outputs_diverged,

@@ -25,6 +25,7 @@ from ..spec.params import (  # noqa: F401, E402  (re-exported: cpgwalk.cpg.genom
     P_A3,
     P_A4,
     P_A5,
+    P_A6,
     P_BETA,
     P_BODY,
     P_RESET,
@@ -66,6 +67,7 @@ class Network:
     a5: float = 0.0  # the sensed gradient into both hips (layout "slope"; eq. 5.12)
     # layout "slope": each of SCHEDULED's change per unit of the sensed gradient (eq. 5.11); (): none
     slopes: tuple[float, ...] = ()
+    a6: float = 0.0  # the rate of Link 1's tilt into both hips (layout "gyro"; eq. 5.14)
 
     def to_params(self) -> np.ndarray:
         """The parameter vector of PARAM_NAMES order (float64, shape (N_PARAMS,))."""
@@ -73,6 +75,7 @@ class Network:
         p[:P_BODY] = [self.tau, self.tau_prime, self.beta, self.u0, self.w, *self.weights,
                       self.a1, self.a2, self.a3, self.a4, self.reset]
         p[P_A5] = self.a5
+        p[P_A6] = self.a6
         p[P_SLOPE:P_SLOPE + len(self.slopes)] = self.slopes
         return p  # (the body parameters, genome.body's, 0: a network has none)
 
@@ -82,7 +85,8 @@ class Network:
         return cls(p[P_TAU], p[P_TAU_PRIME], p[P_BETA], p[P_U0], p[P_W], tuple(p[P_W1:P_W1 + 8]),
                    p[P_A1], p[P_A2], p[P_A3] if len(p) > P_A3 else 0.0, p[P_A4] if len(p) > P_A4 else 0.0,
                    p[P_RESET] if len(p) > P_RESET else 0.0, p[P_A5] if len(p) > P_A5 else 0.0,
-                   tuple(p[P_SLOPE:P_SLOPE + len(SCHEDULED)]) if any(p[P_SLOPE:P_SLOPE + len(SCHEDULED)]) else ())
+                   tuple(p[P_SLOPE:P_SLOPE + len(SCHEDULED)]) if any(p[P_SLOPE:P_SLOPE + len(SCHEDULED)]) else (),
+                   p[P_A6] if len(p) > P_A6 else 0.0)
 
     @property
     def feedback_off(self) -> bool:
@@ -97,8 +101,9 @@ class Network:
             d["slopes"] = dict(zip(SCHEDULED, self.slopes, strict=True))
         else:
             del d["slopes"]
-        if not self.a5:
-            del d["a5"]
+        for optional in ("a5", "a6"):  # the slope and gyro layouts' gains, where set
+            if not d[optional]:
+                del d[optional]
         return {"values": d, "units": {"tau": "s", "tau_prime": "s", "knee time constants": "tau * knee_tau_ratio"}}
 
 

@@ -19,6 +19,7 @@ from ..cpg.genome import (
     P_A3,
     P_A4,
     P_A5,
+    P_A6,
     P_BETA,
     P_BODY,
     P_RESET,
@@ -27,7 +28,7 @@ from ..cpg.genome import (
     P_U0,
     template_weights,
 )
-from ..spec.genes import SENSED_LAYOUTS
+from ..spec.genes import GYRO_LAYOUTS, SENSED_LAYOUTS
 from ..spec.params import N_PARAMS
 from .pack import model_arrays, steps
 from .simulate import repertoire_rows
@@ -46,6 +47,7 @@ class WarmCpg:
         self.knee_other = cfg.cpg.knee_feedback == "other"
         self.balance = cfg.genome.layout in BALANCE_LAYOUTS
         self.sensed = cfg.genome.layout in SENSED_LAYOUTS  # the slope layout: eqs. 5.10-5.12
+        self.gyro = cfg.genome.layout in GYRO_LAYOUTS  # the gyro layout: eq. 5.14
         # a switching controller's elites (cpg.repertoire, eq. 5.13): rows of (tan slope, parameters, weights)
         self.elites = repertoire_rows(cfg)
         self.active = -1  # the elite driving the CPG (-1: none, the parameters given)
@@ -88,6 +90,8 @@ class WarmCpg:
         self.v, self.act, self.fb = np.zeros(8), np.zeros(8), np.zeros(8)
         self.y = np.maximum(self.u, 0.0)
         self.prev_contacts = np.zeros(2)  # the phase reset's: the contacts at the previous call
+        # the gyro layout's: the tilt sensed at the previous call (nan: none yet) and the CPG steps since
+        self.tilt_prev, self.steps_since = math.nan, 0
         # the sensed ground gradient (eq. 5.10); a repertoire's starts unmeasured (eq. 5.13)
         self.gradient = 0.0 if self.elites is None else math.nan
         warm_up(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, self.p[P_BETA],
@@ -122,12 +126,25 @@ class WarmCpg:
         if self.sensed:
             values = self._scheduled()
             body[6], body[7] = p[P_A5], self.gradient
+        a6_per_dt, tilt_prev = self._tilt_rate(float(sensed[0]), n_steps)
         finite = advance_sensed(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, *values,
                                 self.balance, *self.connections, body, t_r, t_l, self.prev_contacts, self.knee_other,
-                                commanded, limits, omega_dt, n_steps, self.modulation)
+                                commanded, limits, omega_dt, n_steps, self.modulation, self.gyro, a6_per_dt, tilt_prev)
         if self.elites is not None and not self.balance:  # eq. 5.10's touchdowns need the contacts seen last
             self.prev_contacts[:] = t_r, t_l
         return finite
+
+    def _tilt_rate(self, theta1: float, n_steps: int) -> tuple[float, float]:
+        """The gyro layout's (a6 / the time since the last call's tilt, that tilt) for eq. 5.14's rate
+        (theta1 - theta1') / interval, the kernels' (theta1 - theta1') / dt when the calls are a CPG step
+        apart; the first call's rate 0. Then this call's tilt and steps are the next call's."""
+        if not self.gyro:
+            return 0.0, 0.0
+        first = math.isnan(self.tilt_prev)
+        tilt_prev = theta1 if first else self.tilt_prev
+        a6_per_dt = self.p[P_A6] * (1.0 / ((1 if first else self.steps_since) * self.cfg.evaluation.dt))
+        self.tilt_prev, self.steps_since = theta1, n_steps
+        return a6_per_dt, tilt_prev
 
     def _sense(self, sensed: np.ndarray, t_r: float, t_l: float) -> bool:
         """The sensed gradient after this call's contacts (eq. 5.10), from the feet the joint angles and

@@ -12,7 +12,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from ..config import BALANCE_LAYOUTS, Config, read_repertoire
+from ..config import Config, read_repertoire
 from ..core.cpgcode import cpg_stage
 from ..core.lanes import LANES, WARM_SIZE, group_kernel, warm_group
 from ..core.layout import (
@@ -33,7 +33,7 @@ from ..core.rollout import start_state as start_state_kernel
 from ..cpg.genome import N_PARAMS, Network, decode, template_weights
 from ..errors import ConfigError
 from ..spec.descriptors import DESCRIPTORS, N_DESCRIPTORS
-from ..spec.genes import SENSED_LAYOUTS
+from ..spec.genes import LAYOUT_PATHS
 from .pack import ground_profile, model_arrays, steps
 from .protocol import EvaluationResult
 
@@ -297,8 +297,7 @@ def _groups(n: int, threads: int) -> int:
 
 def _cpg_stage(conn_to: np.ndarray, conn_from: np.ndarray, config: Config):
     """The lane kernel's CPG stage for the configuration's template and layout (`core.cpgcode`)."""
-    layout = config.genome.layout
-    return cpg_stage(conn_to, conn_from, layout in BALANCE_LAYOUTS, layout in SENSED_LAYOUTS)
+    return cpg_stage(conn_to, conn_from, LAYOUT_PATHS[config.genome.layout])
 
 
 def warm_states(params: np.ndarray, config: Config, threads: int | None = None) -> np.ndarray:

@@ -60,6 +60,7 @@ _A2 = _value("a2", "feedback_range", "knee feedback gain (eq. 5.6)")
 _A3 = _value("a3", "tilt_feedback_range", "Link 1 tilt feedback gain into both hips (eq. 5.7)")
 _A4 = _value("a4", "placement_feedback_range", "foot placement: the body's horizontal velocity into the swing "
              "leg's hip (eq. 5.8)", "s/m")
+_A6 = _value("a6", "gyro_feedback_range", "Link 1's rate of tilt into both hips' flexors (eq. 5.14)", "s/rad")
 _RESET = _value("reset", "reset_range", "touchdown phase reset: how far the hip units' states move to the set "
                 "phase at a touchdown (eq. 5.9)")
 
@@ -107,6 +108,9 @@ FEEDBACK_PATHS: dict[str, FeedbackPath] = {path.name: path for path in (
                  "feet at each touchdown)",
                  unsensed="the sensed slope: no tilt or foot contact is sensed, so the gradient stays 0 and the "
                  "flat-ground parameters run"),
+    FeedbackPath("gyro", "5.14", (_A6, _switch("a6")), ("a6",), "M_GYRO",
+                 senses="Link 1's rate of tilt (an IMU's gyroscope, or its tilt differenced over a control step)",
+                 unsensed="the tilt-rate feedback: no rate of tilt is sensed"),
 )}
 
 # each layout: its genes before the feedback paths, then its paths' genes in order
@@ -121,6 +125,8 @@ LAYOUT_PATHS: dict[str, tuple[str, ...]] = {
     "balance": ("joint", "tilt", "placement", "reset"),
     # balance's and the sensed slope: the slope term a5 into both hips (eq. 5.12) and the schedule (eq. 5.11)
     "slope": ("joint", "tilt", "placement", "reset", "slope"),
+    # balance's and the rate of Link 1's tilt into both hips (eq. 5.14): with the tilt, a PD of the body's pitch
+    "gyro": ("joint", "tilt", "placement", "reset", "gyro"),
 }
 # the original's layout keeps the stored network's order, and its feedback gains have no switches
 _ORIGINAL = (*_WEIGHTS, *_WEIGHT_SWITCHES, _U0, _TAU, _TAU_PRIME, _BETA, _A1, _A2)
@@ -151,6 +157,8 @@ def scheduled_ranges(genome) -> tuple[tuple[float, float], ...]:
 
 # the layouts whose CPG senses the slope and schedules its parameters on it (eqs. 5.10-5.12)
 SENSED_LAYOUTS = layouts_with("slope")
+# the layouts whose CPG feeds the rate of Link 1's tilt to the hips (eq. 5.14)
+GYRO_LAYOUTS = layouts_with("gyro")
 
 # genome.body: the body gene block after any layout's genes, under the [body] names (docs/model.md §6)
 BODY_GENES: tuple[Gene, ...] = (

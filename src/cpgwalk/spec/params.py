@@ -11,7 +11,8 @@ PARAM_NAMES = ("tau", "tau_prime", "beta", "u0", "w") + tuple(f"w{i}" for i in r
     # the slope layout (docs/model.md §5, the sensed slope): the slope term into the hips, then each
     # scheduled parameter's change per unit of the sensed gradient (p = p0 + p1 g, eq. 5.11)
     "a5", "tau_slope", "tau_prime_slope", "beta_slope", "u0_slope", "a1_slope", "a2_slope", "a3_slope", "a4_slope",
-    "reset_slope")
+    "reset_slope",
+    "a6")  # the gyro layout's tilt-rate feedback into the hips (eq. 5.14)
 N_PARAMS = len(PARAM_NAMES)
 
 P_TAU = PARAM_NAMES.index("tau")              # hip time constant (s; knees x cpg.knee_tau_ratio)
@@ -27,6 +28,7 @@ P_A4 = PARAM_NAMES.index("a4")                # the balance layout's placement g
 P_RESET = PARAM_NAMES.index("reset")          # and its phase-reset strength (eq. 5.9)
 P_BODY = PARAM_NAMES.index("body_m")          # genome.body: m, m1, l1, m2, l2, link1_inertia at P_BODY..+5
 P_A5 = PARAM_NAMES.index("a5")                # the slope layout's slope term into both hips (eq. 5.12)
+P_A6 = PARAM_NAMES.index("a6")                # the gyro layout's tilt-rate gain into both hips (eq. 5.14)
 # the parameters the slope layout schedules on the sensed gradient, in this order, and their slopes p1
 SCHEDULED = ("tau", "tau_prime", "beta", "u0", "a1", "a2", "a3", "a4", "reset")
 P_SLOPE = PARAM_NAMES.index("tau_slope")      # p1 of SCHEDULED[j] at P_SLOPE + j
