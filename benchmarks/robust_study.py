@@ -251,6 +251,13 @@ CANDIDATES.update({
          **STAGE2_X2, "evaluation.dt": 1e-4, "objective.pushes": [[0.05, 2.0], [-0.05, 2.0]],
          "objective.push_count": 6, "objective.push_interval": 1.37, "incremental.objective_pushes": False,
          "vary.push_impulse": [-0.05, 0.05], "vary.push_time": [1.0, 4.0]}, dict(ROBUST_BODY)),
+    # the gyro layout (the balance paths and the rate of Link 1's tilt into the hips, docs/model.md eq. 5.14) in
+    # the pipeline with the target's push drawn in stage 2's conditions: a derivative answer to a push's pitch
+    "gyro+qd5x+vary8x2+push+gated-target-validate-run@1e-4": (
+        {**STAGED, "genome.layout": "gyro", "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,
+         "vary.validate": True, "vary.battery": "target", "vary.validate_from": "run", "vary.battery_gate": True,
+         "ga.generations": 150, **STAGE2_X2, "evaluation.dt": 1e-4, "vary.push_impulse": [-0.05, 0.05],
+         "vary.push_time": [1.0, 4.0]}, {**ROBUST_BODY, "genome.layout": "gyro"}),
 })
 
 MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shuffles or slides
