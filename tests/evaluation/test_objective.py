@@ -145,11 +145,18 @@ def test_a_push_train_equals_a_restart_pushed_by_hand_at_each_push():
     assert (with_train.fitness, with_train.fell, with_train.t_end) == (rest.fitness, rest.fell, rest.t_end)
     # the train is not its first push alone
     assert with_train.fitness != simulate(net, train.replace(objective={"push_count": 1})).fitness
-    # the lane kernel too, a four-push train at the search's step
-    coarse = load_config(overrides={"evaluation.duration": 2.0, "evaluation.dt": 1e-4, "objective.push_impulse": 0.05,
-                                    "objective.push_time": 0.3, "objective.push_count": 4,
-                                    "objective.push_interval": 0.37})
-    assert_lanes_equal_scalar(np.random.default_rng(6).random((16, coarse.n_genes)), coarse)
+
+    # the lane kernel too, a four-push train at the search's step: both dynamics, on a plane (the fused body
+    # stage) and on rough ground (the separate stages), and a body each (genome.body)
+    train4 = {"evaluation.duration": 2.0, "evaluation.dt": 1e-4, "objective.push_impulse": 0.05,
+              "objective.push_time": 0.3, "objective.push_count": 4, "objective.push_interval": 0.37}
+    rough = {"terrain.fourier_a": [0.003], "terrain.fourier_b": [0.001], "terrain.wavelength": 1.0}
+    for preset, extra in (("paper", {}), ("original", rough), ("paper", {**rough, "genome.body": True})):
+        coarse = load_config(preset=preset, overrides={**train4, **extra})
+        genes = np.random.default_rng(6).random((16, coarse.n_genes))
+        assert_lanes_equal_scalar(genes, coarse)
+        single = evaluate(genes, coarse.replace(objective={"push_count": 1}), threads=2)
+        assert not np.array_equal(single.fitness, evaluate(genes, coarse, threads=2).fitness), preset
 
 
 def test_a_push_train_is_checked_against_its_push_the_duration_and_vary():

@@ -233,20 +233,33 @@ def body_advance(b, multibody, held, st, between, ground_r, ground_l):
 
 @njit(cache=True, inline="always")
 def pushed_body(b, multibody, st, steps_done):
-    """The objective's push (b.push) if one lands now, after `steps_done` body steps: a horizontal
-    impulse J at the hip. Multibody: P_x += J and, about C, L += (H - C) x (J, 0) = -(y_H - y_C) J;
-    simplified: v_x += J / M (its momentum row follows). A train (objective.push_count): push k
-    (k = 0 .. count - 1) lands k * interval steps after the first, with impulse (-1)^k J."""
+    """The objective's push (b.push) if it lands now, after `steps_done` body steps (`impulse_applied`).
+    A train's later pushes are `train_pushed`'s."""
+    if steps_done != b.push[0]:
+        return st
+    return impulse_applied(b, multibody, st, b.push[1])
+
+
+@njit(cache=True, inline="always")
+def train_pushed(b, multibody, st, steps_done):
+    """A train's later pushes (objective.push_count > 1; its first is `pushed_body`'s): push k = 1 .. count - 1
+    lands k * interval steps after the first, with impulse (-1)^k J. Kept apart from `pushed_body` and called
+    only where a train is configured: its integer arithmetic in the lanes' body loop made walkers without
+    any push 2-5 % slower (benchmarks/kernel_ab.py)."""
     first, impulse, interval, count = b.push
     after = steps_done - first
-    if after != 0:
-        if after < 0 or count < 2:
-            return st
-        k = after // interval
-        if k >= count or after != k * interval:
-            return st
-        if k % 2 == 1:
-            impulse = -impulse
+    if after <= 0:
+        return st
+    k = after // interval
+    if k >= count or after != k * interval:
+        return st
+    return impulse_applied(b, multibody, st, -impulse if k % 2 == 1 else impulse)
+
+
+@njit(cache=True, inline="always")
+def impulse_applied(b, multibody, st, impulse):
+    """A horizontal impulse J (N s) at the hip: multibody, P_x += J and, about C, L += (H - C) x (J, 0) =
+    -(y_H - y_C) J; simplified, v_x += J / M (its momentum row follows)."""
     mom_x, ang, vel_x = st.mom_x, st.ang, st.vel_x
     if multibody:
         mom_x = mom_x + impulse

@@ -119,6 +119,7 @@ from .step import (
     scored_from,
     sensed_gradient,
     time_constants,
+    train_pushed,
 )
 from .terrain import fourier_term, ground_height
 
@@ -177,6 +178,19 @@ def _stage_advance(s, n_lanes, b, multibody, bodies):
         st = pushed_body(bk, multibody, st, int(s[STEP + k]) + 1)
         lane_store_body(s, k, st)
         s[HIP_Y_MAX + k] = raised_peak(s[HIP_Y_MAX + k], st, s[DIVERGED + k] != 0.0)
+    if b.push[3] > 1:
+        _train_pushes(s, n_lanes, b, multibody, bodies, 1)
+
+
+@njit(cache=True, inline="always")
+def _train_pushes(s, n_lanes, b, multibody, bodies, steps_ahead):
+    """A push train's later pushes (`step.train_pushed`) after the body stage, in a loop of its own that a
+    run without a train never enters: after `pushed_body`, where the scalar path applies them, nothing of
+    the stage reads the momenta they change. steps_ahead: 1 where the stage has not yet counted the step."""
+    for k in range(n_lanes):
+        bk = lane_body(b, s, k) if bodies else b
+        st = train_pushed(bk, multibody, lane_load_body(s, k), int(s[STEP + k]) + steps_ahead)
+        lane_store_body(s, k, st)
 
 
 @njit(cache=True, inline="always")
@@ -236,6 +250,8 @@ def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies):
         fell = has_fallen(st, ground_hip, b.limits)
         s[STEP + k], s[FELL + k], s[ENDED + k] = end_flags(step0, s[ACTIVE + k], fell, diverged, n_steps)
         tally += int(s[ENDED + k]) + (64 if changed else 0)
+    if b.push[3] > 1:
+        _train_pushes(s, n_lanes, b, multibody, bodies, 0)
     if tally >= 64:
         count_events(s, n_lanes, b.min_swing_steps)
     return tally % 64

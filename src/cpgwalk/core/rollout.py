@@ -80,6 +80,7 @@ from .step import (
     sensed_gradient,
     store_body,
     time_constants,
+    train_pushed,
     unit_outputs,
     write_descriptors,
     write_unit_feedback,
@@ -338,12 +339,15 @@ def scheduled_parameters(model, params, gradient, inv_mass):
 @njit(cache=True, inline="always")
 def body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, steps_done, slope_tan, wavelength, ground):
     """The body's part of one step after the CPG (docs/model.md §7 step 3): `body_prepare`, p(x) under
-    the feet, `body_advance`, and the objective's push if it lands after `steps_done` steps."""
+    the feet, `body_advance`, and the objective's push (or a train's) if it lands after `steps_done` steps."""
     st, between = body_prepare(b, b.multibody, held, st, out_hr, out_hl, out_kr, out_kl)
     ground_r = ground_height(between.x_r, slope_tan, wavelength, ground)
     ground_l = ground_height(between.x_l, slope_tan, wavelength, ground)
-    return pushed_body(b, b.multibody, body_advance(b, b.multibody, held, st, between, ground_r, ground_l),
-                       steps_done)
+    st = pushed_body(b, b.multibody, body_advance(b, b.multibody, held, st, between, ground_r, ground_l),
+                     steps_done)
+    if b.push[3] > 1:
+        st = train_pushed(b, b.multibody, st, steps_done)
+    return st
 
 
 @njit(cache=True, error_model="numpy", nogil=True)

@@ -28,6 +28,7 @@ from .body import (  # noqa: F401
     placed_body,
     pushed_body,
     rotate,
+    train_pushed,
 )
 from .contact import (  # noqa: F401
     ground_force,
