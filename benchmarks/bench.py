@@ -8,7 +8,7 @@ Then the cost of one 10 s evaluation as the user sees it, at each preset's own t
 Then random genomes (seed 0) of the paper and robust presets (10 s, the robust preset's posture
 constraints on, on flat ground), ns per body step with the warm-up included; last, genome.body: the
 paper walkers each with its own body (the paper's, perturbed by up to 2 %) against one shared body;
-before it, the feedback layouts on the same gaits (tilt, balance, slope) and a repertoire's switching
+before it, the feedback layouts on the same gaits (tilt, balance, slope, gyro) and a repertoire's switching
 controller (the scalar path).
 
 An individual-step is one body step (CPG + joints + body + ground) of one individual;
@@ -105,16 +105,21 @@ def layouts(duration: float, population: int, repeat: int) -> None:
     """The cost of the feedback layouts on the same gaits: round two's study bests (tilt, 27 genes) under the
     robust preset at 1e-4 s on a 3 degree slope, as they are (tilt), with the balance paths switched off
     (balance) and with the slope layout's schedule neutral (p1 = 0: the same gaits, the extra arithmetic) and
-    perturbed (each schedule gene 0.5 +- 0.05: the gradient acts). One thread."""
+    perturbed (each schedule gene 0.5 +- 0.05: the gradient acts), and with the gyro layout's tilt rate off and
+    on (a6 = +-0.05 s/rad at random: the same gaits, the rate acting). One thread."""
     print(f"\n{'layout (robust, +3 deg)':24} {'ns/ind-step':>12} {'walked':>7}")
     base = load_config(preset="robust", overrides={"terrain.slope": 3.0}).without_vary()
     tilt = preset_walkers(base, population)
     off = np.tile([0.5, 0.0, 0.5, 0.0], (population, 1))  # a4, its switch, the reset, its switch
     neutral = np.full((population, 10), 0.5)              # a5 = 0, every p1 = 0
     perturbed = np.clip(neutral + np.random.default_rng(1).normal(0, 0.05, neutral.shape), 0, 1)
+    gyro_off = np.tile([0.5, 0.0], (population, 1))          # a6 and its switch
+    gyro_on = np.column_stack([np.random.default_rng(2).uniform(0.45, 0.55, population), np.ones(population)])
     for name, layout, genes in (("tilt", "tilt", tilt), ("balance (paths off)", "balance", np.hstack([tilt, off])),
                                 ("slope (neutral)", "slope", np.hstack([tilt, off, neutral])),
-                                ("slope (scheduled)", "slope", np.hstack([tilt, off, perturbed]))):
+                                ("slope (scheduled)", "slope", np.hstack([tilt, off, perturbed])),
+                                ("gyro (paths off)", "gyro", np.hstack([tilt, off, gyro_off])),
+                                ("gyro (a6 on)", "gyro", np.hstack([tilt, off, gyro_on]))):
         cfg = base.replace(genome={"layout": layout}, evaluation={"duration": duration},
                            objective={"survival": False})
         wall, steps, res = measure(cfg, decode(genes, cfg), 1, repeat)
