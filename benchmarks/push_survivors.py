@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from cpgwalk import evaluate, load_config
+from cpgwalk.config import ONE_PUSH
 from cpgwalk.evaluation.judge import fine_config
 from cpgwalk.evaluation.vary import WALKED, condition_config, gait_gate, validation_conditions
 from cpgwalk.evolution.rundir import read_checkpoint
@@ -26,7 +27,7 @@ from cpgwalk.evolution.stages import first_stage_genomes
 
 def survivors(run: Path, threads: int) -> dict:
     # the target's pushes alone: a run's objective.pushes (the search's own) off, as in the validation battery
-    config = fine_config(load_config(path=run / "config.toml")).replace(objective={"pushes": (), "push_count": 1})
+    config = fine_config(load_config(path=run / "config.toml")).replace(objective=ONE_PUSH)
     # the run's own target battery's pushes: +-vary.battery_push at each of its phases
     pushes = [c for c in validation_conditions(config) if "push_impulse" in c]
     genes = np.unique(np.vstack([first_stage_genomes(run / "stage1")[0],

@@ -23,6 +23,7 @@ from .repertoire import Repertoire, check_repertoire, read_repertoire, resolve_p
 from .resolve import Config
 from .sections import (
     BATTERY_PUSH_PHASES,
+    ONE_PUSH,
     SECTIONS,
     VARIED,
     VARY_PLACES,
@@ -43,8 +44,9 @@ from .values import VARY_DT_MAX
 
 __all__ = ["BALANCE_LAYOUTS", "BATTERY_PUSH_PHASES", "BODY_FIELDS", "BODY_GENES", "Body", "Config", "Cpg",
            "DEFAULT_TEMPLATE", "Evaluation", "GENE_LAYOUTS", "Ga", "Gene", "Genome", "Ground", "Incremental",
-           "MAX_CELLS", "MAX_STEPS_PER_EVALUATION", "NEURONS", "Objective", "PRESETS", "Qd", "Repertoire", "SECTIONS",
-           "STORED_SECTIONS", "Start", "Terrain", "VARIED", "VARY_DT_MAX", "VARY_PLACES", "Vary", "WEIGHT_NAMES",
+           "MAX_CELLS", "MAX_STEPS_PER_EVALUATION", "NEURONS", "ONE_PUSH", "Objective", "PRESETS", "Qd", "Repertoire",
+           "SECTIONS", "STORED_SECTIONS", "Start", "Terrain", "VARIED", "VARY_DT_MAX", "VARY_PLACES", "Vary",
+           "WEIGHT_NAMES",
            "check_battery", "check_repertoire", "check_scorable",
            "config_from_dict", "config_to_dict", "config_to_toml", "load_config",
            "max_touchdowns", "parse_override", "read_repertoire", "resolve_paths", "write_repertoire"]

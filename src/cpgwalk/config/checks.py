@@ -127,13 +127,13 @@ def check_pushes(cfg: Config) -> None:
     if ob.push_impulse != 0.0:
         raise ConfigError(f"objective.pushes = {plain(ob.pushes)!r} is invalid with objective.push_impulse = "
                           f"{ob.push_impulse!r}: choose one (a push of objective.pushes may be [0, t], none)")
-    in_stage_with_vary = cfg.incremental.objective_pushes or not cfg.incremental.generations
+    in_stage_with_vary = _objective_pushes_beside_vary(cfg)
     if (v.push_impulse or v.push_time) and in_stage_with_vary:
         raise ConfigError(f"objective.pushes = {plain(ob.pushes)!r} is invalid with vary.push_impulse or "
                           f"vary.push_time set: the objective's pushes replace the drawn one (choose one, or "
                           f"incremental.objective_pushes = false to keep objective.pushes in the first stage)")
     hold = v.hold[1] if v.hold and in_stage_with_vary else cfg.start.hold
-    times = [time for impulse, time in ob.pushes if impulse != 0.0]
+    times = _pushed_times(ob.pushes)
     if times:
         check_push_window(cfg, "objective.pushes", plain(ob.pushes), min(times), max(times), hold, "every push",
                           f"the {'longest ' if hold != cfg.start.hold else ''}hold")
@@ -145,13 +145,11 @@ def check_push_train(cfg: Config) -> None:
     ob, v = cfg.objective, cfg.vary
     if ob.push_count < 2:
         return
-    times = [time for impulse, time in ob.pushes if impulse != 0.0] or (
-        [ob.push_time] if ob.push_impulse != 0.0 else [])
+    times = _pushed_times(ob.pushes) or ([ob.push_time] if ob.push_impulse != 0.0 else [])
     if not times:
         raise ConfigError(f"objective.push_count = {ob.push_count!r} is invalid: there is no push to repeat (set "
                           f"objective.push_impulse or objective.pushes, or objective.push_count = 1)")
-    in_stage_with_vary = cfg.incremental.objective_pushes or not cfg.incremental.generations
-    if (v.push_impulse or v.push_time) and in_stage_with_vary:
+    if (v.push_impulse or v.push_time) and _objective_pushes_beside_vary(cfg):
         raise ConfigError(f"objective.push_count = {ob.push_count!r} is invalid with vary.push_impulse or "
                           f"vary.push_time set: the drawn push is one push (choose one, or "
                           f"incremental.objective_pushes = false to keep the train in the first stage)")
@@ -160,6 +158,17 @@ def check_push_train(cfg: Config) -> None:
         raise ConfigError(f"objective.push_count = {ob.push_count!r} is invalid with objective.push_interval = "
                           f"{ob.push_interval!r}: the last push lands at {last:g} s, which must be before "
                           f"evaluation.duration ({cfg.evaluation.duration} s)")
+
+
+def _objective_pushes_beside_vary(cfg: Config) -> bool:
+    """Whether objective.pushes and the push train apply in a stage that [vary] draws conditions in: one stage,
+    or the second too (incremental.objective_pushes)."""
+    return cfg.incremental.objective_pushes or not cfg.incremental.generations
+
+
+def _pushed_times(pushes) -> list[float]:
+    """The times (s) of objective.pushes' pushes, those of impulse 0 (none) left out."""
+    return [time for impulse, time in pushes if impulse != 0.0]
 
 
 def check_push_window(cfg: Config, key: str, value, first: float, last: float, hold: float, pushes: str,

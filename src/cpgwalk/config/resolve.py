@@ -13,6 +13,7 @@ from ..errors import ConfigError
 from ..spec.genes import BODY_GENES, GENE_LAYOUTS, Gene
 from .checks import check_whole
 from .sections import (
+    ONE_PUSH,
     SECTIONS,
     VARIED,
     VARY_PLACES,
@@ -77,8 +78,7 @@ class Config:
                 section, key = VARY_PLACES[name]
                 sections.setdefault(section, {})[key] = value
         if "push_impulse" in drawn or "push_time" in drawn:
-            # the drawn push is the push, one push
-            sections.setdefault("objective", {}).update(pushes=(), push_count=1)
+            sections.setdefault("objective", {}).update(ONE_PUSH)  # the drawn push is the push, one push
         if "mass_scale" in drawn:
             b, k = self.body, drawn["mass_scale"]
             sections["body"] = {"m": b.m * k, "m1": b.m1 * k, "m2": b.m2 * k, "link1_inertia": b.link1_inertia * k}

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 from ..spec.genes import DEFAULT_TEMPLATE, GENE_LAYOUTS, NEURONS
@@ -276,6 +277,8 @@ class Qd:
 
 # vary.battery = target: the pushes land this long after objective.push_time (s), a quarter of a 0.2 s step apart
 BATTERY_PUSH_PHASES = (0.0, 0.05, 0.1, 0.15)
+# objective values that leave one push, objective.push_impulse's (or none): no objective.pushes, no train
+ONE_PUSH = MappingProxyType({"pushes": (), "push_count": 1})
 VARIED = ("slope", "hold", "hip_height", "hip_split", "theta1", "push_impulse", "push_time", "mu", "mass_scale",
           "rough", "dt")  # vary's ranges, in the order they are drawn (cpgwalk.evaluation.vary)
 # where each varied quantity (and the rough ground's coefficients) goes in a configuration; mass_scale

@@ -46,12 +46,11 @@ connections (to, from), summed into each neuron in this order:
 
 from numba import carray, cfunc, types
 
-from cpgwalk.core.lanerows import (A1, A1_NOW, A2, A2_NOW, A3, A3_NOW, A4_PER_MASS, A4_PER_MASS_NOW, A5, BETA,
-                                   BETA_NOW, CONN_W, CONTACT_L, CONTACT_R, DT_TAU_HIP, DT_TAU_KNEE, DT_TAU_P_HIP,
+from cpgwalk.core.lanerows import (A1, A1_NOW, A2, A2_NOW, A3, A3_NOW, A4_PER_MASS, A4_PER_MASS_NOW, A5, A6_PER_DT,
+                                   BETA, BETA_NOW, CONN_W, CONTACT_L, CONTACT_R, DT_TAU_HIP, DT_TAU_KNEE, DT_TAU_P_HIP,
                                    DT_TAU_P_KNEE, GRADIENT, GROUND_HIP, HIP_HEIGHT_SUM, HIP_L, HIP_R, HIP_X, HIP_Y,
                                    KNEE_L, KNEE_R, LANES, MOM_X, PREV_L, PREV_R, RESET, RESET_NOW, STEP, TAU_F,
-                                   TAU_P_F, THETA1, TILT_MAX, U, U0, U0_NOW, V, Y, lane_posture)
-from cpgwalk.core.lanerows import A6_PER_DT, TILT_PREV
+                                   TAU_P_F, THETA1, TILT_MAX, TILT_PREV, U, U0, U0_NOW, V, Y, lane_posture)
 from cpgwalk.core.fused import fma
 from cpgwalk.core.cpgstep import (extensor_feedback, feedback_terms, gyro_feedback, neuron_update, phase_reset,
                                   placement_feedback, relu)

@@ -12,7 +12,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from ..config import Config, read_repertoire
+from ..config import ONE_PUSH, Config, read_repertoire
 from ..core.cpgcode import cpg_stage
 from ..core.lanes import LANES, WARM_SIZE, group_kernel, warm_group
 from ..core.layout import (
@@ -401,7 +401,7 @@ def prepare_kernels(config: Config) -> None:
     # ten steps, with what needs a longer evaluation off (pushes, a late score): none of it picks the variant
     quick = config.without_vary().replace(
         evaluation={"duration": 10 * config.evaluation.dt, "score_after": 0.0, "score_from_touchdown": 0},
-        cpg={"warmup": 0.0}, start={"hold": 0.0}, objective={"push_impulse": 0.0, "pushes": (), "push_count": 1})
+        cpg={"warmup": 0.0}, start={"hold": 0.0}, objective={**ONE_PUSH, "push_impulse": 0.0})
     params = np.zeros((1, N_PARAMS))
     params[0, :4] = 0.1  # tau, tau', beta, u0: any finite network
     evaluate_params(params, quick, threads=1)

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import BATTERY_PUSH_PHASES, VARIED, VARY_PLACES, Config
+from ..config import BATTERY_PUSH_PHASES, ONE_PUSH, VARIED, VARY_PLACES, Config
 from ..errors import CpgwalkError
 from ..spec.descriptors import DESCRIPTORS
 from .objective import combined_result, evaluate_each
@@ -157,7 +157,7 @@ def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Con
     train are off in the battery (its own pushes are the target's)."""
     battery = validation_conditions(config, seed)
     # the battery is the target's test, each condition measured as it is: not under objective.pushes too
-    config = config.replace(objective={"pushes": (), "push_count": 1})
+    config = config.replace(objective=ONE_PUSH)
 
     def evaluate_under(drawn: dict[str, Any], subset: np.ndarray) -> EvaluationResult:
         with inner_for(condition_config(config, drawn)) as inner:

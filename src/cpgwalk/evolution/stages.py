@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import Config
+from ..config import ONE_PUSH, Config
 from ..cpg.genome import Network, decode, neutral_slope_genes
 from ..evaluation.evaluators import make_evaluator
 from ..evaluation.protocol import Evaluator, Progress
@@ -51,7 +51,7 @@ def stage_configs(config: Config) -> tuple[Config, Config]:
     first = config.without_vary()
     second = config.replace(ga={"optimizer": inc.optimizer, "generations": inc.generations},
                             incremental={"generations": 0, "objective_pushes": True},
-                            objective={} if inc.objective_pushes else {"pushes": (), "push_count": 1})
+                            objective={} if inc.objective_pushes else ONE_PUSH)
     return first, second
 
 
