@@ -3,6 +3,7 @@
 
     python benchmarks/dt_study.py [--presets paper robust original] [--dts 1e-5 2e-5 5e-5 1e-4 2e-4 5e-4]
         [--out docs/study/dt] [--work /tmp/cpgwalk-dt-study] [--figure docs/img/dt-study] [--quick]
+        [--touchdown first-step|crossing]
 
 Per preset, a few hundred genomes that matter: the stored study bests (docs/study/*.jsonl), and from
 evolutions run here at 10^-5 s (cached in --work) the fittest of the final populations and a sample of
@@ -14,7 +15,8 @@ outcome at a step when, against 10^-5 s, it falls or not alike on flat ground, i
 within 2 % (or 1 cm), and it walks the same slopes. Writes OUT.jsonl (one line per preset, genome
 source and step: the outcomes of every genome) and OUT-summary.json, prints the table (the fraction
 kept per step, of all genomes and of the 10 s walkers, and the largest step that keeps >= 95 %), and
-draws STEM.png / STEM.pdf.
+draws STEM.png / STEM.pdf. --touchdown measures every genome with that rule for the contact's anchor
+(ground.touchdown, docs/model.md §4; the genomes are the same, evolved under each preset's own rule).
 """
 
 from __future__ import annotations
@@ -49,10 +51,12 @@ DISTANCE_TOLERANCE = (0.02, 0.01)  # relative, absolute (m): flat distance kept 
 STUDY_BESTS = {"paper": "paper.jsonl", "robust": "qd+vary4+validate.jsonl"}  # round two's robust preset
 
 
-def measure_config(preset: str, dt: float, slope: float = 0.0):
+def measure_config(preset: str, dt: float, slope: float = 0.0, touchdown: str | None = None):
     """The preset's body, ground and start at step `dt` on a plane of `slope` deg, objective and [vary]
-    off, fitness the hip's displacement."""
+    off, fitness the hip's displacement; the touchdown's anchor by `touchdown` (None: the preset's)."""
     cfg = load_config(preset=preset).without_objective().without_vary()
+    if touchdown is not None:
+        cfg = cfg.replace(ground={"touchdown": touchdown})
     return cfg.replace(evaluation={"dt": dt, "fine_dt": min(dt, cfg.evaluation.fine_dt), "fitness": "hip",
                                    "score_after": 0.0, "score_from_touchdown": 0}, terrain={"slope": float(slope)})
 
@@ -108,12 +112,12 @@ def genome_sets(preset: str, work: Path, seeds: list[int], quick: bool) -> dict[
     return sets
 
 
-def outcomes(genes: np.ndarray, preset: str, dt: float) -> dict[str, list]:
+def outcomes(genes: np.ndarray, preset: str, dt: float, touchdown: str | None = None) -> dict[str, list]:
     """Fall, flat distance, descriptors (flat) and slopes walked of every genome at step dt."""
-    flat = evaluate(genes, measure_config(preset, dt))
+    flat = evaluate(genes, measure_config(preset, dt, 0.0, touchdown))
     walks = []
     for slope in SLOPES:
-        r = flat if slope == 0 else evaluate(genes, measure_config(preset, dt, slope))
+        r = flat if slope == 0 else evaluate(genes, measure_config(preset, dt, slope, touchdown))
         walks.append([walked(bool(f), float(d)) for f, d in zip(r.fell, r.fitness, strict=True)])
     return {"fell": flat.fell.tolist(), "distance": np.round(flat.fitness, 6).tolist(),
             "descriptors": np.round(flat.descriptors, 6).tolist(), "slopes": np.array(walks).T.astype(int).tolist()}
@@ -229,6 +233,8 @@ def main() -> None:
     parser.add_argument("--work", default="/tmp/cpgwalk-dt-study")
     parser.add_argument("--figure", default=str(ROOT / "docs" / "img" / "dt-study"))
     parser.add_argument("--quick", action="store_true", help="short evolutions (a check of the script)")
+    parser.add_argument("--touchdown", choices=["first-step", "crossing"], default=None,
+                        help="the touchdown's anchor for every measurement (default: each preset's)")
     parser.add_argument("--summary", action="store_true", help="only the table and figure of the stored OUT.jsonl")
     args = parser.parse_args()
     work = Path(args.work)
@@ -244,7 +250,8 @@ def main() -> None:
         for dt in dts:
             started = time.perf_counter()
             for source, genes in sets.items():
-                rows.append({"preset": preset, "source": source, "dt": dt, **outcomes(genes, preset, dt)})
+                rows.append({"preset": preset, "source": source, "dt": dt,
+                             **outcomes(genes, preset, dt, args.touchdown)})
             print(f"  dt {dt:g}: {time.perf_counter() - started:.1f} s", flush=True)
     out = Path(args.out)
     if rows:

@@ -111,6 +111,12 @@ def contact_force(contact: bool, anchor: np.ndarray, pos: np.ndarray, vel: np.nd
     elif not contact and pos[1] <= p:
         contact = True
         anchor = pos.copy()
+        if g.touchdown == "crossing" and vel[1] < 0:
+            # eq. 4.1b: back along the straight path x - v s to where y - vy s reached the ground, at most dt
+            back = min((p - pos[1]) / -vel[1], cfg.evaluation.dt)
+            anchor = np.array([pos[0] - vel[0] * back, p])
+        elif g.touchdown == "crossing":
+            anchor = np.array([pos[0], p])
     if not contact:
         return False, anchor, np.zeros(2), 0.0
     fx = -g.k_x * (pos[0] - anchor[0]) - g.b_x * vel[0]

@@ -1,15 +1,20 @@
 """stable-baselines3's PPO (the real library, extra `rl`) on the CPG-RL environment: a short run
 improves over its start on a trivial task, and its actor exported to a policy file acts as SB3's
-deterministic predict does."""
+deterministic predict does. Marker `rl`: the test install leaves the extra out (it pulls PyTorch); .ci/run
+installs it and runs this marker, so CI always runs it."""
 
 from __future__ import annotations
 
 import gymnasium
 import numpy as np
-from stable_baselines3 import PPO
+import pytest
 
 import cpgwalk.envs as envs
 from cpgwalk.envs.policy import MlpPolicy, from_sb3
+
+pytestmark = pytest.mark.rl
+PPO = pytest.importorskip("stable_baselines3", reason="the `rl` extra (stable-baselines3) is not installed: "
+                          "pip install -e '.[rl]' && pytest -m rl").PPO
 
 TARGET = 0.5  # the trivial task: hold every modulation at 0.5
 

@@ -80,6 +80,10 @@ class Ground:
     b_y: float = _spec(100.0, "vertical ground damping", "N s/m", nonnegative)
     mu: float = _spec(1.0, "Coulomb friction coefficient (inf = no sliding)", "", nonnegative_or_inf)
     clip_normal: bool = _spec(True, "clip the vertical ground force at >= 0", "", boolean)
+    touchdown: str = _spec("first-step", "where a touchdown fixes the contact's anchor: first-step (the foot's "
+                           "position at the first body step below the ground, the original's rule) or crossing "
+                           "(where the foot's path within that step crosses the ground, eq. 4.1b)", "",
+                           one_of("first-step", "crossing"))
 
 
 @dataclass(frozen=True)

@@ -173,12 +173,14 @@ def body_advance(b, multibody, held, st, between, ground_r, ground_l):
     com_rx, com_ry = between.com_rx, between.com_ry
     knee_rx, knee_ry, knee_lx, knee_ly = st.knee_rx, st.knee_ry, st.knee_lx, st.knee_ly
     foot_rx, foot_ry, foot_lx, foot_ly = st.foot_rx, st.foot_ry, st.foot_lx, st.foot_ly
-    kx, inv_kx, ky, bx, by, mu, clip = b.ground
-    contact_r, anchor_rx, anchor_ry, force_rx, force_ry, slide_r = ground_force(
-        contact_r, anchor_rx, anchor_ry, x_r, y_r, vr_x, vr_y, ground_r, kx, inv_kx, ky, bx, by, mu, clip)
-    contact_l, anchor_lx, anchor_ly, force_lx, force_ly, slide_l = ground_force(
-        contact_l, anchor_lx, anchor_ly, x_l, y_l, vl_x, vl_y, ground_l, kx, inv_kx, ky, bx, by, mu, clip)
     dt = b.dt
+    kx, inv_kx, ky, bx, by, mu, clip, crossing = b.ground
+    contact_r, anchor_rx, anchor_ry, force_rx, force_ry, slide_r = ground_force(
+        contact_r, anchor_rx, anchor_ry, x_r, y_r, vr_x, vr_y, ground_r, kx, inv_kx, ky, bx, by, mu, clip,
+        crossing, dt)
+    contact_l, anchor_lx, anchor_ly, force_lx, force_ly, slide_l = ground_force(
+        contact_l, anchor_lx, anchor_ly, x_l, y_l, vl_x, vl_y, ground_l, kx, inv_kx, ky, bx, by, mu, clip,
+        crossing, dt)
     if multibody:
         if not held:
             # symplectic Euler in the order of (2.11):

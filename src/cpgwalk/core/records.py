@@ -52,6 +52,7 @@ from .layout import (
     M_SCORE_STEP,
     M_SCORE_TOUCHDOWNS,
     M_SLIP_WEIGHT,
+    M_TOUCHDOWN,
 )
 
 # |state| beyond this is a diverging state: the evaluation ends as a fall
@@ -74,7 +75,7 @@ Body = namedtuple("Body", (
     "l1", "l2", "mass", "inv_mass", "grav", "dt", "inv_dt", "omega_dt",
     "hip_range", "knee_range", "w_thigh", "w_shank",
     "inertia_rods", "leg_cross", "thigh_rate", "shank_rate", "damp",
-    "ground",  # (k_x, 1/k_x, k_y, b_x, b_y, mu, clip)
+    "ground",  # (k_x, 1/k_x, k_y, b_x, b_y, mu, clip, the anchor at the crossing)
     "multibody", "knee_other", "rearmost", "n_steps", "hold_steps", "knee_tau_ratio",
     "limits",  # the objective's (min_hip_height, max_tilt, slip_weight)
     "push",    # the objective's push: (body steps after which the first lands, -1: none; its impulse N s; steps
@@ -205,7 +206,7 @@ def body_constants_of(model, m, m1, l1, m2, l2, link1_inertia):
         m1 * l1 * l1 / 4.0 + m2 * l1 * l1 + inertia1, m2 * l2 * l2 / 4.0 + inertia2,
         math.exp(-model[M_DAMPING] * dt),
         (model[M_KX], 1.0 / model[M_KX] if model[M_KX] > 0.0 else 0.0, model[M_KY], model[M_BX], model[M_BY],
-         model[M_MU], model[M_CLIP] != 0.0),
+         model[M_MU], model[M_CLIP] != 0.0, model[M_TOUCHDOWN] != 0.0),
         int(model[M_DYNAMICS]) == DYN_MULTIBODY, int(model[M_KNEE_FB]) == KNEE_FB_OTHER,
         int(model[M_FITNESS]) == FIT_REARMOST,
         int(model[M_NSTEPS]), int(model[M_HOLD_STEPS]), model[M_KNEE_TAU_RATIO],

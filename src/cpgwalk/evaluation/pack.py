@@ -57,6 +57,7 @@ def model_arrays(cfg: Config) -> ModelArrays:
     vec[L.M_KX], vec[L.M_KY], vec[L.M_BX], vec[L.M_BY] = gr.k_x, gr.k_y, gr.b_x, gr.b_y
     vec[L.M_MU] = gr.mu
     vec[L.M_CLIP] = 1.0 if gr.clip_normal else 0.0
+    vec[L.M_TOUCHDOWN] = 1.0 if gr.touchdown == "crossing" else 0.0
     vec[L.M_DT] = ev.dt
     vec[L.M_NSTEPS] = steps(ev.duration, ev.dt)
     # held for the steps with step * dt <= hold (the original releases at the first step after it)
