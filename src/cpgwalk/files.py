@@ -93,11 +93,48 @@ def check_output(path: str | Path, flag: str, overwrite: bool = True) -> Path:
     return p
 
 
+NPY_MAGIC = b"\x93NUMPY"
+ZIP_MAGICS = (b"PK\x03\x04", b"PK\x05\x06")  # a zip's first entry, or an empty zip's end record
+
+
+def _declared_sizes_fit(p: Path) -> str | None:
+    """Why the .npz `p` cannot be what its arrays' headers declare (an array larger than the data its member
+    holds: a truncated or crafted file, which np.load would first allocate in full), or None. Reads the
+    headers alone."""
+    with zipfile.ZipFile(p) as archive:
+        for info in archive.infolist():
+            with archive.open(info) as fh:
+                version = np.lib.format.read_magic(fh)
+                if version == (1, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_1_0(fh)
+                else:
+                    shape, _, dtype = np.lib.format.read_array_header_2_0(fh)
+                header = fh.tell()
+            if dtype.hasobject:
+                return f"{info.filename} holds pickled (object) data, which cpgwalk never reads"
+            declared = int(np.prod(shape, dtype=np.float64)) * dtype.itemsize
+            if declared > info.file_size - header:
+                return (f"{info.filename} declares a {shape} array of {declared} bytes but holds "
+                        f"{info.file_size - header}: it is truncated or damaged")
+    return None
+
+
 def read_npz(path: str | Path, kind: str) -> dict[str, np.ndarray]:
     """Every array of the .npz file `path`, read with no pickle; RunDirError ("<kind> PATH cannot be
-    read: ...") for a file that is missing, truncated, empty, not an .npz or holds an object array."""
+    read: ...") for a file that is missing, truncated, damaged (a CRC), empty, not an .npz, holds an object
+    array, or declares arrays larger than the data it holds."""
     p = Path(path)
     try:
+        with open(p, "rb") as fh:
+            magic = fh.read(6)
+        if magic.startswith(NPY_MAGIC):
+            raise RunDirError(f"{kind} {p} cannot be read: it is a single .npy array, not an .npz archive")
+        if not magic.startswith(ZIP_MAGICS):
+            raise RunDirError(f"{kind} {p} cannot be read: it is not an .npz file" +
+                              (" (it is empty)" if not magic else ""))
+        why = _declared_sizes_fit(p)
+        if why is not None:
+            raise RunDirError(f"{kind} {p} cannot be read: {why}")
         z = np.load(p, allow_pickle=False)
         if not isinstance(z, np.lib.npyio.NpzFile):
             raise RunDirError(f"{kind} {p} cannot be read: it is a single .npy array, not an .npz archive")
@@ -105,6 +142,10 @@ def read_npz(path: str | Path, kind: str) -> dict[str, np.ndarray]:
             return {k: z[k].copy() for k in z.files}
     except FileNotFoundError:
         raise RunDirError(f"{kind} {p} does not exist") from None
+    except IsADirectoryError:
+        raise RunDirError(f"{kind} {p} cannot be read: it is a folder") from None
+    except MemoryError:
+        raise RunDirError(f"{kind} {p} cannot be read: its arrays do not fit in memory") from None
     except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
         why = str(exc) or type(exc).__name__
         if isinstance(exc, (EOFError, zipfile.BadZipFile, zlib.error)):
@@ -167,6 +208,11 @@ def lock_run_dir(run_dir: str | Path) -> None:
     os.ftruncate(fd, 0)
     os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
     _HELD[run] = fd
+
+
+def holds_lock(run_dir: str | Path) -> bool:
+    """Whether this process holds `run_dir`'s lock (`lock_run_dir`)."""
+    return Path(run_dir).resolve() in _HELD
 
 
 def unlock_run_dir(run_dir: str | Path) -> None:

@@ -78,6 +78,7 @@ def test_the_build_writes_a_controller_every_command_runs(run, tmp_path, capsys)
 
 @pytest.mark.parametrize("args, words", [
     (["--slopes", "1:3"], "--slopes"),
+    (["--slopes", "5:-5"], "LO 5 is above HI -5"),
     (["--slopes", "a:b"], "--slopes"),
     (["--iterations", "-1"], "--iterations"),
     (["--judge-top", "0"], "--judge-top"),
@@ -93,3 +94,101 @@ def test_bad_requests_are_refused_before_anything_is_written(run, tmp_path, caps
     assert not (copy / "repertoire.json").exists() and (copy / "config.toml").read_text() == before
     assert main(["repertoire", str(tmp_path / "nowhere"), "--quiet"]) == 2
     assert "best.json" in capsys.readouterr().err
+
+
+# --- a repertoire that cannot brick a run (issue 48) ------------------------------------------------------------
+
+BUILD = ["--slopes", "-1:1", "--iterations", "1", "--batch", "4", "--judge-top", "1", "--no-courses", "--quiet"]
+
+
+def test_a_run_whose_layout_schedules_its_own_gains_is_refused(tmp_path, capsys):
+    out = tmp_path / "slope-run"
+    assert main(["evolve", "--set", "genome.layout=slope", "--dt", "1e-4", "--duration", "0.5", "--population", "4",
+                 "--generations", "1", "--quiet", "--no-analysis", "--out", str(out)]) == 0
+    before = (out / "config.toml").read_text()
+    assert main(["repertoire", str(out), *BUILD]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "genome.layout = 'slope'" in err
+    assert not (out / "repertoire.json").exists() and (out / "config.toml").read_text() == before
+
+
+def test_a_run_whose_repertoire_file_is_gone_recovers(run, tmp_path, capsys):
+    copy = tmp_path / "copy"
+    shutil.copytree(run, copy)
+    text = (copy / "config.toml").read_text().replace('repertoire = ""', 'repertoire = "gone.json"')
+    (copy / "config.toml").write_text(text)
+    assert main(["simulate", str(copy), "--duration", "0.3"]) == 2
+    assert "no such file" in capsys.readouterr().err
+    assert main(["simulate", str(copy), "--duration", "0.3", "--set", 'cpg.repertoire=""']) == 0
+    assert main(["repertoire", str(copy), *BUILD]) == 0  # built again
+    assert main(["simulate", str(copy), "--duration", "0.3"]) == 0
+    assert 'repertoire = "repertoire.json"' in (copy / "config.toml").read_text()
+
+
+def test_the_build_holds_the_runs_lock_and_a_full_disk_leaves_the_run_as_it_was(run, tmp_path, monkeypatch):
+    import subprocess
+    import sys
+
+    import cpgwalk.evolution.repertoire as repertoire
+    from cpgwalk.files import holds_lock
+    copy = tmp_path / "copy"
+    shutil.copytree(run, copy)
+    refused = []
+
+    def progress(i, n, coverage):  # mid-build: evolve --force from another process is refused
+        assert holds_lock(copy)
+        res = subprocess.run([sys.executable, "-m", "cpgwalk", "evolve", "--population", "4", "--generations", "1",
+                              "--duration", "0.5", "--quiet", "--no-analysis", "--out", str(copy), "--force"],
+                             capture_output=True, text=True, timeout=120)
+        refused.append((res.returncode, res.stderr))
+    before = (copy / "config.toml").read_text()
+    real_write = repertoire.atomic_write
+
+    def full_disk(path, write):
+        if Path(path).name == "config.toml":
+            raise OSError(28, "No space left on device", str(path))
+        real_write(path, write)
+    monkeypatch.setattr(repertoire, "atomic_write", full_disk)
+    with pytest.raises(OSError):
+        repertoire.build_repertoire(copy, (-1, 1), 1, 4, judge_top=1, courses=False, progress=progress)
+    assert refused and refused[0][0] == 2 and "in use" in refused[0][1], refused
+    assert not holds_lock(copy)
+    assert not (copy / "repertoire.json").exists() and (copy / "config.toml").read_text() == before
+    assert not list(copy.glob(".*.tmp"))
+
+
+def test_a_repertoire_given_on_the_command_line_is_stored_resolved(run, tmp_path, capsys, monkeypatch):
+    built = tmp_path / "built"
+    shutil.copytree(run, built)
+    assert main(["repertoire", str(built), *BUILD]) == 0
+    (tmp_path / "rj").mkdir()
+    shutil.copy(built / "repertoire.json", tmp_path / "rj" / "ok.json")
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "with"
+    assert main(["evolve", *RUN, "--set", "cpg.repertoire=rj/ok.json", "--out", str(out)]) == 0
+    monkeypatch.chdir(tmp_path / "rj")  # elsewhere: the stored path still names the file
+    assert main(["simulate", str(out), "--duration", "0.3"]) == 0
+    assert main(["config", "show", "--config", str(out / "config.toml")]) == 0
+    assert str((tmp_path / "rj" / "ok.json").resolve()) in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("content, words", [
+    ("/dev/zero", "not a regular file"),
+    ('"0.5"', "list of numbers"),
+    ("true", "list of numbers"),
+])
+def test_a_repertoire_file_of_the_wrong_kind_is_one_line(run, tmp_path, capsys, content, words):
+    built = tmp_path / "built"
+    shutil.copytree(run, built)
+    assert main(["repertoire", str(built), *BUILD]) == 0
+    if content == "/dev/zero":
+        path = "/dev/zero"
+    else:
+        doc = json.loads((built / "repertoire.json").read_text())
+        doc["genes"][0][0] = json.loads(content)
+        path = str(tmp_path / "bad.json")
+        Path(path).write_text(json.dumps(doc))
+    capsys.readouterr()
+    assert main(["simulate", str(built), "--duration", "0.3", "--set", f"cpg.repertoire={path}"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and words in err and "cpg.repertoire" in err

@@ -117,7 +117,11 @@ def cmd_plot(args: argparse.Namespace) -> int:
     for d in args.run_dirs:
         if not (Path(d) / "history.csv").exists():
             raise ConfigError(f"{d} is not a run directory: no history.csv")
-        runs.append((Path(d).name, read_history(d)))
+        history = read_history(d)
+        if not history:
+            raise ConfigError(f"{d} has no generation to plot: its history.csv holds no row (a run killed in its "
+                              "first generation: continue it with cpgwalk evolve --resume)")
+        runs.append((Path(d).name, history))
     stem = Path(args.out) if args.out else Path(args.run_dirs[0]) / "evolution"
     first = Path(args.run_dirs[0])
     archive = None

@@ -86,12 +86,25 @@ def fmt(x: float, digits: int = 3) -> str:
     return "—" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.{digits}f}"
 
 
-def check_save(save: str | None) -> None:
-    """--save must end in .csv or .npz and replace no run directory's file."""
+def add_force_option(p: argparse.ArgumentParser) -> None:
+    """--force: a command's output files may replace existing ones (never a run directory's)."""
+    p.add_argument("--force", action="store_true", help="replace the output files if they exist")
+
+
+def check_save(save: str | None, force: bool = False) -> None:
+    """--save must end in .csv or .npz, replace no run directory's file, and (force False) no file."""
     if save and not save.endswith((".csv", ".npz")):
         raise ConfigError(f"--save {save!r} is invalid: the file must end in .csv or .npz")
     if save:
-        check_output(save, "--save")
+        check_output(save, "--save", overwrite=force)
+
+
+def check_figures(stem: str, force: bool, suffixes: tuple[str, ...] = ("",)) -> None:
+    """The figure files STEM{suffix}.png and .pdf a command writes: none may replace a run directory's file,
+    nor (force False) an existing file."""
+    for suffix in suffixes:
+        for ext in (".png", ".pdf"):
+            check_output(f"{stem}{suffix}{ext}", "--out", overwrite=force)
 
 
 def save_rollout(r: Any, path: str) -> None:
@@ -126,7 +139,7 @@ def resolve_subject(args: argparse.Namespace, evolved_body: bool = True) -> tupl
         path = genome_file(args.genome)
         base = None
         if not args.preset and (path.parent / "config.toml").exists():
-            base = load_run_config(path.parent)
+            base = load_run_config(path.parent, check=False)  # resolve_config checks what --set makes of it
         cfg = resolve_config(args, base=base, preset=None if args.preset else genome_preset(path))
         genes = load_genome(path, cfg)
         return genes, evolved_config(genes, cfg) if evolved_body else cfg, str(path)

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
-from ..errors import ConfigError
+from ..errors import ConfigError, RunDirError
 from ..files import write_text
 from ..spec.optimizers import OPTIMIZERS
 from .common import (
@@ -72,10 +72,16 @@ def cmd_evolve(args: argparse.Namespace) -> int:
     from ..evaluation.simulate import max_threads
     if args.threads is not None and not 1 <= args.threads <= max_threads():
         raise ConfigError(f"--threads {args.threads} is invalid: must be in 1..{max_threads()}")
-    if args.seed is not None and args.seed < 0:
-        raise ConfigError(f"--seed {args.seed} is invalid: must be a whole number >= 0")
+    if args.seed is not None:
+        from ..evolution.rundir import check_seed
+        try:
+            check_seed(args.seed)
+        except ConfigError as exc:
+            raise ConfigError(str(exc).replace("seed = ", "--seed ", 1)) from None
     if args.seed is None and not args.resume:
         args.seed = 0
+    if args.out is not None and not args.out.strip():
+        raise ConfigError("--out '' is invalid: give the run directory's path (or leave --out out)")
     out = Path(args.out) if args.out else Path("runs") / f"{args.preset or 'paper'}-seed{args.seed or 0}"
     check_run_dir(out, args.resume, args.force)
     if args.resume:
@@ -93,17 +99,21 @@ def cmd_evolve(args: argparse.Namespace) -> int:
         # the run's stored configuration; one given here must equal it (evolve checks)
         cfg = resolve_config(args, extra, base=None if args.preset else load_run_config(out)) if given else None
         total_gens = load_run_config(out).ga.generations
-        start_gen = len(read_history(out)) if (out / "history.csv").exists() else 0
+        try:  # for the progress display; a damaged history.csv is written again from the checkpoint
+            start_gen = len(read_history(out)) if (out / "history.csv").exists() else 0
+        except RunDirError:
+            start_gen = 0
     else:
         cfg = resolve_config(args, extra)
         total_gens = cfg.ga.generations
     from ..evolution.rundir import initial_genomes
     initial = initial_genomes(args.init, cfg) if args.init else None
-    from ..config import check_battery
+    from ..config import check_battery, check_stages
     from ..evaluation.evaluators import make_evaluator
     from ..evolution.budget import check_run_fits
     run_cfg = cfg or load_run_config(out)
     check_battery(run_cfg)  # before the display, a cluster or a compile is started
+    check_stages(run_cfg)
     estimate = check_run_fits(run_cfg, args.threads or max_threads())  # before a cluster is started
     if run_cfg.incremental.generations:  # two stages, each its own evaluator
         total_gens = run_cfg.ga.generations + run_cfg.incremental.generations

@@ -35,6 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     help="seconds of gait to stream (default: until Ctrl-C)")
     hw.add_argument("--dry-run", metavar="OUT.csv", help="write the exact frames with timestamps instead of sending")
     hw.add_argument("--quiet", action="store_true", help="no live status line")
+    hw.add_argument("--force", action="store_true", help="replace the --dry-run file if it exists")
     hw.add_argument("--any-body", action="store_true", help="stream a genome whose evolved body (genome.body) "
                     "differs from the configured hardware's")
     hw.set_defaults(handler=cmd_hardware)
@@ -57,7 +58,7 @@ def cmd_hardware(args: argparse.Namespace) -> int:
     if not args.dry_run and not args.port:
         raise ConfigError("--port is required (or --dry-run OUT.csv)")
     if args.dry_run:
-        check_output(args.dry_run, "--dry-run")
+        check_output(args.dry_run, "--dry-run", overwrite=args.force)
     subject, cfg, label = resolve_subject(args, evolved_body=False)
     if not isinstance(subject, Network):
         check_body(subject, cfg, args.any_body)

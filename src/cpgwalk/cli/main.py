@@ -26,9 +26,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# options whose value may begin with "-" (a negative range, LO:HI): argparse would take "-1:1" for an option
+NEGATIVE_VALUES = ("--slopes",)
+
+
+def _joined(argv: list[str]) -> list[str]:
+    """argv with "--slopes -1:1" written "--slopes=-1:1", the one form argparse reads."""
+    out: list[str] = []
+    for arg in argv:
+        if out and out[-1] in NEGATIVE_VALUES and arg.startswith("-") and arg[1:2].isdigit():
+            out[-1] = f"{out[-1]}={arg}"
+        else:
+            out.append(arg)
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_joined(sys.argv[1:] if argv is None else list(argv)))
     if getattr(args, "genome_option", None):  # --genome GENOME, the older form of the positional GENOME
         if args.genome:
             parser.error("give GENOME once: positional or --genome")

@@ -10,6 +10,7 @@ from ..errors import ConfigError
 from ..files import check_output, write_text
 from .common import (
     add_config_options,
+    add_force_option,
     add_policy_option,
     add_subject,
     check_save,
@@ -47,6 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     help="MuJoCo's time step in s, a whole multiple of evaluation.dt (1e-4)")
     mj.add_argument("--save", metavar="FILE.csv|FILE.npz", help="save the trajectory")
     mj.add_argument("--video", metavar="WALK.mp4", help="an offscreen video of the side camera (EGL or OSMesa, ffmpeg)")
+    add_force_option(mj)
     add_policy_option(mj, ", at the control rate it was trained at")
     mj.set_defaults(handler=cmd_mujoco)
 
@@ -71,9 +73,11 @@ def cmd_mujoco(args: argparse.Namespace) -> int:
     check_timestep(args.timestep)
     subject, cfg, label = resolve_subject(args)
     cfg = fine_config(cfg)  # the CPG (and cpgwalk's own model beside it) at the fine step, where gaits are judged
-    check_save(args.save)
+    check_save(args.save, args.force)
     if args.video and not args.video.endswith(".mp4"):
         raise ConfigError(f"--video {args.video!r} is invalid: the file must end in .mp4")
+    if args.video:
+        check_output(args.video, "--video", overwrite=args.force)
     if args.video and not Path(args.video).resolve().parent.is_dir():
         raise ConfigError(f"--video {args.video!r} is invalid: its folder does not exist")
     modulated: dict = {}

@@ -13,6 +13,8 @@ def _slopes(text: str) -> tuple[int, int]:
         lo, hi = (int(x) for x in text.split(":"))
     except ValueError:
         raise ConfigError(f"--slopes {text!r} is invalid: expected LO:HI in whole degrees, e.g. -5:5") from None
+    if lo > hi:
+        raise ConfigError(f"--slopes {text!r} is invalid: LO {lo} is above HI {hi}; expected LO:HI, e.g. -5:5")
     return lo, hi
 
 

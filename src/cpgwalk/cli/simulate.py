@@ -9,7 +9,9 @@ import time
 
 from ..errors import ConfigError
 from .common import (
+    add_force_option,
     add_subject,
+    check_figures,
     check_save,
     fmt,
     resolve_subject,
@@ -23,6 +25,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                          description="Simulate one network (a named one, a genome file or a run directory).")
     add_subject(sim)
     sim.add_argument("--save", metavar="FILE.csv|FILE.npz", help="save the trajectory")
+    add_force_option(sim)
     sim.add_argument("--record-every", type=int, default=10, metavar="STEPS",
                      help="record every this many steps (default 10)")
     sim.set_defaults(handler=cmd_simulate)
@@ -31,6 +34,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_subject(gait)
     gait.add_argument("--interval", type=float, default=0.055, help="seconds between stick figures (0.055)")
     gait.add_argument("--out", metavar="STEM", default="gait", help="output path without extension (gait)")
+    add_force_option(gait)
     gait.set_defaults(handler=cmd_gait)
 
     net = sub.add_parser("network", help="the network figure: the neurons as the body, and the matrix W")
@@ -57,7 +61,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.record_every < 1:
         raise ConfigError(f"--record-every {args.record_every} is invalid: must be >= 1")
     subject, cfg, label = resolve_subject(args)
-    check_save(args.save)
+    check_save(args.save, args.force)
     started = time.perf_counter()
     r = simulate(subject, cfg, record_every=args.record_every)
     wall = time.perf_counter() - started
@@ -82,6 +86,7 @@ def cmd_gait(args: argparse.Namespace) -> int:
     from ..viz.gait import gait_figure, timeseries_figure
     if not args.interval > 0:
         raise ConfigError(f"--interval {args.interval} is invalid: must be > 0")
+    check_figures(args.out, args.force, ("", "-timeseries"))
     subject, cfg, _ = resolve_subject(args)
     r = simulate(subject, cfg, record_every=10)
     fig, drawn = gait_figure(r, cfg, args.interval)
@@ -131,6 +136,8 @@ def cmd_slopes(args: argparse.Namespace) -> int:
     subject, cfg, _ = resolve_subject(args)
     count = int(math.floor((args.slope_to - args.slope_from) / args.slope_step + 1e-9)) + 1
     slopes = [args.slope_from + k * args.slope_step for k in range(count)]
+    for slope in slopes:  # every slope checked as a configuration before the first is simulated
+        cfg.replace(terrain={"slope": float(slope)})
     rows = slope_sweep(subject, cfg, slopes)
     print(slopes_table(rows))
     for path in save_figure(slopes_figure(rows), args.out):

@@ -16,10 +16,25 @@ from ..spec.genes import (
     WEIGHT_NAMES,
     Gene,
 )
-from .checks import MAX_CELLS, MAX_STEPS_PER_EVALUATION, check_battery, check_scorable, max_touchdowns
+from .checks import (
+    MAX_CELLS,
+    MAX_STEPS_PER_EVALUATION,
+    check_battery,
+    check_conditions,
+    check_scorable,
+    check_stages,
+    max_touchdowns,
+)
 from .io import STORED_SECTIONS, config_from_dict, config_to_dict, config_to_toml, load_config, parse_override
 from .presets import PRESETS
-from .repertoire import Repertoire, check_repertoire, read_repertoire, resolve_paths, write_repertoire
+from .repertoire import (
+    Repertoire,
+    check_repertoire,
+    read_repertoire,
+    resolve_paths,
+    switching_refused,
+    write_repertoire,
+)
 from .resolve import Config
 from .sections import (
     BATTERY_PUSH_PHASES,
@@ -47,6 +62,7 @@ __all__ = ["BALANCE_LAYOUTS", "BATTERY_PUSH_PHASES", "BODY_FIELDS", "BODY_GENES"
            "MAX_CELLS", "MAX_STEPS_PER_EVALUATION", "NEURONS", "ONE_PUSH", "Objective", "PRESETS", "Qd", "Repertoire",
            "SECTIONS", "STORED_SECTIONS", "Start", "Terrain", "VARIED", "VARY_DT_MAX", "VARY_PLACES", "Vary",
            "WEIGHT_NAMES",
-           "check_battery", "check_repertoire", "check_scorable",
+           "check_battery", "check_conditions", "check_repertoire", "check_scorable", "check_stages",
            "config_from_dict", "config_to_dict", "config_to_toml", "load_config",
-           "max_touchdowns", "parse_override", "read_repertoire", "resolve_paths", "write_repertoire"]
+           "max_touchdowns", "parse_override", "read_repertoire", "resolve_paths", "switching_refused",
+           "write_repertoire"]

@@ -7,8 +7,8 @@ from __future__ import annotations
 import functools
 import itertools
 import math
-from collections.abc import Callable, Iterator
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Iterator, Mapping
+from typing import TYPE_CHECKING, Any
 
 from ..errors import ConfigError
 from ..spec.genes import SENSED_LAYOUTS
@@ -153,6 +153,10 @@ def check_push_train(cfg: Config) -> None:
         raise ConfigError(f"objective.push_count = {ob.push_count!r} is invalid with vary.push_impulse or "
                           f"vary.push_time set: the drawn push is one push (choose one, or "
                           f"incremental.objective_pushes = false to keep the train in the first stage)")
+    step = max(cfg.evaluation.dt, cfg.evaluation.fine_dt)
+    if ob.push_interval < step:
+        raise ConfigError(f"objective.push_interval = {ob.push_interval!r} is invalid with objective.push_count = "
+                          f"{ob.push_count!r}: the pushes must be at least one time step ({step:g} s) apart")
     last = max(times) + (ob.push_count - 1) * ob.push_interval
     if not last < cfg.evaluation.duration:
         raise ConfigError(f"objective.push_count = {ob.push_count!r} is invalid with objective.push_interval = "
@@ -274,6 +278,24 @@ def check_scorable(cfg: Config) -> None:
                 raise _corner_error(cfg, drawn, exc) from None
 
 
+def check_conditions(cfg: Config, conditions: Any) -> Config:
+    """One set of conditions given by hand ({quantity: value}: an environment's reset options), checked as
+    [vary] checks the ranges it draws from (each value as the range [value, value]) and as a search checks
+    what it scores (`check_scorable`); returns the configuration under them. A rough ground is given by its
+    coefficients, fourier_a and fourier_b (`rough` is a range to draw them from)."""
+    if not isinstance(conditions, Mapping):
+        raise ConfigError(f"conditions = {conditions!r} is invalid: must be a dict {{quantity: value}}")
+    allowed = (*(n for n in VARIED if n not in ("dt", "rough")), "fourier_a", "fourier_b")
+    for name, value in conditions.items():
+        if name not in allowed:
+            raise ConfigError(f"condition {name!r} is invalid: allowed: {', '.join(allowed)}")
+        if name not in ("fourier_a", "fourier_b"):
+            cfg.replace(vary={name: (value, value), "conditions": 1})  # [vary]'s one-line error for a bad value
+    under = cfg.under_conditions(conditions) if conditions else cfg
+    check_scorable(under)
+    return under
+
+
 def max_touchdowns(seconds: float) -> int:
     """The most alternating touchdowns there can be in `seconds`: each foot's touchdowns are at least
     MIN_SWING s apart (a touchdown ends that long in the air: `cpgwalk.core.step`), both feet count."""
@@ -298,6 +320,21 @@ def check_whole_steps(cfg: Config) -> None:
             if abs(n - round(n)) > 1e-6 * max(1.0, n):
                 raise ConfigError(f"{key} = {seconds!r} is invalid: must be a whole number of {step_key} "
                                   f"({step!r} s): {n:.6g} steps")
+
+
+def check_stages(cfg: Config) -> None:
+    """A run's options that act on its second stage (incremental.generations > 0), checked before the run (the
+    second stage's own configuration is a run of one stage that keeps them)."""
+    if cfg.incremental.generations:
+        return
+    if cfg.vary.validate_from == "run":
+        raise ConfigError("vary.validate_from = 'run' is invalid with incremental.generations = 0: the run's "
+                          "first stage is what it adds to the candidates (set incremental.generations > 0, or "
+                          "vary.validate_from = 'population')")
+    if cfg.incremental.neutral_slope:
+        raise ConfigError("incremental.neutral_slope = true is invalid with incremental.generations = 0: it acts on "
+                          "the genomes that start the second stage (set incremental.generations > 0, or "
+                          "incremental.neutral_slope = false)")
 
 
 def check_battery(cfg: Config) -> None:

@@ -79,6 +79,8 @@ def load_config(path: str | Path | None = None, preset: str = "paper",
             section, key = name.split(".", 1)
             nested.setdefault(section, {})[key] = value
         cfg = apply_values(cfg, nested, "overrides")
+        if "repertoire" in nested.get("cpg", {}):  # a path given on the command line is relative to where it runs
+            cfg = resolve_paths(cfg, Path.cwd())
     check_whole_steps(cfg)
     check_repertoire(cfg)
     return cfg

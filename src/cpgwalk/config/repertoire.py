@@ -26,6 +26,9 @@ if TYPE_CHECKING:
 FORMAT = "cpgwalk-repertoire/1"
 MAX_ELITES = 64
 KEY = "cpg.repertoire"
+# the largest file read (bytes): 64 elites of 50 genes written by `write_repertoire` take ~60 kB, and the
+# record with its courses a few kB more
+MAX_BYTES = 4 * 1024 * 1024
 
 
 @dataclass(frozen=True)
@@ -56,6 +59,26 @@ def _bad(path: str, why: str) -> ConfigError:
     return ConfigError(f"{KEY} = {path!r} is invalid: {why}")
 
 
+def _numbers(value: Any) -> bool:
+    """Whether a JSON value is a list (of lists) of numbers only (no strings, no true/false, no null)."""
+    if isinstance(value, list):
+        return all(_numbers(v) for v in value)
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def switching_refused(cfg: Config, what: str) -> ConfigError | None:
+    """Why `cfg` cannot run a switching controller (`what` names the request), or None: genome.body (the
+    controller changes the CPG, not the body) and the layouts that schedule their own gains on the sensed
+    slope. One check for cpg.repertoire and `cpgwalk repertoire`."""
+    if cfg.genome.body:
+        return ConfigError(f"{what} is invalid with genome.body = true: a switching controller changes the CPG, "
+                           "not the body it walks with")
+    if cfg.genome.layout in SENSED_LAYOUTS:
+        return ConfigError(f"{what} is invalid with genome.layout = {cfg.genome.layout!r}: the controller switches "
+                           "between gaits of fixed gains, and that layout schedules its own")
+    return None
+
+
 def read_repertoire(cfg: Config) -> Repertoire | None:
     """The configuration's repertoire, checked against its gene layout (None when cpg.repertoire is
     empty); ConfigError naming cpg.repertoire and what is wrong otherwise."""
@@ -63,15 +86,24 @@ def read_repertoire(cfg: Config) -> Repertoire | None:
     if not path:
         return None
     try:
-        data = json.loads(Path(path).read_text())
+        p = Path(path)
+        if p.exists() and not p.is_file():
+            raise _bad(path, "not a regular file")
+        if p.stat().st_size > MAX_BYTES:
+            raise _bad(path, f"the file has {p.stat().st_size} bytes, more than a repertoire's {MAX_BYTES}")
+        data = json.loads(p.read_text())
     except FileNotFoundError:
-        raise _bad(path, "no such file") from None
+        raise _bad(path, "no such file (cpgwalk repertoire RUN_DIR builds it again; --set cpg.repertoire='' "
+                         "runs without it)") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise _bad(path, f"it cannot be read ({exc})") from None
     except json.JSONDecodeError as exc:
         raise _bad(path, f"it is not JSON ({exc})") from None
     if not isinstance(data, dict) or data.get("format") != FORMAT:
         raise _bad(path, f"not a repertoire file (expected \"format\": \"{FORMAT}\")")
+    for name in ("slopes_deg", "genes"):
+        if not _numbers(data.get(name)):
+            raise _bad(path, f"{name} must be a list of numbers (no strings, true/false or null)")
     try:
         slopes = np.array(data["slopes_deg"], dtype=np.float64)
         genes = np.array(data["genes"], dtype=np.float64)
@@ -96,12 +128,11 @@ def read_repertoire(cfg: Config) -> Repertoire | None:
 
 def check_repertoire(cfg: Config) -> None:
     """The repertoire a configuration names, read and checked up front (one-line ConfigError)."""
-    if cfg.cpg.repertoire and cfg.genome.body:
-        raise ConfigError(f"{KEY} = {cfg.cpg.repertoire!r} is invalid with genome.body = true: a switching "
-                          "controller changes the CPG, not the body it walks with")
-    if cfg.cpg.repertoire and cfg.genome.layout in SENSED_LAYOUTS:
-        raise ConfigError(f"{KEY} = {cfg.cpg.repertoire!r} is invalid with genome.layout = {cfg.genome.layout!r}: "
-                          "the controller switches between gaits of fixed gains, and that layout schedules its own")
+    if not cfg.cpg.repertoire:
+        return
+    refused = switching_refused(cfg, f"{KEY} = {cfg.cpg.repertoire!r}")
+    if refused is not None:
+        raise refused
     read_repertoire(cfg)
 
 

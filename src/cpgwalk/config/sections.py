@@ -350,7 +350,8 @@ class Vary:
     battery_draws: int = _spec(0, "vary.validate: this many condition sets drawn afresh from the whole ranges, every "
                                "varied quantity at once, from a stream of the run's seed that the search never "
                                "draws from, added to the battery (the elites judged under conditions they were not "
-                               "chosen under)", "", whole(0))
+                               "chosen under; at most 10000: each set is a walk of every candidate)", "",
+                               whole(0, 10_000))
 
 
 @dataclass(frozen=True)

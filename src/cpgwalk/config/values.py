@@ -92,14 +92,16 @@ def boolean(key: str, value: Any) -> bool:
     return value
 
 
-def whole(low: int) -> Check:
-    """A whole number >= low."""
+def whole(low: int, high: int | None = None) -> Check:
+    """A whole number >= low (and <= high, where given)."""
     def check(key: str, value: Any) -> int:
         if isinstance(value, bool) or not isinstance(value, (int, float)) or int(value) != value:
             fail(key, value, "must be a whole number")
         value = int(value)
         if value < low:
             fail(key, value, f"must be >= {low}")
+        if high is not None and value > high:
+            fail(key, value, f"must be at most {high}")
         return value
     return check
 

@@ -129,7 +129,7 @@ def check_genes(genes: Any, cfg: Config) -> np.ndarray:
         raise GenomeError("genes contain a non-finite value: every gene must lie in [0, 1]")
     if arr.min(initial=0.0) < 0 or arr.max(initial=0.0) > 1:
         bad = arr[(arr < 0) | (arr > 1)][0]
-        raise GenomeError(f"gene value {bad!r} is out of range: every gene must lie in [0, 1]")
+        raise GenomeError(f"gene value {float(bad)!r} is out of range: every gene must lie in [0, 1]")
     return arr
 
 
@@ -288,7 +288,10 @@ def genome_preset(path: str | Path) -> str | None:
     except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         return None
     preset = doc.get("preset") if isinstance(doc, dict) else None
-    return preset if preset in PRESETS else None
+    if preset is not None and preset not in PRESETS:
+        raise GenomeError(f"genome file {str(path)!r} names preset {preset!r}, which cpgwalk does not have: allowed: "
+                          f"{', '.join(PRESETS)} (or give --preset)")
+    return preset
 
 
 def load_genome(path: str | Path, cfg: Config) -> np.ndarray:
@@ -305,6 +308,9 @@ def load_genome(path: str | Path, cfg: Config) -> np.ndarray:
                                               for g in genes):
         raise GenomeError(f"genome file {str(p)!r}: 'genes' must be a list of numbers")
     layout = doc.get("layout") if isinstance(doc, dict) else None
+    if layout is not None and layout not in GENE_LAYOUTS:
+        raise GenomeError(f"genome file {str(p)!r} has layout {layout!r}, which cpgwalk does not have: allowed: "
+                          f"{', '.join(GENE_LAYOUTS)}")
     if layout is not None and layout != cfg.genome.layout:
         raise GenomeError(f"genome file {str(p)!r} has layout {layout!r} but the configuration uses "
                           f"{cfg.genome.layout!r} (try {_layout_hint(layout)}, or the run's config.toml)")

@@ -21,6 +21,9 @@ CPG_OBSERVATION = ("theta1", "theta1_rate", "hip_right", "hip_left", "knee_right
                    "contact_left", "forward_speed", *(f"u{i}" for i in range(8)), *(f"v{i}" for i in range(8)))
 
 
+MAX_TAU_RANGE = 10.0  # log2 of the largest time-constant scale an action may ask for
+
+
 @dataclass(frozen=True)
 class Scales:
     """How far an action of +-1 modulates: the tonic offset (u0's units), log2 of the time-constant
@@ -36,6 +39,9 @@ class Scales:
         for name, value in (("tonic_range", tonic_range), ("tau_range", tau_range), ("speed_range", speed_range)):
             if isinstance(value, bool) or not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
                 raise ConfigError(f"{name} = {value!r} is invalid: must be a finite number >= 0")
+        if tau_range > MAX_TAU_RANGE:
+            raise ConfigError(f"tau_range = {tau_range!r} is invalid: at most {MAX_TAU_RANGE} (time constants "
+                              f"scaled by 2^+-{MAX_TAU_RANGE}, about 1000 times; beyond it the scale overflows)")
         return cls(float(tonic_range), float(tau_range), float(speed_range))
 
 

@@ -18,7 +18,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..config import VARIED, Config
+from ..config import VARIED, Config, check_conditions
 from ..core.layout import BODY_FIELDS, N_CHANNELS, N_STATE, S_BODY, S_HIP_X_START, S_STEP, S_U, S_V
 from ..core.rollout import run_modulated, start_state
 from ..cpg import networks
@@ -113,12 +113,7 @@ class _CpgWalker:
         conditions = options.get("conditions")
         if conditions is None:
             conditions = self._drawn(rng)
-        if not isinstance(conditions, dict):
-            raise ConfigError(f"conditions = {conditions!r} is invalid: must be a dict {{quantity: value}}")
-        for name in conditions:
-            if name not in (*CONDITIONS, "fourier_a", "fourier_b"):
-                raise ConfigError(f"condition {name!r} is invalid: allowed: {', '.join(CONDITIONS)}")
-        cfg = self.config.under_conditions(conditions) if conditions else self.config
+        cfg = check_conditions(self.config, conditions)  # as [vary] and a search check them
         self.conditions = dict(conditions)
         self.episode_config = cfg
         self.params, arrays, (self.conn_to, self.conn_from, conn_w) = prepared(self.subject, cfg)

@@ -14,7 +14,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from ..config import Config, load_config
+from ..config import Config, check_scorable, load_config
 from ..core.bodyrun import body_run, body_run_many, body_start
 from ..core.layout import BODY_FIELDS, N_STATE, S_BODY, S_STEP
 from ..core.terrain import ground_height
@@ -36,14 +36,31 @@ def env_config(preset: str | None, config: Config | None, overrides: dict[str, A
     """The environment's configuration: `config`, else the preset's; `overrides` as `load_config`'s
     mapping {"section.key": value} on top."""
     if config is None:
-        return load_config(preset=preset or "paper", overrides=overrides or {})
-    if preset is not None:
+        cfg = load_config(preset=preset or "paper", overrides=overrides or {})
+    elif preset is not None:
         raise ConfigError("give either preset or config, not both")
-    sections: dict[str, dict[str, Any]] = {}
-    for key, value in (overrides or {}).items():
-        section, _, name = key.partition(".")
-        sections.setdefault(section, {})[name] = value
-    return config.replace(**sections) if sections else config
+    else:
+        sections: dict[str, dict[str, Any]] = {}
+        for key, value in (overrides or {}).items():
+            section, _, name = key.partition(".")
+            sections.setdefault(section, {})[name] = value
+        cfg = config.replace(**sections) if sections else config
+    check_scorable(cfg)  # an episode scores what the hold leaves, as `cpgwalk evolve` checks
+    return cfg
+
+
+def check_no_options(options: dict | None, env: str) -> None:
+    """The plain walker's reset takes no options: its conditions are its configuration's."""
+    if options:
+        raise ConfigError(f"reset options {options!r} are invalid for {env}: its conditions are the "
+                          "configuration's (overrides={'terrain.slope': 3.0}, ...); cpgwalk/FiveLinkCPG-v0 takes "
+                          "options={'conditions': {...}}")
+
+
+def clipped_actions(action: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """The walker's actions as the joints take them: NaN read as 0, clipped to [-1, 1] (infinities too)."""
+    a = np.asarray(action, dtype=np.float64).reshape(shape)
+    return np.ascontiguousarray(np.clip(np.nan_to_num(a, nan=0.0), -1.0, 1.0))
 
 
 def check_weights(**weights: Any) -> None:
@@ -163,6 +180,7 @@ class FiveLinkEnv(gym.Env):
         self._done = True
 
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
+        check_no_options(options, "cpgwalk/FiveLink-v0")
         super().reset(seed=seed)
         self.state = self.walkers.start(self.np_random)
         self._done = False
@@ -171,7 +189,7 @@ class FiveLinkEnv(gym.Env):
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict]:
         if self._done:
             raise RuntimeError("the episode has ended: call reset()")
-        a = np.asarray(action, dtype=np.float64).reshape(4)
+        a = clipped_actions(action, (4,))
         previous = self.state.copy()
         fell, fitness, ended = body_run(*self.walkers.arrays, self.state, a, self.walkers.substeps)
         elapsed = (self.state[S_STEP] - previous[S_STEP]) * self.config.evaluation.dt
@@ -210,6 +228,7 @@ class FiveLinkVectorEnv(VectorEnv):
         self._rngs: list[np.random.Generator] = []
 
     def reset(self, *, seed: int | list[int] | None = None, options: dict | None = None):
+        check_no_options(options, "cpgwalk/FiveLink-v0")
         self._rngs = [np.random.default_rng(s) for s in episode_seeds(seed, self.num_envs)]
         for i in range(self.num_envs):
             self.states[i] = self.walkers.start(self._rngs[i])
@@ -218,7 +237,7 @@ class FiveLinkVectorEnv(VectorEnv):
         return obs, {}
 
     def step(self, actions: Any):
-        a = np.ascontiguousarray(np.asarray(actions, dtype=np.float64).reshape(self.num_envs, 4))
+        a = clipped_actions(actions, (self.num_envs, 4))
         previous = self.states.copy()
         active = ~self._autoreset
         fell = np.zeros(self.num_envs, dtype=bool)

@@ -21,9 +21,9 @@ import numpy as np
 from ..config import Config
 from ..core.layout import S_HIP_Y_MAX, S_STEP
 from ..cpg.modulation import Scales
-from ..errors import ConfigError
+from ..errors import ConfigError, RunDirError
 from ..evaluation.simulate import Rollout, checked_record_every, rollout_from_rows
-from ..files import atomic_write
+from ..files import atomic_write, read_npz
 
 FORMAT = "cpgwalk-policy-1"
 ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0)}
@@ -39,6 +39,10 @@ class MlpPolicy:
             raise ConfigError(f"activation = {activation!r} is invalid: allowed: {', '.join(ACTIVATIONS)}")
         if not layers:
             raise ConfigError("a policy needs at least one layer")
+        for k, (w, b) in enumerate(layers):
+            if not all(np.asarray(a).dtype.kind in "fiu" for a in (w, b)):  # no strings, complex, objects
+                raise ConfigError(f"layer {k} is invalid: W and b must hold real numbers, got "
+                                  f"{np.asarray(w).dtype} and {np.asarray(b).dtype}")
         self.layers = [(np.ascontiguousarray(w, dtype=np.float64), np.ascontiguousarray(b, dtype=np.float64))
                        for w, b in layers]
         for k, (w, b) in enumerate(self.layers):
@@ -98,14 +102,9 @@ class MlpPolicy:
         """Read a policy file; a bad one is a one-line `ConfigError` naming what is wrong."""
         p = str(path)
         try:
-            with np.load(path, allow_pickle=False) as data:
-                fields = {name: data[name] for name in data.files}
-        except FileNotFoundError:
-            raise ConfigError(f"policy file {p!r} does not exist") from None
-        except ValueError as exc:  # an object array (pickled) among the fields
-            raise ConfigError(f"policy file {p!r} is invalid: {exc}") from None
-        except (OSError, EOFError) as exc:
-            raise ConfigError(f"policy file {p!r} is not an .npz file: {exc}") from None
+            fields = read_npz(path, "policy file")  # the reader of archives and checkpoints: no pickle
+        except RunDirError as exc:
+            raise ConfigError(str(exc)) from None
         for name in ("format", "activation", "n_layers", "meta"):
             if name not in fields:
                 raise ConfigError(f"policy file {p!r} is invalid: no field {name!r}")

@@ -125,6 +125,11 @@ def validation_conditions(config: Config, seed: int = 0) -> list[dict[str, Any]]
     return _fixed_battery(config) + fresh_conditions(config, seed)
 
 
+def battery_size(config: Config) -> int:
+    """How many condition sets `validation_conditions` holds (without drawing them)."""
+    return len(_fixed_battery(config)) + config.vary.battery_draws
+
+
 def _fixed_battery(config: Config) -> list[dict[str, Any]]:
     v = config.vary
     battery: list[dict[str, Any]] = [{}]

@@ -14,7 +14,10 @@ from dataclasses import dataclass
 
 from ..config import Config, check_scorable
 from ..errors import ConfigError
+from ..evaluation.vary import battery_size
 
+# a run whose upper bound is longer than this cannot be meant to finish (days on the threads it is given)
+MAX_RUN_DAYS = 365
 BYTES_PER_INDIVIDUAL = 4096  # measured 1.7 kB (tracemalloc peak of a GA run, per individual), doubled for headroom
 NS_PER_INDIVIDUAL_STEP = 20.0  # the lane kernel on one thread of a 2-core AVX-512 VM (benchmarks/bench.py)
 
@@ -27,6 +30,7 @@ class RunEstimate:
     generations: int
     bytes: float
     threads: int
+    validation_steps: float = 0.0  # vary.validate's battery after the last generation, at the fine step
 
     @property
     def seconds_per_generation(self) -> float:
@@ -35,7 +39,8 @@ class RunEstimate:
 
     @property
     def seconds(self) -> float:
-        return self.seconds_per_generation * self.generations
+        return (self.seconds_per_generation * self.generations
+                + self.validation_steps * NS_PER_INDIVIDUAL_STEP * 1e-9 / self.threads)
 
 
 def available_memory() -> int | None:
@@ -68,8 +73,16 @@ def estimate_run(cfg: Config, threads: int) -> RunEstimate:
         total = one * (terrains * g1 + second * conditions * g2)
     else:
         total = terrains * conditions * one * g1
+    validation = 0.0
+    if cfg.vary.conditions and cfg.vary.validate:
+        # every candidate (the last population; with validate_from = run also the first stage's, at most as
+        # many again) under every condition set of the battery, at the fine step
+        fine = cfg.evaluation.fine_dt
+        candidates = cfg.ga.population * (2 if cfg.vary.validate_from == "run" else 1)
+        validation = float(candidates * battery_size(cfg)
+                           * (round(cfg.cpg.warmup / fine) + round(ev.duration / fine)))
     return RunEstimate(float(total / (g1 + g2)), g1 + g2, float(cfg.ga.population * BYTES_PER_INDIVIDUAL),
-                       max(1, int(threads)))
+                       max(1, int(threads)), validation)
 
 
 def check_run_fits(cfg: Config, threads: int) -> RunEstimate:
@@ -82,12 +95,21 @@ def check_run_fits(cfg: Config, threads: int) -> RunEstimate:
         raise ConfigError(f"ga.population = {cfg.ga.population} needs about {est.bytes / 1e9:.3g} GB of memory "
                           f"({BYTES_PER_INDIVIDUAL / 1e3:.1f} kB per individual); this machine has "
                           f"{free / 1e9:.3g} GB available")
+    days = est.seconds / 86400
+    if days > MAX_RUN_DAYS:
+        searching = est.seconds - est.validation_steps * NS_PER_INDIVIDUAL_STEP * 1e-9 / est.threads
+        what = (f"vary.battery_draws = {cfg.vary.battery_draws} (the battery of {battery_size(cfg)} condition sets "
+                f"for {cfg.ga.population} candidates at the fine step)" if searching < est.seconds / 2 else
+                f"ga.population = {cfg.ga.population} x {est.generations} generations")
+        raise ConfigError(f"{what} is invalid: the run would take up to {days:.3g} days on {est.threads} "
+                          f"thread{'s' if est.threads > 1 else ''}; at most {MAX_RUN_DAYS} days")
     return est
 
 
 def describe(est: RunEstimate) -> str:
     """One line for the user: the work and its upper time bound."""
-    return (f"{est.generations} generations of {est.steps_per_generation:.3g} individual-steps each; at most "
+    battery = f" and a battery of {est.validation_steps:.3g}" if est.validation_steps else ""
+    return (f"{est.generations} generations of {est.steps_per_generation:.3g} individual-steps each{battery}; at most "
             f"{_duration(est.seconds)} on {est.threads} thread{'s' if est.threads > 1 else ''} "
             f"(~{NS_PER_INDIVIDUAL_STEP:.0f} ns per step, less when individuals fall)")
 

@@ -74,6 +74,10 @@ def _evolve_one(config: Config, seed: int, out: Path, resume: bool, force: bool,
         out = prepare_run_dir(out, True, False)
         if (out / "checkpoint.npz").exists():
             optimizer, history, seed = load_checkpoint(out, config)
+            # the files the checkpoint determines, written again (a truncated archive.npz or history.csv of a
+            # run that had finished is mended, not left as it was)
+            optimizer.write_files(out)
+            write_history(out, history)
         else:  # killed before its first generation ended: it starts again from its seed (and --init genomes)
             seed = run_seed(out)
             initial = read_npz(out / "init.npz", "init")["genes"] if (out / "init.npz").exists() else None

@@ -300,3 +300,6 @@ def _check_archive(path, a: dict[str, np.ndarray]) -> None:
         raise bad(f"bins {a['bins'].tolist()} must all be >= 1")
     if n and (a["cells"].min() < 0 or a["cells"].max() >= int(np.prod(a["bins"]))):
         raise bad(f"a cell index outside the grid of {int(np.prod(a['bins']))} cells")
+    cells, counts = np.unique(a["cells"], return_counts=True)
+    if (counts > 1).any():
+        raise bad(f"cell {int(cells[counts > 1][0])} holds {int(counts[counts > 1][0])} elites (a cell holds one)")

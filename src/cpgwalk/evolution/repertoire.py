@@ -38,17 +38,18 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from ..config import Config, Repertoire, config_to_toml, write_repertoire
+from ..config import Config, Repertoire, config_to_toml, switching_refused, write_repertoire
 from ..cpg.genome import decode, load_genome
 from ..errors import ConfigError, RunDirError
 from ..evaluation.courses import COURSE_DISTANCE, COURSES
 from ..evaluation.judge import fine_config
 from ..evaluation.protocol import EvaluationResult
 from ..evaluation.simulate import elite_rows, evaluate_switching
-from ..files import atomic_write, in_use_message, lock_run_dir, run_in_use, unlock_run_dir
+from ..files import atomic_write, lock_run_dir, unlock_run_dir
 from .qd import INVALID, load_archive, ribs_library
 from .rundir import load_run_config, read_checkpoint, read_history, run_seed
 
@@ -174,20 +175,28 @@ def build_repertoire(run: str | Path, slopes: tuple[int, int] = (-5, 5), iterati
         raise RunDirError(f"{run} is not a finished run directory: no best.json")
     tasks = np.arange(int(slopes[0]), int(slopes[1]) + 1, dtype=np.float64)
     check_build(tasks, iterations, batch, judge_top)
-    pid = run_in_use(run)
-    if pid is not None:
-        raise RunDirError(in_use_message(run, pid))
-    cfg = load_run_config(run).replace(cpg={"repertoire": ""})
+    cfg = load_run_config(run, check=False).replace(cpg={"repertoire": ""})  # built anew: the old one unread
+    refused = switching_refused(cfg, f"cpgwalk repertoire {run}")
+    if refused is not None:
+        raise refused
     generations = cfg.ga.generations + cfg.incremental.generations
     if len(read_history(run)) < generations:
         raise RunDirError(f"{run} has not finished ({len(read_history(run))} of {generations} generations): "
                           "finish it first (cpgwalk evolve --resume)")
     if min_span is not None:
         cfg = cfg.replace(cpg={"slope_min_span": min_span})
-    if cfg.genome.body:
-        raise ConfigError("genome.body = true is invalid for a repertoire: a switching controller changes the CPG, "
-                          "not the body it walks with")
     ribs = ribs_library("cpgwalk repertoire")
+    lock_run_dir(run)  # held for the whole build: no evolve --force, --resume or second build meanwhile
+    try:
+        return _search(run, cfg, ribs, tasks, iterations, batch, threads, judge_top, courses, progress, started)
+    finally:
+        unlock_run_dir(run)
+
+
+def _search(run: Path, cfg: Config, ribs: Any, tasks: np.ndarray, iterations: int, batch: int,
+            threads: int | None, judge_top: int, courses: bool,
+            progress: Callable[[int, int, float], None] | None, started: float) -> RepertoireBuild:
+    """`build_repertoire`'s search and its end, the run's lock held."""
     genes = run_genomes(run, cfg)
     best = genes[0]
     seed = run_seed(run)
@@ -298,12 +307,16 @@ def _finish(run: Path, cfg: Config, tasks: np.ndarray, best: np.ndarray, elites:
                            "fine step",
               "courses": {c.name: w for c, w in zip(COURSES, courses_walked, strict=False)} if courses else None}
     repertoire = Repertoire(tasks[keep], cell_genes[keep], cell_fitness[keep], record)
-    lock_run_dir(run)
+    sensing = {"repertoire": FILE, "slope_min_span": cfg.cpg.slope_min_span}  # relative: the run's own
+    text = config_to_toml(load_run_config(run, check=False).replace(cpg=sensing))
+    old = (run / FILE).read_bytes() if (run / FILE).is_file() else None
+    write_repertoire(run / FILE, repertoire)
     try:
-        write_repertoire(run / FILE, repertoire)
-        sensing = {"repertoire": FILE, "slope_min_span": cfg.cpg.slope_min_span}  # relative: the run's own
-        text = config_to_toml(load_run_config(run).replace(cpg=sensing))
         atomic_write(run / "config.toml", lambda p: p.write_text(text))
-    finally:
-        unlock_run_dir(run)
+    except BaseException:  # config.toml unchanged (a full disk, a kill): the controller file as it was too
+        if old is None:
+            (run / FILE).unlink(missing_ok=True)
+        else:
+            atomic_write(run / FILE, lambda p: p.write_bytes(old))
+        raise
     return RepertoireBuild(repertoire, tasks, cell_fitness, walks, evaluations, time.perf_counter() - started)

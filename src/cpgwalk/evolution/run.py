@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..config import Config, check_battery
+from ..config import Config, check_battery, check_stages
 from ..errors import ConfigError
 from ..evaluation.protocol import Evaluator, Progress
 from ..files import unlock_run_dir
@@ -45,6 +45,7 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
         if config is None:
             raise ConfigError("evolve needs a configuration (or resume=True)")
         check_battery(config)
+        check_stages(config)
         if not resume:
             check_seed(seed)
         if config.incremental.generations:

@@ -21,7 +21,17 @@ from .._version import __version__
 from ..config import Config, check_repertoire, config_from_dict, config_to_dict, config_to_toml, resolve_paths
 from ..cpg.genome import FEEDBACK_OFF_BELOW, P_A1, P_A2
 from ..errors import ConfigError, RunDirError
-from ..files import LOCK_NAME, atomic_write, in_use_message, lock_run_dir, read_npz, run_in_use, write_text
+from ..files import (
+    LOCK_NAME,
+    RUN_FILES,
+    atomic_write,
+    holds_lock,
+    in_use_message,
+    lock_run_dir,
+    read_npz,
+    run_in_use,
+    write_text,
+)
 from .optimizer import Optimizer, make_optimizer
 
 HISTORY_FIELDS = ("generation", "best", "best_so_far", "mean", "median", "best_walker", "fraction_fallen",
@@ -179,8 +189,9 @@ def genome_file(given: str | Path, field: str = "GENOME") -> Path:
     return path
 
 
-def load_run_config(run_dir: str | Path) -> Config:
-    """The resolved configuration stored in a run directory."""
+def load_run_config(run_dir: str | Path, check: bool = True) -> Config:
+    """The resolved configuration stored in a run directory. check False: its cpg.repertoire is not read (a
+    caller that replaces it, or checks the configuration it builds on this one)."""
     path = Path(run_dir) / "config.toml"
     try:
         cfg = resolve_paths(config_from_dict(tomllib.loads(path.read_text())), run_dir)
@@ -188,7 +199,8 @@ def load_run_config(run_dir: str | Path) -> Config:
         raise RunDirError(f"{run_dir} is not a run directory: no config.toml") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path} is not valid TOML: {exc}") from None
-    check_repertoire(cfg)
+    if check:
+        check_repertoire(cfg)
     return cfg
 
 
@@ -212,8 +224,9 @@ def resumed_config(out: Path, config: Config | None) -> Config:
 
 def check_seed(seed: object) -> None:
     """A run's seed: a whole number >= 0 (ConfigError otherwise)."""
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ConfigError(f"seed = {seed!r} is invalid: must be a whole number >= 0")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed < 2**63:
+        # below 2^63: the checkpoint keeps it in an int64 array, which --resume reads back
+        raise ConfigError(f"seed = {seed!r} is invalid: must be a whole number from 0 to 2^63 - 1")
 
 
 def run_seed(out: Path) -> int:
@@ -231,14 +244,42 @@ def _entries(out: Path) -> list[Path]:
     return [p for p in out.iterdir() if p.name != LOCK_NAME]
 
 
+STAGE_NAMES = ("stage1", "stage2")
+
+
+def _is_run_entry(entry: Path) -> bool:
+    """Whether `entry` is something a run directory holds (docs/rundir.md): a run file, a stage folder, or a
+    writer's temporary file."""
+    if entry.name.startswith(".") and entry.name.endswith(".tmp"):
+        return True
+    if entry.name in STAGE_NAMES:
+        return entry.is_dir() and not entry.is_symlink()
+    return entry.name in RUN_FILES and entry.is_file()
+
+
+def _stage_of(out: Path) -> Path | None:
+    """The run directory `out` is a stage of (a stageN folder beside a run.json) when another process, or
+    none, is running that run, else None: a stage is run by its run alone (`evolution.stages`)."""
+    parent = out.resolve().parent
+    if out.resolve().name in STAGE_NAMES and (parent / "run.json").is_file() and not holds_lock(parent):
+        return parent
+    return None
+
+
 def check_run_dir(out_dir: str | Path, resume: bool, force: bool) -> Path:
     """Raise RunDirError if the run directory cannot be used as asked (another process is writing it,
     it exists without --resume or --force, ...); touches nothing."""
     out = Path(out_dir)
     if resume and force:
         raise RunDirError("--resume and --force exclude each other: choose one")
+    if not str(out_dir).strip():
+        raise RunDirError("--out '' is invalid: give the run directory's path")
     if out.exists() and not out.is_dir():
         raise RunDirError(f"run directory {out} is a file: give a folder")
+    whole = _stage_of(out)
+    if whole is not None:
+        raise RunDirError(f"run directory {out} is a stage of the run {whole}: --force or --resume the whole run "
+                          "(--out " + str(whole) + ")")
     pid = run_in_use(out) if out.is_dir() else None
     if pid is not None:
         raise RunDirError(in_use_message(out, pid))
@@ -251,8 +292,10 @@ def check_run_dir(out_dir: str | Path, resume: bool, force: bool) -> Path:
         if not force:
             raise RunDirError(f"run directory {out} already exists: pass --resume to continue it or --force "
                               "to overwrite it")
-        if not (out / "config.toml").exists() and not (out / "checkpoint.npz").exists():
-            raise RunDirError(f"--force refuses to delete {out}: it does not look like a cpgwalk run directory")
+        foreign = [p.name for p in _entries(out) if not _is_run_entry(p)]
+        if not (out / "config.toml").exists() and not (out / "checkpoint.npz").exists() or foreign:
+            why = f" (it holds {foreign[0]!r}, which no run writes)" if foreign else ""
+            raise RunDirError(f"--force refuses to delete {out}: it does not look like a cpgwalk run directory{why}")
     return out
 
 
