@@ -235,8 +235,20 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="short evolutions (a check of the script)")
     parser.add_argument("--touchdown", choices=["first-step", "crossing"], default=None,
                         help="the touchdown's anchor for every measurement (default: each preset's)")
+    parser.add_argument("--compare", nargs=2, metavar=("FIRST.jsonl", "CROSSING.jsonl"),
+                        help="only the figure of two stored runs side by side (the touchdown rules: `paper` and "
+                             "`robust`), as --figure")
     parser.add_argument("--summary", action="store_true", help="only the table and figure of the stored OUT.jsonl")
     args = parser.parse_args()
+    if args.compare:
+        summaries = {}
+        for path, rule in zip(args.compare, ("first step", "crossing"), strict=True):
+            rows = [json.loads(line) for line in open(path)]
+            for preset, s in summarise(rows, tuple(sorted({r["dt"] for r in rows}))).items():
+                if preset != "original":
+                    summaries[f"{preset}, {rule}"] = s
+        figure(summaries, Path(args.figure))
+        return
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     dts = tuple(sorted(args.dts))

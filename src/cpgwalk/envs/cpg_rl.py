@@ -111,9 +111,11 @@ class _CpgWalker:
         if unknown:
             raise ConfigError(f"reset option {sorted(unknown)[0]!r} is invalid: allowed: conditions")
         conditions = options.get("conditions")
-        if conditions is None:
+        if conditions is None:  # drawn from the ranges, which [vary]'s checks passed
             conditions = self._drawn(rng)
-        cfg = check_conditions(self.config, conditions)  # as [vary] and a search check them
+            cfg = self.config.under_conditions(conditions) if conditions else self.config
+        else:  # given: checked as [vary] and a search check them
+            cfg = check_conditions(self.config, conditions)
         self.conditions = dict(conditions)
         self.episode_config = cfg
         self.params, arrays, (self.conn_to, self.conn_from, conn_w) = prepared(self.subject, cfg)
