@@ -1,0 +1,49 @@
+"""The README is a front door (issue 49): at most 100 lines, a picture of a gait, and every headline number that
+a generated file holds equal to that file's (the reproduce report, the time-step study's summaries)."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+README = (ROOT / "README.md").read_text()
+
+
+def _row(text: str, starts: str) -> list[str]:
+    line = next(line for line in text.splitlines() if line.startswith(starts))
+    return [cell.strip() for cell in line.strip("|").split("|")]
+
+
+def test_the_readme_is_short_and_shows_a_gait():
+    assert len(README.splitlines()) <= 100
+    for image in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", README, flags=re.S):
+        assert (ROOT / image).is_file(), image
+    assert "docs/reproduce/gait-original.png" in README
+
+
+def test_the_stored_networks_numbers_are_the_reproduce_reports():
+    report = (ROOT / "docs" / "reproduce" / "report.md").read_text()
+    distance = _row(report, "| best gait: distance in 10 s (m) | original, stored network")[3]
+    speed = _row(report, "| best gait: speed (m/s) | original, stored network")[3]
+    period = float(_row(report, "| best gait: step period (s) | original, stored network")[3])
+    slopes = _row(report, "| slopes walked (deg) | original, stored network")[3]
+    row = _row(README, "| `original`, the paper's stored network: distance")
+    assert row[1] == f"{distance} m, no fall"
+    row = _row(README, "| `original`, stored network: speed, step period")
+    assert row[1] == f"{speed} m/s, {period:.2f} s"
+    lo, hi = (int(x) for x in slopes.split(" … "))
+    assert f"{lo:+d}°".replace("-", "−") in _row(README, "| `original`, stored network: slopes walked")[1]
+    assert f"+{hi}°" in _row(README, "| `original`, stored network: slopes walked")[1]
+
+
+def test_the_time_steps_numbers_are_the_studys():
+    kept = {}
+    for rule in ("first-step", "crossing"):
+        summary = json.loads((ROOT / "study" / "dt" / f"{rule}-summary.json").read_text())
+        steps = {t["dt"]: t["kept"] for t in summary["paper"]["steps"]}
+        kept[rule] = [round(100 * steps[dt]) for dt in (1e-4, 5e-4)]
+    cell = _row(README, "| time step with the touchdown at the crossing")[1]
+    assert cell == f"{kept['crossing'][0]} / {kept['crossing'][1]} % (first step below ground: " \
+                   f"{kept['first-step'][0]} / {kept['first-step'][1]} %)"
