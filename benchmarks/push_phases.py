@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
-from robust_study import CANDIDATES  # noqa: E402
+from robust_study import candidate  # noqa: E402
 
 from cpgwalk import evaluate, load_config  # noqa: E402
 from cpgwalk.evaluation.judge import fine_config  # noqa: E402
@@ -49,7 +49,7 @@ def main() -> None:
     for name in args.candidates:
         rows = [json.loads(line) for line in (args.out / f"{name}.jsonl").read_text().splitlines()]
         genes = np.array([r["genes"] for r in rows])
-        search = load_config(overrides={**CANDIDATES[name][0], **NO_PUSHES}).without_vary()
+        search = load_config(overrides={**candidate(name)[0], **NO_PUSHES}).without_vary()
         for label, cfg in (("search step", search), ("fine step", fine_config(search))):
             own, other = survived(genes, cfg, args.impulse, OWN), survived(genes, cfg, args.impulse, OTHERS)
             print(f"{name} at the {label}: {own.sum()} of {2 * len(OWN) * len(genes)} pushes survived at the "

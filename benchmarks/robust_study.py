@@ -165,6 +165,13 @@ CANDIDATES.update({
                                                      "vary.validate_from": "run", "vary.battery_gate": True,
                                                      "ga.generations": 150, **STAGE2_X2, "evaluation.dt": 1e-4},
                                                     dict(ROBUST_BODY)),
+    # round four: the preset's pipeline with the touchdown at the crossing (eq. 4.1b), the preset now
+    "crossing+qd5x+vary8x2+gated-target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
+                                                              **SLOPE_WIDENING, "vary.validate": True,
+                                                              "vary.battery": "target", "vary.validate_from": "run",
+                                                              "vary.battery_gate": True, "ga.generations": 150,
+                                                              **STAGE2_X2, "evaluation.dt": 1e-4},
+                                                             dict(ROBUST_BODY)),
     # ... with 16 condition sets drawn afresh in the battery (vary.battery_draws; lever 2: every varied quantity at
     # once, from a stream no generation draws from)
     "qd5x+vary8x2+gated-target-fresh16-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
@@ -319,7 +326,8 @@ def judged_rows(out: Path) -> dict[tuple[str, tuple[float, ...]], dict[str, Any]
     """Every stored row of --out by (its candidate's analysis settings, its genes): a best genome that another
     candidate's run found too is judged once (the judging is deterministic), its measures reused."""
     index = {}
-    for cand, (_evolve_over, analyse_over) in CANDIDATES.items():
+    for cand in CANDIDATES:
+        analyse_over = candidate(cand)[1]
         path = out / f"{cand}.jsonl"
         if path.exists():
             for line in path.read_text().splitlines():
@@ -328,9 +336,23 @@ def judged_rows(out: Path) -> dict[tuple[str, tuple[float, ...]], dict[str, Any]
     return index
 
 
+# the candidates of rounds one to three ran with the touchdown's anchor at the first step below the ground (eq. 4.1a),
+# the `paper` preset's rule until round four made it the crossing (4.1b): pinned, so that they rerun as measured;
+# a candidate named crossing+... runs with the preset's crossing
+FIRST_STEP = {"ground.touchdown": "first-step"}
+
+
+def candidate(name: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The candidate's (evolution, analysis) overrides, with the touchdown rule it was measured under."""
+    evolve_over, analyse_over = CANDIDATES[name]
+    if name.startswith("crossing+"):
+        return evolve_over, analyse_over
+    return {**FIRST_STEP, **evolve_over}, {**FIRST_STEP, **analyse_over}
+
+
 def run_seed(name: str, seed: int, threads: int, generations: int, population: int,
              judged: dict[tuple[str, tuple[float, ...]], dict[str, Any]] | None = None) -> dict[str, Any]:
-    evolve_over, analyse_over = CANDIDATES[name]
+    evolve_over, analyse_over = candidate(name)
     cfg = load_config(overrides={"ga.generations": generations, "ga.population": population, **evolve_over})
     started = time.perf_counter()
     stages = None
@@ -386,7 +408,7 @@ def remeasure_courses(out: Path, names: list[str]) -> None:
     for name in names or [p.stem for p in sorted(out.glob("*.jsonl")) if p.stem in CANDIDATES]:
         path = out / f"{name}.jsonl"
         rows = [json.loads(x) for x in path.read_text().splitlines()]
-        cfg = fine_config(load_config(overrides=CANDIDATES[name][1]))
+        cfg = fine_config(load_config(overrides=candidate(name)[1]))
         for row in rows:
             courses = course_sweep(np.array(row["genes"]), cfg)
             row["courses_walked"] = sum(r["walked"] for r in courses)
@@ -422,7 +444,7 @@ def remeasure(out: Path, names: list[str]) -> None:
     for name in names:
         path = out / f"{name}.jsonl"
         rows = [json.loads(x) for x in path.read_text().splitlines()]
-        cfg = load_config(overrides=CANDIDATES[name][1])
+        cfg = load_config(overrides=candidate(name)[1])
         for row in rows:
             genes = np.array(row["genes"])
             converged = row.get("fd_stable", row["stable"])  # the finite differences' answer, kept
@@ -443,7 +465,7 @@ def measure_mujoco(out: Path, names: list[str]) -> None:
     for name in names:
         path = out / f"{name}.jsonl"
         rows = [json.loads(x) for x in path.read_text().splitlines()]
-        cfg = load_config(overrides=CANDIDATES[name][1])
+        cfg = load_config(overrides=candidate(name)[1])
         for row in rows:
             if row.get("mujoco_10s") is None:
                 row["mujoco_10s"] = mujoco_walks(np.array(row["genes"]), cfg)
@@ -458,7 +480,7 @@ def remeasure_target_pushes(out: Path) -> None:
         if path.stem not in CANDIDATES:
             continue
         rows = [json.loads(x) for x in path.read_text().splitlines()]
-        cfg = load_config(overrides=CANDIDATES[path.stem][1])
+        cfg = load_config(overrides=candidate(path.stem)[1])
         for row in rows:
             check_target_pushes(row, cfg)
             for key in ("push_forward", "push_backward"):
@@ -477,7 +499,7 @@ def remeasure_pushes(out: Path) -> None:
         if name not in CANDIDATES:
             continue
         rows = [json.loads(x) for x in path.read_text().splitlines()]
-        cfg = load_config(overrides=CANDIDATES[name][1])
+        cfg = load_config(overrides=candidate(name)[1])
         for row in rows:
             genes = np.array(row["genes"])
             section = fl.section_state(genes, cfg) if not row["fell"] else None

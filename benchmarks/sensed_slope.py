@@ -17,7 +17,7 @@ import math
 from pathlib import Path
 
 import numpy as np
-from robust_study import CANDIDATES
+from robust_study import candidate
 
 from cpgwalk import load_config
 from cpgwalk.analysis.stats import walked
@@ -46,7 +46,7 @@ def main() -> None:
     ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study" / "timestep"))
     args = ap.parse_args()
     out = Path(args.out)
-    cfg = fine_config(load_config(overrides=CANDIDATES[args.candidate][1]))
+    cfg = fine_config(load_config(overrides=candidate(args.candidate)[1]))
     if cfg.genome.layout != "slope":
         raise SystemExit(f"{args.candidate} does not sense the slope (genome.layout = {cfg.genome.layout})")
     report = {}

@@ -91,7 +91,7 @@ CASES = {
     "paper, Link 1 inertia": ({"body.link1_inertia": 2e-3}, "paper"),
     "paper, another body": ({"body.m": 0.16, "body.m1": 0.018, "body.l1": 0.07, "body.m2": 0.035, "body.l2": 0.12,
                              "body.link1_inertia": 5e-4}, "paper"),
-    "paper, touchdown at the crossing": ({"ground.touchdown": "crossing"}, "paper"),
+    "paper, touchdown at the first step": ({"ground.touchdown": "first-step"}, "paper"),
     "paper, rough slope, crossing": ({"terrain.slope": 3.0, "terrain.fourier_a": [0.004], "terrain.fourier_b": [0.0],
                                       "terrain.wavelength": 0.3,
                                       "ground.touchdown": "crossing"}, "paper"),

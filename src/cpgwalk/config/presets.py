@@ -8,8 +8,13 @@ from typing import Any
 
 PRESETS = ("paper", "original", "robust")
 
+# the touchdown's anchor at the crossing (eq. 4.1b): the time-step study's choice for the physical model (docs/model.md
+# §10); the option's default, the first step below the ground (4.1a), is the original's rule and how a stored
+# configuration from before the option reads back
+CROSSING = {"touchdown": "crossing"}
+
 PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
-    "paper": {},
+    "paper": {"ground": CROSSING},
     "original": {
         "body": {"dynamics": "simplified"},
         "ground": {"b_x": 0.0, "b_y": 0.0, "mu": math.inf, "clip_normal": False},
@@ -28,6 +33,7 @@ PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
     # that passes the target's gait gate by the target's battery at the fine step. It does not reach the
     # study's target; see the docs for what it does reach.
     "robust": {
+        "ground": CROSSING,
         "genome": {"layout": "tilt"},
         "start": {"hip_split": 0.4},
         "evaluation": {"dt": 1e-4},

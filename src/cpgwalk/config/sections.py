@@ -82,7 +82,8 @@ class Ground:
     clip_normal: bool = _spec(True, "clip the vertical ground force at >= 0", "", boolean)
     touchdown: str = _spec("first-step", "where a touchdown fixes the contact's anchor: first-step (the foot's "
                            "position at the first body step below the ground, the original's rule) or crossing "
-                           "(where the foot's path within that step crosses the ground, eq. 4.1b)", "",
+                           "(where the foot's path within that step crosses the ground, eq. 4.1b; the paper and "
+                           "robust presets' choice)", "",
                            one_of("first-step", "crossing"))
 
 
