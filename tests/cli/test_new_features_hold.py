@@ -181,6 +181,14 @@ def test_force_replaces_only_a_run_directory(me_run, tmp_path, capsys):
     assert main(["evolve", *TINY, "--out", str(export), "--force"]) == 2
     one_line_error(capsys, "--force refuses", str(export))
     assert sorted(p.name for p in export.iterdir()) == held
+    # a run directory with what the commands write into it (plot's figures) is still one
+    import shutil
+    run = tmp_path / "run"
+    shutil.copytree(me_run, run)
+    assert main(["plot", str(run)]) == 0
+    capsys.readouterr()
+    assert main(["evolve", *TINY, "--out", str(run), "--force"]) == 0
+    assert not (run / "evolution.png").exists() and (run / "best.json").exists()
 
 
 def test_a_stage_is_forced_or_resumed_only_with_its_run(two_stage_run, capsys):

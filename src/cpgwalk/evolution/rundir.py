@@ -248,12 +248,15 @@ STAGE_NAMES = ("stage1", "stage2")
 
 
 def _is_run_entry(entry: Path) -> bool:
-    """Whether `entry` is something a run directory holds (docs/rundir.md): a run file, a stage folder, or a
-    writer's temporary file."""
+    """Whether `entry` is something a run directory holds (docs/rundir.md): a run file, a stage folder, a
+    writer's temporary file, or what cpgwalk's commands write into it by default (`report`'s report/ folder,
+    `plot`'s evolution*.png and .pdf)."""
     if entry.name.startswith(".") and entry.name.endswith(".tmp"):
         return True
-    if entry.name in STAGE_NAMES:
+    if entry.name in (*STAGE_NAMES, "report"):
         return entry.is_dir() and not entry.is_symlink()
+    if entry.name.startswith("evolution") and entry.suffix in (".png", ".pdf"):
+        return entry.is_file()
     return entry.name in RUN_FILES and entry.is_file()
 
 
