@@ -29,7 +29,7 @@ def compiled_step(model, ground, s, outputs):
     st, between = body_prepare(b, b.multibody, False, st, outputs[0], outputs[1], outputs[2], outputs[3])
     ground_r = ground_height(between.x_r, slope_tan, wavelength, ground)
     ground_l = ground_height(between.x_l, slope_tan, wavelength, ground)
-    st = body_advance(b, b.multibody, False, st, between, ground_r, ground_l)
+    st = body_advance(b, b.multibody, False, st, between, ground_r, ground_l, b.ground[7])
     return np.array([st.theta1, st.hip_r, st.hip_l, st.knee_r, st.knee_l, st.hip_x, st.hip_y, st.com_x, st.com_y,
                      st.mom_x, st.mom_y, st.ang, st.vel_x, st.vel_y, 1.0 if st.contact_r else 0.0,
                      1.0 if st.contact_l else 0.0, st.anchor_rx, st.anchor_ry, st.anchor_lx, st.anchor_ly, st.slip])

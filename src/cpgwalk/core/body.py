@@ -158,11 +158,13 @@ def rotate(cos_d, sin_d, x, y):
 
 
 @njit(cache=True, inline="always")
-def body_advance(b, multibody, held, st, between, ground_r, ground_l):
+def body_advance(b, multibody, held, st, between, ground_r, ground_l, crossing):
     """Second half of a body step: contacts and ground forces on the feet (docs/model.md §4,
     eqs. 4.2-4.4), then the body's update — multibody: eqs. 2.1, 2.2, 2.6 in the order of (2.11);
-    simplified: eqs. 3.1-3.5. ground_r, ground_l: p(x) under each foot (m). Returns the new
-    `BodyState` (the knees and feet relative to the hip rotated with Link 1)."""
+    simplified: eqs. 3.1-3.5. ground_r, ground_l: p(x) under each foot (m); crossing: the touchdown's
+    anchor by eq. 4.1b, else 4.1a (b.ground[7]; the lanes pass it as a constant, so that the loop of the
+    first step's rule carries none of the crossing's arithmetic). Returns the new `BodyState` (the knees
+    and feet relative to the hip rotated with Link 1)."""
     contact_r, contact_l = st.contact_r, st.contact_l
     anchor_rx, anchor_ry, anchor_lx, anchor_ly = st.anchor_rx, st.anchor_ry, st.anchor_lx, st.anchor_ly
     x_r, y_r, x_l, y_l = between.x_r, between.y_r, between.x_l, between.y_l
@@ -174,7 +176,7 @@ def body_advance(b, multibody, held, st, between, ground_r, ground_l):
     knee_rx, knee_ry, knee_lx, knee_ly = st.knee_rx, st.knee_ry, st.knee_lx, st.knee_ly
     foot_rx, foot_ry, foot_lx, foot_ly = st.foot_rx, st.foot_ry, st.foot_lx, st.foot_ly
     dt = b.dt
-    kx, inv_kx, ky, bx, by, mu, clip, crossing = b.ground
+    kx, inv_kx, ky, bx, by, mu, clip, _ = b.ground
     contact_r, anchor_rx, anchor_ry, force_rx, force_ry, slide_r = ground_force(
         contact_r, anchor_rx, anchor_ry, x_r, y_r, vr_x, vr_y, ground_r, kx, inv_kx, ky, bx, by, mu, clip,
         crossing, dt)

@@ -166,7 +166,17 @@ def _stage_ground(s, n_lanes, x_row, out_row, slope_tan, wavelength, ground):
 
 @njit(cache=True, inline="always")
 def _stage_advance(s, n_lanes, b, multibody, bodies):
-    """Ground forces and the body's update (`step.body_advance`), and the peak hip height."""
+    """Ground forces and the body's update (`step.body_advance`), and the peak hip height; each touchdown
+    rule in a loop of its own (eq. 4.1b's division would otherwise run in every lane, every step)."""
+    if b.ground[7]:
+        _advance_lanes(s, n_lanes, b, multibody, bodies, True)
+    else:
+        _advance_lanes(s, n_lanes, b, multibody, bodies, False)
+
+
+@njit(cache=True, inline="always")
+def _advance_lanes(s, n_lanes, b, multibody, bodies, crossing):
+    """`_stage_advance`'s loop for one touchdown rule (crossing: a constant)."""
     for k in range(n_lanes):
         if bodies:
             bk = lane_body(b, s, k)
@@ -174,7 +184,7 @@ def _stage_advance(s, n_lanes, b, multibody, bodies):
             bk = b
         held = s[STEP + k] <= b.hold_steps
         st = body_advance(bk, multibody, held, lane_load_body(s, k), lane_load_between(s, k), s[GROUND_R + k],
-                          s[GROUND_L + k])
+                          s[GROUND_L + k], crossing)
         st = pushed_body(bk, multibody, st, int(s[STEP + k]) + 1)
         lane_store_body(s, k, st)
         s[HIP_Y_MAX + k] = raised_peak(s[HIP_Y_MAX + k], st, s[DIVERGED + k] != 0.0)
@@ -227,7 +237,23 @@ def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies):
     in registers. The same operations as the separate stages. Returns how many lanes ended.
     A foot's contact changed since its last change (`contact_changed`) exactly when it differs
     from the contact before this step, or this is the lane's first step (its last change is the
-    placing's "none seen"): so the test needs no load; ended and changed lanes share one sum."""
+    placing's "none seen"): so the test needs no load; ended and changed lanes share one sum. Each
+    touchdown rule in a loop of its own, as in `_stage_advance`."""
+    if b.ground[7]:
+        tally = _plane_lanes(s, n_lanes, b, multibody, slope_tan, n_steps, bodies, True)
+    else:
+        tally = _plane_lanes(s, n_lanes, b, multibody, slope_tan, n_steps, bodies, False)
+    if b.push[3] > 1:
+        _train_pushes(s, n_lanes, b, multibody, bodies, 0)
+    if tally >= 64:
+        count_events(s, n_lanes, b.min_swing_steps)
+    return tally % 64
+
+
+@njit(cache=True, inline="always")
+def _plane_lanes(s, n_lanes, b, multibody, slope_tan, n_steps, bodies, crossing):
+    """`_stage_body_on_plane`'s loop for one touchdown rule (crossing: a constant): the tally of ended
+    lanes, + 64 for each lane whose contact changed."""
     tally = 0  # the ended lanes, + 64 for each lane whose contact changed (or that took its first step)
     for k in range(n_lanes):
         if bodies:
@@ -241,7 +267,8 @@ def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies):
         s[DIVERGED + k] = flag(diverged)
         st0 = lane_load_body(s, k)
         st, between = body_prepare(bk, multibody, held, st0, out_hr, out_hl, out_kr, out_kl)
-        st = body_advance(bk, multibody, held, st, between, between.x_r * slope_tan, between.x_l * slope_tan)
+        st = body_advance(bk, multibody, held, st, between, between.x_r * slope_tan, between.x_l * slope_tan,
+                          crossing)
         st = pushed_body(bk, multibody, st, int(s[STEP + k]) + 1)
         lane_store_body(s, k, st)
         s[HIP_Y_MAX + k] = raised_peak(s[HIP_Y_MAX + k], st, diverged)
@@ -250,11 +277,7 @@ def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies):
         fell = has_fallen(st, ground_hip, b.limits)
         s[STEP + k], s[FELL + k], s[ENDED + k] = end_flags(step0, s[ACTIVE + k], fell, diverged, n_steps)
         tally += int(s[ENDED + k]) + (64 if changed else 0)
-    if b.push[3] > 1:
-        _train_pushes(s, n_lanes, b, multibody, bodies, 0)
-    if tally >= 64:
-        count_events(s, n_lanes, b.min_swing_steps)
-    return tally % 64
+    return tally
 
 
 @njit(cache=True, inline="always")

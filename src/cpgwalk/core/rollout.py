@@ -343,7 +343,8 @@ def body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, steps_done, slope_tan
     st, between = body_prepare(b, b.multibody, held, st, out_hr, out_hl, out_kr, out_kl)
     ground_r = ground_height(between.x_r, slope_tan, wavelength, ground)
     ground_l = ground_height(between.x_l, slope_tan, wavelength, ground)
-    st = pushed_body(b, b.multibody, body_advance(b, b.multibody, held, st, between, ground_r, ground_l),
+    st = pushed_body(b, b.multibody, body_advance(b, b.multibody, held, st, between, ground_r, ground_l,
+                                                  b.ground[7]),
                      steps_done)
     if b.push[3] > 1:
         st = train_pushed(b, b.multibody, st, steps_done)
