@@ -1,4 +1,4 @@
-"""The ground's force on a foot (docs/model.md §4): the anchor a touchdown fixes (eq. 4.1 or 4.1b), the
+"""The ground's force on a foot (docs/model.md §4): the anchor a touchdown fixes (eq. 4.1a or 4.1b), the
 spring-damper at the contact's anchor (eqs. 4.2, 4.3) and Coulomb friction sliding the anchor (4.4)."""
 
 import numpy as np
@@ -10,7 +10,7 @@ from .fused import fma
 @njit(cache=True, inline="always")
 def touchdown_anchor(x, y, vx, vy, ground_y, crossing, dt):
     """The anchor (m) a touchdown fixes for a foot at (x, y) moving at (vx, vy) (m/s), the ground at
-    ground_y under it, in a step of dt (s). first-step (eq. 4.1): the foot's own position, so that the
+    ground_y under it, in a step of dt (s). first-step (eq. 4.1a): the foot's own position, so that the
     spring's rest lies up to one step's fall below the ground. crossing (eq. 4.1b): where the foot's path
     within the step, (x - vx s, y - vy s) for s in [0, dt] back in time, crossed the ground, at
     s = (ground_y - y) / (-vy); a foot that did not come down (vy >= 0) crossed it where it is, one that was
@@ -30,7 +30,7 @@ def ground_force(contact, anchor_x, anchor_y, x, y, vx, vy, ground_y, kx, inv_kx
 
     Returns (contact, anchor_x, anchor_y, force_x, force_y, slide); forces in newtons, slide the
     distance (m) the anchor slid under friction in this step. crossing: the touchdown's anchor by eq. 4.1b
-    (else 4.1, `touchdown_anchor`); dt the body step (s).
+    (else 4.1a, `touchdown_anchor`); dt the body step (s).
     inv_kx = 1 / kx (a multiplication is cheaper than a division in the vectorised step).
     """
     if contact:
