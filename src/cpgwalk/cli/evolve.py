@@ -61,7 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def cmd_evolve(args: argparse.Namespace) -> int:
     from ..evolution.run import evolve
-    from ..evolution.rundir import check_run_dir, load_run_config, read_history
+    from ..evolution.rundir import check_run_dir, load_run_config, read_history, run_dir_path
     extra: dict[str, Any] = {}
     if args.population is not None:
         extra["ga.population"] = args.population
@@ -80,9 +80,8 @@ def cmd_evolve(args: argparse.Namespace) -> int:
             raise ConfigError(str(exc).replace("seed = ", "--seed ", 1)) from None
     if args.seed is None and not args.resume:
         args.seed = 0
-    if args.out is not None and not args.out.strip():
-        raise ConfigError("--out '' is invalid: give the run directory's path (or leave --out out)")
-    out = Path(args.out) if args.out else Path("runs") / f"{args.preset or 'paper'}-seed{args.seed or 0}"
+    default = Path("runs") / f"{args.preset or 'paper'}-seed{args.seed or 0}"
+    out = run_dir_path(args.out) if args.out is not None else default
     check_run_dir(out, args.resume, args.force)
     if args.resume:
         from ..evolution.rundir import run_seed

@@ -89,8 +89,9 @@ def read_repertoire(cfg: Config) -> Repertoire | None:
         p = Path(path)
         if p.exists() and not p.is_file():
             raise _bad(path, "not a regular file")
-        if p.stat().st_size > MAX_BYTES:
-            raise _bad(path, f"the file has {p.stat().st_size} bytes, more than a repertoire's {MAX_BYTES}")
+        size = p.stat().st_size
+        if size > MAX_BYTES:
+            raise _bad(path, f"the file has {size} bytes, more than a repertoire's {MAX_BYTES}")
         data = json.loads(p.read_text())
     except FileNotFoundError:
         raise _bad(path, "no such file (cpgwalk repertoire RUN_DIR builds it again; --set cpg.repertoire='' "

@@ -38,9 +38,13 @@ class RunEstimate:
         return self.steps_per_generation * NS_PER_INDIVIDUAL_STEP * 1e-9 / self.threads
 
     @property
+    def validation_seconds(self) -> float:
+        """Upper bound of the battery's time, seconds."""
+        return self.validation_steps * NS_PER_INDIVIDUAL_STEP * 1e-9 / self.threads
+
+    @property
     def seconds(self) -> float:
-        return (self.seconds_per_generation * self.generations
-                + self.validation_steps * NS_PER_INDIVIDUAL_STEP * 1e-9 / self.threads)
+        return self.seconds_per_generation * self.generations + self.validation_seconds
 
 
 def available_memory() -> int | None:
@@ -97,9 +101,9 @@ def check_run_fits(cfg: Config, threads: int) -> RunEstimate:
                           f"{free / 1e9:.3g} GB available")
     days = est.seconds / 86400
     if days > MAX_RUN_DAYS:
-        searching = est.seconds - est.validation_steps * NS_PER_INDIVIDUAL_STEP * 1e-9 / est.threads
         what = (f"vary.battery_draws = {cfg.vary.battery_draws} (the battery of {battery_size(cfg)} condition sets "
-                f"for {cfg.ga.population} candidates at the fine step)" if searching < est.seconds / 2 else
+                f"for {cfg.ga.population} candidates at the fine step)" if est.validation_seconds > est.seconds / 2
+                else
                 f"ga.population = {cfg.ga.population} x {est.generations} generations")
         raise ConfigError(f"{what} is invalid: the run would take up to {days:.3g} days on {est.threads} "
                           f"thread{'s' if est.threads > 1 else ''}; at most {MAX_RUN_DAYS} days")

@@ -15,7 +15,15 @@ from ..errors import ConfigError
 from ..evaluation.protocol import Evaluator, Progress
 from ..files import unlock_run_dir
 from .loop import EvolutionResult, evolve_one
-from .rundir import check_run_dir, check_seed, initial_genomes, load_run_config, read_history, resumed_config
+from .rundir import (
+    check_run_dir,
+    check_seed,
+    initial_genomes,
+    load_run_config,
+    read_history,
+    resumed_config,
+    run_dir_path,
+)
 from .stages import evolve_stages
 
 __all__ = ["EvolutionResult", "check_run_dir", "evolve", "initial_genomes", "load_run_config", "read_history"]
@@ -37,7 +45,7 @@ def evolve(config: Config | None, seed: int = 0, out_dir: str | Path = "runs/run
     evaluator_for(config): the evaluator of a configuration, for a run of two stages
     (incremental.generations; `cpgwalk.evolution.stages`), whose stages evaluate differently.
     """
-    out = Path(out_dir)
+    out = run_dir_path(out_dir)
     try:
         if resume:
             check_run_dir(out, True, False)

@@ -269,14 +269,19 @@ def _stage_of(out: Path) -> Path | None:
     return None
 
 
+def run_dir_path(out_dir: str | Path) -> Path:
+    """The run directory `out_dir` names; an empty name is refused (Path('') would be the working folder)."""
+    if not str(out_dir).strip():
+        raise RunDirError("--out '' is invalid: give the run directory's path")
+    return Path(out_dir)
+
+
 def check_run_dir(out_dir: str | Path, resume: bool, force: bool) -> Path:
     """Raise RunDirError if the run directory cannot be used as asked (another process is writing it,
     it exists without --resume or --force, ...); touches nothing."""
     out = Path(out_dir)
     if resume and force:
         raise RunDirError("--resume and --force exclude each other: choose one")
-    if not str(out_dir).strip():
-        raise RunDirError("--out '' is invalid: give the run directory's path")
     if out.exists() and not out.is_dir():
         raise RunDirError(f"run directory {out} is a file: give a folder")
     whole = _stage_of(out)
