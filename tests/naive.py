@@ -279,3 +279,29 @@ def descriptors(data: dict, cfg, min_swing: float = 0.15) -> dict:
             "touchdowns": float(count),
             "duty_factor": float(np.mean([stance[s].sum() / n for s in stance])),
             "speed": float(progress / (n * dt))}
+
+
+def servo_reflex(theta1: float, hip: np.ndarray, knee: np.ndarray, contact: tuple, velocity: float, gains: dict,
+                 cfg) -> np.ndarray:
+    """Eqs. 5.15-5.17 written out: what the servo reflexes add to the four outputs (hip R, hip L, knee R, knee L)
+    of a body with these joints, tilt, contacts and centre-of-mass velocity (m/s), the centre of mass from the
+    five links (eq. 1.4 by its masses), the capture point's omega0 from the standing walker's centre of mass."""
+    b = cfg.body
+    r, _rd, m, _i, _o, _knees, feet, _fd = bodies(theta1, hip, knee, np.zeros(2), np.zeros(2), cfg)
+    com = (m[:, None] * r).sum(0) / m.sum()
+    standing = (b.m * (b.l1 + b.l2) + 2 * b.m1 * (b.l2 + b.l1 / 2) + 2 * b.m2 * (b.l2 / 2)) / m.sum()
+    omega0 = math.sqrt(b.g / standing)
+    offsets = np.zeros(4)
+    for s, other in ((0, 1), (1, 0)):
+        if contact[s]:  # 5.17: a stance hip turns Link 1 towards its target
+            offsets[s] += gains["torso_gain"] * (theta1 - gains["torso_target"])
+        if not contact[s] and contact[other]:  # leg s swings over the other's foot
+            d = com[0] - feet[other][0]
+            phi = theta1 + hip[s] - math.pi
+            target = gains["swing_target"] + gains["swing_distance"] * d + gains["swing_velocity"] * velocity
+            offsets[s] += gains["swing_gain"] * (target - phi)                       # 5.15
+            error = d + velocity / omega0 - gains["step_nominal"]                     # 5.16
+            beyond = math.copysign(max(abs(error) - gains["step_band"], 0.0), error)
+            offsets[s] += gains["step_hip"] * beyond
+            offsets[2 + s] -= gains["step_knee"] * abs(beyond)
+    return offsets

@@ -23,6 +23,7 @@ for preset, extra in (("paper", {"evaluation.duration": 0.05}), ("original", {"e
                       ("paper", {"genome.layout": "slope", "terrain.slope": 3.0, "evaluation.dt": 1e-4,
                                  "cpg.slope_min_span": 0.0}),
                       ("paper", {"genome.layout": "gyro", "evaluation.dt": 1e-4}),
+                      ("paper", {"genome.layout": "reflex", "evaluation.dt": 1e-4}),
                       ("paper", {"evaluation.dt": 1e-4, "objective.push_impulse": 0.05, "objective.push_time": 0.03,
                                  "objective.push_count": 3, "objective.push_interval": 0.02})):
     cfg = load_config(preset=preset, overrides={"evaluation.duration": 0.1, "cpg.warmup": 0.005,

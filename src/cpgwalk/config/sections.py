@@ -136,8 +136,10 @@ class Genome:
     """docs/model.md §6: gene layout and ranges (genes live in [0, 1])."""
 
     layout: str = _spec("paper", "paper (25 genes), original (22 genes), tilt (27: paper + the tilt feedback a3), "
-                        "balance (31: tilt + foot placement a4 and touchdown phase reset) or slope (41: balance + "
-                        "the sensed slope, its term a5 into the hips and nine parameters scheduled on it)",
+                        "balance (31: tilt + foot placement a4 and touchdown phase reset), slope (41: balance + "
+                        "the sensed slope, its term a5 into the hips and nine parameters scheduled on it), gyro "
+                        "(33: balance + the tilt's rate a6) or reflex (45: balance + the servo reflexes, eqs. "
+                        "5.15-5.17)",
                         "", one_of(*GENE_LAYOUTS))
     w_range: tuple = _spec((-4.0, 0.0), "flexor-extensor weight w (paper layout)", "", interval)
     fixed_w: float = _spec(-2.0, "w when the layout does not evolve it (original)", "", finite)
@@ -155,6 +157,24 @@ class Genome:
                                        interval)
     reset_range: tuple = _spec((0.0, 1.0), "touchdown phase-reset strength (balance layout, eq. 5.9)", "",
                                unit_interval_pair)
+    swing_gain_range: tuple = _spec((0.0, 20.0), "reflex layout: the swing hip's tracking gain (eq. 5.15)", "1/rad",
+                                    interval)
+    swing_target_range: tuple = _spec((-0.5, 0.5), "reflex layout: the swing thigh's target angle phi0 (eq. 5.15)",
+                                      "rad", interval)
+    swing_distance_range: tuple = _spec((-10.0, 10.0), "reflex layout: the swing target's c_d (eq. 5.15)", "rad/m",
+                                        interval)
+    swing_velocity_range: tuple = _spec((-2.0, 2.0), "reflex layout: the swing target's c_v (eq. 5.15)", "rad s/m",
+                                        interval)
+    step_gain_range: tuple = _spec((0.0, 100.0), "reflex layout: the stepping reflex's hip and knee gains (eq. "
+                                   "5.16)", "1/m", interval)
+    step_nominal_range: tuple = _spec((-0.05, 0.1), "reflex layout: the nominal capture point ahead of the stance "
+                                      "foot (eq. 5.16)", "m", interval)
+    step_band_range: tuple = _spec((0.0, 0.05), "reflex layout: the stepping reflex's dead band (eq. 5.16)", "m",
+                                   nonnegative_interval)
+    torso_gain_range: tuple = _spec((0.0, 10.0), "reflex layout: the torso's gain through the stance hip (eq. "
+                                    "5.17)", "1/rad", interval)
+    torso_target_range: tuple = _spec((-0.3, 0.3), "reflex layout: Link 1's target tilt (eq. 5.17)", "rad",
+                                      interval)
     slope_feedback_range: tuple = _spec((-10.0, 10.0), "slope term a5: the sensed gradient into both hips (slope "
                                         "layout, eq. 5.12)", "", interval)
     schedule_range: float = _spec(0.5, "slope layout: at a gradient of tan 5 deg a schedule gene's extreme moves "

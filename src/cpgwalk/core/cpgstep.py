@@ -151,6 +151,39 @@ def placement_feedback(f_hip_r, f_hip_l, a4_per_mass, mom_x, t_r, t_l):
 
 
 @njit(cache=True, inline="always")
+def dead_band(error, band):
+    """error beyond +-band: sign(e) max(|e| - band, 0), as e - clip(e, -band, band) (no branch)."""
+    return error - min(max(error, -band), band)
+
+
+@njit(cache=True, inline="always")
+def servo_reflex(out_hr, out_hl, out_kr, out_kl, theta1, hip_r, hip_l, t_r, t_l, com_x, foot_rx, foot_lx, velocity,
+                 gains, capture_time):
+    """The reflex layout's servo reflexes (eqs. 5.15-5.17), added to the unit outputs o, the joints' commanded
+    speed in units of omega_max (eq. 1.5), after the CPG step: not to a neuron's input. A leg swings (s = 1)
+    when its foot is off the ground and the other's on it; com_x, foot_rx, foot_lx: x relative to the hip (m);
+    velocity: the centre of mass's (m/s); gains: spec.params.REFLEX_PARAMS' ten values; capture_time:
+    1 / omega0 (s). All gains 0: the outputs unchanged. Returns the four outputs."""
+    swing_gain, swing_target, c_d, c_v, step_hip, step_knee, nominal, band, torso_gain, torso_target = gains
+    swing_r = (1.0 - t_r) * t_l  # the right leg swings over the left foot
+    swing_l = (1.0 - t_l) * t_r
+    d_r = com_x - foot_lx  # the centre of mass ahead of the stance foot
+    d_l = com_x - foot_rx
+    # eq. 5.15: the swing thigh (phi, eq. 1.1) tracks phi0 + c_d d + c_v v in the world frame
+    place_r = swing_gain * (fma(c_v, velocity, fma(c_d, d_r, swing_target)) - (theta1 + hip_r - PI))
+    place_l = swing_gain * (fma(c_v, velocity, fma(c_d, d_l, swing_target)) - (theta1 + hip_l - PI))
+    # eq. 5.16: the capture point xi = d + v / omega0 past the nominal's band swings the hip and extends the knee
+    beyond_r = dead_band(fma(velocity, capture_time, d_r) - nominal, band)
+    beyond_l = dead_band(fma(velocity, capture_time, d_l) - nominal, band)
+    # eq. 5.17: the stance hip turns Link 1 towards its target
+    torso = torso_gain * (theta1 - torso_target)
+    return (out_hr + (swing_r * fma(step_hip, beyond_r, place_r) + t_r * torso),
+            out_hl + (swing_l * fma(step_hip, beyond_l, place_l) + t_l * torso),
+            out_kr - swing_r * step_knee * abs(beyond_r),
+            out_kl - swing_l * step_knee * abs(beyond_l))
+
+
+@njit(cache=True, inline="always")
 def phase_reset(u_rf, u_re, u_lf, u_le, strength, u0, t_r, t_l, prev_r, prev_l):
     """Touchdown phase resetting (eq. 5.9, after Aoi & Tsuchiya 2005): when a foot touches down
     (in contact now, not at the previous CPG step) the hip units' inner states move the fraction

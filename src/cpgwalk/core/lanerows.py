@@ -19,6 +19,7 @@ from .step import (
     load_body,
     open_stance,
     posture_terms,
+    servo_reflex,
     store_body,
     unit_outputs,
 )
@@ -53,6 +54,9 @@ ROWS = (
     "tau_f", "tau_p_f", "beta_now", "u0_now", "a1_now", "a2_now", "a3_now", "a4_per_mass_now", "reset_now",
     # the gyro layout (eq. 5.14): a6 / dt and the tilt the last CPG step saw
     "a6_per_dt", "tilt_prev",
+    # the reflex layout (eqs. 5.15-5.17): its ten parameters (spec.params.REFLEX_PARAMS order)
+    "swing_gain", "swing_target", "swing_distance", "swing_velocity", "step_hip", "step_knee", "step_nominal",
+    "step_band", "torso_gain", "torso_target",
     # genome.body: each lane's body constants (`step.Body` fields that depend on the body)
     "l1", "l2", "mass", "inv_mass", "w_thigh", "w_shank", "inertia_rods", "leg_cross", "thigh_rate", "shank_rate",
 )
@@ -69,6 +73,7 @@ assert ROWS[:len(BODY_FIELDS)] == BODY_FIELDS
  GRADIENT, A5, TAU_BASE, TAU_P_BASE, A4_BASE, SCHEDULE, _, _, _, _, _, _, _, _,
  TAU_F, TAU_P_F, BETA_NOW, U0_NOW, A1_NOW, A2_NOW, A3_NOW, A4_PER_MASS_NOW, RESET_NOW,
  A6_PER_DT, TILT_PREV,
+ REFLEX, _, _, _, _, _, _, _, _, _,
  L1, L2, MASS, INV_MASS, W_THIGH, W_SHANK, INERTIA_RODS, LEG_CROSS, THIGH_RATE, SHANK_RATE) = (
     i * LANES for i in range(len(ROWS)))
 # CPG: eight rows each (neuron i at +i*LANES); then the T connection weights (T rows)
@@ -93,6 +98,18 @@ def lane_outputs(s, k):
 
 
 @njit(cache=True, inline="always")
+def lane_reflex(s, k, st, out_hr, out_hl, out_kr, out_kl, b):
+    """`step.servo_reflex` on lane k's outputs from its body state st (eqs. 5.15-5.17), as `rollout._advance`
+    calls it."""
+    t_r, t_l = flag(st.contact_r), flag(st.contact_l)
+    gains = (s[REFLEX + k], s[REFLEX + LANES + k], s[REFLEX + 2 * LANES + k], s[REFLEX + 3 * LANES + k],
+             s[REFLEX + 4 * LANES + k], s[REFLEX + 5 * LANES + k], s[REFLEX + 6 * LANES + k],
+             s[REFLEX + 7 * LANES + k], s[REFLEX + 8 * LANES + k], s[REFLEX + 9 * LANES + k])
+    return servo_reflex(out_hr, out_hl, out_kr, out_kl, st.theta1, st.hip_r, st.hip_l, t_r, t_l,
+                        st.com_x - st.hip_x, st.foot_rx, st.foot_lx, st.mom_x * b.inv_mass, gains, b.reflex[1])
+
+
+@njit(cache=True, inline="always")
 def lane_load_body(s, k):
     """Lane k's `step.BodyState` (its rows are the first, in BodyState order)."""
     return load_body(s, k, LANES)
@@ -110,7 +127,8 @@ def lane_body(b, s, k):
     return Body(s[L1 + k], s[L2 + k], s[MASS + k], s[INV_MASS + k], b.grav, b.dt, b.inv_dt, b.omega_dt,
                 b.hip_range, b.knee_range, s[W_THIGH + k], s[W_SHANK + k], s[INERTIA_RODS + k], s[LEG_CROSS + k],
                 s[THIGH_RATE + k], s[SHANK_RATE + k], b.damp, b.ground, b.multibody, b.knee_other, b.rearmost,
-                b.n_steps, b.hold_steps, b.knee_tau_ratio, b.limits, b.push, b.min_swing_steps, b.paths)
+                b.n_steps, b.hold_steps, b.knee_tau_ratio, b.limits, b.push, b.min_swing_steps, b.paths,
+                b.reflex)
 
 
 @njit(cache=True, inline="always")

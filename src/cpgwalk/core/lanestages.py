@@ -15,6 +15,7 @@ from ..spec.params import (
     P_A5,
     P_A6,
     P_BETA,
+    P_REFLEX,
     P_RESET,
     P_SLOPE,
     P_TAU,
@@ -61,6 +62,7 @@ from .lanerows import (
     LANES,
     PREV_L,
     PREV_R,
+    REFLEX,
     RESET,
     RESET_NOW,
     SCHEDULE,
@@ -90,6 +92,7 @@ from .lanerows import (
     lane_load_between,
     lane_load_body,
     lane_outputs,
+    lane_reflex,
     lane_store_between,
     lane_store_body,
     start_counters,
@@ -139,7 +142,10 @@ def _stage_prepare(s, n_lanes, b, multibody, bodies):
         held = s[STEP + k] <= b.hold_steps
         out_hr, out_hl, out_kr, out_kl = lane_outputs(s, k)
         s[DIVERGED + k] = flag(outputs_diverged(out_hr, out_hl, out_kr, out_kl))
-        st, between = body_prepare(bk, multibody, held, lane_load_body(s, k), out_hr, out_hl, out_kr, out_kl)
+        st0 = lane_load_body(s, k)
+        if b.reflex[0]:  # eqs. 5.15-5.17 on the commanded speeds
+            out_hr, out_hl, out_kr, out_kl = lane_reflex(s, k, st0, out_hr, out_hl, out_kr, out_kl, bk)
+        st, between = body_prepare(bk, multibody, held, st0, out_hr, out_hl, out_kr, out_kl)
         lane_store_body(s, k, st)
         lane_store_between(s, k, between)
 
@@ -266,6 +272,8 @@ def _plane_lanes(s, n_lanes, b, multibody, slope_tan, n_steps, bodies, crossing)
         diverged = outputs_diverged(out_hr, out_hl, out_kr, out_kl)
         s[DIVERGED + k] = flag(diverged)
         st0 = lane_load_body(s, k)
+        if b.reflex[0]:  # eqs. 5.15-5.17 on the commanded speeds
+            out_hr, out_hl, out_kr, out_kl = lane_reflex(s, k, st0, out_hr, out_hl, out_kr, out_kl, bk)
         st, between = body_prepare(bk, multibody, held, st0, out_hr, out_hl, out_kr, out_kl)
         st = body_advance(bk, multibody, held, st, between, between.x_r * slope_tan, between.x_l * slope_tan,
                           crossing)
@@ -311,6 +319,8 @@ def _load_cpg(s, k, model, params, conn_w, b):
     s[A1_NOW + k], s[A2_NOW + k], s[A3_NOW + k] = s[A1 + k], s[A2 + k], s[A3 + k]
     s[A4_PER_MASS_NOW + k] = s[A4_PER_MASS + k]
     s[A6_PER_DT + k] = params[P_A6] * b.inv_dt  # the gyro layout's (eq. 5.14; `cpgcode` reads it there)
+    for j in range(10):  # the reflex layout's (eqs. 5.15-5.17; the body stages read them there)
+        s[REFLEX + j * LANES + k] = params[P_REFLEX + j]
 
 
 @njit(cache=True, error_model="numpy")

@@ -58,6 +58,8 @@ M_SENSED = MODEL.add("sensed")          # the slope layout's sensed gradient and
 M_SLOPE_FILTER, M_SLOPE_MIN_SPAN, M_SLOPE_LIMIT = (  # cpg.slope_filter, _min_span (m), _limit (eq. 5.10)
     MODEL.add(n) for n in ("slope_filter", "slope_min_span", "slope_limit"))
 M_TOUCHDOWN = MODEL.add("touchdown")    # ground.touchdown: the anchor at the crossing (1.0) or the first step (0.0)
+M_REFLEX = MODEL.add("reflex")          # the reflex layout's servo reflexes on (1.0) or off (eqs. 5.15-5.17)
+M_CAPTURE_TIME = MODEL.add("capture_time")  # 1 / omega0 = sqrt(h_C / g) of the capture point (s; eq. 5.16)
 M_SCHEDULE_LO = MODEL.add("schedule_lo", 9)  # the ranges of the scheduled parameters (spec.params.SCHEDULED),
 M_SCHEDULE_HI = MODEL.add("schedule_hi", 9)  # which hold them (eq. 5.11)
 N_MODEL = MODEL.size

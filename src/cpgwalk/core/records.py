@@ -17,6 +17,7 @@ from .layout import (
     M_BODY_GENES,
     M_BX,
     M_BY,
+    M_CAPTURE_TIME,
     M_CLIP,
     M_DAMPING,
     M_DT,
@@ -48,6 +49,7 @@ from .layout import (
     M_PUSH_IMPULSE,
     M_PUSH_INTERVAL,
     M_PUSH_STEP,
+    M_REFLEX,
     M_RESET,
     M_SCORE_STEP,
     M_SCORE_TOUCHDOWNS,
@@ -83,6 +85,7 @@ Body = namedtuple("Body", (
     "min_swing_steps",  # MIN_SWING in body steps
     "paths",   # (foot placement on, phase reset on, the body step the fitness counts from (0: placing), and
                # the alternating touchdown it counts from (0: none))
+    "reflex",  # the reflex layout's servo reflexes: (on, the capture point's 1 / omega0 in s; eqs. 5.15-5.17)
 ))
 
 
@@ -215,4 +218,5 @@ def body_constants_of(model, m, m1, l1, m2, l2, link1_inertia):
          int(model[M_PUSH_COUNT])),
         float(int(MIN_SWING / dt + 0.5)),
         (model[M_PLACEMENT] != 0.0, model[M_RESET] != 0.0, int(model[M_SCORE_STEP]), model[M_SCORE_TOUCHDOWNS]),
+        (model[M_REFLEX] != 0.0, model[M_CAPTURE_TIME]),
     )

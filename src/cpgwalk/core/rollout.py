@@ -19,6 +19,7 @@ from ..spec.params import (
     P_A5,
     P_A6,
     P_BETA,
+    P_REFLEX,
     P_RESET,
     P_SLOPE,
     P_TAU,
@@ -78,6 +79,7 @@ from .step import (
     schedule,
     scored_from,
     sensed_gradient,
+    servo_reflex,
     store_body,
     time_constants,
     train_pushed,
@@ -202,6 +204,7 @@ def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
     placement, resetting, score_step, score_touchdowns = b.paths
     sensed = model[M_SENSED] != 0.0
     gyro, a6_per_dt = model[M_GYRO] != 0.0, params[P_A6] * b.inv_dt
+    reflex, capture_time = b.reflex
     switching = repertoire.shape[0] > 0
     active = -1
     if switching:  # the elite at the gradient carried in (unmeasured: the flat one's)
@@ -273,6 +276,10 @@ def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
         if modulated:
             out_hr, out_hl = out_hr + modulation[4], out_hl + modulation[5]
             out_kr, out_kl = out_kr + modulation[6], out_kl + modulation[7]
+        if reflex:  # eqs. 5.15-5.17: the servo reflexes on the commanded speeds
+            out_hr, out_hl, out_kr, out_kl = servo_reflex(
+                out_hr, out_hl, out_kr, out_kl, st.theta1, st.hip_r, st.hip_l, t_r, t_l, st.com_x - st.hip_x,
+                st.foot_rx, st.foot_lx, st.mom_x * b.inv_mass, reflex_gains(params), capture_time)
         st = body_step(b, held, st, out_hr, out_hl, out_kr, out_kl, step + 1, slope_tan, wavelength, ground)
         hip_y_max = raised_peak(hip_y_max, st, False)
         ground_hip = ground_height(st.hip_x, slope_tan, wavelength, ground)
@@ -300,6 +307,14 @@ def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
             break
     return (st, fell, t_end, hip_y_max, rows, not outputs_diverged(out_hr, out_hl, out_kr, out_kl), event,
             air_r, air_l, done, counters, prev_r, prev_l, score_x, gradient, tilt_prev)
+
+
+@njit(cache=True, inline="always")
+def reflex_gains(params):
+    """The reflex layout's ten parameters of a parameter row (spec.params.REFLEX_PARAMS), as `servo_reflex`
+    takes them."""
+    p, j = params, P_REFLEX
+    return (p[j], p[j + 1], p[j + 2], p[j + 3], p[j + 4], p[j + 5], p[j + 6], p[j + 7], p[j + 8], p[j + 9])
 
 
 @njit(cache=True, inline="always")

@@ -61,6 +61,7 @@ from .cpgstep import (  # noqa: F401
     schedule,
     scheduled_value,
     sensed_gradient,
+    servo_reflex,
     time_constants,
     time_factor,
     unit_outputs,

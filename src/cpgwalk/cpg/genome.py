@@ -15,7 +15,7 @@ import numpy as np
 
 from ..config import GENE_LAYOUTS, NEURONS, WEIGHT_NAMES, Config
 from ..errors import GenomeError
-from ..spec.genes import SCHEDULE_GRADIENT
+from ..spec.genes import REFLEX_LAYOUTS, REFLEX_TARGETS, SCHEDULE_GRADIENT
 
 # the decoded parameter vector the compiled core reads (declared in cpgwalk.spec.params)
 from ..spec.params import (  # noqa: F401, E402  (re-exported: cpgwalk.cpg.genome has always offered them)
@@ -28,6 +28,7 @@ from ..spec.params import (  # noqa: F401, E402  (re-exported: cpgwalk.cpg.genom
     P_A6,
     P_BETA,
     P_BODY,
+    P_REFLEX,
     P_RESET,
     P_SLOPE,
     P_TAU,
@@ -36,6 +37,7 @@ from ..spec.params import (  # noqa: F401, E402  (re-exported: cpgwalk.cpg.genom
     P_W,
     P_W1,
     PARAM_NAMES,
+    REFLEX_PARAMS,
     SCHEDULED,
 )
 
@@ -68,6 +70,8 @@ class Network:
     # layout "slope": each of SCHEDULED's change per unit of the sensed gradient (eq. 5.11); (): none
     slopes: tuple[float, ...] = ()
     a6: float = 0.0  # the rate of Link 1's tilt into both hips (layout "gyro"; eq. 5.14)
+    # layout "reflex": the servo reflexes' ten parameters, spec.params.REFLEX_PARAMS (eqs. 5.15-5.17); (): none
+    reflexes: tuple[float, ...] = ()
 
     def to_params(self) -> np.ndarray:
         """The parameter vector of PARAM_NAMES order (float64, shape (N_PARAMS,))."""
@@ -77,6 +81,7 @@ class Network:
         p[P_A5] = self.a5
         p[P_A6] = self.a6
         p[P_SLOPE:P_SLOPE + len(self.slopes)] = self.slopes
+        p[P_REFLEX:P_REFLEX + len(self.reflexes)] = self.reflexes
         return p  # (the body parameters, genome.body's, 0: a network has none)
 
     @classmethod
@@ -86,7 +91,9 @@ class Network:
                    p[P_A1], p[P_A2], p[P_A3] if len(p) > P_A3 else 0.0, p[P_A4] if len(p) > P_A4 else 0.0,
                    p[P_RESET] if len(p) > P_RESET else 0.0, p[P_A5] if len(p) > P_A5 else 0.0,
                    tuple(p[P_SLOPE:P_SLOPE + len(SCHEDULED)]) if any(p[P_SLOPE:P_SLOPE + len(SCHEDULED)]) else (),
-                   p[P_A6] if len(p) > P_A6 else 0.0)
+                   p[P_A6] if len(p) > P_A6 else 0.0,
+                   tuple(p[P_REFLEX:P_REFLEX + len(REFLEX_PARAMS)]) if any(p[P_REFLEX:P_REFLEX + len(REFLEX_PARAMS)])
+                   else ())
 
     @property
     def feedback_off(self) -> bool:
@@ -101,6 +108,10 @@ class Network:
             d["slopes"] = dict(zip(SCHEDULED, self.slopes, strict=True))
         else:
             del d["slopes"]
+        if self.reflexes:  # the reflex layout's servo reflexes (eqs. 5.15-5.17)
+            d["reflexes"] = dict(zip(REFLEX_PARAMS, self.reflexes, strict=True))
+        else:
+            del d["reflexes"]
         for optional in ("a5", "a6"):  # the slope and gyro layouts' gains, where set
             if not d[optional]:
                 del d[optional]
@@ -155,6 +166,11 @@ def decode(genes: Any, cfg: Config) -> np.ndarray:
         params[~mask, PARAM_NAMES.index(name)] = 0.0
         if name in SCHEDULED:  # a path switched off is not scheduled either
             params[~mask, P_SLOPE + SCHEDULED.index(name)] = 0.0
+    if gc.layout in REFLEX_LAYOUTS:  # a reflex switched off keeps no target
+        for gains, targets in REFLEX_TARGETS.items():
+            off = np.all([params[:, PARAM_NAMES.index(g)] == 0.0 for g in gains], axis=0)
+            for target in targets:
+                params[off, PARAM_NAMES.index(target)] = 0.0
     if gc.body and gc.body_total_mass:  # the masses scaled to the [body] section's total
         b = cfg.body
         m, m1, m2 = params[:, P_BODY], params[:, P_BODY + 1], params[:, P_BODY + 3]

@@ -9,10 +9,11 @@ import math
 import numpy as np
 
 from ..config import BALANCE_LAYOUTS, Config
-from ..core.body import leg_points
-from ..core.cpgstep import first_gradient, sensed_gradient
+from ..core.body import com_offset, leg_points
+from ..core.cpgstep import first_gradient, sensed_gradient, servo_reflex
 from ..core.hostcpg import advance_sensed, warm_up
-from ..core.rollout import scheduled_parameters
+from ..core.layout import M_CAPTURE_TIME
+from ..core.rollout import reflex_gains, scheduled_parameters
 from ..cpg.genome import (
     P_A1,
     P_A2,
@@ -28,7 +29,7 @@ from ..cpg.genome import (
     P_U0,
     template_weights,
 )
-from ..spec.genes import GYRO_LAYOUTS, SENSED_LAYOUTS
+from ..spec.genes import GYRO_LAYOUTS, REFLEX_LAYOUTS, SENSED_LAYOUTS
 from ..spec.params import N_PARAMS
 from .pack import model_arrays, steps
 from .simulate import repertoire_rows
@@ -48,6 +49,8 @@ class WarmCpg:
         self.balance = cfg.genome.layout in BALANCE_LAYOUTS
         self.sensed = cfg.genome.layout in SENSED_LAYOUTS  # the slope layout: eqs. 5.10-5.12
         self.gyro = cfg.genome.layout in GYRO_LAYOUTS  # the gyro layout: eq. 5.14
+        self.reflex = cfg.genome.layout in REFLEX_LAYOUTS  # the reflex layout: eqs. 5.15-5.17
+        self.reflex_offsets = np.zeros(4)  # what the servo reflexes add to the outputs at the last call
         # a switching controller's elites (cpg.repertoire, eq. 5.13): rows of (tan slope, parameters, weights)
         self.elites = repertoire_rows(cfg)
         self.active = -1  # the elite driving the CPG (-1: none, the parameters given)
@@ -90,6 +93,7 @@ class WarmCpg:
         self.v, self.act, self.fb = np.zeros(8), np.zeros(8), np.zeros(8)
         self.y = np.maximum(self.u, 0.0)
         self.prev_contacts = np.zeros(2)  # the phase reset's: the contacts at the previous call
+        self.reflex_offsets = np.zeros(4)
         # the gyro layout's: the tilt sensed at the previous call (nan: none yet) and the CPG steps since
         self.tilt_prev, self.steps_since = math.nan, 0
         # the sensed ground gradient (eq. 5.10); a repertoire's starts unmeasured (eq. 5.13)
@@ -127,12 +131,32 @@ class WarmCpg:
             values = self._scheduled()
             body[6], body[7] = p[P_A5], self.gradient
         a6_per_dt, tilt_prev = self._tilt_rate(float(sensed[0]), n_steps)
+        modulation = self.modulation
+        if self.reflex:  # eqs. 5.15-5.17: the servo reflexes, with the outputs' offsets (held over the call)
+            self.reflex_offsets[:] = self._reflex(sensed, float(t_r), float(t_l), float(velocity))
+            modulation = self.modulation.copy()
+            modulation[4:8] += self.reflex_offsets
         finite = advance_sensed(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, *values,
                                 self.balance, *self.connections, body, t_r, t_l, self.prev_contacts, self.knee_other,
-                                commanded, limits, omega_dt, n_steps, self.modulation, self.gyro, a6_per_dt, tilt_prev)
+                                commanded, limits, omega_dt, n_steps, modulation, self.gyro, a6_per_dt, tilt_prev)
         if self.elites is not None and not self.balance:  # eq. 5.10's touchdowns need the contacts seen last
             self.prev_contacts[:] = t_r, t_l
         return finite
+
+    def _reflex(self, sensed: np.ndarray, t_r: float, t_l: float, velocity: float) -> tuple[float, ...]:
+        """The servo reflexes' offsets of the four outputs (eqs. 5.15-5.17) from the sensed body: the feet and
+        the centre of mass relative to the hip from the joint angles and the tilt (eqs. 1.3, 1.4), the velocity
+        handed over."""
+        theta1, hip_r, hip_l, knee_r, knee_l = (float(x) for x in sensed[:5])
+        l1, l2 = self.legs
+        knee_rx, _, foot_rx, *_ = leg_points(l1, l2, theta1, hip_r, knee_r)
+        knee_lx, _, foot_lx, *_ = leg_points(l1, l2, theta1, hip_l, knee_l)
+        p, b = self.p, self.cfg.body
+        m, m1, m2 = (p[P_BODY], p[P_BODY + 1], p[P_BODY + 3]) if self.cfg.genome.body else (b.m, b.m1, b.m2)
+        mass = m + 2.0 * (m1 + m2)
+        com_x = com_offset(0.5 * m1 / mass, 0.5 * m2 / mass, knee_rx, knee_lx, foot_rx, foot_lx)
+        return servo_reflex(0.0, 0.0, 0.0, 0.0, theta1, hip_r, hip_l, t_r, t_l, com_x, foot_rx, foot_lx, velocity,
+                            reflex_gains(p), self._model[M_CAPTURE_TIME])
 
     def _tilt_rate(self, theta1: float, n_steps: int) -> tuple[float, float]:
         """The gyro layout's (a6 / the time since the last call's tilt, that tilt) for eq. 5.14's rate
@@ -175,6 +199,8 @@ class WarmCpg:
         return tuple(values)
 
     def outputs(self) -> np.ndarray:
-        """The four unit outputs o = y_F - y_E (eq. 5.4): hip R, hip L, knee R, knee L."""
+        """The four unit outputs o = y_F - y_E (eq. 5.4): hip R, hip L, knee R, knee L; with the reflex layout
+        plus the servo reflexes' offsets of the last call (eqs. 5.15-5.17)."""
         y = self.y
-        return np.array([y[0] - y[1], y[2] - y[3], y[4] - y[5], y[6] - y[7]])
+        out = np.array([y[0] - y[1], y[2] - y[3], y[4] - y[5], y[6] - y[7]])
+        return out + self.reflex_offsets if self.reflex else out

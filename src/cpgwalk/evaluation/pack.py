@@ -90,6 +90,11 @@ def model_arrays(cfg: Config) -> ModelArrays:
     vec[L.M_SCORE_TOUCHDOWNS] = ev.score_from_touchdown
     vec[L.M_SLOPE_FILTER], vec[L.M_SLOPE_MIN_SPAN], vec[L.M_SLOPE_LIMIT] = (cpg.slope_filter, cpg.slope_min_span,
                                                                             cpg.slope_limit)
+    # the capture point's 1 / omega0 = sqrt(h_C / g) (eq. 5.16), h_C the centre of mass's height over the feet of
+    # the [body] section's walker standing on straight legs
+    # (no gravity: no fall to capture, 0)
+    standing = (b.m * (b.l1 + b.l2) + 2.0 * b.m1 * (b.l2 + 0.5 * b.l1) + b.m2 * b.l2) / (b.m + 2.0 * (b.m1 + b.m2))
+    vec[L.M_CAPTURE_TIME] = math.sqrt(standing / b.g) if b.g > 0.0 else 0.0
     for j, (lo, hi) in enumerate(scheduled_ranges(cfg.genome)):
         vec[L.M_SCHEDULE_LO + j], vec[L.M_SCHEDULE_HI + j] = lo, hi
     return ModelArrays(vec, _ground(te))

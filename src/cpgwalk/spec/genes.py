@@ -71,6 +71,32 @@ _BASE_RANGES = {"tau": "tau_range", "tau_prime": "tau_prime_range", "beta": "bet
                 "a4": "placement_feedback_range", "reset": "reset_range"}
 assert tuple(_BASE_RANGES) == SCHEDULED
 _A5 = _value("a5", "slope_feedback_range", "the sensed gradient into both hips' flexors (eq. 5.12)")
+# the reflex layout's servo reflexes (eqs. 5.15-5.17): added to the joints' commanded speed, not to a neuron
+_REFLEX = (
+    _value("swing_gain", "swing_gain_range", "swing hip: gain of its tracking of the world-frame target (eq. 5.15)",
+           "1/rad"),
+    _value("swing_target", "swing_target_range", "swing hip: the target's thigh angle phi0 from the vertical "
+           "(eq. 5.15)", "rad"),
+    _value("swing_distance", "swing_distance_range", "swing hip: the target's c_d, per metre of the centre of "
+           "mass ahead of the stance foot (eq. 5.15)", "rad/m"),
+    _value("swing_velocity", "swing_velocity_range", "swing hip: the target's c_v, per m/s of the centre of "
+           "mass's velocity (eq. 5.15)", "rad s/m"),
+    _value("step_hip", "step_gain_range", "stepping reflex: the swing hip's speed per metre of capture-point "
+           "error beyond the band (eq. 5.16)", "1/m"),
+    _value("step_knee", "step_gain_range", "stepping reflex: the swing knee's extension per metre of "
+           "capture-point error beyond the band (eq. 5.16)", "1/m"),
+    _value("step_nominal", "step_nominal_range", "stepping reflex: the nominal capture point ahead of the stance "
+           "foot (eq. 5.16)", "m"),
+    _value("step_band", "step_band_range", "stepping reflex: the dead band around the nominal capture point "
+           "(eq. 5.16)", "m"),
+    _value("torso_gain", "torso_gain_range", "torso: the stance hip's speed per radian of Link 1's tilt from its "
+           "target (eq. 5.17)", "1/rad"),
+    _value("torso_target", "torso_target_range", "torso: Link 1's target tilt (eq. 5.17)", "rad"),
+    _switch("swing_gain"), _switch("step_hip"), _switch("step_knee"), _switch("torso_gain"),
+)
+# a reflex's targets are 0 where every gain that reads them is switched off (so that a reflex off is all 0)
+REFLEX_TARGETS = {("swing_gain",): ("swing_target", "swing_distance", "swing_velocity"),
+                  ("step_hip", "step_knee"): ("step_nominal", "step_band"), ("torso_gain",): ("torso_target",)}
 _SCHEDULE = tuple(Gene(f"{name}_slope", f"{name}_slope", "schedule", key,
                        doc=f"{name}'s change per unit of the sensed gradient (eq. 5.11)")
                   for name, key in _BASE_RANGES.items())
@@ -111,6 +137,10 @@ FEEDBACK_PATHS: dict[str, FeedbackPath] = {path.name: path for path in (
     FeedbackPath("gyro", "5.14", (_A6, _switch("a6")), ("a6",), "M_GYRO",
                  senses="Link 1's rate of tilt (an IMU's gyroscope, or its tilt differenced over a control step)",
                  unsensed="the tilt-rate feedback: no rate of tilt is sensed"),
+    FeedbackPath("reflex", "5.15-5.17", _REFLEX, tuple(gene.parameter for gene in _REFLEX[:10]), "M_REFLEX",
+                 senses="the joint angles, Link 1's tilt (an IMU), the feet's contacts and the centre of mass's "
+                 "horizontal velocity",
+                 unsensed="the servo reflexes: no tilt, contact or velocity is sensed"),
 )}
 
 # each layout: its genes before the feedback paths, then its paths' genes in order
@@ -127,6 +157,9 @@ LAYOUT_PATHS: dict[str, tuple[str, ...]] = {
     "slope": ("joint", "tilt", "placement", "reset", "slope"),
     # balance's and the rate of Link 1's tilt into both hips (eq. 5.14): with the tilt, a PD of the body's pitch
     "gyro": ("joint", "tilt", "placement", "reset", "gyro"),
+    # balance's and the servo reflexes (eqs. 5.15-5.17): swing-hip placement in the world frame, a stepping
+    # reflex on the capture point and the torso held through the stance hip, on the joints' commanded speed
+    "reflex": ("joint", "tilt", "placement", "reset", "reflex"),
 }
 # the original's layout keeps the stored network's order, and its feedback gains have no switches
 _ORIGINAL = (*_WEIGHTS, *_WEIGHT_SWITCHES, _U0, _TAU, _TAU_PRIME, _BETA, _A1, _A2)
@@ -159,6 +192,7 @@ def scheduled_ranges(genome) -> tuple[tuple[float, float], ...]:
 SENSED_LAYOUTS = layouts_with("slope")
 # the layouts whose CPG feeds the rate of Link 1's tilt to the hips (eq. 5.14)
 GYRO_LAYOUTS = layouts_with("gyro")
+REFLEX_LAYOUTS = layouts_with("reflex")
 
 # genome.body: the body gene block after any layout's genes, under the [body] names (docs/model.md §6)
 BODY_GENES: tuple[Gene, ...] = (
