@@ -22,6 +22,8 @@ hooks:
   - docs/hooks.py
 exclude_docs: |
   hooks.py
+validation:
+  anchors: warn
 markdown_extensions:
   - tables
   - admonition
@@ -54,5 +56,10 @@ nav:
       - Run directory: rundir.md
       - Python API: api.md
   - Results: results.md
+  - The robust-walking study:
+      - Round one — the objective: study/round-1.md
+      - Round two — varied conditions, quality diversity: study/round-2.md
+      - Round three — budget, selection, the sensed slope, repertoires: study/round-3.md
+      - Round four — the crossing, servo reflexes: study/round-4.md
   - Performance: performance.md
   - Architecture: architecture.md

@@ -68,7 +68,7 @@ def measure(cfg, params, threads, repeat):
     return wall, body_steps, res
 
 
-STUDY_BESTS = Path(__file__).resolve().parent.parent / "docs" / "study" / "qd+vary4+validate.jsonl"
+STUDY_BESTS = Path(__file__).resolve().parent.parent / "study" / "qd+vary4+validate.jsonl"
 
 
 def preset_walkers(cfg, n, seed=0):

@@ -2,10 +2,10 @@
 "The time step").
 
     python benchmarks/dt_study.py [--presets paper robust original] [--dts 1e-5 2e-5 5e-5 1e-4 2e-4 5e-4]
-        [--out docs/study/dt] [--work /tmp/cpgwalk-dt-study] [--figure docs/img/dt-study] [--quick]
+        [--out study/dt] [--work /tmp/cpgwalk-dt-study] [--figure docs/img/dt-study] [--quick]
         [--touchdown first-step|crossing]
 
-Per preset, a few hundred genomes that matter: the stored study bests (docs/study/*.jsonl), and from
+Per preset, a few hundred genomes that matter: the stored study bests (study/*.jsonl), and from
 evolutions run here at 10^-5 s (cached in --work) the fittest of the final populations and a sample of
 the rest (GA runs of `paper` and `original`), the MAP-Elites archive of stage 1 and the final population
 of stage 2 (runs of `robust`). Each genome is evaluated at every step on flat ground and on every slope
@@ -102,7 +102,7 @@ def genome_sets(preset: str, work: Path, seeds: list[int], quick: bool) -> dict[
     n_genes = load_config(preset=preset).n_genes
     sets: dict[str, np.ndarray] = {}
     if preset in STUDY_BESTS:
-        rows = [json.loads(line) for line in open(ROOT / "docs" / "study" / STUDY_BESTS[preset])]
+        rows = [json.loads(line) for line in open(ROOT / "study" / STUDY_BESTS[preset])]
         sets["study bests"] = np.array([row["genes"] for row in rows if len(row["genes"]) == n_genes])
     else:
         sets["stored network"] = encode_network(networks.original_best(), load_config(preset=preset))[None, :]
@@ -229,7 +229,7 @@ def main() -> None:
     parser.add_argument("--dts", nargs="+", type=float, default=[FINER, *DTS])
     parser.add_argument("--seeds", nargs="+", type=int, default=None,
                         help="evolution seeds (default 0 1 2; robust 0 1)")
-    parser.add_argument("--out", default=str(ROOT / "docs" / "study" / "dt"))
+    parser.add_argument("--out", default=str(ROOT / "study" / "dt"))
     parser.add_argument("--work", default="/tmp/cpgwalk-dt-study")
     parser.add_argument("--figure", default=str(ROOT / "docs" / "img" / "dt-study"))
     parser.add_argument("--quick", action="store_true", help="short evolutions (a check of the script)")

@@ -3,8 +3,8 @@
     python benchmarks/fingerprint.py
 
 70 random genomes (seed 7) under each preset on flat, rough (two Fourier terms) and stepped ground
-for 3 s, the `paper` preset with genome.body, and the robust study's ten bests
-(docs/study/timestep/qd5x+vary8x2+validate@1e-4.jsonl) for 10 s at 1e-4 and 1e-5 s: fitness, fell,
+for 3 s, the `paper` preset with genome.body, and ten walkers of the robust study (a fixture of their own,
+benchmarks/fingerprint_walkers.json) for 10 s at 1e-4 and 1e-5 s: fitness, fell,
 t_end, hip_y_max and the gait descriptors hashed (SHA-256). Equal hashes: the same results bit for bit.
 """
 
@@ -34,11 +34,10 @@ for preset, over in cases:
     for a in (r.fitness, r.fell, r.t_end, r.hip_y_max, r.descriptors):
         h.update(np.ascontiguousarray(a).tobytes())
     print(preset, over, float(np.nansum(r.fitness)), int(r.fell.sum()), flush=True)
-STUDY = Path(__file__).parents[1] / "docs" / "study" / "timestep" / "qd5x+vary8x2+validate@1e-4.jsonl"
-rows = [json.loads(x) for x in STUDY.read_text().splitlines()]
+WALKERS = json.loads((Path(__file__).parent / "fingerprint_walkers.json").read_text())["genes"]
 for dt in (1e-4, 1e-5):
     cfg = load_config(preset="robust", overrides={"evaluation.dt": dt})
-    r = evaluate(np.array([x["genes"] for x in rows]), cfg, threads=2)
+    r = evaluate(np.array(WALKERS), cfg, threads=2)
     for a in (r.fitness, r.fell, r.t_end, r.hip_y_max, r.descriptors):
         h.update(np.ascontiguousarray(a).tobytes())
     print("robust walkers", dt, r.fitness.tolist(), flush=True)

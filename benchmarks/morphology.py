@@ -2,7 +2,7 @@
 
     python benchmarks/morphology.py [--out docs/img/morphology]
 
-Reads the robust-walking study's rows (docs/study/CANDIDATE.jsonl, from `benchmarks/robust_study.py
+Reads the robust-walking study's rows (study/CANDIDATE.jsonl, from `benchmarks/robust_study.py
 paper paper+body survival+posture survival+posture+body --seeds 0-9`): per pair of candidates, the
 study's measures of each seed's best genome; per body candidate, the evolved bodies' values (median
 and range over the seeds) beside the paper's; and the bodies side by side as a figure.
@@ -21,7 +21,7 @@ from cpgwalk import load_config
 from cpgwalk.config import BODY_FIELDS
 from cpgwalk.cpg.genome import decoded_body
 
-STUDY = Path(__file__).parents[1] / "docs" / "study"
+STUDY = Path(__file__).parents[1] / "study"
 PAIRS = (("paper", "paper+body"), ("survival+posture", "survival+posture+body"))
 
 

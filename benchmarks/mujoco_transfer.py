@@ -1,7 +1,7 @@
 """Does a gait still walk in MuJoCo? The transfer table of docs/howto/mujoco.md.
 
     python benchmarks/mujoco_transfer.py [--presets paper original] [--seeds 0-9] [--threads 1]
-        [--genes DIR] [--out docs/study/mujoco-transfer]
+        [--genes DIR] [--out study/mujoco-transfer]
 
 For the stored network and the best genome of each seed (200 x 30; evolved here unless
 DIR/PRESET.jsonl lines with "seed" and "genes" exist, e.g. the robust study's), in each preset:
@@ -64,7 +64,7 @@ def main() -> None:
     ap.add_argument("--seeds", default="0-9")
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--genes", help="folder with PRESET.jsonl lines {seed, genes} to use instead of evolving")
-    ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study" / "mujoco-transfer"))
+    ap.add_argument("--out", default=str(Path(__file__).parents[1] / "study" / "mujoco-transfer"))
     args = ap.parse_args()
     seeds = seed_range(args.seeds)
     out = Path(args.out + ".jsonl")

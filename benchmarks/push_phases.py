@@ -1,5 +1,5 @@
 """Whether a candidate's bests survive pushes at the objective's own push times better than at others:
-each stored best of the robust study (docs/study/timestep/CANDIDATE.jsonl) walks 10 s with one push of
+each stored best of the robust study (study/timestep/CANDIDATE.jsonl) walks 10 s with one push of
 +-IMPULSE N s at each of TIMES, at the search's step and at the fine step, the candidate's evolution
 settings with every push of its own off; a push is survived with no fall and a positive fitness.
 
@@ -44,7 +44,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("candidates", nargs="+")
     ap.add_argument("--impulse", type=float, default=0.05)
-    ap.add_argument("--out", type=Path, default=Path(__file__).parents[1] / "docs" / "study" / "timestep")
+    ap.add_argument("--out", type=Path, default=Path(__file__).parents[1] / "study" / "timestep")
     args = ap.parse_args()
     for name in args.candidates:
         rows = [json.loads(line) for line in (args.out / f"{name}.jsonl").read_text().splitlines()]

@@ -3,7 +3,7 @@ stage 2's last population), how many pass the gait gate on flat ground, and of t
 (no fall, >= 0.5 m) after the run's target battery's push (vary.battery_push, 0.05 N s in the preset)
 forward, backward, or both, at each of its four phases, at the fine step.
 
-    python benchmarks/push_survivors.py RUN [RUN ...] [--out docs/study/push-survivors.jsonl]
+    python benchmarks/push_survivors.py RUN [RUN ...] [--out study/push-survivors.jsonl]
 
 RUN: a finished two-stage run of the preset (`cpgwalk evolve --preset robust --seed N --out RUN`).
 One JSON line a run.
@@ -50,7 +50,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("runs", nargs="+", type=Path)
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--out", type=Path, default=Path(__file__).parents[1] / "docs" / "study" / "push-survivors.jsonl")
+    ap.add_argument("--out", type=Path, default=Path(__file__).parents[1] / "study" / "push-survivors.jsonl")
     args = ap.parse_args()
     for run in args.runs:
         row = survivors(run, args.threads)

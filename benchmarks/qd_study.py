@@ -1,7 +1,7 @@
 """Quality diversity against the GA and CMA-ES: upright, planted 10 s walkers found per seed (docs/howto/qd.md).
 
     python benchmarks/qd_study.py [--presets paper robust] [--seeds 0-9] [--optimizers map-elites cma-me ga cmaes]
-        [--factor 1] [--out docs/study/qd] [--figure docs/img/qd-coverage]
+        [--factor 1] [--out study/qd] [--figure docs/img/qd-coverage]
 
 Per preset, optimizer and seed: one run of 200 x (30 x factor) into a temporary folder; then every
 candidate — the archive's elites (quality diversity) or the final population (GA, CMA-ES) — is measured
@@ -90,7 +90,7 @@ def main() -> None:
     ap.add_argument("--seeds", default="0-9")
     ap.add_argument("--optimizers", nargs="+", default=["map-elites", "cma-me", "ga", "cmaes"])
     ap.add_argument("--factor", type=int, default=1, help="budget: 200 x (30 x factor)")
-    ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study" / "qd"))
+    ap.add_argument("--out", default=str(Path(__file__).parents[1] / "study" / "qd"))
     ap.add_argument("--figure", metavar="STEM", help="draw the coverage and QD score curves, run nothing")
     args = ap.parse_args()
     if args.figure:

@@ -31,7 +31,7 @@ from cpgwalk.analysis.gait import analyze  # noqa: E402
 from cpgwalk.cpg.genome import load_genome  # noqa: E402
 from cpgwalk.evolution.repertoire import build_repertoire  # noqa: E402
 
-PRESET_ROWS = Path(__file__).parents[1] / "docs" / "study" / "timestep" / \
+PRESET_ROWS = Path(__file__).parents[1] / "study" / "timestep" / \
     "qd5x+vary8x2+gated-target-validate-run@1e-4.jsonl"
 
 
@@ -67,7 +67,7 @@ def main() -> None:
     p.add_argument("--min-span", type=float, default=0.02)
     p.add_argument("--no-courses", action="store_true", help="choose the controller by the slopes alone")
     p.add_argument("--threads", type=int, default=2)
-    p.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study" / "repertoire" /
+    p.add_argument("--out", default=str(Path(__file__).parents[1] / "study" / "repertoire" /
                                         "controller.jsonl"))
     args = p.parse_args()
     lo, _, hi = args.seeds.partition("-")

@@ -1,7 +1,7 @@
 """Round three's lever 4, measured as an upper bound: does a repertoire of the `robust` preset's own
 gaits cover the slopes that no single best walks?
 
-    python benchmarks/repertoire_study.py --seeds 0-4 --threads 2 --out docs/study/repertoire
+    python benchmarks/repertoire_study.py --seeds 0-4 --threads 2 --out study/repertoire
 
 For each seed: `cpgwalk evolve --preset robust` (the run kept under --work), then every genome the
 run holds — its best, stage 2's last population, stage 1's MAP-Elites archive — on each slope of
@@ -104,7 +104,7 @@ def main() -> None:
     p.add_argument("--seeds", default="0-4")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--work", default="/tmp/repertoire-runs", help="where the runs are kept")
-    p.add_argument("--out", default="docs/study/repertoire")
+    p.add_argument("--out", default="study/repertoire")
     args = p.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,7 +1,7 @@
 """The survey behind tests/config/test_robust.py: the `robust` preset at the test's small budget on
 several seeds, each best measured as the test measures it (at the fine step, the objective off).
 
-    python benchmarks/robust_preset_survey.py [--seeds 0-4] [--out docs/study/robust-preset-test-survey.jsonl]
+    python benchmarks/robust_preset_survey.py [--seeds 0-4] [--out study/robust-preset-test-survey.jsonl]
 
 One JSON line a seed: wall time, fall, distance, steps, median stance slip, lowest hip, largest |theta1|,
 the slopes of -5..+5 deg walked, and the validation's record (how many of the battery the choice walks,
@@ -42,7 +42,7 @@ def survey(seed: int) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", default="0-4", help="A-B")
-    ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study" /
+    ap.add_argument("--out", default=str(Path(__file__).parents[1] / "study" /
                                          "robust-preset-test-survey.jsonl"))
     args = ap.parse_args()
     lo, hi = (int(x) for x in args.seeds.split("-"))

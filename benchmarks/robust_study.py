@@ -1,7 +1,7 @@
 """The robust-walking study: evolve each candidate on several seeds, analyse every best genome.
 
     python benchmarks/robust_study.py CANDIDATE [CANDIDATE ...] [--seeds 0-9] [--threads 1]
-        [--out docs/study]
+        [--out study]
 
 A candidate is a name from CANDIDATES below: the overrides evolution runs with, and the
 overrides the best genome is then analysed under (the `paper` body and physics with the
@@ -337,6 +337,23 @@ def judged_rows(out: Path) -> dict[tuple[str, tuple[float, ...]], dict[str, Any]
 
 
 # the candidates of rounds one to three ran with the touchdown's anchor at the first step below the ground (eq. 4.1a),
+# round four (issue: reflexes on the servo targets): the preset's pipeline with the reflex layout (eqs. 5.15-5.17),
+# and with pushes at random times and sizes among the varied conditions, scored by the lower quartile
+REFLEX = {"genome.layout": "reflex"}
+ROUND3_PIPELINE = {**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING, "vary.validate": True,
+                   "vary.battery": "target", "vary.validate_from": "run", "vary.battery_gate": True,
+                   "ga.generations": 150, **STAGE2_X2, "evaluation.dt": 1e-4}
+RANDOM_PUSHES = {"vary.push_impulse": [-0.06, 0.06], "vary.push_time": [0.5, 4.0], "vary.aggregate": "quantile",
+                 "vary.quantile": 0.25}
+CANDIDATES.update({
+    "crossing+reflex+qd5x+vary8x2+gated-target-validate-run@1e-4": ({**ROUND3_PIPELINE, **REFLEX},
+                                                                    {**SPLIT, **REFLEX}),
+    "crossing+reflex+pushes-q25+qd5x+vary8x2+gated-target-validate-run@1e-4": (
+        {**ROUND3_PIPELINE, **REFLEX, **RANDOM_PUSHES}, {**SPLIT, **REFLEX}),
+    "crossing+tilt+pushes-q25+qd5x+vary8x2+gated-target-validate-run@1e-4": (
+        {**ROUND3_PIPELINE, **RANDOM_PUSHES}, dict(ROBUST_BODY)),
+})
+
 # the `paper` preset's rule until round four made it the crossing (4.1b): pinned, so that they rerun as measured;
 # a candidate named crossing+... runs with the preset's crossing
 FIRST_STEP = {"ground.touchdown": "first-step"}
@@ -551,7 +568,7 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=None)
     ap.add_argument("--generations", type=int, default=30)
     ap.add_argument("--population", type=int, default=200)
-    ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study"))
+    ap.add_argument("--out", default=str(Path(__file__).parents[1] / "study"))
     ap.add_argument("--figure", metavar="STEM", help="also draw slopes walked and flat distance per seed and "
                     "candidate as STEM.png / STEM.pdf (viz extra)")
     ap.add_argument("--mujoco", action="store_true", help="measure walks-10-s-in-MuJoCo for the stored rows of "

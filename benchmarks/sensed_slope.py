@@ -1,7 +1,7 @@
 """What the slope layout's walkers sense: the gradient each stored study best holds at the end of 10 s on
 each slope of the target (-5..+5 deg), at the fine step, against the slope it walked on.
 
-    python benchmarks/sensed_slope.py [CANDIDATE] [--out docs/study/timestep]
+    python benchmarks/sensed_slope.py [CANDIDATE] [--out study/timestep]
 
 For each seed of the candidate's rows (OUT/CANDIDATE.jsonl, a slope-layout candidate of robust_study.py):
 each slope's outcome (walked: no fall and >= 0.5 m, `analysis.stats.walked`), the sensed gradient at
@@ -43,7 +43,7 @@ def sensed(genes: np.ndarray, cfg) -> list[dict]:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("candidate", nargs="?", default="slope+qd5x+vary8x2+gated-target-validate-run@1e-4")
-    ap.add_argument("--out", default=str(Path(__file__).parents[1] / "docs" / "study" / "timestep"))
+    ap.add_argument("--out", default=str(Path(__file__).parents[1] / "study" / "timestep"))
     args = ap.parse_args()
     out = Path(args.out)
     cfg = fine_config(load_config(overrides=candidate(args.candidate)[1]))

@@ -2,7 +2,7 @@
 
     pip install -e ".[rl,mujoco]"
     python examples/cpg_rl.py --network tests/data/robust-study-seed0-best.json --steps 500000 \
-        --compare --out docs/study/cpg_rl
+        --compare --out study/cpg_rl
 
 Trains on `cpgwalk/FiveLinkCPG-v0` with slope, push and start randomised every episode, starting from
 the genome's own gait (a zero action; the policy's initial mean is near zero and its spread small),

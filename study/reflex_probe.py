@@ -1,0 +1,159 @@
+"""Round four's probe of the servo reflexes (docs/model.md eqs. 5.15-5.17): can they give round three's walkers
+the pushes the target asks for?
+
+    python study/reflex_probe.py [--seeds 0-9] [--generations 60] [--out study/reflex]
+
+For each seed, round three's best genome of the `robust` pipeline with the crossing touchdown
+(study/robust/crossing+qd5x+vary8x2+gated-target-validate-run@1e-4.jsonl, the tilt layout) is put into the
+reflex layout with every reflex, foot placement and the phase reset off: the same gait, bit for bit (checked).
+CMA-ES (pycma) then searches the ten reflex genes alone, every reflex switched on, at the search step 1e-4 s:
+a candidate scores the pushes it survives (forward and backward 0.05 and 0.07 N s at eight phases of the
+base gait's stride after its first right touchdown after 4 s: 32 pushes, each survived when the walker goes on
+5 s without a fall, the posture limits counting as one), with a walk of >= 1 m in 10 s on flat ground required.
+The best is then judged as every study row is (`robust_study.judge`: at 1e-5 s, the pushes at the four phases
+of the analysis, the slopes, stability, MuJoCo) beside the base genome's row. One JSON line per seed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import cma
+import numpy as np
+
+from cpgwalk import load_config, simulate
+from cpgwalk.analysis.gait import stances
+from cpgwalk.cpg.genome import decode
+from cpgwalk.evaluation.simulate import evaluate_params, record_interval
+
+sys.path.insert(0, str(Path(__file__).parents[1] / "benchmarks"))
+import robust_study  # noqa: E402  (the study's judge and its round-three rows)
+
+ROUND_THREE = Path(__file__).parent / "robust" / "crossing+qd5x+vary8x2+gated-target-validate-run@1e-4.jsonl"
+SPLIT = {"start.hip_split": 0.4}
+POSTURE = {"objective.min_hip_height": 0.12, "objective.max_tilt": 0.6}  # a bad posture is a fall
+SEARCH = {**SPLIT, **POSTURE, "evaluation.dt": 1e-4}
+REFLEX = {"genome.layout": "reflex"}
+PUSHES = (0.05, 0.07)  # N s, forward and backward
+PHASES = np.arange(8) / 8.0
+HORIZON = 5.0  # s after the push
+SWITCHES = ("swing_gain_on", "step_hip_on", "step_knee_on", "torso_gain_on")
+
+
+def reflex_genes(tilt_genes: np.ndarray, tilt_cfg, reflex_cfg) -> tuple[np.ndarray, list[int]]:
+    """The reflex layout's genes of a tilt genome, every added path off, and the columns of the ten reflex values."""
+    tilt_names = [g.name for g in tilt_cfg.genes]
+    genes = np.zeros(reflex_cfg.n_genes)
+    values = []
+    for col, gene in enumerate(reflex_cfg.genes):
+        if gene.name in tilt_names:
+            genes[col] = tilt_genes[tilt_names.index(gene.name)]
+        elif gene.kind == "value":
+            genes[col] = 0.5
+            if gene.parameter in ("swing_gain", "swing_target", "swing_distance", "swing_velocity", "step_hip",
+                                  "step_knee", "step_nominal", "step_band", "torso_gain", "torso_target"):
+                values.append(col)
+    return genes, values
+
+
+def section(genes: np.ndarray, cfg) -> tuple[float, float] | None:
+    """(the first right touchdown after 4 s, the stride to the next) of a genome's walk (s)."""
+    long = cfg.replace(evaluation={"duration": 10.0})
+    r = simulate(genes, long, record_every=record_interval(long, 1e-3))
+    t = np.asarray(r.data["t"])
+    downs = [float(t[first]) for first, _ in stances(t, r.data["contact_right"], 0.15)[1:] if t[first] >= 4.0]
+    return (downs[0], downs[1] - downs[0]) if len(downs) >= 2 else None
+
+
+def conditions(cfg, t0: float, stride: float) -> list:
+    """Flat ground for 10 s, then each push at each phase (its walk ending HORIZON s after it)."""
+    out = [cfg.replace(evaluation={"duration": 10.0})]
+    for impulse in PUSHES:
+        for direction in (1.0, -1.0):
+            for phase in PHASES:
+                when = t0 + phase * stride
+                out.append(cfg.replace(evaluation={"duration": when + HORIZON},
+                                       objective={"push_impulse": direction * impulse, "push_time": when}))
+    return out
+
+
+def scores(genes: np.ndarray, cfgs: list, threads: int) -> np.ndarray:
+    """Pushes survived, plus the flat walk's distance up to 1 m; -1 where the flat walk falls or is short."""
+    params = decode(genes, cfgs[0])
+    flat = evaluate_params(params, cfgs[0], threads=threads)
+    survived = np.zeros(len(genes))
+    for cfg in cfgs[1:]:
+        survived += ~evaluate_params(params, cfg, threads=threads).fell
+    walks = ~flat.fell & (flat.fitness >= 1.0)  # (the hip's progress, m)
+    return np.where(walks, survived + np.minimum(flat.fitness, 1.0) * 0.5, -1.0)
+
+
+def probe(seed: int, row: dict, generations: int, threads: int) -> dict:
+    tilt_cfg = load_config(overrides={**SEARCH, "genome.layout": "tilt"})
+    cfg = load_config(overrides={**SEARCH, **REFLEX})
+    base, values = reflex_genes(np.array(row["genes"]), tilt_cfg, cfg)
+    # the same gait, bit for bit, with every added path off
+    same = evaluate_params(decode(np.array(row["genes"])[None], tilt_cfg), tilt_cfg).fitness[0]
+    assert evaluate_params(decode(base[None], cfg), cfg).fitness[0] == same
+    when = section(base, cfg)
+    started = time.perf_counter()
+    if when is None:
+        return {"seed": seed, "section": None}
+    cfgs = conditions(cfg, *when)
+    names = [g.name for g in cfg.genes]
+    start = base.copy()
+    start[[names.index(n) for n in SWITCHES]] = 1.0
+    x0 = start[values].copy()
+    x0[[values.index(names.index(n)) for n in ("swing_gain", "step_hip", "step_knee", "torso_gain")]] = 0.02
+    es = cma.CMAEvolutionStrategy(x0, 0.15, {"bounds": [0.0, 1.0], "popsize": 16, "seed": seed + 1,
+                                             "verbose": -9})
+    base_score = float(scores(base[None], cfgs, threads)[0])
+    best, best_score = base.copy(), base_score
+    for _ in range(generations):
+        xs = np.clip(np.array(es.ask()), 0.0, 1.0)
+        genes = np.repeat(start[None], len(xs), axis=0)
+        genes[:, values] = xs
+        s = scores(genes, cfgs, threads)
+        es.tell(list(xs), list(-s))
+        if s.max() > best_score:
+            best, best_score = genes[int(np.argmax(s))].copy(), float(s.max())
+    search_s = time.perf_counter() - started
+    judged = robust_study.judge(best, load_config(overrides={**SPLIT, **REFLEX}))
+    return {"seed": seed, "section": list(when), "search_score_base": base_score, "search_score": best_score,
+            "of": len(cfgs) - 1, "search_s": round(search_s, 1), "genes": [float(g) for g in best],
+            **{k: v for k, v in judged.items() if k != "genes"},
+            "base": {k: row[k] for k in ("distance", "slopes_walked", "stable", "push_forward", "push_backward",
+                                         "mujoco_10s", "steps")}}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", default="0-9")
+    ap.add_argument("--generations", type=int, default=60)
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--out", default=str(Path(__file__).parent / "reflex"))
+    args = ap.parse_args()
+    lo, hi = (int(x) for x in args.seeds.split("-"))
+    rows = {r["seed"]: r for r in map(json.loads, ROUND_THREE.read_text().splitlines())}
+    out = Path(args.out) / "probe.jsonl"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    done = {json.loads(x)["seed"] for x in out.read_text().splitlines()} if out.exists() else set()
+    for seed in range(lo, hi + 1):
+        if seed in done or seed not in rows:
+            continue
+        result = probe(seed, rows[seed], args.generations, args.threads)
+        with open(out, "a") as fh:
+            fh.write(json.dumps(result) + "\n")
+        print(f"seed {seed}: search {result.get('search_score_base')} -> {result.get('search_score')} of "
+              f"{result.get('of')}; judged push fwd {result.get('push_forward')} bwd {result.get('push_backward')} "
+              f"(base {rows[seed]['push_forward']} / {rows[seed]['push_backward']}), slopes "
+              f"{result.get('slopes_walked')}, stable {result.get('stable')}, mujoco {result.get('mujoco_10s')}",
+              flush=True)
+
+
+if __name__ == "__main__":
+    main()
