@@ -1,17 +1,21 @@
 """Round four's probe of the servo reflexes (docs/model.md eqs. 5.15-5.17): can they give round three's walkers
 the pushes the target asks for?
 
-    python study/reflex_probe.py [--seeds 0-9] [--generations 60] [--out study/reflex]
+    python study/reflex_probe.py [--seeds 0-9] [--generations 60] [--slopes] [--out study/reflex]
 
 For each seed, round three's best genome of the `robust` pipeline with the crossing touchdown
 (study/robust/crossing+qd5x+vary8x2+gated-target-validate-run@1e-4.jsonl, the tilt layout) is put into the
 reflex layout with every reflex, foot placement and the phase reset off: the same gait, bit for bit (checked).
-CMA-ES (pycma) then searches the ten reflex genes alone, every reflex switched on, at the search step 1e-4 s:
-a candidate scores the pushes it survives (forward and backward 0.05 and 0.07 N s at eight phases of the
-base gait's stride after its first right touchdown after 4 s: 32 pushes, each survived when the walker goes on
-5 s without a fall, the posture limits counting as one), with a walk of >= 1 m in 10 s on flat ground required.
-The best is then judged as every study row is (`robust_study.judge`: at 1e-5 s, the pushes at the four phases
-of the analysis, the slopes, stability, MuJoCo) beside the base genome's row. One JSON line per seed.
+CMA-ES (pycma) then searches the ten reflex genes alone, every reflex switched on, at the search step 1e-4 s;
+each generation's two best are re-scored at 1e-5 s, and that score chooses the probe's best (the coarse step's
+score alone is exploited). A candidate scores the pushes it survives: forward and backward 0.05 and 0.07 N s
+at eight phases of the base gait's stride after its first right touchdown after 4 s, 32 pushes, each survived
+when the walker goes on 5 s without a fall (the posture limits counting as one). A stepping walk on flat
+ground is required (>= 1 m in 10 s, >= 10 alternating touchdowns). With --slopes each of the eleven slopes
+-5..+5 deg walked (>= 1 m in 10 s, no fall) counts as a push does (rows in probe-slopes.jsonl, else
+probe.jsonl). The best is then judged as every study row is (`robust_study.judge`: at 1e-5 s, the pushes at
+the four phases of the analysis, the slopes, stability, MuJoCo) beside the base genome's row. One JSON line
+per seed.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from cpgwalk import load_config, simulate
 from cpgwalk.analysis.gait import stances
 from cpgwalk.cpg.genome import decode
 from cpgwalk.evaluation.simulate import evaluate_params, record_interval
+from cpgwalk.spec.descriptors import DESCRIPTORS
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "benchmarks"))
 import robust_study  # noqa: E402  (the study's judge and its round-three rows)
@@ -40,6 +45,8 @@ SEARCH = {**SPLIT, **POSTURE, "evaluation.dt": 1e-4}
 REFLEX = {"genome.layout": "reflex"}
 PUSHES = (0.05, 0.07)  # N s, forward and backward
 PHASES = np.arange(8) / 8.0
+MIN_STEPS = 10  # alternating touchdowns of the flat walk: a stepping gait, not a shuffle
+FINE_EACH = 2  # each generation's best this many re-scored at the fine step, which chooses the probe's best
 HORIZON = 5.0  # s after the push
 SWITCHES = ("swing_gain_on", "step_hip_on", "step_knee_on", "torso_gain_on")
 
@@ -69,9 +76,12 @@ def section(genes: np.ndarray, cfg) -> tuple[float, float] | None:
     return (downs[0], downs[1] - downs[0]) if len(downs) >= 2 else None
 
 
-def conditions(cfg, t0: float, stride: float) -> list:
-    """Flat ground for 10 s, then each push at each phase (its walk ending HORIZON s after it)."""
+def conditions(cfg, t0: float, stride: float, slopes: bool = False) -> list:
+    """Flat ground for 10 s, then each push at each phase (its walk ending HORIZON s after it), then (slopes)
+    each slope of -5..+5 deg for 10 s."""
     out = [cfg.replace(evaluation={"duration": 10.0})]
+    if slopes:
+        out += [cfg.replace(evaluation={"duration": 10.0}, terrain={"slope": float(a)}) for a in range(-5, 6)]
     for impulse in PUSHES:
         for direction in (1.0, -1.0):
             for phase in PHASES:
@@ -82,17 +92,21 @@ def conditions(cfg, t0: float, stride: float) -> list:
 
 
 def scores(genes: np.ndarray, cfgs: list, threads: int) -> np.ndarray:
-    """Pushes survived, plus the flat walk's distance up to 1 m; -1 where the flat walk falls or is short."""
+    """Pushes survived (and slopes walked), plus the flat walk's distance up to 1 m; -1 where the flat walk
+    falls or is short."""
     params = decode(genes, cfgs[0])
     flat = evaluate_params(params, cfgs[0], threads=threads)
     survived = np.zeros(len(genes))
     for cfg in cfgs[1:]:
-        survived += ~evaluate_params(params, cfg, threads=threads).fell
-    walks = ~flat.fell & (flat.fitness >= 1.0)  # (the hip's progress, m)
+        r = evaluate_params(params, cfg, threads=threads)
+        pushed = cfg.objective.push_impulse != 0.0
+        survived += ~r.fell & (True if pushed else r.fitness >= 1.0)
+    steps = flat.descriptors[:, DESCRIPTORS.index("touchdowns")]
+    walks = ~flat.fell & (flat.fitness >= 1.0) & (steps >= MIN_STEPS)  # (fitness: the hip's progress, m)
     return np.where(walks, survived + np.minimum(flat.fitness, 1.0) * 0.5, -1.0)
 
 
-def probe(seed: int, row: dict, generations: int, threads: int) -> dict:
+def probe(seed: int, row: dict, generations: int, threads: int, slopes: bool = False) -> dict:
     tilt_cfg = load_config(overrides={**SEARCH, "genome.layout": "tilt"})
     cfg = load_config(overrides={**SEARCH, **REFLEX})
     base, values = reflex_genes(np.array(row["genes"]), tilt_cfg, cfg)
@@ -103,7 +117,8 @@ def probe(seed: int, row: dict, generations: int, threads: int) -> dict:
     started = time.perf_counter()
     if when is None:
         return {"seed": seed, "section": None}
-    cfgs = conditions(cfg, *when)
+    cfgs = conditions(cfg, *when, slopes)
+    fine = [c.replace(evaluation={"dt": 1e-5}) for c in cfgs]
     names = [g.name for g in cfg.genes]
     start = base.copy()
     start[[names.index(n) for n in SWITCHES]] = 1.0
@@ -112,18 +127,23 @@ def probe(seed: int, row: dict, generations: int, threads: int) -> dict:
     es = cma.CMAEvolutionStrategy(x0, 0.15, {"bounds": [0.0, 1.0], "popsize": 16, "seed": seed + 1,
                                              "verbose": -9})
     base_score = float(scores(base[None], cfgs, threads)[0])
-    best, best_score = base.copy(), base_score
+    base_fine = float(scores(base[None], fine, threads)[0])
+    best, best_fine, best_score = base.copy(), base_fine, base_score
     for _ in range(generations):
         xs = np.clip(np.array(es.ask()), 0.0, 1.0)
         genes = np.repeat(start[None], len(xs), axis=0)
         genes[:, values] = xs
         s = scores(genes, cfgs, threads)
         es.tell(list(xs), list(-s))
-        if s.max() > best_score:
-            best, best_score = genes[int(np.argmax(s))].copy(), float(s.max())
+        top = np.argsort(-s)[:FINE_EACH]  # the search's step is coarse: the fine step chooses
+        s_fine = scores(genes[top], fine, threads)
+        k = int(np.argmax(s_fine))
+        if s_fine[k] > best_fine:
+            best, best_fine, best_score = genes[top[k]].copy(), float(s_fine[k]), float(s[top[k]])
     search_s = time.perf_counter() - started
     judged = robust_study.judge(best, load_config(overrides={**SPLIT, **REFLEX}))
     return {"seed": seed, "section": list(when), "search_score_base": base_score, "search_score": best_score,
+            "fine_score_base": base_fine, "fine_score": best_fine,
             "of": len(cfgs) - 1, "search_s": round(search_s, 1), "genes": [float(g) for g in best],
             **{k: v for k, v in judged.items() if k != "genes"},
             "base": {k: row[k] for k in ("distance", "slopes_walked", "stable", "push_forward", "push_backward",
@@ -135,20 +155,22 @@ def main() -> None:
     ap.add_argument("--seeds", default="0-9")
     ap.add_argument("--generations", type=int, default=60)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--slopes", action="store_true", help="the slopes -5..+5 deg in the search's score too")
     ap.add_argument("--out", default=str(Path(__file__).parent / "reflex"))
     args = ap.parse_args()
     lo, hi = (int(x) for x in args.seeds.split("-"))
     rows = {r["seed"]: r for r in map(json.loads, ROUND_THREE.read_text().splitlines())}
-    out = Path(args.out) / "probe.jsonl"
+    out = Path(args.out) / ("probe-slopes.jsonl" if args.slopes else "probe.jsonl")
     out.parent.mkdir(parents=True, exist_ok=True)
     done = {json.loads(x)["seed"] for x in out.read_text().splitlines()} if out.exists() else set()
     for seed in range(lo, hi + 1):
         if seed in done or seed not in rows:
             continue
-        result = probe(seed, rows[seed], args.generations, args.threads)
+        result = probe(seed, rows[seed], args.generations, args.threads, args.slopes)
         with open(out, "a") as fh:
             fh.write(json.dumps(result) + "\n")
-        print(f"seed {seed}: search {result.get('search_score_base')} -> {result.get('search_score')} of "
+        print(f"seed {seed}: fine score {result.get('fine_score_base')} -> {result.get('fine_score')} "
+              f"(search step {result.get('search_score_base')} -> {result.get('search_score')}) of "
               f"{result.get('of')}; judged push fwd {result.get('push_forward')} bwd {result.get('push_backward')} "
               f"(base {rows[seed]['push_forward']} / {rows[seed]['push_backward']}), slopes "
               f"{result.get('slopes_walked')}, stable {result.get('stable')}, mujoco {result.get('mujoco_10s')}",

@@ -245,13 +245,10 @@ def test_an_empty_out_is_refused(tmp_path, capsys, monkeypatch):
 # --- checks missing or late ---------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("args, words", [
-    (["--set", "vary.conditions=1", "--set", "vary.slope=[-1, 1]", "--set", "vary.validate=true",
-      "--set", "vary.battery_draws=100000000"], ["vary.battery_draws", "100000000", "at most 10000"]),
-    # by hand: 100000 candidates x 10003 condition sets x (1 s warm-up + 40 s) / 1e-5 s = 4.1e15 steps, at
-    # 20 ns a step on 2 threads 475 days; the search's 100 generations are a hundredth of that
-    (["--population", "100000", "--generations", "100", "--set", "vary.conditions=1", "--set", "vary.slope=[-1, 1]",
-      "--set", "vary.validate=true", "--set", "vary.battery_draws=10000", "--set", "evaluation.duration=40",
-      "--threads", "2"], ["vary.battery_draws = 10000", "days"]),
+    # by hand: 1000000 candidates x 1000 generations x (1 s warm-up + 40 s) / 1e-5 s = 4.1e15 steps, at
+    # 20 ns a step on 2 threads 475 days
+    (["--population", "1000000", "--generations", "1000", "--set", "evaluation.duration=40", "--threads", "2"],
+     ["ga.population = 1000000 x 1000 generations", "days"]),
     (["--set", "objective.push_impulse=0.05", "--set", "objective.push_time=0.3", "--set", "objective.push_count=3",
       "--set", "objective.push_interval=1e-7"], ["objective.push_interval", "time step"]),
     (["--set", "objective.push_impulse=0.05", "--set", "objective.push_time=0.3",
@@ -259,8 +256,6 @@ def test_an_empty_out_is_refused(tmp_path, capsys, monkeypatch):
      ["objective.push_count"]),
     (["--set", "vary.conditions=1", "--set", "vary.slope=[-1, 1]", "--set", "vary.validate=true",
       "--set", "vary.validate_from=run"], ["vary.validate_from", "incremental.generations"]),
-    (["--set", "genome.layout=slope", "--set", "incremental.neutral_slope=true"],
-     ["incremental.neutral_slope", "incremental.generations"]),
 ])
 def test_a_run_that_cannot_finish_or_has_no_effect_is_refused_up_front(args, words, tmp_path, capsys):
     out = tmp_path / "run"

@@ -210,19 +210,3 @@ def test_mujoco_runs_the_sensed_slope_and_the_hardware_host_names_it():
     host = HostCpg(decode(genes[None, :], cfg)[0], cfg)
     assert [x.split(" ")[0] for x in host.unsensed] == ["a3", "a4", "a5"]
     assert "a5" not in " ".join(HostCpg(decode(neutral[None, :], cfg)[0], cfg).unsensed)
-
-
-def test_the_second_stage_can_start_from_neutral_slope_genes():
-    from cpgwalk.errors import ConfigError
-    from cpgwalk.evaluation.evaluators import make_evaluator
-    from cpgwalk.evolution.stages import select_seeds
-    cfg = load_config(overrides={**SLOPE, **FAST, "evaluation.duration": 1.0, "incremental.neutral_slope": True,
-                                 "incremental.min_distance": 0.0, "incremental.min_touchdowns": 0,
-                                 "incremental.seeds": 5})
-    genes = np.random.default_rng(3).random((12, cfg.n_genes))
-    chosen, record = select_seeds(genes, np.zeros(12), cfg, lambda c: make_evaluator("local", c))
-    assert len(chosen) >= 1 and np.all(chosen[:, N_BALANCE:] == 0.5)  # a5 = 0 and p1 = 0
-    assert np.array_equal(chosen[:, :N_BALANCE], genes[[c["index"] for c in record["chosen"]], :N_BALANCE])
-    assert not np.any(decode(chosen, cfg)[:, P_SLOPE:P_SLOPE + 9]) and not np.any(decode(chosen, cfg)[:, P_A5])
-    with pytest.raises(ConfigError, match="incremental.neutral_slope"):
-        load_config(overrides={"genome.layout": "balance", "incremental.neutral_slope": True})

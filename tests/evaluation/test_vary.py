@@ -239,61 +239,23 @@ def test_the_target_battery_counts_the_conditions_walked(tmp_path):
     assert record["mean_fitness"] == pytest.approx(mean[2], abs=1e-12)
 
 
-def test_fresh_draws_cover_the_whole_ranges_apart_from_every_search_draw():
-    """vary.battery_draws' sets: every varied quantity in each, over the whole ranges whatever the widening
-    (a search at generation 0 draws within a tenth of them), the same for a seed, other for another seed,
-    none of them a condition set of the run's generations, and no step among them (the battery's is the fine)."""
-    from cpgwalk.evaluation.vary import validation_conditions
-    over = {"vary.validate": True, "vary.battery_draws": 200, "vary.widen_generations": 40, "vary.dt": [2e-5, 1e-4]}
-    cfg = load_config(preset="robust", overrides=over)
-    battery = validation_conditions(cfg, seed=4)
-    fixed, fresh = battery[:23], battery[23:]
-    assert fixed == validation_conditions(load_config(preset="robust"), seed=4)
-    assert len(fresh) == 200 and fresh == validation_conditions(cfg, seed=4)[23:]
-    assert fresh != validation_conditions(cfg, seed=5)[23:]
-    ranges = {"slope": (-5.0, 5.0), "hold": (0.1, 0.4), "hip_height": (0.2, 0.215)}
-    for name, (lo, hi) in ranges.items():
-        values = np.array([d[name] for d in fresh])
-        assert lo <= values.min() and values.max() <= hi
-        assert values.max() - values.min() > 0.8 * (hi - lo)  # 200 uniform draws: the whole range
-    assert all(d.keys() == set(ranges) for d in fresh)
-    searched = [d for g in range(0, 60) for d in draw_conditions(cfg, 4, g)]
-    assert max(abs(d["slope"]) for d in draw_conditions(cfg, 4, 0)) <= 0.5  # generation 0: a tenth of +-5 deg
-    assert not any(d["slope"] == s["slope"] for d in fresh for s in searched)
-
-
-def test_fresh_draws_join_the_count(tmp_path):
-    """vary.battery_draws = 2 with battery = bounds: the choice counts the two drawn sets after the bounds,
-    against each condition evaluated here on its own configuration, the drawn values put in by hand."""
-    from cpgwalk import evaluate
-    from cpgwalk.evaluation.vary import fresh_conditions, validated_choice
-    plain = {"evaluation.duration": 2.0}
-    cfg = load_config(preset="original", overrides={**plain, "vary.conditions": 2, "vary.slope": [-3.0, 3.0],
-                                                    "vary.hold": [0.1, 0.3], "vary.validate": True,
-                                                    "vary.battery_draws": 2})
-    genes = np.random.default_rng(11).random((6, cfg.n_genes))
-    index, record = validated_choice(genes, cfg, lambda c: make_evaluator("local", c), seed=3)
-    drawn = fresh_conditions(cfg, 3)
-    battery = [load_config(preset="original", overrides=b)
-               for b in (plain, {**plain, "terrain.slope": -3.0}, {**plain, "terrain.slope": 3.0},
-                         {**plain, "start.hold": 0.1}, {**plain, "start.hold": 0.3})]
-    # a drawn hold is no whole number of steps, which load_config refuses (the kernel holds to the nearest step)
-    battery += [battery[0].replace(terrain={"slope": d["slope"]}, start={"hold": d["hold"]}) for d in drawn]
-    results = [evaluate(genes, b) for b in battery]
-    survived = sum(~r.fell for r in results)
-    mean = np.mean([r.fitness for r in results], axis=0)
-    best = max(range(len(genes)), key=lambda i: (survived[i], mean[i]))
-    assert record["of"] == 7 and record["fresh"] == 2 and record["conditions"][5:] == drawn
-    assert index == best and record["survived"] == survived[best]
-    assert record["mean_fitness"] == pytest.approx(mean[best], abs=1e-12)
+def test_a_removed_option_reads_where_it_ran_as_today_and_is_refused_elsewhere(tmp_path):
+    """vary.battery_draws and incremental.neutral_slope (removed by docs/architecture.md's rule): a stored
+    config.toml that has them at the value that ran as today's configuration reads as it ran; another value is
+    one line naming the commit that had it."""
+    old = tmp_path / "config.toml"
+    old.write_text("[vary]\nbattery_draws = 0\n[incremental]\nneutral_slope = false\n")
+    assert load_config(old) == load_config()
+    for over, key in (({"vary.battery_draws": 16}, "vary.battery_draws = 16"),
+                      ({"incremental.neutral_slope": True}, "incremental.neutral_slope = True")):
+        with pytest.raises(ConfigError, match=re.escape(key) + ".*no longer an option.*commit b431b6e"):
+            load_config(overrides=over)
 
 
 @pytest.mark.parametrize(("over", "names"), [
     ({"vary.battery": "target"}, "vary.battery = 'target' is set but vary.validate = false"),
     ({"vary.battery": "all"}, "vary.battery"),
     ({"vary.battery_push": -0.01}, "vary.battery_push"),
-    ({"vary.battery_draws": 2}, "vary.battery_draws = 2 is set but vary.validate = false"),
-    ({"vary.battery_draws": -1}, "vary.battery_draws"),
 ])
 def test_bad_battery_settings_are_one_line_errors(over, names):
     with pytest.raises(ConfigError, match=re.escape(names)):

@@ -47,3 +47,13 @@ def test_the_time_steps_numbers_are_the_studys():
     cell = _row(README, "| time step with the touchdown at the crossing")[1]
     assert cell == f"{kept['crossing'][0]} / {kept['crossing'][1]} % (first step below ground: " \
                    f"{kept['first-step'][0]} / {kept['first-step'][1]} %)"
+
+
+def test_the_configuration_page_states_the_number_of_keys():
+    import dataclasses
+    import re
+
+    from cpgwalk.config.sections import SECTIONS
+    text = (ROOT / "docs" / "configuration.md").read_text()
+    stated = int(re.search(r"(\d+) keys in all", text).group(1))
+    assert stated == sum(len(dataclasses.fields(section)) for section in SECTIONS.values())

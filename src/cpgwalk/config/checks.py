@@ -11,7 +11,6 @@ from collections.abc import Callable, Iterator, Mapping
 from typing import TYPE_CHECKING, Any
 
 from ..errors import ConfigError
-from ..spec.genes import SENSED_LAYOUTS
 from ..spec.optimizers import quality_diversity
 from .sections import BATTERY_PUSH_PHASES, VARIED
 from .values import plain
@@ -25,9 +24,6 @@ MAX_CELLS = 10**6  # a quality-diversity archive's cells (its arrays: about 300 
 
 def check_whole(cfg: Config) -> None:
     """Checks that involve more than one value."""
-    if cfg.incremental.neutral_slope and cfg.genome.layout not in SENSED_LAYOUTS:
-        raise ConfigError(f"incremental.neutral_slope = true is invalid with genome.layout = {cfg.genome.layout!r}: "
-                          f"only a layout that senses the slope ({', '.join(SENSED_LAYOUTS)}) has slope genes")
     t = cfg.terrain
     if len(t.fourier_a) != len(t.fourier_b):
         raise ConfigError(f"terrain.fourier_b has {len(t.fourier_b)} values but terrain.fourier_a has "
@@ -194,9 +190,6 @@ def check_vary(cfg: Config) -> None:
     if v.battery_gate and v.battery != "target":
         raise ConfigError(f"vary.battery_gate = true is set but vary.battery = {v.battery!r}: the gate is the target "
                           f"battery's (set vary.battery = 'target', or vary.battery_gate = false)")
-    if v.battery_draws and not v.validate:
-        raise ConfigError(f"vary.battery_draws = {v.battery_draws!r} is set but vary.validate = false: the draws join "
-                          f"vary.validate's battery (set vary.validate = true, or vary.battery_draws = 0)")
     if v.battery != "bounds" and not v.validate:
         raise ConfigError(f"vary.battery = {v.battery!r} is set but vary.validate = false: the battery is "
                           f"vary.validate's (set vary.validate = true, or vary.battery = 'bounds')")
@@ -331,10 +324,6 @@ def check_stages(cfg: Config) -> None:
         raise ConfigError("vary.validate_from = 'run' is invalid with incremental.generations = 0: the run's "
                           "first stage is what it adds to the candidates (set incremental.generations > 0, or "
                           "vary.validate_from = 'population')")
-    if cfg.incremental.neutral_slope:
-        raise ConfigError("incremental.neutral_slope = true is invalid with incremental.generations = 0: it acts on "
-                          "the genomes that start the second stage (set incremental.generations > 0, or "
-                          "incremental.neutral_slope = false)")
 
 
 def check_battery(cfg: Config) -> None:

@@ -14,6 +14,7 @@ from ..spec.genes import BODY_GENES, GENE_LAYOUTS, Gene
 from .checks import check_whole
 from .sections import (
     ONE_PUSH,
+    REMOVED,
     SECTIONS,
     VARIED,
     VARY_PLACES,
@@ -64,7 +65,7 @@ class Config:
         """This configuration with [vary] off (no condition sets, no ranges) and one stage (no
         [incremental]): the fixed conditions it was configured with."""
         return apply_values(self, {"vary": {"conditions": 0, "validate": False, "battery": "bounds",
-                                            "validate_from": "population", "battery_gate": False, "battery_draws": 0,
+                                            "validate_from": "population", "battery_gate": False,
                                             **{name: () for name in VARIED}},
                              "incremental": {"generations": 0}}, "replace")
 
@@ -95,6 +96,15 @@ class Config:
         return GENE_LAYOUTS[self.genome.layout] + (BODY_GENES if self.genome.body else ())
 
 
+def check_removed(key: str, value: Any, source: str) -> None:
+    """A removed option (sections.REMOVED) in `source`: at the value it ran as today's configuration does,
+    nothing to do; any other value is refused in one line naming the commit that had it."""
+    neutral, commit, where = REMOVED[key]
+    if value != neutral:
+        raise ConfigError(f"{key} = {value!r} in {source} is no longer an option: it did not pay and was removed "
+                          f"({where}); commit {commit} has it")
+
+
 def apply_values(base: Config, values: Mapping[str, Any], source: str) -> Config:
     """Return `base` with nested `values` {section: {key: value}} applied and checked."""
     sections = {}
@@ -112,6 +122,9 @@ def apply_values(base: Config, values: Mapping[str, Any], source: str) -> Config
         current = getattr(base, name)
         changes = {}
         for key, value in section_values.items():
+            if f"{name}.{key}" in REMOVED:
+                check_removed(f"{name}.{key}", value, source)
+                continue
             if key not in fields:
                 close = difflib.get_close_matches(key, list(fields), n=1)
                 hint = f" (did you mean '{name}.{close[0]}'?)" if close else ""

@@ -368,11 +368,6 @@ class Vary:
                                "genome); the count ranks among them", "", boolean)
     battery_push: float = _spec(0.05, "vary.battery = target: the pushes' impulse, forward and backward, at "
                                 "objective.push_time + 0, 0.05, 0.1, 0.15 s (0: no pushes)", "N s", nonnegative)
-    battery_draws: int = _spec(0, "vary.validate: this many condition sets drawn afresh from the whole ranges, every "
-                               "varied quantity at once, from a stream of the run's seed that the search never "
-                               "draws from, added to the battery (the elites judged under conditions they were not "
-                               "chosen under; at most 10000: each set is a walk of every candidate)", "",
-                               whole(0, 10_000))
 
 
 @dataclass(frozen=True)
@@ -393,13 +388,21 @@ class Incremental:
     objective_pushes: bool = _spec(True, "the second stage scores under objective.pushes and the push train "
                                    "(objective.push_count) too (false: the first stage only; [vary]'s pushes may "
                                    "then stand in for them)", "", boolean)
-    neutral_slope: bool = _spec(False, "slope layout: the first stage's genomes start the second with their slope "
-                                "genes (a5 and the schedule) neutral, so that it evolves the schedule from gaits "
-                                "that do not yet react to the slope", "", boolean)
 
 
 SECTIONS: dict[str, type] = {
     "body": Body, "ground": Ground, "terrain": Terrain, "cpg": Cpg,
     "genome": Genome, "start": Start, "evaluation": Evaluation, "ga": Ga, "objective": Objective, "qd": Qd,
     "vary": Vary, "incremental": Incremental,
+}
+
+
+# Options that did not pay, removed by docs/architecture.md's rule ("Options and the rule they pass"):
+# "section.key": (the value at which a stored configuration reads as it ran, the last commit that had it, where
+# the study keeps what it measured). A stored config.toml with the key at that value reads with the key dropped;
+# any other value is refused, naming the commit.
+REMOVED: dict[str, tuple[object, str, str]] = {
+    "vary.battery_draws": (0, "b431b6e", "docs/study/round-3.md#the-preset-now"),
+    "incremental.neutral_slope": (False, "b431b6e",
+                                  "docs/study/round-3.md#a-cpg-that-senses-the-slope-round-threes-lever-3"),
 }

@@ -181,20 +181,6 @@ def decode(genes: Any, cfg: Config) -> np.ndarray:
     return params
 
 
-def neutral_slope_genes(genes: np.ndarray, cfg: Config) -> np.ndarray:
-    """A copy of genes (N, n_genes) of the slope layout with its slope genes neutral: a5 = 0 (the gene of 0 in
-    genome.slope_feedback_range, clipped to it) and every schedule gene 0.5 (p1 = 0, eq. 5.11); other
-    layouts' genes unchanged."""
-    out = np.array(genes, dtype=np.float64, copy=True)
-    for col, gene in enumerate(cfg.genes):
-        if gene.kind == "schedule":
-            out[:, col] = 0.5
-        elif gene.parameter == "a5":
-            lo, hi = cfg.genome.slope_feedback_range
-            out[:, col] = min(max((0.0 - lo) / (hi - lo), 0.0), 1.0) if hi > lo else 0.0
-    return out
-
-
 def decoded_body(genes: Any, cfg: Config) -> dict[str, float] | None:
     """The body a genome of genome.body evolved, under the [body] names (kg, m, kg m^2); None without
     genome.body."""

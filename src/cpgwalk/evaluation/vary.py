@@ -23,7 +23,6 @@ from .objective import combined_result, evaluate_each
 from .protocol import Closing, EvaluationResult, Evaluator, Progress
 
 VARY_STREAM = 0x76617279  # "vary": the generator's third seed word, apart from every other stream
-FRESH_STREAM = 0x66726573  # "fres": vary.battery_draws' stream, which the search never draws from
 # the quantities drawn from the main stream, the first of VARIED; each one added later (dt) draws from a
 # stream of its own, so that adding it left the draws of every earlier configuration as they were
 MAIN_DRAWS = VARIED[:VARIED.index("dt")]
@@ -63,14 +62,6 @@ def draw_conditions(config: Config, seed: int, generation: int) -> list[dict[str
     v = config.vary
     block = generation // v.every
     return _draw(config, [int(seed), int(block), VARY_STREAM], v.conditions, widen_fraction(config, block * v.every))
-
-
-def fresh_conditions(config: Config, seed: int) -> list[dict[str, Any]]:
-    """vary.battery_draws condition sets for vary.validate's battery, drawn as `draw_conditions` draws (every
-    varied quantity at once) over the whole ranges, from the run seed's FRESH_STREAM: conditions no
-    generation of the run was evaluated under. The step is not drawn: the battery runs at the fine step."""
-    sets = _draw(config, [int(seed), FRESH_STREAM], config.vary.battery_draws, 1.0)
-    return [{name: value for name, value in drawn.items() if name != "dt"} for drawn in sets]
 
 
 def _draw(config: Config, words: list[int], count: int, fraction: float) -> list[dict[str, Any]]:
@@ -120,14 +111,13 @@ def validation_conditions(config: Config, seed: int = 0) -> list[dict[str, Any]]
     varied quantity of VALIDATED at the low and at the high end of its whole range, the others as
     configured. target: the configured conditions, every whole degree of vary.slope's range but the
     configured slope, pushes of +-vary.battery_push at objective.push_time + BATTERY_PUSH_PHASES, and each varied
-    start quantity at either end. Either way followed by vary.battery_draws sets of `fresh_conditions(config,
-    seed)` (`seed`: the run's)."""
-    return _fixed_battery(config) + fresh_conditions(config, seed)
+    start quantity at either end. (`seed`: the run's; the battery draws nothing.)"""
+    return _fixed_battery(config)
 
 
 def battery_size(config: Config) -> int:
     """How many condition sets `validation_conditions` holds (without drawing them)."""
-    return len(_fixed_battery(config)) + config.vary.battery_draws
+    return len(_fixed_battery(config))
 
 
 def _fixed_battery(config: Config) -> list[dict[str, Any]]:
@@ -181,8 +171,6 @@ def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Con
     best = int(among[chosen])
     record = {"conditions": battery, "survived": int(survived[chosen]), "of": len(battery),
               "mean_fitness": float(mean[chosen]), "candidates": int(genes.shape[0]), "battery": config.vary.battery}
-    if config.vary.battery_draws:
-        record["fresh"] = config.vary.battery_draws  # the battery's last conditions
     if config.vary.battery_gate:
         record["gate"] = {"passed": bool(passed[best]), "candidates_passed": int(passed.sum())}
     return best, record

@@ -101,8 +101,8 @@ def check_run_fits(cfg: Config, threads: int) -> RunEstimate:
                           f"{free / 1e9:.3g} GB available")
     days = est.seconds / 86400
     if days > MAX_RUN_DAYS:
-        what = (f"vary.battery_draws = {cfg.vary.battery_draws} (the battery of {battery_size(cfg)} condition sets "
-                f"for {cfg.ga.population} candidates at the fine step)" if est.validation_seconds > est.seconds / 2
+        what = (f"vary.validate (the battery of {battery_size(cfg)} condition sets for {cfg.ga.population} "
+                f"candidates at the fine step)" if est.validation_seconds > est.seconds / 2
                 else
                 f"ga.population = {cfg.ga.population} x {est.generations} generations")
         raise ConfigError(f"{what} is invalid: the run would take up to {days:.3g} days on {est.threads} "

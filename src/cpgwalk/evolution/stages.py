@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from ..config import ONE_PUSH, Config
-from ..cpg.genome import Network, decode, neutral_slope_genes
+from ..cpg.genome import Network, decode
 from ..evaluation.evaluators import make_evaluator
 from ..evaluation.protocol import Evaluator, Progress
 from ..evaluation.simulate import max_threads
@@ -72,11 +72,8 @@ def select_seeds(genes: np.ndarray, fitness: np.ndarray, config: Config,
     evaluated once on flat ground with the objective off but its posture limits kept; the walkers
     (no fall, >= incremental.min_distance, >= incremental.min_touchdowns alternating touchdowns) are
     taken, least slip per metre first, at most incremental.seeds of them; if there is none, the
-    incremental.seeds fittest candidates of the first stage. With incremental.neutral_slope (the slope
-    layout) the candidates' slope genes are made neutral first (`genome.neutral_slope_genes`)."""
+    incremental.seeds fittest candidates of the first stage."""
     inc = config.incremental
-    if inc.neutral_slope:
-        genes = neutral_slope_genes(genes, config)
     flat = config.without_vary().without_objective().replace(
         terrain={"slope": 0.0},
         objective={"min_hip_height": config.objective.min_hip_height, "max_tilt": config.objective.max_tilt})
