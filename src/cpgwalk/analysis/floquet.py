@@ -94,6 +94,40 @@ def _from_coordinates(template: EvaluationState, idx: Sequence[int], x: np.ndarr
     return EvaluationState(v, template.dt)
 
 
+# the section coordinates the orbit's answer compares (the same at every right touchdown, whatever the left
+# foot's contact): the body's shape, its height over the right anchor, its momenta, and the CPG's sixteen states
+ORBIT_COORDINATES = [S_BODY + BODY_FIELDS.index(n) for n in ("theta1", "hip_r", "hip_l", "knee_r", "knee_l")] + \
+    [S_BODY + BODY_FIELDS.index(n) for n in ("mom_x", "mom_y", "ang")] + list(range(S_U, S_U + 8)) + \
+    list(range(S_V, S_V + 8))
+
+
+def section_walk(subject, config: Config, after: float = 2.0) -> tuple[bool, float, np.ndarray, float]:
+    """The return map iterated along one walk of evaluation.duration: (fell, t_end, the section state at each
+    right touchdown after `after` s, one row of ORBIT_COORDINATES and the hip's height over the right anchor
+    each, and the section's resolution). Each state is the evaluation's own at the touchdown's step
+    (`continue_from`), so a touchdown is placed to within a step: the resolution is the median change of
+    the section state over the one step after it, the size of that placing's error."""
+    early = config.replace(evaluation={"duration": after})
+    r, state, _ = continue_from(subject, early, start_state(subject, config))
+    rows: list[np.ndarray] = []
+    steps: list[float] = []
+    while not r.fell:
+        r, state, event = continue_from(subject, config, state, until="right")
+        if r.fell or not event:
+            break
+        rows.append(_orbit_row(state))
+        _, later, _ = continue_from(subject, config.replace(evaluation={"duration": state.t + state.dt}), state)
+        steps.append(float(np.linalg.norm(_orbit_row(later) - rows[-1])))
+    resolution = float(np.median(steps)) if steps else 0.0
+    return bool(r.fell), float(r.t_end if r.fell else config.evaluation.duration), np.array(rows), resolution
+
+
+def _orbit_row(state: EvaluationState) -> np.ndarray:
+    v = state.values
+    height = v[S_BODY + BODY_FIELDS.index("hip_y")] - v[S_BODY + BODY_FIELDS.index("anchor_ry")]
+    return np.append(v[ORBIT_COORDINATES], height)
+
+
 @dataclass
 class Stability:
     """The return map's linearisation at one section state."""

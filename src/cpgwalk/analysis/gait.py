@@ -18,6 +18,7 @@ import numpy as np
 from ..config import Config
 from ..evaluation.pack import ground_profile
 from ..spec.descriptors import MIN_SWING, SLIP_PROGRESS_FLOOR
+from .orbits import orbit_answer
 
 TRANSIENT = 2.0          # s: touchdowns before this are the start-up, not the gait
 PERIOD_TOLERANCE = 0.05  # the return map's mismatch (norm, m and rad) below which an orbit is periodic
@@ -130,7 +131,12 @@ class GaitAnalysis:
     max_multiplier: float | None = None        # at the first finite-difference step
     max_multiplier_check: float | None = None  # at the second step
     multipliers_converged: bool | None = None  # the two agree within 10 %
-    stable: bool | None = None                 # the finite differences' answer when converged, else the fit's
+    # what a 60 s walk shows (a fall; a settled or settling orbit), else the finite differences' answer when
+    # converged, else the fit's, else a twin walk's (`orbits.orbit_answer`): its kind and what it measured
+    stable: bool | None = None
+    orbit: str | None = None                   # "period-p orbit", "settling orbit", "quasi-periodic", ...
+    orbit_mismatch: float | None = None
+    orbit_separation: list[float] | None = None
     # the return map fitted by least squares to a 40 s walk's section states (`floquet.fit_return_map`)
     fit_pairs: int | None = None
     fit_max_multiplier: float | None = None
@@ -209,6 +215,8 @@ class GaitAnalysis:
             out.append(f"return map fit  {self.fit_pairs} strides of a 40 s walk: {fitted}")
         if self.max_multiplier is not None or self.fit_pairs is not None:
             answer = "unknown" if self.stable is None else "yes" if self.stable else "no"
+            if self.orbit is not None:
+                answer += f" ({self.orbit}: a 60 s walk's section states, docs/analysis.md)"
             out.append(f"stable          {answer}")
         if self.push_forward is not None:
             out.append(f"pushes survived forward {f(self.push_forward, ' N s')}   "
@@ -374,6 +382,18 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
             result.fit_converged_orbit, result.fit_fell_at = fit.converged_orbit, fit.fell_at
             if not result.multipliers_converged:
                 result.stable = fit.stable
+    if stability and (section is not None or simulator is not None):  # what a long walk shows (`orbits`)
+        def walk(cfg: Config) -> tuple[bool, float, np.ndarray, float]:
+            if simulator is None:  # the section states at the touchdowns' own steps
+                return fl.section_walk(subject, cfg)
+            rr = run(cfg, record_interval(cfg, RECORD_INTERVAL))  # a simulator's: at its record's rows
+            return rr.fell, rr.t_end, np.array(measure(rr.data, cfg, rr.fell, rr.t_end).section), 0.0
+        answer = orbit_answer(walk, config, result.stable)
+        if answer is not None:
+            result.stable, result.orbit = answer.stable, answer.kind
+            finite = answer.mismatch is not None and math.isfinite(answer.mismatch)
+            result.orbit_mismatch = answer.mismatch if finite else None
+            result.orbit_separation = list(answer.separation) if answer.separation else None
     if pushes and simulator is not None:
         result.push_forward = fl.largest_push_through(simulator, config, +1.0)
         result.push_backward = fl.largest_push_through(simulator, config, -1.0)
