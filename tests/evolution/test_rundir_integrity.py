@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given, reject, settings
 from hypothesis import strategies as st
 
 from cpgwalk import load_config, simulate
@@ -202,7 +202,7 @@ def test_every_body_an_accepted_genome_can_evolve_is_a_valid_configuration(body,
     try:
         cfg = load_config(overrides=over)
     except ConfigError:
-        return
+        reject()  # an example the configuration refuses is not one (Hypothesis fails when it rejects all)
     import itertools
     for corner in itertools.product((0.0, 1.0), repeat=6 if body else 0):  # every corner of the body genes
         genes = np.concatenate([np.full(cfg.n_genes - len(corner), 0.5), corner])
@@ -235,7 +235,7 @@ def test_every_condition_set_an_accepted_vary_draws_is_a_valid_configuration(hol
         cfg = load_config(overrides=over)
         check_scorable(cfg)
     except ConfigError:
-        return
+        reject()
     for drawn in draw_conditions(cfg, 5, generation):  # the real draws: none may fail after the start
         check_scorable(condition_config(cfg, drawn))
 
