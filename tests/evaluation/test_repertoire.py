@@ -203,3 +203,24 @@ def test_the_gpu_backend_refuses_a_repertoire(tmp_path):
     cfg = load_config(overrides=BASE)
     with pytest.raises(ConfigError, match="cpg.repertoire .* --backend cuda"):
         CudaEvaluator(_with(tmp_path, cfg, [0.0], [_walker(cfg)]))
+
+
+def test_the_file_is_parsed_once_per_version_of_it(tmp_path):
+    """read_repertoire parses a file once (simulate, continue_from and every evaluation read it), and again
+    when it changes."""
+    import os
+
+    from cpgwalk.config import repertoire as rep
+    cfg = load_config(preset="paper")
+    genes = np.full(cfg.n_genes, 0.5)
+    with_file = _with(tmp_path, cfg, [0.0], [genes])
+    before = rep._parsed.cache_info()
+    first, second = read_repertoire(with_file), read_repertoire(with_file)
+    after = rep._parsed.cache_info()
+    assert (after.misses - before.misses, after.hits - before.hits) == (1, 1)
+    assert np.array_equal(first.genes, second.genes)
+    path = tmp_path / "rep.json"
+    stamp = path.stat().st_mtime_ns
+    _with(tmp_path, cfg, [2.0], [genes])
+    os.utime(path, ns=(stamp + 10**6, stamp + 10**6))  # a new version, whatever the clock's resolution
+    assert read_repertoire(with_file).slopes_deg[0] == 2.0

@@ -9,6 +9,7 @@ folder (`resolve_paths`), so a run directory's config.toml names its own ``reper
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from dataclasses import dataclass, field
@@ -79,6 +80,14 @@ def switching_refused(cfg: Config, what: str) -> ConfigError | None:
     return None
 
 
+@functools.lru_cache(maxsize=16)
+def _parsed(path: str, mtime_ns: int, size: int) -> Any:
+    """The JSON of a repertoire file, parsed once per version of it (its path, modification time and size):
+    `simulate`, `continue_from` and every evaluation read the configuration's repertoire. Callers must not
+    change what it returns."""
+    return json.loads(Path(path).read_text())
+
+
 def read_repertoire(cfg: Config) -> Repertoire | None:
     """The configuration's repertoire, checked against its gene layout (None when cpg.repertoire is
     empty); ConfigError naming cpg.repertoire and what is wrong otherwise."""
@@ -89,10 +98,10 @@ def read_repertoire(cfg: Config) -> Repertoire | None:
         p = Path(path)
         if p.exists() and not p.is_file():
             raise _bad(path, "not a regular file")
-        size = p.stat().st_size
-        if size > MAX_BYTES:
-            raise _bad(path, f"the file has {size} bytes, more than a repertoire's {MAX_BYTES}")
-        data = json.loads(p.read_text())
+        stat = p.stat()
+        if stat.st_size > MAX_BYTES:
+            raise _bad(path, f"the file has {stat.st_size} bytes, more than a repertoire's {MAX_BYTES}")
+        data = _parsed(str(p.resolve()), stat.st_mtime_ns, stat.st_size)
     except FileNotFoundError:
         raise _bad(path, "no such file (cpgwalk repertoire RUN_DIR builds it again; --set cpg.repertoire='' "
                          "runs without it)") from None
