@@ -27,6 +27,7 @@ import numpy as np
 
 from cpgwalk import analyze, load_config
 from cpgwalk.evolution.run import evolve
+from cpgwalk.spec import target
 
 # name: (evolution overrides, analysis overrides); both on top of the `paper` preset
 POSTURE = {"objective.min_hip_height": 0.12, "objective.max_tilt": 0.6}
@@ -267,10 +268,11 @@ CANDIDATES.update({
          "vary.push_time": [1.0, 4.0]}, {**ROBUST_BODY, "genome.layout": "gyro"}),
 })
 
-MIN_STEPS = 10  # swing touchdowns in 10 s on flat ground: a gait with fewer shuffles or slides
+MIN_STEPS = target.STEPPING_TOUCHDOWNS  # swing touchdowns in 10 s on flat ground: fewer shuffles or slides
 
-# the target for one seed
-TARGET = {"distance": 1.0, "slip": 0.01, "hip": 0.12, "tilt": 0.6, "push": 0.05}
+# the target for one seed (cpgwalk.spec.target, where it is written once)
+TARGET = {"distance": target.DISTANCE, "slip": target.SLIP, "hip": target.UPRIGHT_HIP, "tilt": target.UPRIGHT_TILT,
+          "push": target.PUSH}
 
 
 # the push test's bisection (`floquet.largest_push`) resolves 1/256 N s: a largest push within that below the

@@ -19,6 +19,7 @@ import numpy as np
 from ..config import Config
 from ..core.layout import BODY_FIELDS, S_BODY, S_U, S_V, S_Y
 from ..evaluation.simulate import EvaluationState, continue_from, parallel_map, start_state
+from ..spec.descriptors import MIN_SWING
 from .stats import simulator_of, walked
 
 FD_STEP = 1e-4           # central-difference step in every coordinate (rad, m, kg m/s, kg m^2/s, CPG units)
@@ -299,8 +300,9 @@ def largest_push_through(simulator, config: Config, direction: float, phases: Se
         return None
     from .gait import stances
     t = np.asarray(r.data["t"])
-    # touchdowns after at least 0.15 s in the air, as section_state's continue_from(until="right") stops at
-    downs = [float(t[first]) for first, _ in stances(t, r.data["contact_right"], 0.15)[1:] if t[first] >= SECTION_AFTER]
+    # touchdowns after at least MIN_SWING s in the air, as section_state's continue_from(until="right") stops at
+    downs = [float(t[first]) for first, _ in stances(t, r.data["contact_right"], MIN_SWING)[1:]
+             if t[first] >= SECTION_AFTER]
     if not downs:
         return None
     if len(downs) < 2:

@@ -18,13 +18,13 @@ import numpy as np
 from ..config import Config
 from ..evaluation.pack import ground_profile
 from ..spec.descriptors import MIN_SWING, SLIP_PROGRESS_FLOOR
+from ..spec.target import UPRIGHT_HIP, UPRIGHT_TILT
 from .orbits import orbit_answer
 
 TRANSIENT = 2.0          # s: touchdowns before this are the start-up, not the gait
 PERIOD_TOLERANCE = 0.05  # the return map's mismatch (norm, m and rad) below which an orbit is periodic
 MAX_PERIOD = 4           # orbits of period 1..MAX_PERIOD are looked for
-UPRIGHT_HIP = 0.12       # m: "upright" means the hip never lower than this above the ground...
-UPRIGHT_THETA1 = 0.6     # rad: ... and |theta1| never above this
+UPRIGHT_THETA1 = UPRIGHT_TILT  # rad (spec.target's name before it was written once there)
 RECORD_INTERVAL = 1e-4   # s of body time between the recorded states the measurements read
 
 

@@ -6,9 +6,11 @@ import math
 from collections.abc import Sequence
 from typing import Any
 
+from ..spec.target import WALKED
+
 HUMAN_SCALE = 168.0 / 20.0  # the paper: average human height 168 cm over the walker's 20 cm
 PLATEAU_FRACTION = 0.05     # the best "plateaus" once it is within 5 % of its final value
-WALK_DISTANCE = 0.5         # m of hip progress that, with no fall, make a terrain "walked"
+WALK_DISTANCE = WALKED      # m of hip progress that, with no fall, make a terrain "walked" (spec.target)
 
 
 def first_walker_generation(history: Sequence[dict[str, float]], min_distance: float | None = None) -> int | None:

@@ -6,6 +6,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from ..spec.target import UPRIGHT_HIP, UPRIGHT_TILT
+
 PRESETS = ("paper", "original", "robust")
 
 # the touchdown's anchor at the crossing (eq. 4.1b): the time-step study's choice for the physical model (docs/model.md
@@ -37,7 +39,7 @@ PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
         "genome": {"layout": "tilt"},
         "start": {"hip_split": 0.4},
         "evaluation": {"dt": 1e-4},
-        "objective": {"survival": True, "min_hip_height": 0.12, "max_tilt": 0.6},
+        "objective": {"survival": True, "min_hip_height": UPRIGHT_HIP, "max_tilt": UPRIGHT_TILT},
         "ga": {"optimizer": "map-elites", "generations": 150},
         "incremental": {"generations": 60},
         "vary": {"conditions": 8, "hold": (0.1, 0.4), "hip_height": (0.2, 0.215), "slope": (-5.0, 5.0),

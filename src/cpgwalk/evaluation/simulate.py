@@ -32,7 +32,7 @@ from ..core.rollout import run_from, run_one, run_switching
 from ..core.rollout import start_state as start_state_kernel
 from ..cpg.genome import N_PARAMS, Network, decode, template_weights
 from ..errors import ConfigError
-from ..spec.descriptors import DESCRIPTORS, N_DESCRIPTORS
+from ..spec.descriptors import DESCRIPTORS, MIN_SWING, N_DESCRIPTORS
 from ..spec.genes import LAYOUT_PATHS
 from .pack import ground_profile, model_arrays, steps
 from .protocol import EvaluationResult
@@ -74,7 +74,7 @@ class Rollout:
         c = self.data[f"contact_{side}"] > 0.5
         return np.nonzero(c[1:] & ~c[:-1])[0] + 1
 
-    def touchdowns(self, min_swing: float = 0.15) -> list[tuple[float, str]]:
+    def touchdowns(self, min_swing: float = MIN_SWING) -> list[tuple[float, str]]:
         """(time, 'right'|'left') of each recorded touchdown that ends a swing: contact onset after
         the foot was airborne at least `min_swing` seconds (ground bounces are shorter)."""
         out = []
@@ -207,7 +207,7 @@ def start_state(network_or_genes: Network | Any, config: Config) -> EvaluationSt
 
 def continue_from(network_or_genes: Network | Any, config: Config, state: EvaluationState,
                   record_every: int | None = None, until: str | None = None,
-                  min_swing: float = 0.15) -> tuple[Rollout, EvaluationState, bool]:
+                  min_swing: float = MIN_SWING) -> tuple[Rollout, EvaluationState, bool]:
     """Carry an evaluation on from `state` to its end (evaluation.duration) or, with `until` =
     "right" | "left", to the step in which that foot touches down after at least `min_swing` s in
     the air. Returns (the rollout from `state` on, whose row 0 is `state`; the state reached; whether

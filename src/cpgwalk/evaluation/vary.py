@@ -19,6 +19,7 @@ import numpy as np
 from ..config import BATTERY_PUSH_PHASES, ONE_PUSH, VARIED, VARY_PLACES, Config
 from ..errors import CpgwalkError
 from ..spec.descriptors import DESCRIPTORS
+from ..spec.target import GATE, WALKED  # noqa: F401  (GATE: read here by the study and the tests)
 from .objective import combined_result, evaluate_each
 from .protocol import Closing, EvaluationResult, Evaluator, Progress
 
@@ -103,7 +104,6 @@ def condition_config(config: Config, drawn: dict[str, Any]) -> Config:
 
 VALIDATED = ("slope", "hold", "hip_height", "hip_split", "theta1", "push_impulse", "mu", "mass_scale")
 START_QUANTITIES = ("hold", "hip_height", "hip_split", "theta1")
-WALKED = 0.5  # m in the evaluation without a fall: a condition walked (the robust-walking study's)
 
 
 def validation_conditions(config: Config, seed: int = 0) -> list[dict[str, Any]]:
@@ -176,7 +176,6 @@ def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Con
     return best, record
 
 
-GATE = {"distance": 1.0, "touchdowns": 10, "tilt_max": 0.6, "hip_height": 0.12, "slip_per_m": 0.2}
 
 
 def gait_gate(flat: EvaluationResult) -> np.ndarray:

@@ -50,13 +50,11 @@ from ..evaluation.judge import fine_config
 from ..evaluation.protocol import EvaluationResult
 from ..evaluation.simulate import elite_rows, evaluate_switching
 from ..files import atomic_write, lock_run_dir, unlock_run_dir
+from ..spec.target import UPRIGHT_HIP, UPRIGHT_TILT, WALKED
 from .qd import INVALID, load_archive, ribs_library
 from .rundir import load_run_config, read_checkpoint, read_history, run_seed
 
 FILE = "repertoire.json"
-WALKED = 0.5          # m on its slope at the fine step: the target's "walked"
-UPRIGHT_HIP = 0.12    # m (the target's hip height)
-UPRIGHT_TILT = 0.6    # rad (the target's |theta1|)
 MAX_EVALUATIONS = 2_000_000
 
 
