@@ -1,6 +1,6 @@
 """What a `robust` run holds against the target's pushes: of every genome it keeps (stage 1's archive and
 stage 2's last population), how many pass the gait gate on flat ground, and of those how many walk on
-(no fall, >= 0.5 m) after the run's target battery's push (vary.battery_push, 0.05 N s in the preset)
+(no fall, >= 0.5 m) after the run's target battery's push (select.push, 0.05 N s in the preset)
 forward, backward, or both, at each of its four phases, at the fine step.
 
     python benchmarks/push_survivors.py RUN [RUN ...] [--out study/push-survivors.jsonl]
@@ -20,15 +20,16 @@ import numpy as np
 from cpgwalk import evaluate, load_config
 from cpgwalk.config import ONE_PUSH
 from cpgwalk.evaluation.judge import fine_config
-from cpgwalk.evaluation.vary import WALKED, condition_config, gait_gate, validation_conditions
+from cpgwalk.evaluation.vary import condition_config
 from cpgwalk.evolution.rundir import read_checkpoint
+from cpgwalk.evolution.select import WALKED, gait_gate, validation_conditions
 from cpgwalk.evolution.stages import first_stage_genomes
 
 
 def survivors(run: Path, threads: int) -> dict:
     # the target's pushes alone: a run's objective.pushes (the search's own) off, as in the validation battery
     config = fine_config(load_config(path=run / "config.toml")).replace(objective=ONE_PUSH)
-    # the run's own target battery's pushes: +-vary.battery_push at each of its phases
+    # the run's own target battery's pushes: +-select.push at each of its phases
     pushes = [c for c in validation_conditions(config) if "push_impulse" in c]
     genes = np.unique(np.vstack([first_stage_genomes(run / "stage1")[0],
                                  read_checkpoint(run / "stage2")["evaluated_population"]]), axis=0)

@@ -94,6 +94,11 @@ ROBUST_BODY = {**TILT, **SPLIT}
 STAGED = {**ROBUST_BODY, "objective.survival": True, **POSTURE, "ga.optimizer": "map-elites",
           "incremental.generations": 30}
 START_VARIED = {"vary.hold": [0.1, 0.4], "vary.hip_height": [0.2, 0.215]}
+# the choice of best.json ([select]; the study's rounds named these vary.validate, vary.battery, vary.validate_from and
+# vary.battery_gate): the bounds battery; the target's among the whole run; and with the gait gate
+BOUNDS = {"select.battery": "bounds"}
+TARGET_RUN = {"select.battery": "target", "select.candidates": "run"}
+GATED_RUN = {**TARGET_RUN, "select.gate": True}
 SLOPE_WIDENING = {"vary.slope": [-5.0, 5.0], "vary.widen_generations": 20, "vary.widen_from": 0.1}
 CANDIDATES.update({
     "qd+vary4": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING}, dict(ROBUST_BODY)),
@@ -119,10 +124,10 @@ CANDIDATES.update({
                                  "evaluation.score_after": 2.0}, dict(BALANCE_BODY)),
     "qd+vary4+score2": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
                          "evaluation.score_after": 2.0}, dict(ROBUST_BODY)),
-    "qd+vary4+validate": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING, "vary.validate": True},
+    "qd+vary4+validate": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING, **BOUNDS},
                           dict(ROBUST_BODY)),
     "qd+vary4+balance+validate": ({**STAGED, **BALANCE, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
-                                   "vary.validate": True}, dict(BALANCE_BODY)),
+                                   "select.battery": "bounds"}, dict(BALANCE_BODY)),
 })
 
 # the time-step issue (docs/model.md, The time step): search at a coarser step, judge at 1e-5 s (the fine
@@ -131,95 +136,91 @@ CANDIDATES.update({
 STAGE2_X2 = {"incremental.generations": 60, "vary.widen_generations": 40}
 CANDIDATES.update({
     "qd5x+vary4+validate@2e-5": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
-                                  "vary.validate": True, "ga.generations": 150, "evaluation.dt": 2e-5},
+                                  "select.battery": "bounds", "ga.generations": 150, "evaluation.dt": 2e-5},
                                  dict(ROBUST_BODY)),
     "qd5x+vary4x2+validate@5e-5": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
-                                    "vary.validate": True, "ga.generations": 150, **STAGE2_X2,
+                                    "select.battery": "bounds", "ga.generations": 150, **STAGE2_X2,
                                     "evaluation.dt": 5e-5}, dict(ROBUST_BODY)),
     "qd5x+vary4x2+validate@1e-4": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
-                                    "vary.validate": True, "ga.generations": 150, **STAGE2_X2,
+                                    "select.battery": "bounds", "ga.generations": 150, **STAGE2_X2,
                                     "evaluation.dt": 1e-4}, dict(ROBUST_BODY)),
     # and the step itself varied in stage 2 (vary.dt), between the fine step's double and 1e-4 s
     "qd5x+vary4x2+vdt+validate@1e-4": ({**STAGED, "vary.conditions": 4, **START_VARIED, **SLOPE_WIDENING,
-                                        "vary.validate": True, "ga.generations": 150, **STAGE2_X2,
+                                        "select.battery": "bounds", "ga.generations": 150, **STAGE2_X2,
                                         "evaluation.dt": 1e-4, "vary.dt": [2e-5, 1e-4]}, dict(ROBUST_BODY)),
     # the wall time the coarse step left unspent (the 1e-4 s pipeline takes a third of round two's) given to
     # stage 2: eight condition sets a generation instead of four
     "qd5x+vary8x2+validate@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,
-                                    "vary.validate": True, "ga.generations": 150, **STAGE2_X2,
+                                    "select.battery": "bounds", "ga.generations": 150, **STAGE2_X2,
                                     "evaluation.dt": 1e-4}, dict(ROBUST_BODY)),
     # selection by the whole target: best.json the genome of the last population that walks the most of the
     # target's battery at the fine step (every slope, pushes of 0.05 N s either way at four phases, the start)
     "qd5x+vary8x2+target-validate@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,
-                                           "vary.validate": True, "vary.battery": "target", "ga.generations": 150,
+                                           "select.battery": "target", "ga.generations": 150,
                                            **STAGE2_X2, "evaluation.dt": 1e-4}, dict(ROBUST_BODY)),
     # ... and the choice made among every genome of the run, stage 1's MAP-Elites archive too
     # (vary.validate_from = run): the repertoire study found genomes walking more slopes there
     "qd5x+vary8x2+target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,
-                                               "vary.validate": True, "vary.battery": "target",
-                                               "vary.validate_from": "run", "ga.generations": 150,
+                                               "select.battery": "target",
+                                               "select.candidates": "run", "ga.generations": 150,
                                                **STAGE2_X2, "evaluation.dt": 1e-4}, dict(ROBUST_BODY)),
     # ... with the target's gait parts as a gate before the count (vary.battery_gate): the choice among the whole
     # run found creepers and sliders that walk many slopes
     "qd5x+vary8x2+gated-target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
-                                                     **SLOPE_WIDENING, "vary.validate": True, "vary.battery": "target",
-                                                     "vary.validate_from": "run", "vary.battery_gate": True,
+                                                     **SLOPE_WIDENING, "select.battery": "target",
+                                                     "select.candidates": "run", "select.gate": True,
                                                      "ga.generations": 150, **STAGE2_X2, "evaluation.dt": 1e-4},
                                                     dict(ROBUST_BODY)),
     # round four: the preset's pipeline with the touchdown at the crossing (eq. 4.1b), the preset now
     "crossing+qd5x+vary8x2+gated-target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
-                                                              **SLOPE_WIDENING, "vary.validate": True,
-                                                              "vary.battery": "target", "vary.validate_from": "run",
-                                                              "vary.battery_gate": True, "ga.generations": 150,
+                                                              **SLOPE_WIDENING, **TARGET_RUN,
+                                                              "select.gate": True, "ga.generations": 150,
                                                               **STAGE2_X2, "evaluation.dt": 1e-4},
                                                              dict(ROBUST_BODY)),
     # ... with 16 condition sets drawn afresh in the battery (vary.battery_draws; lever 2: every varied quantity at
     # once, from a stream no generation draws from)
     "qd5x+vary8x2+gated-target-fresh16-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
-                                                             **SLOPE_WIDENING, "vary.validate": True,
-                                                             "vary.battery": "target", "vary.validate_from": "run",
-                                                             "vary.battery_gate": True, "vary.battery_draws": 16,
+                                                             **SLOPE_WIDENING, **TARGET_RUN,
+                                                             "select.gate": True, "vary.battery_draws": 16,
                                                              "ga.generations": 150, **STAGE2_X2,
                                                              "evaluation.dt": 1e-4}, dict(ROBUST_BODY)),
     # ... at twenty times round two's stage-1 budget (200 x 600 MAP-Elites; lever 1's 20x)
     "qd20x+vary8x2+gated-target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
-                                                      **SLOPE_WIDENING, "vary.validate": True, "vary.battery": "target",
-                                                      "vary.validate_from": "run", "vary.battery_gate": True,
+                                                      **SLOPE_WIDENING, "select.battery": "target",
+                                                      "select.candidates": "run", "select.gate": True,
                                                       "ga.generations": 600, **STAGE2_X2, "evaluation.dt": 1e-4},
                                                      dict(ROBUST_BODY)),
     # ... and stage 2 twice as long again (120 generations, the slope widening over 80)
     "qd5x+vary8x4+gated-target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
-                                                     **SLOPE_WIDENING, "vary.validate": True, "vary.battery": "target",
-                                                     "vary.validate_from": "run", "vary.battery_gate": True,
+                                                     **SLOPE_WIDENING, "select.battery": "target",
+                                                     "select.candidates": "run", "select.gate": True,
                                                      "ga.generations": 150, "incremental.generations": 120,
                                                      "vary.widen_generations": 80, "evaluation.dt": 1e-4},
                                                     dict(ROBUST_BODY)),
     # round three's lever 3: the gated candidate with the slope layout (the balance paths, the gradient sensed at
     # each touchdown, nine parameters scheduled on it and a slope term into the hips, docs/model.md §5)
     "slope+qd5x+vary8x2+gated-target-validate-run@1e-4": ({**STAGED, "genome.layout": "slope", "vary.conditions": 8,
-                                                           **START_VARIED, **SLOPE_WIDENING, "vary.validate": True,
-                                                           "vary.battery": "target", "vary.validate_from": "run",
-                                                           "vary.battery_gate": True, "ga.generations": 150,
+                                                           **START_VARIED, **SLOPE_WIDENING, **TARGET_RUN,
+                                                           "select.gate": True, "ga.generations": 150,
                                                            **STAGE2_X2, "evaluation.dt": 1e-4},
                                                           {**ROBUST_BODY, "genome.layout": "slope"}),
     # ... and stage 2 started from stage 1's gaits with their slope genes neutral (incremental.neutral_slope)
     "slope-neutral+qd5x+vary8x2+gated-target-validate-run@1e-4": (
         {**STAGED, "genome.layout": "slope", "incremental.neutral_slope": True, "vary.conditions": 8,
-         **START_VARIED, **SLOPE_WIDENING, "vary.validate": True, "vary.battery": "target",
-         "vary.validate_from": "run", "vary.battery_gate": True, "ga.generations": 150, **STAGE2_X2,
+         **START_VARIED, **SLOPE_WIDENING, "select.battery": "target",
+         "select.candidates": "run", "select.gate": True, "ga.generations": 150, **STAGE2_X2,
          "evaluation.dt": 1e-4}, {**ROBUST_BODY, "genome.layout": "slope"}),
     # the target's push in stage 2's conditions: an impulse of up to 0.05 N s either way at a time drawn in
     # [1, 4] s, i.e. at any phase of the step (and at both bounds in the validation battery)
     "qd5x+vary8x2+push+validate@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,
-                                         "vary.validate": True, "ga.generations": 150, **STAGE2_X2,
+                                         "select.battery": "bounds", "ga.generations": 150, **STAGE2_X2,
                                          "evaluation.dt": 1e-4, "vary.push_impulse": [-0.05, 0.05],
                                          "vary.push_time": [1.0, 4.0]}, dict(ROBUST_BODY)),
     # the preset's pipeline (the gated choice among the whole run) with the target's push among stage 2's
     # conditions: the push survivors found few genomes walking a forward 0.05 N s push, so the search pays for it
     "qd5x+vary8x2+push+gated-target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
-                                                          **SLOPE_WIDENING, "vary.validate": True,
-                                                          "vary.battery": "target", "vary.validate_from": "run",
-                                                          "vary.battery_gate": True, "ga.generations": 150,
+                                                          **SLOPE_WIDENING, **TARGET_RUN,
+                                                          "select.gate": True, "ga.generations": 150,
                                                           **STAGE2_X2, "evaluation.dt": 1e-4,
                                                           "vary.push_impulse": [-0.05, 0.05],
                                                           "vary.push_time": [1.0, 4.0]}, dict(ROBUST_BODY)),
@@ -227,26 +228,23 @@ CANDIDATES.update({
     # every evaluation): the preset's choice is a stage-1 archive genome on most seeds, which stage 2's conditions
     # cannot change
     "qd5x+push-objective+vary8x2+gated-target-validate-run@1e-4": ({**STAGED, "vary.conditions": 8, **START_VARIED,
-                                                                    **SLOPE_WIDENING, "vary.validate": True,
-                                                                    "vary.battery": "target",
-                                                                    "vary.validate_from": "run",
-                                                                    "vary.battery_gate": True, "ga.generations": 150,
+                                                                    **SLOPE_WIDENING, "select.battery": "target",
+                                                                    "select.candidates": "run",
+                                                                    "select.gate": True, "ga.generations": 150,
                                                                     **STAGE2_X2, "evaluation.dt": 1e-4,
                                                                     "objective.push_impulse": 0.05,
                                                                     "objective.push_time": 2.0}, dict(ROBUST_BODY)),
     # ... and both push directions at two phases half a step apart in stage 1's objective (objective.pushes: every
     # MAP-Elites evaluation four pushed walks, scored by the worst), the target's push drawn in stage 2's conditions
     "qd5x+pushes4+vary8x2+push+gated-target-validate-run@1e-4": (
-        {**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING, "vary.validate": True,
-         "vary.battery": "target", "vary.validate_from": "run", "vary.battery_gate": True, "ga.generations": 150,
+        {**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING, **GATED_RUN, "ga.generations": 150,
          **STAGE2_X2, "evaluation.dt": 1e-4, "objective.pushes": [[0.05, 2.0], [-0.05, 2.0], [0.05, 2.1], [-0.05, 2.1]],
          "incremental.objective_pushes": False, "vary.push_impulse": [-0.05, 0.05], "vary.push_time": [1.0, 4.0]},
         dict(ROBUST_BODY)),
     # ... with the four pushed walks combined lexicographically (pushes survived first, then the mean distance):
     # a fall after a push no longer keeps part of the fitness
     "qd5x+pushes4-lex+vary8x2+push+gated-target-validate-run@1e-4": (
-        {**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING, "vary.validate": True,
-         "vary.battery": "target", "vary.validate_from": "run", "vary.battery_gate": True, "ga.generations": 150,
+        {**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING, **GATED_RUN, "ga.generations": 150,
          **STAGE2_X2, "evaluation.dt": 1e-4, "objective.pushes": [[0.05, 2.0], [-0.05, 2.0], [0.05, 2.1], [-0.05, 2.1]],
          "objective.aggregate": "lexicographic", "incremental.objective_pushes": False,
          "vary.push_impulse": [-0.05, 0.05], "vary.push_time": [1.0, 4.0]}, dict(ROBUST_BODY)),
@@ -254,8 +252,7 @@ CANDIDATES.update({
     # pushes of 0.05 N s 1.37 s apart alternating in sign (one walk starting forward, one backward), so that the
     # pushes land at six phases of the step and the search cannot time them; scored by the worse walk
     "qd5x+train6x2+vary8x2+push+gated-target-validate-run@1e-4": (
-        {**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING, "vary.validate": True,
-         "vary.battery": "target", "vary.validate_from": "run", "vary.battery_gate": True, "ga.generations": 150,
+        {**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING, **GATED_RUN, "ga.generations": 150,
          **STAGE2_X2, "evaluation.dt": 1e-4, "objective.pushes": [[0.05, 2.0], [-0.05, 2.0]],
          "objective.push_count": 6, "objective.push_interval": 1.37, "incremental.objective_pushes": False,
          "vary.push_impulse": [-0.05, 0.05], "vary.push_time": [1.0, 4.0]}, dict(ROBUST_BODY)),
@@ -263,7 +260,7 @@ CANDIDATES.update({
     # the pipeline with the target's push drawn in stage 2's conditions: a derivative answer to a push's pitch
     "gyro+qd5x+vary8x2+push+gated-target-validate-run@1e-4": (
         {**STAGED, "genome.layout": "gyro", "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING,
-         "vary.validate": True, "vary.battery": "target", "vary.validate_from": "run", "vary.battery_gate": True,
+         **GATED_RUN,
          "ga.generations": 150, **STAGE2_X2, "evaluation.dt": 1e-4, "vary.push_impulse": [-0.05, 0.05],
          "vary.push_time": [1.0, 4.0]}, {**ROBUST_BODY, "genome.layout": "gyro"}),
 })
@@ -342,8 +339,7 @@ def judged_rows(out: Path) -> dict[tuple[str, tuple[float, ...]], dict[str, Any]
 # round four (issue: reflexes on the servo targets): the preset's pipeline with the reflex layout (eqs. 5.15-5.17),
 # and with pushes at random times and sizes among the varied conditions, scored by the lower quartile
 REFLEX = {"genome.layout": "reflex"}
-ROUND3_PIPELINE = {**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING, "vary.validate": True,
-                   "vary.battery": "target", "vary.validate_from": "run", "vary.battery_gate": True,
+ROUND3_PIPELINE = {**STAGED, "vary.conditions": 8, **START_VARIED, **SLOPE_WIDENING, **GATED_RUN,
                    "ga.generations": 150, **STAGE2_X2, "evaluation.dt": 1e-4}
 RANDOM_PUSHES = {"vary.push_impulse": [-0.06, 0.06], "vary.push_time": [0.5, 4.0], "vary.aggregate": "quantile",
                  "vary.quantile": 0.25}

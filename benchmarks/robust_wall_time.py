@@ -20,7 +20,7 @@ from pathlib import Path
 
 from cpgwalk import evolve, load_config
 
-BOUNDS_BATTERY = {"vary.battery": "bounds", "vary.validate_from": "population", "vary.battery_gate": False}
+BOUNDS_BATTERY = {"select.battery": "bounds", "select.candidates": "population", "select.gate": False}
 ROUND_TWO = {"evaluation.dt": 1e-5, "ga.generations": 30, "incremental.generations": 30,
              "vary.widen_generations": 20, "vary.conditions": 4, **BOUNDS_BATTERY}
 FOUR_CONDITIONS = {"vary.conditions": 4, **BOUNDS_BATTERY}  # the study's qd5x+vary4x2+validate@1e-4

@@ -27,7 +27,7 @@ def robust_run(tmp_path_factory):
     option (mu = 0.8) that only its config.toml knows."""
     out = tmp_path_factory.mktemp("first") / "run"
     assert main(["evolve", "--preset", "robust", "--population", "10", "--generations", "1", "--duration", "0.5",
-                 "--set", "ground.mu=0.8", "--set", "incremental.generations=1", "--set", "vary.battery_push=0",
+                 "--set", "ground.mu=0.8", "--set", "incremental.generations=1", "--set", "select.push=0",
                  "--out", str(out), "--quiet",
                  "--no-analysis"]) == 0
     return out

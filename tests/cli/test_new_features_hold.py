@@ -254,8 +254,8 @@ def test_an_empty_out_is_refused(tmp_path, capsys, monkeypatch):
     (["--set", "objective.push_impulse=0.05", "--set", "objective.push_time=0.3",
       "--set", "objective.push_count=1000000000", "--set", "objective.push_interval=1e-5"],
      ["objective.push_count"]),
-    (["--set", "vary.conditions=1", "--set", "vary.slope=[-1, 1]", "--set", "vary.validate=true",
-      "--set", "vary.validate_from=run"], ["vary.validate_from", "incremental.generations"]),
+    (["--set", "vary.conditions=1", "--set", "vary.slope=[-1, 1]", "--set", "select.battery=bounds",
+      "--set", "select.candidates=run"], ["select.candidates", "incremental.generations"]),
 ])
 def test_a_run_that_cannot_finish_or_has_no_effect_is_refused_up_front(args, words, tmp_path, capsys):
     out = tmp_path / "run"

@@ -23,8 +23,8 @@ def test_robust_is_the_paper_preset_plus_the_studys_candidate():
     assert robust["ga"] == {**paper["ga"], "optimizer": "map-elites", "generations": 150}
     assert robust["incremental"] == {**paper["incremental"], "generations": 60}
     assert robust["vary"] == {**paper["vary"], "conditions": 8, "hold": [0.1, 0.4], "hip_height": [0.2, 0.215],
-                              "slope": [-5.0, 5.0], "widen_generations": 40, "widen_from": 0.1, "validate": True,
-                              "battery": "target", "validate_from": "run", "battery_gate": True}
+                              "slope": [-5.0, 5.0], "widen_generations": 40, "widen_from": 0.1}
+    assert robust["select"] == {**paper["select"], "battery": "target", "candidates": "run", "gate": True}
     # stage 1's budget: five times round two's 200 x 30 MAP-Elites evaluations
     cfg = load_config(preset="robust")
     assert cfg.ga.population * cfg.ga.generations >= 30_000

@@ -120,7 +120,7 @@ def test_a_quality_diversity_run_chooses_its_best_at_the_fine_step(tmp_path):
 
 def test_the_validation_battery_runs_at_the_fine_step(tmp_path):
     over = {**COARSE, "ga.population": 16, "ga.generations": 2, "evaluation.duration": 1.0, "vary.conditions": 2,
-            "vary.slope": [-2.0, 2.0], "vary.validate": True}
+            "vary.slope": [-2.0, 2.0], "select.battery": "bounds"}
     run = evolve(load_config(overrides=over), seed=4, out_dir=tmp_path / "run")
     doc = json.loads((tmp_path / "run" / "best.json").read_text())
     with np.load(tmp_path / "run" / "checkpoint.npz") as z:

@@ -175,7 +175,7 @@ def test_bad_vary_values_are_one_line_errors(overrides, names, tmp_path, capsys)
 def test_validate_picks_the_genome_that_survives_most_of_the_battery(tmp_path):
     from cpgwalk import evaluate
     over = {"ga.population": 16, "ga.generations": 3, "evaluation.duration": 1.0, "vary.conditions": 2,
-            "vary.slope": [-2.0, 2.0], "vary.hold": [0.1, 0.3], "vary.validate": True}
+            "vary.slope": [-2.0, 2.0], "vary.hold": [0.1, 0.3], "select.battery": "bounds"}
     cfg = load_config(overrides=over)
     run = evolve(cfg, seed=4, out_dir=tmp_path / "run")
     doc = json.loads((tmp_path / "run" / "best.json").read_text())
@@ -194,8 +194,8 @@ def test_validate_picks_the_genome_that_survives_most_of_the_battery(tmp_path):
 
 
 def test_the_target_battery_is_the_targets_slopes_pushes_and_start_ends():
-    from cpgwalk.evaluation.vary import validation_conditions
-    cfg = load_config(preset="robust", overrides={"vary.battery": "target", "terrain.slope": 0.0})
+    from cpgwalk.evolution.select import validation_conditions
+    cfg = load_config(preset="robust", overrides={"select.battery": "target", "terrain.slope": 0.0})
     battery = validation_conditions(cfg)
     # written out by hand from the target: flat, then -5..+5 deg but 0, pushes of 0.05 N s either way at
     # 2.0, 2.05, 2.1, 2.15 s (objective.push_time 2 s), the start's hold and height at either end
@@ -206,7 +206,7 @@ def test_the_target_battery_is_the_targets_slopes_pushes_and_start_ends():
     assert len(battery) == 23
     for got, want in zip(battery, expected, strict=True):
         assert got.keys() == want.keys() and all(got[k] == pytest.approx(want[k], abs=1e-12) for k in want)
-    no_push = load_config(preset="robust", overrides={"vary.battery": "target", "vary.battery_push": 0.0})
+    no_push = load_config(preset="robust", overrides={"select.battery": "target", "select.push": 0.0})
     assert len(validation_conditions(no_push)) == 15
 
 
@@ -218,11 +218,11 @@ def test_the_target_battery_counts_the_conditions_walked(tmp_path):
     from cpgwalk.cpg import networks
     from cpgwalk.cpg.genome import encode_network
     from cpgwalk.evaluation.evaluators import make_evaluator
-    from cpgwalk.evaluation.vary import validated_choice
+    from cpgwalk.evolution.select import validated_choice
     plain = {"evaluation.duration": 5.0, "objective.push_time": 1.0}
     cfg = load_config(preset="original", overrides={**plain, "vary.conditions": 2, "vary.slope": [-2.0, 2.0],
-                                                    "vary.validate": True, "vary.battery": "target",
-                                                    "vary.battery_push": 0.02})
+                                                    "select.battery": "target",
+                                                    "select.push": 0.02})
     rng = np.random.default_rng(3)
     genes = np.vstack([rng.random((2, cfg.n_genes)), encode_network(networks.original_best(), cfg)[None, :],
                        rng.random((3, cfg.n_genes))])
@@ -253,9 +253,9 @@ def test_a_removed_option_reads_where_it_ran_as_today_and_is_refused_elsewhere(t
 
 
 @pytest.mark.parametrize(("over", "names"), [
-    ({"vary.battery": "target"}, "vary.battery = 'target' is set but vary.validate = false"),
-    ({"vary.battery": "all"}, "vary.battery"),
-    ({"vary.battery_push": -0.01}, "vary.battery_push"),
+    ({"select.battery": "target"}, "select.battery = 'target' is invalid with vary.conditions = 0"),
+    ({"select.battery": "all"}, "select.battery"),
+    ({"select.push": -0.01}, "select.push"),
 ])
 def test_bad_battery_settings_are_one_line_errors(over, names):
     with pytest.raises(ConfigError, match=re.escape(names)):
@@ -264,7 +264,7 @@ def test_bad_battery_settings_are_one_line_errors(over, names):
 
 def test_a_battery_whose_pushes_miss_the_evaluation_is_refused_before_the_run_starts(tmp_path, capsys):
     from cpgwalk import evolve
-    over = {"vary.conditions": 2, "vary.slope": [-1.0, 1.0], "vary.validate": True, "vary.battery": "target",
+    over = {"vary.conditions": 2, "vary.slope": [-1.0, 1.0], "select.battery": "target",
             "ga.population": 8, "ga.generations": 1}
     # a configuration that validates on the target's battery, simulated for a shorter time, is valid
     short = load_config(overrides={**over, "evaluation.duration": 1.0})
@@ -280,7 +280,7 @@ def test_a_battery_whose_pushes_miss_the_evaluation_is_refused_before_the_run_st
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "before evaluation.duration (2.0 s)" in err and not (tmp_path / "run").exists()
     # no pushes in the battery: nothing to land
-    evolve(short.replace(vary={"battery_push": 0.0}), seed=0, out_dir=tmp_path / "run")
+    evolve(short.replace(select={"push": 0.0}), seed=0, out_dir=tmp_path / "run")
     assert (tmp_path / "run" / "best.json").exists()
 
 
@@ -294,10 +294,10 @@ def test_the_gait_gate_ranks_the_walkers_that_pass_it_first():
     from cpgwalk import evaluate
     from cpgwalk.cpg.genome import load_genome
     from cpgwalk.evaluation.evaluators import make_evaluator
-    from cpgwalk.evaluation.vary import GATE, validated_choice
+    from cpgwalk.evolution.select import GATE, validated_choice
     from cpgwalk.spec.descriptors import DESCRIPTORS
-    over = {"vary.validate": True, "vary.battery": "target"}
-    cfg = load_config(preset="robust", overrides={**over, "vary.battery_gate": True})
+    over = {"select.battery": "target"}
+    cfg = load_config(preset="robust", overrides={**over, "select.gate": True})
     best = load_genome(Path(__file__).parent.parent / "data" / "robust-study-seed0-best.json", cfg)
     rng = np.random.default_rng(5)
     genes = np.vstack([rng.random((3, cfg.n_genes)), np.clip(best + rng.normal(0, 0.05, (4, cfg.n_genes)), 0, 1),
@@ -332,5 +332,5 @@ def test_the_gait_gate_ranks_the_walkers_that_pass_it_first():
     among, alone = validated_choice(failing, load_config(preset="robust", overrides=over),
                                     lambda c: make_evaluator("local", c))
     assert index == among and record["survived"] == alone["survived"]
-    with pytest.raises(ConfigError, match="vary.battery_gate"):
-        load_config(overrides={"vary.battery_gate": True})
+    with pytest.raises(ConfigError, match="select.gate"):
+        load_config(overrides={"select.gate": True})

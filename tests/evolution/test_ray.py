@@ -66,7 +66,7 @@ def test_vary_its_battery_and_two_stages_on_ray_equal_the_local_run(tmp_path):
     from cpgwalk.evaluation.evaluators import make_evaluator
     over = {"ga.population": 12, "ga.generations": 2, "incremental.generations": 2, "evaluation.duration": 1.0,
             "evaluation.dt": 1e-4, "objective.survival": True, "vary.conditions": 2, "vary.slope": [-2.0, 2.0],
-            "vary.hold": [0.1, 0.3], "vary.validate": True, "vary.battery": "target", "vary.validate_from": "run",
+            "vary.hold": [0.1, 0.3], "select.battery": "target", "select.candidates": "run",
             "objective.push_time": 0.5, "objective.pushes": [[0.05, 0.5], [-0.05, 0.5]],
             "incremental.objective_pushes": False}
     cfg = load_config(overrides=over)

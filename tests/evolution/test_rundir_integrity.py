@@ -251,8 +251,8 @@ def test_values_that_were_silently_accepted_are_refused(runs, tmp_path, capsys):
                          ("slip=>0.01", "operator '=>'"), ("fell=1", "yes or no")]:
         assert main(["archive", str(runs / "me1"), "--where", where]) == 2
         _one_line_error(capsys, words)
-    with pytest.raises(ConfigError, match="vary.validate"):
-        load_config(overrides={"vary.validate": True})
+    with pytest.raises(ConfigError, match="select.battery"):
+        load_config(overrides={"select.battery": "bounds"})
     out = tmp_path / "held"
     assert main(["evolve", "--set", "start.hold=0.5", "--duration", "0.5", "--out", str(out), "--quiet"]) == 2
     _one_line_error(capsys, "start.hold", "nothing to score")

@@ -102,12 +102,12 @@ def test_bad_incremental_values(tmp_path, capsys):
 
 
 def test_the_final_choice_from_the_whole_run_weighs_stage_1_s_archive_too(tmp_path):
-    # vary.validate_from = run: the same stages, the choice made among stage 2's candidates and every
+    # select.candidates = run: the same stages, the choice made among stage 2's candidates and every
     # genome of stage 1's archive; a larger set can only count as many of the battery's conditions or more
     from cpgwalk.evolution.qd import load_archive
-    base = {**STAGED, "vary.validate": True}
+    base = {**STAGED, "select.battery": "bounds"}
     alone = evolve(load_config(overrides=base), seed=3, out_dir=tmp_path / "population")
-    whole = evolve(load_config(overrides={**base, "vary.validate_from": "run"}), seed=3, out_dir=tmp_path / "run")
+    whole = evolve(load_config(overrides={**base, "select.candidates": "run"}), seed=3, out_dir=tmp_path / "run")
     a = json.loads((tmp_path / "population" / "best.json").read_text())["validated"]
     w = json.loads((tmp_path / "run" / "best.json").read_text())["validated"]
     archive = load_archive(tmp_path / "run" / "stage1" / "archive.npz")["genes"]
@@ -118,7 +118,7 @@ def test_the_final_choice_from_the_whole_run_weighs_stage_1_s_archive_too(tmp_pa
     chosen = np.array(json.loads((tmp_path / "run" / "best.json").read_text())["genes"])
     assert np.array_equal(chosen, whole.best_genes)
     assert [r["best"] for r in alone.history] == [r["best"] for r in whole.history]  # only the choice differs
-    with pytest.raises(ConfigError, match="vary.validate_from"):
-        load_config(overrides={**STAGED, "vary.validate_from": "run"})  # without vary.validate
-    with pytest.raises(ConfigError, match="vary.validate_from"):
-        load_config(overrides={**base, "vary.validate_from": "archive"})
+    with pytest.raises(ConfigError, match="select.candidates"):
+        load_config(overrides={**STAGED, "select.candidates": "run"})  # without a battery
+    with pytest.raises(ConfigError, match="select.candidates"):
+        load_config(overrides={**base, "select.candidates": "archive"})

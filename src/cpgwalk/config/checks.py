@@ -180,26 +180,30 @@ def check_push_window(cfg: Config, key: str, value, first: float, last: float, h
                           f"evaluation.duration ({cfg.evaluation.duration} s)")
 
 
+def check_select(cfg: Config) -> None:
+    """[select]'s values against each other and [vary]: what the choice of best.json can act on."""
+    sel = cfg.select
+    if sel.candidates != "population" and sel.battery == "none":
+        raise ConfigError(f"select.candidates = {sel.candidates!r} is set but select.battery = 'none': the candidates "
+                          f"are the battery's (set select.battery, or select.candidates = 'population')")
+    if sel.gate and sel.battery != "target":
+        raise ConfigError(f"select.gate = true is set but select.battery = {sel.battery!r}: the gate is the target "
+                          f"battery's (set select.battery = 'target', or select.gate = false)")
+    if sel.battery != "none" and not cfg.vary.conditions:
+        raise ConfigError(f"select.battery = {sel.battery!r} is invalid with vary.conditions = 0: the battery judges "
+                          f"a run under varied conditions (set vary.conditions >= 1 and a range, or select.battery = "
+                          f"'none')")
+
+
 def check_vary(cfg: Config) -> None:
     """[vary]'s checks that involve other sections: every drawn condition set must be a valid configuration."""
     v = cfg.vary
     varied = [name for name in VARIED if getattr(v, name)]
-    if v.validate_from != "population" and not v.validate:
-        raise ConfigError(f"vary.validate_from = {v.validate_from!r} is set but vary.validate = false: the candidates "
-                          f"are vary.validate's (set vary.validate = true, or vary.validate_from = 'population')")
-    if v.battery_gate and v.battery != "target":
-        raise ConfigError(f"vary.battery_gate = true is set but vary.battery = {v.battery!r}: the gate is the target "
-                          f"battery's (set vary.battery = 'target', or vary.battery_gate = false)")
-    if v.battery != "bounds" and not v.validate:
-        raise ConfigError(f"vary.battery = {v.battery!r} is set but vary.validate = false: the battery is "
-                          f"vary.validate's (set vary.validate = true, or vary.battery = 'bounds')")
+    check_select(cfg)
     if not v.conditions:
         if varied:
             raise ConfigError(f"vary.{varied[0]} = {plain(getattr(v, varied[0]))!r} is set but vary.conditions = 0: "
                               f"set vary.conditions >= 1 (or vary.{varied[0]} = [])")
-        if v.validate:
-            raise ConfigError("vary.validate = true is invalid with vary.conditions = 0: it validates a run under "
-                              "varied conditions (set vary.conditions >= 1 and a range, or vary.validate = false)")
         return
     if not varied:
         raise ConfigError(f"vary.conditions = {v.conditions} is invalid: no range of vary is set (one of "
@@ -320,25 +324,25 @@ def check_stages(cfg: Config) -> None:
     second stage's own configuration is a run of one stage that keeps them)."""
     if cfg.incremental.generations:
         return
-    if cfg.vary.validate_from == "run":
-        raise ConfigError("vary.validate_from = 'run' is invalid with incremental.generations = 0: the run's "
+    if cfg.select.candidates == "run":
+        raise ConfigError("select.candidates = 'run' is invalid with incremental.generations = 0: the run's "
                           "first stage is what it adds to the candidates (set incremental.generations > 0, or "
-                          "vary.validate_from = 'population')")
+                          "select.candidates = 'population')")
 
 
 def check_battery(cfg: Config) -> None:
     """What a run that validates on the target's battery needs, checked before it starts (not by every
     configuration: a run's configuration simulated for a shorter time is still a valid one): the
-    battery's pushes (vary.battery_push at objective.push_time + BATTERY_PUSH_PHASES) must land after the
+    battery's pushes (select.push at objective.push_time + BATTERY_PUSH_PHASES) must land after the
     longest hold and before the end of the evaluation."""
-    v = cfg.vary
-    if not (v.conditions and v.validate and v.battery == "target" and v.battery_push):
+    v, sel = cfg.vary, cfg.select
+    if not (v.conditions and sel.battery == "target" and sel.push):
         return
     hold_max = v.hold[1] if v.hold else cfg.start.hold
     push_time = cfg.objective.push_time
     first, last = push_time + BATTERY_PUSH_PHASES[0], push_time + BATTERY_PUSH_PHASES[-1]
     if not (hold_max < first and last < cfg.evaluation.duration):
-        raise ConfigError(f"objective.push_time = {cfg.objective.push_time!r} is invalid with vary.battery = "
+        raise ConfigError(f"objective.push_time = {cfg.objective.push_time!r} is invalid with select.battery = "
                           f"'target': its pushes land at {first:g}-{last:g} s, which must be after the longest "
                           f"hold ({hold_max} s) and before evaluation.duration ({cfg.evaluation.duration} s) "
-                          f"(or set vary.battery_push = 0)")
+                          f"(or set select.push = 0)")

@@ -43,7 +43,7 @@ PRESET_VALUES: dict[str, dict[str, dict[str, Any]]] = {
         "ga": {"optimizer": "map-elites", "generations": 150},
         "incremental": {"generations": 60},
         "vary": {"conditions": 8, "hold": (0.1, 0.4), "hip_height": (0.2, 0.215), "slope": (-5.0, 5.0),
-                 "widen_generations": 40, "widen_from": 0.1, "validate": True, "battery": "target",
-                 "validate_from": "run", "battery_gate": True},
+                 "widen_generations": 40, "widen_from": 0.1},
+        "select": {"battery": "target", "candidates": "run", "gate": True},
     },
 }

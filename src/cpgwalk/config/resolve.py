@@ -13,6 +13,7 @@ from ..errors import ConfigError
 from ..spec.genes import BODY_GENES, GENE_LAYOUTS, Gene
 from .checks import check_whole
 from .sections import (
+    MOVED_TO_SELECT,
     ONE_PUSH,
     REMOVED,
     SECTIONS,
@@ -27,6 +28,7 @@ from .sections import (
     Incremental,
     Objective,
     Qd,
+    Select,
     Start,
     Terrain,
     Vary,
@@ -50,6 +52,7 @@ class Config:
     qd: Qd = field(default_factory=Qd)
     vary: Vary = field(default_factory=Vary)
     incremental: Incremental = field(default_factory=Incremental)
+    select: Select = field(default_factory=Select)
 
     def replace(self, **sections: Mapping[str, Any]) -> Config:
         """A copy with some values changed, e.g. ``cfg.replace(evaluation={"duration": 1.0})``."""
@@ -64,10 +67,9 @@ class Config:
     def without_vary(self) -> Config:
         """This configuration with [vary] off (no condition sets, no ranges) and one stage (no
         [incremental]): the fixed conditions it was configured with."""
-        return apply_values(self, {"vary": {"conditions": 0, "validate": False, "battery": "bounds",
-                                            "validate_from": "population", "battery_gate": False,
-                                            **{name: () for name in VARIED}},
-                             "incremental": {"generations": 0}}, "replace")
+        return apply_values(self, {"vary": {"conditions": 0, **{name: () for name in VARIED}},
+                                   "select": {"battery": "none", "candidates": "population", "gate": False},
+                                   "incremental": {"generations": 0}}, "replace")
 
     def under_conditions(self, drawn: Mapping[str, Any]) -> Config:
         """This configuration under one of [vary]'s condition sets, {quantity: value} (VARIED, and a rough
@@ -105,9 +107,33 @@ def check_removed(key: str, value: Any, source: str) -> None:
                           f"({where}); commit {commit} has it")
 
 
+def moved_to_select(values: Mapping[str, Any], base: Config, source: str) -> Mapping[str, Any]:
+    """`values` with [vary]'s keys of the choice of best.json (MOVED_TO_SELECT, before [select] had them) read as
+    the [select] values they meant, and a one-line note on stderr: vary.validate = false is select.battery =
+    "none", true with vary.battery's value (else the base's, else "bounds"); vary.validate_from, battery_gate,
+    battery_push are select.candidates, gate, push."""
+    vary = values.get("vary")
+    if not isinstance(vary, Mapping) or not any(key in vary for key in MOVED_TO_SELECT):
+        return values
+    old = {key: vary[key] for key in MOVED_TO_SELECT if key in vary}
+    select = dict(values.get("select") or {})
+    if old.get("validate") is False:
+        select["battery"] = "none"
+    elif "battery" in old or old.get("validate") is True:
+        select["battery"] = old.get("battery", base.select.battery if base.select.battery != "none" else "bounds")
+    for before, after in (("validate_from", "candidates"), ("battery_gate", "gate"), ("battery_push", "push")):
+        if before in old:
+            select[after] = old[before]
+    import sys
+    print(f"note: {source}: " + ", ".join(f"vary.{k}" for k in old) + " are [select]'s now (read as "
+          + ", ".join(f"select.{k} = {v!r}" for k, v in select.items()) + ")", file=sys.stderr)
+    return {**values, "vary": {k: v for k, v in vary.items() if k not in MOVED_TO_SELECT}, "select": select}
+
+
 def apply_values(base: Config, values: Mapping[str, Any], source: str) -> Config:
     """Return `base` with nested `values` {section: {key: value}} applied and checked."""
     sections = {}
+    values = moved_to_select(values, base, source)
     for name, section_values in values.items():
         if name == "preset":
             continue

@@ -300,7 +300,7 @@ class Qd:
                                 finite)
 
 
-# vary.battery = target: the pushes land this long after objective.push_time (s), a quarter of a 0.2 s step apart
+# select.battery = target: the pushes land this long after objective.push_time (s), a quarter of a 0.2 s step apart
 BATTERY_PUSH_PHASES = (0.0, 0.05, 0.1, 0.15)
 # objective values that leave one push, objective.push_impulse's (or none): no objective.pushes, no train
 ONE_PUSH = MappingProxyType({"pushes": (), "push_count": 1})
@@ -350,24 +350,6 @@ class Vary:
                                    "", whole(0))
     widen_from: float = _spec(0.1, "the ranges' fraction at generation 0 when vary.widen_generations > 0", "",
                               unit_interval)
-    validate: bool = _spec(False, "after the last generation, best.json is the genome of the last population (or "
-                           "archive) that survives the most of a fixed battery — the configured conditions and each "
-                           "varied quantity at either end of its range, the others as configured — then the "
-                           "highest mean fitness over it", "", boolean)
-    battery: str = _spec("bounds", "vary.validate's battery: bounds (as above: a genome counts a condition it "
-                         "survives) or target (the robust-walking target's: the configured conditions, every whole "
-                         "degree of vary.slope's range, pushes of vary.battery_push forward and backward at four "
-                         "phases, each start quantity varied at either end; a genome counts a condition it walks: "
-                         "no fall and a fitness >= 0.5 m)", "", one_of("bounds", "target"))
-    validate_from: str = _spec("population", "vary.validate's candidates: population (the last population or "
-                               "archive, with the best so far) or run (also every genome of a two-stage run's first "
-                               "stage: its MAP-Elites archive, round three's lever 2)", "", one_of("population", "run"))
-    battery_gate: bool = _spec(False, "vary.battery = target: the genomes that, under the configured conditions, "
-                               "walk >= 1 m without a fall, step (>= 10 touchdowns), stay upright (|theta1| <= 0.6 "
-                               "rad, mean hip >= 0.12 m) and slide <= 0.2 m a metre are chosen among (none: every "
-                               "genome); the count ranks among them", "", boolean)
-    battery_push: float = _spec(0.05, "vary.battery = target: the pushes' impulse, forward and backward, at "
-                                "objective.push_time + 0, 0.05, 0.1, 0.15 s (0: no pushes)", "N s", nonnegative)
 
 
 @dataclass(frozen=True)
@@ -390,11 +372,38 @@ class Incremental:
                                    "then stand in for them)", "", boolean)
 
 
+@dataclass(frozen=True)
+class Select:
+    """How best.json is chosen after the last generation (docs/howto/robust.md, "The choice of the best"): the
+    search's best genome, or the candidate that counts the most of a battery of conditions at the fine step,
+    then the highest mean fitness over it (`evolution.select`)."""
+
+    battery: str = _spec("none", "none (the search's best), bounds (the configured conditions and each varied "
+                         "quantity of [vary] at either end of its range, the others as configured; a candidate "
+                         "counts a condition it survives) or target (the robust-walking target's: the configured "
+                         "conditions, every whole degree of vary.slope's range, pushes of select.push forward and "
+                         "backward at four phases, each start quantity varied at either end; a candidate counts a "
+                         "condition it walks: no fall and a fitness >= 0.5 m)", "", one_of("none", "bounds", "target"))
+    candidates: str = _spec("population", "the battery's candidates: population (the last population or archive, "
+                            "with the best so far) or run (also every genome of a two-stage run's first stage: its "
+                            "MAP-Elites archive)", "", one_of("population", "run"))
+    gate: bool = _spec(False, "select.battery = target: the genomes that, under the configured conditions, walk >= "
+                       "1 m without a fall, step (>= 10 touchdowns), stay upright (|theta1| <= 0.6 rad, mean hip >= "
+                       "0.12 m) and slide <= 0.2 m a metre are chosen among (none: every genome); the count ranks "
+                       "among them", "", boolean)
+    push: float = _spec(0.05, "select.battery = target: the pushes' impulse, forward and backward, at "
+                        "objective.push_time + 0, 0.05, 0.1, 0.15 s (0: no pushes)", "N s", nonnegative)
+
+
 SECTIONS: dict[str, type] = {
     "body": Body, "ground": Ground, "terrain": Terrain, "cpg": Cpg,
     "genome": Genome, "start": Start, "evaluation": Evaluation, "ga": Ga, "objective": Objective, "qd": Qd,
-    "vary": Vary, "incremental": Incremental,
+    "vary": Vary, "incremental": Incremental, "select": Select,
 }
+
+# [vary]'s keys of the choice of best.json before it had a section of its own: a stored config.toml that has
+# them reads (with a note) as the [select] values they meant (`resolve.moved_to_select`)
+MOVED_TO_SELECT = ("validate", "battery", "validate_from", "battery_gate", "battery_push")
 
 
 # Options that did not pay, removed by docs/architecture.md's rule ("Options and the rule they pass"):

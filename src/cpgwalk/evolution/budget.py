@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from ..config import Config, check_scorable
 from ..errors import ConfigError
-from ..evaluation.vary import battery_size
+from .select import battery_size
 
 # a run whose upper bound is longer than this cannot be meant to finish (days on the threads it is given)
 MAX_RUN_DAYS = 365
@@ -30,7 +30,7 @@ class RunEstimate:
     generations: int
     bytes: float
     threads: int
-    validation_steps: float = 0.0  # vary.validate's battery after the last generation, at the fine step
+    validation_steps: float = 0.0  # [select]'s battery after the last generation, at the fine step
 
     @property
     def seconds_per_generation(self) -> float:
@@ -78,11 +78,11 @@ def estimate_run(cfg: Config, threads: int) -> RunEstimate:
     else:
         total = terrains * conditions * one * g1
     validation = 0.0
-    if cfg.vary.conditions and cfg.vary.validate:
-        # every candidate (the last population; with validate_from = run also the first stage's, at most as
+    if cfg.vary.conditions and cfg.select.battery != "none":
+        # every candidate (the last population; with select.candidates = run also the first stage's, at most as
         # many again) under every condition set of the battery, at the fine step
         fine = cfg.evaluation.fine_dt
-        candidates = cfg.ga.population * (2 if cfg.vary.validate_from == "run" else 1)
+        candidates = cfg.ga.population * (2 if cfg.select.candidates == "run" else 1)
         validation = float(candidates * battery_size(cfg)
                            * (round(cfg.cpg.warmup / fine) + round(ev.duration / fine)))
     return RunEstimate(float(total / (g1 + g2)), g1 + g2, float(cfg.ga.population * BYTES_PER_INDIVIDUAL),
@@ -101,8 +101,8 @@ def check_run_fits(cfg: Config, threads: int) -> RunEstimate:
                           f"{free / 1e9:.3g} GB available")
     days = est.seconds / 86400
     if days > MAX_RUN_DAYS:
-        what = (f"vary.validate (the battery of {battery_size(cfg)} condition sets for {cfg.ga.population} "
-                f"candidates at the fine step)" if est.validation_seconds > est.seconds / 2
+        what = (f"select.battery = {cfg.select.battery!r} (the battery of {battery_size(cfg)} condition sets for "
+                f"{cfg.ga.population} candidates at the fine step)" if est.validation_seconds > est.seconds / 2
                 else
                 f"ga.population = {cfg.ga.population} x {est.generations} generations")
         raise ConfigError(f"{what} is invalid: the run would take up to {days:.3g} days on {est.threads} "

@@ -21,7 +21,7 @@ from ..evaluation.evaluators import ReusingEvaluator, evaluate, make_evaluator
 from ..evaluation.judge import coarser, fine_config, fine_record
 from ..evaluation.protocol import Evaluator, Progress
 from ..evaluation.simulate import max_threads
-from ..evaluation.vary import conditions_change, validated_choice
+from ..evaluation.vary import conditions_change
 from ..files import atomic_write, read_npz, unlock_run_dir
 from ..spec.optimizers import quality_diversity
 from .budget import check_run_fits
@@ -36,6 +36,7 @@ from .rundir import (
     write_history,
     write_run_start,
 )
+from .select import validated_choice
 
 
 @dataclass
@@ -56,8 +57,8 @@ def evolve_one(config: Config, seed: int, out: Path, resume: bool = False, force
                on_generation: Callable[[dict[str, float]], None] | None = None,
                initial: np.ndarray | None = None, pool: np.ndarray | None = None) -> EvolutionResult:
     """One stage's run into `out` (its lock held until it returns); with `resume`, `config` is the run
-    directory's stored one and `seed` is read back. pool: more candidates for vary.validate's choice
-    (vary.validate_from = run: the first stage's genomes). See `cpgwalk.evolution.run.evolve`."""
+    directory's stored one and `seed` is read back. pool: more candidates for [select]'s choice
+    (select.candidates = run: the first stage's genomes). See `cpgwalk.evolution.run.evolve`."""
     try:
         return _evolve_one(config, seed, out, resume, force, threads, evaluator, progress, on_generation, initial,
                            pool)
@@ -122,7 +123,7 @@ def _evolve_one(config: Config, seed: int, out: Path, resume: bool, force: bool,
         if on_generation is not None:
             on_generation(row)
     best_genes, best_fitness = optimizer.best_genes.copy(), optimizer.best_fitness
-    if (config.vary.conditions and config.vary.validate) or coarser(config):
+    if (config.vary.conditions and config.select.battery != "none") or coarser(config):
         best_genes, best_fitness = _judged_best(out, config, optimizer, base, int(seed), pool)
     best = Network.from_params(decode(best_genes, config)[0])
     return EvolutionResult(out, history, best_genes, best_fitness, best, int(seed), optimizer.stop())
@@ -139,9 +140,9 @@ def _judged_best(out: Path, config: Config, optimizer: Optimizer, base, seed: in
     """best.json of a finished run that is judged, chosen deterministically (a resumed run that had
     finished its generations chooses the same):
 
-    - vary.validate: the genome of the last evaluated population (a quality-diversity archive's
+    - select.battery: the genome of the last evaluated population (a quality-diversity archive's
       elites), with the best so far and `pool`'s, that survives the most of the fixed battery of
-      `cpgwalk.evaluation.vary.validation_conditions`, then scores the highest mean over it;
+      `cpgwalk.evolution.select.validation_conditions`, then scores the highest mean over it;
     - else, a quality-diversity run searched at a coarse step: the archive's elite of the highest
       fitness at the fine step (evaluation.fine_dt);
     - else the best so far.
@@ -151,7 +152,7 @@ def _judged_best(out: Path, config: Config, optimizer: Optimizer, base, seed: in
     extra: dict = {"seed": seed, "generation": optimizer.generation - 1, "optimizer": optimizer.name}
     chosen, fitness = optimizer.best_genes.copy(), float(optimizer.best_fitness)
     last = read_checkpoint(out)["evaluated_population"]
-    if config.vary.conditions and config.vary.validate:
+    if config.vary.conditions and config.select.battery != "none":
         more = [] if pool is None else [np.asarray(pool, dtype=np.float64).reshape(-1, config.n_genes)]
         genes = np.unique(np.vstack([optimizer.best_genes[None, :], optimizer.candidates(last), *more]), axis=0)
         index, record = validated_choice(genes, fine_config(config), base.inner_for, seed)

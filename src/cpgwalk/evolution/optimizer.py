@@ -56,7 +56,7 @@ class Optimizer(Protocol):
         """Everything to continue the run, as plain arrays for the checkpoint (no pickle)."""
 
     def candidates(self, last_evaluated: np.ndarray) -> np.ndarray:
-        """The genomes the end of a run judges among (`vary.validate`, the fine step), given the last
+        """The genomes the end of a run judges among (`[select]`'s battery, the fine step), given the last
         evaluated population."""
 
     def history_columns(self) -> dict[str, float]:

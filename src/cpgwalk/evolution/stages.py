@@ -159,8 +159,8 @@ def evolve_stages(config: Config, seed: int, out: Path, resume: bool, force: boo
     stage1, stage2 = out / "stage1", out / "stage2"
     if not _finished(stage1, g1):
         run_stage(first, stage1, on_generation=relay(0))
-    # vary.validate_from = run: the final choice also weighs every genome of stage 1 (its archive)
-    pool = first_stage_genomes(stage1)[0] if config.vary.validate_from == "run" else None
+    # select.candidates = run: the final choice also weighs every genome of stage 1 (its archive)
+    pool = first_stage_genomes(stage1)[0] if config.select.candidates == "run" else None
     if (stage2 / "run.json").exists():
         result = run_stage(second, stage2, on_generation=relay(g1), pool=pool)
     else:
