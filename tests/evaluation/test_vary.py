@@ -252,6 +252,23 @@ def test_a_removed_option_reads_where_it_ran_as_today_and_is_refused_elsewhere(t
             load_config(overrides=over)
 
 
+def test_a_stored_config_with_vary_s_old_choice_keys_reads_as_select_with_a_note(tmp_path, capsys):
+    """Before [select], [vary] held the choice of best.json: a stored config.toml with those keys reads as the
+    [select] values they meant (validate = false: none; true: the battery named, else bounds), one note line."""
+    old = tmp_path / "config.toml"
+    old.write_text('[vary]\nconditions = 2\nslope = [-1.0, 1.0]\nvalidate = true\nbattery = "target"\n'
+                   'validate_from = "population"\nbattery_gate = true\nbattery_push = 0.03\n')
+    cfg = load_config(old)
+    assert (cfg.select.battery, cfg.select.candidates, cfg.select.gate, cfg.select.push) == (
+        "target", "population", True, 0.03)
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "vary.validate" in err and "[select]" in err
+    old.write_text("[vary]\nconditions = 2\nslope = [-1.0, 1.0]\nvalidate = false\nbattery = \"bounds\"\n")
+    assert load_config(old).select.battery == "none"
+    old.write_text("[vary]\nconditions = 2\nslope = [-1.0, 1.0]\nvalidate = true\n")
+    assert load_config(old).select.battery == "bounds"
+
+
 @pytest.mark.parametrize(("over", "names"), [
     ({"select.battery": "target"}, "select.battery = 'target' is invalid with vary.conditions = 0"),
     ({"select.battery": "all"}, "select.battery"),
