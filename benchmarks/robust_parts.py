@@ -4,7 +4,8 @@
 
 Per file (one candidate's rows, `robust_study.py`): seeds; stepping upright walkers on flat ground; all 11 slopes;
 median slopes walked; a stable cycle yes / no / undecided; the target's 0.05 N s backward / forward push at every
-phase; median forward and backward push; >= 1 m in 10 s in MuJoCo; the whole target.
+phase; median forward and backward push; >= 1 m in 10 s in MuJoCo; the whole target. Where a file has round four's
+stability answer beside it (ROWS.stability.json, `study/stability.py`), `stable` is that answer.
 """
 
 from __future__ import annotations
@@ -38,8 +39,24 @@ def parts(rows: list[dict]) -> dict[str, str]:
     }
 
 
+def with_stability(path: Path, rows: list[dict]) -> list[dict]:
+    """The rows with `stable` and `target` as round four's answer says (`study/stability.py`'s ROWS.stability.json
+    beside the file, where there is one: yes or no for every stepping walker)."""
+    sidecar = path.with_suffix(".stability.json")
+    if not sidecar.exists():
+        return rows
+    answers = json.loads(sidecar.read_text())
+    out = []
+    for r in rows:
+        answer = answers.get(str(r["seed"]))
+        r = {**r, "stable": answer["stable"]} if answer else r
+        out.append({**r, "target": meets_target(r)})
+    return out
+
+
 def main() -> None:
-    tables = {Path(p).stem: parts([json.loads(line) for line in open(p)]) for p in sys.argv[1:]}
+    tables = {Path(p).stem: parts(with_stability(Path(p), [json.loads(line) for line in open(p)]))
+              for p in sys.argv[1:]}
     names = list(tables)
     print("| part | " + " | ".join(names) + " |")
     print("|---|" + "---|" * len(names))

@@ -7,15 +7,15 @@ For each seed, round three's best genome of the `robust` pipeline with the cross
 (study/robust/crossing+qd5x+vary8x2+gated-target-validate-run@1e-4.jsonl, the tilt layout) is put into the
 reflex layout with every reflex, foot placement and the phase reset off: the same gait, bit for bit (checked).
 CMA-ES (pycma) then searches the ten reflex genes alone, every reflex switched on, at the search step 1e-4 s;
-each generation's two best are re-scored at 1e-5 s, and that score chooses the probe's best (the coarse step's
-score alone is exploited). A candidate scores the pushes it survives: forward and backward 0.05 and 0.07 N s
-at eight phases of the base gait's stride after its first right touchdown after 4 s, 32 pushes, each survived
-when the walker goes on 5 s without a fall (the posture limits counting as one). A stepping walk on flat
-ground is required (>= 1 m in 10 s, >= 10 alternating touchdowns). With --slopes each of the eleven slopes
--5..+5 deg walked (>= 1 m in 10 s, no fall) counts as a push does (rows in probe-slopes.jsonl, else
-probe.jsonl). The best is then judged as every study row is (`robust_study.judge`: at 1e-5 s, the pushes at
-the four phases of the analysis, the slopes, stability, MuJoCo) beside the base genome's row. One JSON line
-per seed.
+the two best of every fifth generation are re-scored at 1e-5 s, and that score chooses the probe's best (the
+coarse step's score alone is exploited). A candidate scores the pushes it survives: forward and backward 0.05
+and 0.07 N s at eight phases of the base gait's stride after its first right touchdown after 4 s, 32 pushes,
+each survived when the walker goes on 5 s without a fall (the posture limits counting as one). A stepping walk
+on flat ground is required (>= 1 m in 10 s, >= 10 alternating touchdowns). With --slopes each of the eleven
+slopes -5..+5 deg walked (>= 1 m in 10 s, no fall) counts as a push does (rows in probe-slopes.jsonl, else
+probe.jsonl). The best is then judged as every study row is (`robust_study.judge`: at 1e-5 s, the pushes at the
+four phases of the analysis, the slopes, stability, MuJoCo) beside the base genome's row. One JSON line per
+seed.
 """
 
 from __future__ import annotations
@@ -46,7 +46,8 @@ REFLEX = {"genome.layout": "reflex"}
 PUSHES = (0.05, 0.07)  # N s, forward and backward
 PHASES = np.arange(8) / 8.0
 MIN_STEPS = 10  # alternating touchdowns of the flat walk: a stepping gait, not a shuffle
-FINE_EACH = 2  # each generation's best this many re-scored at the fine step, which chooses the probe's best
+FINE_EACH = 2  # the best this many of every FINE_EVERY-th generation re-scored at the fine step, which chooses
+FINE_EVERY = 5  # the probe's best
 HORIZON = 5.0  # s after the push
 SWITCHES = ("swing_gain_on", "step_hip_on", "step_knee_on", "torso_gain_on")
 
@@ -129,12 +130,14 @@ def probe(seed: int, row: dict, generations: int, threads: int, slopes: bool = F
     base_score = float(scores(base[None], cfgs, threads)[0])
     base_fine = float(scores(base[None], fine, threads)[0])
     best, best_fine, best_score = base.copy(), base_fine, base_score
-    for _ in range(generations):
+    for generation in range(generations):
         xs = np.clip(np.array(es.ask()), 0.0, 1.0)
         genes = np.repeat(start[None], len(xs), axis=0)
         genes[:, values] = xs
         s = scores(genes, cfgs, threads)
         es.tell(list(xs), list(-s))
+        if generation % FINE_EVERY != FINE_EVERY - 1:
+            continue
         top = np.argsort(-s)[:FINE_EACH]  # the search's step is coarse: the fine step chooses
         s_fine = scores(genes[top], fine, threads)
         k = int(np.argmax(s_fine))

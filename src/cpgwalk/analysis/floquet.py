@@ -107,7 +107,8 @@ def section_walk(subject, config: Config, after: float = 2.0) -> tuple[bool, flo
     right touchdown after `after` s, one row of ORBIT_COORDINATES and the hip's height over the right anchor
     each, and the section's resolution). Each state is the evaluation's own at the touchdown's step
     (`continue_from`), so a touchdown is placed to within a step: the resolution is the median change of
-    the section state over the one step after it, the size of that placing's error."""
+    the section state's body part over the one step after it, the size of that placing's error (the body's
+    alone: in that step a layout's phase reset moves the CPG's states at once, eq. 5.9, which is no error)."""
     early = config.replace(evaluation={"duration": after})
     r, state, _ = continue_from(subject, early, start_state(subject, config))
     rows: list[np.ndarray] = []
@@ -118,9 +119,12 @@ def section_walk(subject, config: Config, after: float = 2.0) -> tuple[bool, flo
             break
         rows.append(_orbit_row(state))
         _, later, _ = continue_from(subject, config.replace(evaluation={"duration": state.t + state.dt}), state)
-        steps.append(float(np.linalg.norm(_orbit_row(later) - rows[-1])))
+        steps.append(float(np.linalg.norm((_orbit_row(later) - rows[-1])[_BODY_PART])))
     resolution = float(np.median(steps)) if steps else 0.0
     return bool(r.fell), float(r.t_end if r.fell else config.evaluation.duration), np.array(rows), resolution
+
+
+_BODY_PART = list(range(8)) + [len(ORBIT_COORDINATES)]  # the rows' body coordinates and the hip's height
 
 
 def _orbit_row(state: EvaluationState) -> np.ndarray:
