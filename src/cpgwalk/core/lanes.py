@@ -56,14 +56,22 @@ from .lanestages import (
     stage_advance_simplified_bodies,
     stage_body_on_plane_multibody,
     stage_body_on_plane_multibody_bodies,
+    stage_body_on_plane_multibody_bodies_reflex,
+    stage_body_on_plane_multibody_reflex,
     stage_body_on_plane_simplified,
     stage_body_on_plane_simplified_bodies,
+    stage_body_on_plane_simplified_bodies_reflex,
+    stage_body_on_plane_simplified_reflex,
     stage_end,
     stage_ground,
     stage_prepare_multibody,
     stage_prepare_multibody_bodies,
+    stage_prepare_multibody_bodies_reflex,
+    stage_prepare_multibody_reflex,
     stage_prepare_simplified,
     stage_prepare_simplified_bodies,
+    stage_prepare_simplified_bodies_reflex,
+    stage_prepare_simplified_reflex,
     stage_schedule,
     stage_score,
     start_lane,
@@ -77,14 +85,15 @@ __all__ = ["LANES", "WARM_SIZE", "group_kernel", "warm_group"]
 
 @njit(cache=True, inline="always")
 def _run_group(model, ground, params, cpg, conn_w, first, last, fitness, fell, t_end, hip_y_max, desc, done,
-               warm_all, warm_ready, multibody, plane, bodies):
+               warm_all, warm_ready, multibody, plane, bodies, reflex):
     """Evaluate individuals first..last-1 (rows of params / conn_w) into the output arrays.
     cpg: the CPG stage for the template of conn_w's columns (`cpgwalk.core.cpgcode.cpg_stage`).
     warm_all: (N, WARM_SIZE) the CPG states after the warm-up, rows first..last-1 filled here
     unless warm_ready (`warm_group` filled them: one warm-up serves a genome's every terrain).
     multibody, plane: literal flags (the dynamics; ground without Fourier terms, steps or ramps), so that
     each of `_group_variant`'s variants compiles only the stages it runs; bodies: the literal flag of
-    genome.body (each lane its own body)."""
+    genome.body (each lane its own body); reflex: the literal flag of the reflex layout (its servo reflexes in the
+    body stages, eqs. 5.15-5.17)."""
     b = _body_constants(model)
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
     placed = placed_on_ground(model, b, ground)
@@ -113,21 +122,37 @@ def _run_group(model, ground, params, cpg, conn_w, first, last, fitness, fell, t
         if sensed:
             stage_schedule(s, n_lanes, model)
         cpg(s.ctypes, s.size, n_lanes, b.knee_other, True, b.hold_steps, plane, slope_tan)
-        if plane and multibody and bodies:
+        if plane and multibody and bodies and reflex:
+            ended = stage_body_on_plane_multibody_bodies_reflex(s, n_lanes, b, slope_tan, b.n_steps)
+        elif plane and multibody and bodies:
             ended = stage_body_on_plane_multibody_bodies(s, n_lanes, b, slope_tan, b.n_steps)
+        elif plane and multibody and reflex:
+            ended = stage_body_on_plane_multibody_reflex(s, n_lanes, b, slope_tan, b.n_steps)
         elif plane and multibody:
             ended = stage_body_on_plane_multibody(s, n_lanes, b, slope_tan, b.n_steps)
+        elif plane and bodies and reflex:
+            ended = stage_body_on_plane_simplified_bodies_reflex(s, n_lanes, b, slope_tan, b.n_steps)
         elif plane and bodies:
             ended = stage_body_on_plane_simplified_bodies(s, n_lanes, b, slope_tan, b.n_steps)
+        elif plane and reflex:
+            ended = stage_body_on_plane_simplified_reflex(s, n_lanes, b, slope_tan, b.n_steps)
         elif plane:
             ended = stage_body_on_plane_simplified(s, n_lanes, b, slope_tan, b.n_steps)
         else:
-            if multibody and bodies:
+            if multibody and bodies and reflex:
+                stage_prepare_multibody_bodies_reflex(s, n_lanes, b)
+            elif multibody and bodies:
                 stage_prepare_multibody_bodies(s, n_lanes, b)
+            elif multibody and reflex:
+                stage_prepare_multibody_reflex(s, n_lanes, b)
             elif multibody:
                 stage_prepare_multibody(s, n_lanes, b)
+            elif bodies and reflex:
+                stage_prepare_simplified_bodies_reflex(s, n_lanes, b)
             elif bodies:
                 stage_prepare_simplified_bodies(s, n_lanes, b)
+            elif reflex:
+                stage_prepare_simplified_reflex(s, n_lanes, b)
             else:
                 stage_prepare_simplified(s, n_lanes, b)
             stage_ground(s, n_lanes, X_R, GROUND_R, slope_tan, wavelength, ground)
@@ -211,31 +236,33 @@ def warm_group(model, params, cpg, conn_w, first, last, warm_all):
 
 
 
-def _group_variant(multibody: bool, plane: bool, bodies: bool):
-    """`_run_group` compiled for one dynamics, ground kind and body kind: the flags are constants of
-    the closure (Numba freezes them, and caches each variant under its name and their values)."""
+def _group_variant(multibody: bool, plane: bool, bodies: bool, reflex: bool):
+    """`_run_group` compiled for one dynamics, ground kind, body kind and with or without the servo reflexes:
+    the flags are constants of the closure (Numba freezes them, and caches each variant under its name and their
+    values)."""
     def run_group(model, ground, params, cpg, conn_w, first, last, fitness, fell, t_end, hip_y_max, desc, done,
                   warm_all, warm_ready):
         _run_group(model, ground, params, cpg, conn_w, first, last, fitness, fell, t_end, hip_y_max, desc, done,
-                   warm_all, warm_ready, multibody, plane, bodies)
+                   warm_all, warm_ready, multibody, plane, bodies, reflex)
 
     name = (f"run_group_{'multibody' if multibody else 'simplified'}_{'plane' if plane else 'rough'}"
-            f"{'_bodies' if bodies else ''}")
+            f"{'_bodies' if bodies else ''}{'_reflex' if reflex else ''}")
     run_group.__name__ = run_group.__qualname__ = name
     run_group.__doc__ = (f"`_run_group` for the {'multibody' if multibody else 'simplified'} dynamics on "
                          f"{'ground p(x) = x tan(slope)' if plane else 'ground with Fourier terms, steps or ramps'}"
-                         f"{'; a body each (genome.body)' if bodies else ''}.")
+                         f"{'; a body each (genome.body)' if bodies else ''}"
+                         f"{'; the servo reflexes (the reflex layout)' if reflex else ''}.")
     return njit(cache=True, error_model="numpy", nogil=True)(run_group)
 
 
-_GROUP_KERNELS = {(mb, pl, bo): _group_variant(mb, pl, bo) for mb in (True, False) for pl in (True, False)
-                  for bo in (True, False)}
+_GROUP_KERNELS = {(mb, pl, bo, rx): _group_variant(mb, pl, bo, rx) for mb in (True, False) for pl in (True, False)
+                  for bo in (True, False) for rx in (True, False)}
 
 
-def group_kernel(multibody: bool, plane: bool, bodies: bool = False):
-    """The group evaluator for a dynamics and ground kind, and for a body per individual (genome.body)
-    or the model's (each compiles on its first use only).
+def group_kernel(multibody: bool, plane: bool, bodies: bool = False, reflex: bool = False):
+    """The group evaluator for a dynamics and ground kind, for a body per individual (genome.body) or the
+    model's, and with the reflex layout's servo reflexes or without (each compiles on its first use only).
     Call it as ``kernel(model, ground, params, cpg, conn_w, first, last, fitness, fell, t_end, hip_y_max,
     desc, done, warm_all, warm_ready)`` (ground: a `terrain.Ground`; desc: (N, N_DESCRIPTORS) gait
     descriptors); it releases the GIL, so threads can run several groups at once."""
-    return _GROUP_KERNELS[(bool(multibody), bool(plane), bool(bodies))]
+    return _GROUP_KERNELS[(bool(multibody), bool(plane), bool(bodies), bool(reflex))]

@@ -131,9 +131,10 @@ from .terrain import fourier_term, ground_height
 # (`cpgcode`), `step.body_prepare`, p(x) under the feet, `step.body_advance` (with the peak hip
 # height), p(x) under the hip, `step.has_fallen`. On plane ground they run as one loop.
 @njit(cache=True, inline="always")
-def _stage_prepare(s, n_lanes, b, multibody, bodies):
+def _stage_prepare(s, n_lanes, b, multibody, bodies, reflex):
     """Unit outputs, joints, the body's points and the feet's velocities (`step.body_prepare`).
-    bodies (a literal flag, like multibody): each lane its own body (genome.body)."""
+    bodies (a literal flag, like multibody): each lane its own body (genome.body); reflex (one too): the reflex
+    layout's servo reflexes on the outputs (eqs. 5.15-5.17), so that no other layout's loop carries them."""
     for k in range(n_lanes):
         if bodies:
             bk = lane_body(b, s, k)
@@ -143,7 +144,7 @@ def _stage_prepare(s, n_lanes, b, multibody, bodies):
         out_hr, out_hl, out_kr, out_kl = lane_outputs(s, k)
         s[DIVERGED + k] = flag(outputs_diverged(out_hr, out_hl, out_kr, out_kl))
         st0 = lane_load_body(s, k)
-        if b.reflex[0]:  # eqs. 5.15-5.17 on the commanded speeds
+        if reflex:  # eqs. 5.15-5.17 on the commanded speeds
             out_hr, out_hl, out_kr, out_kl = lane_reflex(s, k, st0, out_hr, out_hl, out_kr, out_kl, bk)
         st, between = body_prepare(bk, multibody, held, st0, out_hr, out_hl, out_kr, out_kl)
         lane_store_body(s, k, st)
@@ -237,7 +238,7 @@ def stage_score(s, n_lanes, score_step, score_touchdowns):
 
 
 @njit(cache=True, inline="always")
-def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies):
+def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies, reflex):
     """`_stage_prepare`, the ground, `_stage_advance` and `_stage_end` in one loop, for ground
     without Fourier terms or steps (p(x) = x tan(slope)): the step's intermediate values stay
     in registers. The same operations as the separate stages. Returns how many lanes ended.
@@ -246,9 +247,9 @@ def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies):
     placing's "none seen"): so the test needs no load; ended and changed lanes share one sum. Each
     touchdown rule in a loop of its own, as in `_stage_advance`."""
     if b.ground[7]:
-        tally = _plane_lanes(s, n_lanes, b, multibody, slope_tan, n_steps, bodies, True)
+        tally = _plane_lanes(s, n_lanes, b, multibody, slope_tan, n_steps, bodies, True, reflex)
     else:
-        tally = _plane_lanes(s, n_lanes, b, multibody, slope_tan, n_steps, bodies, False)
+        tally = _plane_lanes(s, n_lanes, b, multibody, slope_tan, n_steps, bodies, False, reflex)
     if b.push[3] > 1:
         _train_pushes(s, n_lanes, b, multibody, bodies, 0)
     if tally >= 64:
@@ -257,9 +258,9 @@ def _stage_body_on_plane(s, n_lanes, b, multibody, slope_tan, n_steps, bodies):
 
 
 @njit(cache=True, inline="always")
-def _plane_lanes(s, n_lanes, b, multibody, slope_tan, n_steps, bodies, crossing):
-    """`_stage_body_on_plane`'s loop for one touchdown rule (crossing: a constant): the tally of ended
-    lanes, + 64 for each lane whose contact changed."""
+def _plane_lanes(s, n_lanes, b, multibody, slope_tan, n_steps, bodies, crossing, reflex):
+    """`_stage_body_on_plane`'s loop for one touchdown rule (crossing: a constant) and with or without the servo
+    reflexes (reflex: a constant): the tally of ended lanes, + 64 for each lane whose contact changed."""
     tally = 0  # the ended lanes, + 64 for each lane whose contact changed (or that took its first step)
     for k in range(n_lanes):
         if bodies:
@@ -272,7 +273,7 @@ def _plane_lanes(s, n_lanes, b, multibody, slope_tan, n_steps, bodies, crossing)
         diverged = outputs_diverged(out_hr, out_hl, out_kr, out_kl)
         s[DIVERGED + k] = flag(diverged)
         st0 = lane_load_body(s, k)
-        if b.reflex[0]:  # eqs. 5.15-5.17 on the commanded speeds
+        if reflex:  # eqs. 5.15-5.17 on the commanded speeds
             out_hr, out_hl, out_kr, out_kl = lane_reflex(s, k, st0, out_hr, out_hl, out_kr, out_kl, bk)
         st, between = body_prepare(bk, multibody, held, st0, out_hr, out_hl, out_kr, out_kl)
         st = body_advance(bk, multibody, held, st, between, between.x_r * slope_tan, between.x_l * slope_tan,
@@ -440,22 +441,42 @@ def start_lane(s, k, lane_of, next_individual, first, last, model, params, conn_
 # its own such a flag is a run-time value, and the lanes measured 4 % slower).
 @njit(cache=True, error_model="numpy")
 def stage_prepare_multibody(s, n_lanes, b):
-    _stage_prepare(s, n_lanes, b, True, False)
+    _stage_prepare(s, n_lanes, b, True, False, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_prepare_multibody_reflex(s, n_lanes, b):
+    _stage_prepare(s, n_lanes, b, True, False, True)
 
 
 @njit(cache=True, error_model="numpy")
 def stage_prepare_multibody_bodies(s, n_lanes, b):
-    _stage_prepare(s, n_lanes, b, True, True)
+    _stage_prepare(s, n_lanes, b, True, True, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_prepare_multibody_bodies_reflex(s, n_lanes, b):
+    _stage_prepare(s, n_lanes, b, True, True, True)
 
 
 @njit(cache=True, error_model="numpy")
 def stage_prepare_simplified(s, n_lanes, b):
-    _stage_prepare(s, n_lanes, b, False, False)
+    _stage_prepare(s, n_lanes, b, False, False, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_prepare_simplified_reflex(s, n_lanes, b):
+    _stage_prepare(s, n_lanes, b, False, False, True)
 
 
 @njit(cache=True, error_model="numpy")
 def stage_prepare_simplified_bodies(s, n_lanes, b):
-    _stage_prepare(s, n_lanes, b, False, True)
+    _stage_prepare(s, n_lanes, b, False, True, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_prepare_simplified_bodies_reflex(s, n_lanes, b):
+    _stage_prepare(s, n_lanes, b, False, True, True)
 
 
 @njit(cache=True, error_model="numpy")
@@ -480,22 +501,42 @@ def stage_advance_simplified_bodies(s, n_lanes, b):
 
 @njit(cache=True, error_model="numpy")
 def stage_body_on_plane_multibody(s, n_lanes, b, slope_tan, n_steps):
-    return _stage_body_on_plane(s, n_lanes, b, True, slope_tan, n_steps, False)
+    return _stage_body_on_plane(s, n_lanes, b, True, slope_tan, n_steps, False, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_body_on_plane_multibody_reflex(s, n_lanes, b, slope_tan, n_steps):
+    return _stage_body_on_plane(s, n_lanes, b, True, slope_tan, n_steps, False, True)
 
 
 @njit(cache=True, error_model="numpy")
 def stage_body_on_plane_multibody_bodies(s, n_lanes, b, slope_tan, n_steps):
-    return _stage_body_on_plane(s, n_lanes, b, True, slope_tan, n_steps, True)
+    return _stage_body_on_plane(s, n_lanes, b, True, slope_tan, n_steps, True, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_body_on_plane_multibody_bodies_reflex(s, n_lanes, b, slope_tan, n_steps):
+    return _stage_body_on_plane(s, n_lanes, b, True, slope_tan, n_steps, True, True)
 
 
 @njit(cache=True, error_model="numpy")
 def stage_body_on_plane_simplified(s, n_lanes, b, slope_tan, n_steps):
-    return _stage_body_on_plane(s, n_lanes, b, False, slope_tan, n_steps, False)
+    return _stage_body_on_plane(s, n_lanes, b, False, slope_tan, n_steps, False, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_body_on_plane_simplified_reflex(s, n_lanes, b, slope_tan, n_steps):
+    return _stage_body_on_plane(s, n_lanes, b, False, slope_tan, n_steps, False, True)
 
 
 @njit(cache=True, error_model="numpy")
 def stage_body_on_plane_simplified_bodies(s, n_lanes, b, slope_tan, n_steps):
-    return _stage_body_on_plane(s, n_lanes, b, False, slope_tan, n_steps, True)
+    return _stage_body_on_plane(s, n_lanes, b, False, slope_tan, n_steps, True, False)
+
+
+@njit(cache=True, error_model="numpy")
+def stage_body_on_plane_simplified_bodies_reflex(s, n_lanes, b, slope_tan, n_steps):
+    return _stage_body_on_plane(s, n_lanes, b, False, slope_tan, n_steps, True, True)
 
 
 @njit(cache=True, error_model="numpy")

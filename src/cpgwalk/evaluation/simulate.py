@@ -33,7 +33,7 @@ from ..core.rollout import start_state as start_state_kernel
 from ..cpg.genome import N_PARAMS, Network, decode, template_weights
 from ..errors import ConfigError
 from ..spec.descriptors import DESCRIPTORS, MIN_SWING, N_DESCRIPTORS
-from ..spec.genes import LAYOUT_PATHS
+from ..spec.genes import LAYOUT_PATHS, REFLEX_LAYOUTS
 from .pack import ground_profile, model_arrays, steps
 from .protocol import EvaluationResult
 
@@ -337,8 +337,8 @@ def evaluate_params(params: np.ndarray, config: Config, threads: int | None = No
     check_threads(threads)
     n_threads = int(threads) if threads else max_threads()
     n_groups = _groups(n, n_threads)
-    kernel = group_kernel(config.body.dynamics == "multibody",
-                          config.terrain.is_plane, config.genome.body)
+    kernel = group_kernel(config.body.dynamics == "multibody", config.terrain.is_plane, config.genome.body,
+                          config.genome.layout in REFLEX_LAYOUTS)
     params = np.ascontiguousarray(params)
     args = (*arrays.args(), params, cpg, conn_w)
     warm_ready = warm is not None
