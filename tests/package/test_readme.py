@@ -57,3 +57,23 @@ def test_the_configuration_page_states_the_number_of_keys():
     text = (ROOT / "docs" / "configuration.md").read_text()
     stated = int(re.search(r"(\d+) keys in all", text).group(1))
     assert stated == sum(len(dataclasses.fields(section)) for section in SECTIONS.values())
+
+
+def test_the_reflex_probes_numbers_are_its_rows():
+    """The README's reflex row against the probe's rows and round four's preset rows (study/): the 0.05 N s push
+    survived at every phase (the bisection's value at least 0.05), and the planted stepping walkers (>= 1 m, >= 10
+    steps, median stance slip < 1 cm, hip >= 0.12 m, |theta1| <= 0.6 rad)."""
+    def rows(path: str) -> list[dict]:
+        return [json.loads(line) for line in (ROOT / path).read_text().splitlines()]
+
+    def counts(rs: list[dict]) -> tuple[int, int, int]:
+        planted = sum(not r["fell"] and r["distance"] >= 1.0 and r["steps"] >= 10 and r["slip_median"] is not None
+                      and r["slip_median"] < 0.01 and r["hip_height_min"] >= 0.12
+                      and max(abs(r["theta1_min"]), abs(r["theta1_max"])) <= 0.6 for r in rs)
+        return (sum((r["push_forward"] or 0) >= 0.05 for r in rs), sum((r["push_backward"] or 0) >= 0.05 for r in rs),
+                planted)
+    probe = counts(rows("study/reflex/probe.jsonl"))
+    before = counts(rows("study/robust/crossing+qd5x+vary8x2+gated-target-validate-run@1e-4.jsonl"))
+    cell = _row(README, "| `robust`'s walkers with reflexes on the servo targets")[1]
+    assert cell == (f"{probe[0]} / {probe[1]} of 10 (without: {before[0]} / {before[1]}); {probe[2]} of 10 "
+                    f"({before[2]})")
