@@ -35,7 +35,7 @@ from cpgwalk.cpg.genome import decode
 from cpgwalk.evaluation.simulate import evaluate_params, record_interval
 from cpgwalk.spec.descriptors import DESCRIPTORS
 
-sys.path.insert(0, str(Path(__file__).parents[1] / "benchmarks"))
+sys.path.insert(0, str(Path(__file__).parent))
 import robust_study  # noqa: E402  (the study's judge and its round-three rows)
 
 ROUND_THREE = Path(__file__).parent / "robust" / "crossing+qd5x+vary8x2+gated-target-validate-run@1e-4.jsonl"

@@ -42,7 +42,7 @@ def test_small_robust_runs_evolve_upright_walkers_on_most_seeds(tmp_path):
     battery behind the gait gate; 20-85 s a seed here) on seeds 0-4, every one counted: at least 3 of 5 bests
     walk 10 s upright (no fall, >= 0.5 m, hip >= 0.12 m, |theta1| <= 0.6 rad) and at least 2 of 5 also step
     (>= 10 alternating touchdowns, >= 1 m), measured at the fine step with the objective off as `cpgwalk
-    analyze` does. The survey of the same seeds (benchmarks/robust_preset_survey.py, written to
+    analyze` does. The survey of the same seeds (study/robust_preset_survey.py, written to
     study/robust-preset-test-survey.jsonl): 5 upright walkers, 3 of them stepping (seeds 1, 3, 4: 43, 41
     and 49 steps, 2.8-3.2 m); on seeds 0 and 2 no genome of the small run passes the gate and the battery's
     count chooses a creeper (1.5 and 0.6 m, 1 and 3 steps). The same five bests as under the preset's eight

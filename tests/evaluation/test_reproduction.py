@@ -64,7 +64,7 @@ def test_evaluate_agrees_with_simulate():
 
 def test_paper_preset_evolves_a_walker_without_catapult(tmp_path):
     # docs/model.md §9: population 200, mu = 1, the first 10 s walker within a few generations.
-    # Seed 6: picked from the survey of seeds 0-11 (python benchmarks/paper_survey.py; docs/results.md, "Results
+    # Seed 6: picked from the survey of seeds 0-11 (python study/paper_survey.py; docs/results.md, "Results
     # measured here"): one of the three seeds (6, 10, 11) whose best walks 10 s, never raises the hip and found a
     # walker by generation 6, with the touchdown at the crossing (round four; seed 8 was the pick under the first
     # step's anchor and now finds its walker at generation 7). Which seeds do changes with the last bits of the

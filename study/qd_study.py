@@ -1,6 +1,6 @@
 """Quality diversity against the GA and CMA-ES: upright, planted 10 s walkers found per seed (docs/howto/qd.md).
 
-    python benchmarks/qd_study.py [--presets paper robust] [--seeds 0-9] [--optimizers map-elites cma-me ga cmaes]
+    python study/qd_study.py [--presets paper robust] [--seeds 0-9] [--optimizers map-elites cma-me ga cmaes]
         [--factor 1] [--out study/qd] [--figure docs/img/qd-coverage]
 
 Per preset, optimizer and seed: one run of 200 x (30 x factor) into a temporary folder; then every

@@ -3,7 +3,7 @@ each stored best of the robust study (study/timestep/CANDIDATE.jsonl) walks 10 s
 +-IMPULSE N s at each of TIMES, at the search's step and at the fine step, the candidate's evolution
 settings with every push of its own off; a push is survived with no fall and a positive fitness.
 
-    python benchmarks/push_phases.py CANDIDATE [CANDIDATE ...] [--impulse 0.05]
+    python study/push_phases.py CANDIDATE [CANDIDATE ...] [--impulse 0.05]
 
 OWN: the times of the four-push objective (objective.pushes of
 qd5x+pushes4+vary8x2+push+gated-target-validate-run@1e-4); the others span the next 1.1 s.

@@ -1,6 +1,6 @@
 """The robust-walking study: evolve each candidate on several seeds, analyse every best genome.
 
-    python benchmarks/robust_study.py CANDIDATE [CANDIDATE ...] [--seeds 0-9] [--threads 1]
+    python study/robust_study.py CANDIDATE [CANDIDATE ...] [--seeds 0-9] [--threads 1]
         [--out study]
 
 A candidate is a name from CANDIDATES below: the overrides evolution runs with, and the

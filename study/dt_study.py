@@ -1,7 +1,7 @@
 """The time step's convergence study: which step keeps the outcome of the genomes that matter (docs/model.md,
 "The time step").
 
-    python benchmarks/dt_study.py [--presets paper robust original] [--dts 1e-5 2e-5 5e-5 1e-4 2e-4 5e-4]
+    python study/dt_study.py [--presets paper robust original] [--dts 1e-5 2e-5 5e-5 1e-4 2e-4 5e-4]
         [--out study/dt] [--work /tmp/cpgwalk-dt-study] [--figure docs/img/dt-study] [--quick]
         [--touchdown first-step|crossing]
 

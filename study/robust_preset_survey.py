@@ -1,7 +1,7 @@
 """The survey behind tests/config/test_robust.py: the `robust` preset at the test's small budget on
 several seeds, each best measured as the test measures it (at the fine step, the objective off).
 
-    python benchmarks/robust_preset_survey.py [--seeds 0-4] [--out study/robust-preset-test-survey.jsonl]
+    python study/robust_preset_survey.py [--seeds 0-4] [--out study/robust-preset-test-survey.jsonl]
 
 One JSON line a seed: wall time, fall, distance, steps, median stance slip, lowest hip, largest |theta1|,
 the slopes of -5..+5 deg walked, and the validation's record (how many of the battery the choice walks,

@@ -1,7 +1,7 @@
 """What the slope layout's walkers sense: the gradient each stored study best holds at the end of 10 s on
 each slope of the target (-5..+5 deg), at the fine step, against the slope it walked on.
 
-    python benchmarks/sensed_slope.py [CANDIDATE] [--out study/timestep]
+    python study/sensed_slope.py [CANDIDATE] [--out study/timestep]
 
 For each seed of the candidate's rows (OUT/CANDIDATE.jsonl, a slope-layout candidate of robust_study.py):
 each slope's outcome (walked: no fall and >= 0.5 m, `analysis.stats.walked`), the sensed gradient at

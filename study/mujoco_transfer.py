@@ -1,6 +1,6 @@
 """Does a gait still walk in MuJoCo? The transfer table of docs/howto/mujoco.md.
 
-    python benchmarks/mujoco_transfer.py [--presets paper original] [--seeds 0-9] [--threads 1]
+    python study/mujoco_transfer.py [--presets paper original] [--seeds 0-9] [--threads 1]
         [--genes DIR] [--out study/mujoco-transfer]
 
 For the stored network and the best genome of each seed (200 x 30; evolved here unless

@@ -3,7 +3,7 @@ stage 2's last population), how many pass the gait gate on flat ground, and of t
 (no fall, >= 0.5 m) after the run's target battery's push (select.push, 0.05 N s in the preset)
 forward, backward, or both, at each of its four phases, at the fine step.
 
-    python benchmarks/push_survivors.py RUN [RUN ...] [--out study/push-survivors.jsonl]
+    python study/push_survivors.py RUN [RUN ...] [--out study/push-survivors.jsonl]
 
 RUN: a finished two-stage run of the preset (`cpgwalk evolve --preset robust --seed N --out RUN`).
 One JSON line a run.

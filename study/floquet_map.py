@@ -1,6 +1,6 @@
 """Does the return map's finite-difference Jacobian predict a small perturbation's next section state?
 
-    python benchmarks/floquet_map.py [--genome GENOME.json] [--preset robust] [--steps 1e-4 1e-5]
+    python study/floquet_map.py [--genome GENOME.json] [--preset robust] [--steps 1e-4 1e-5]
 
 The section is the state right after a right touchdown at the fine step (`analysis.floquet`'s); J by central
 differences of step h in its coordinates; then six random perturbations d of norm ~h (seeded): the cosine between

@@ -1,7 +1,7 @@
 """Round three's lever 4, measured as an upper bound: does a repertoire of the `robust` preset's own
 gaits cover the slopes that no single best walks?
 
-    python benchmarks/repertoire_study.py --seeds 0-4 --threads 2 --out study/repertoire
+    python study/repertoire_study.py --seeds 0-4 --threads 2 --out study/repertoire
 
 For each seed: `cpgwalk evolve --preset robust` (the run kept under --work), then every genome the
 run holds — its best, stage 2's last population, stage 1's MAP-Elites archive — on each slope of

@@ -1,6 +1,6 @@
 """The `paper` preset's seed survey (docs/results.md): seeds 0-11, default settings, 8 generations each.
 
-    python benchmarks/paper_survey.py [--seeds 0 1 ... 11] [--generations 8] [--work /tmp/cpgwalk-paper-survey]
+    python study/paper_survey.py [--seeds 0 1 ... 11] [--generations 8] [--work /tmp/cpgwalk-paper-survey]
         [--set ground.touchdown=first-step]
 
 Per seed: the first generation whose best walker (no fall in 10 s) goes beyond 0.5 m, the best walker's distance

@@ -2,11 +2,11 @@
 (`cpgwalk repertoire`: multi-task MAP-Elites with the slope as the task), switched on the sensed slope,
 against the best alone.
 
-    python benchmarks/repertoire_controller.py --seeds 0-4 --threads 2 --min-span 0.02
+    python study/repertoire_controller.py --seeds 0-4 --threads 2 --min-span 0.02
 
 For each seed: `cpgwalk evolve --preset robust --seed N` into RUNS/seedN (kept; an existing finished run
 is reused), a copy RUNS/seedN+repSPAN, `build_repertoire` on the copy, then the controller measured as
-`benchmarks/robust_study.py` measures a candidate (`cpgwalk analyze` at 1e-5 s: flat, the 11 slopes,
+`study/robust_study.py` measures a candidate (`cpgwalk analyze` at 1e-5 s: flat, the 11 slopes,
 slip, posture, the return map, pushes, the 16 courses; and MuJoCo 10 s on flat ground), under the study's
 analysis configuration with cpg.repertoire set. One row a seed, appended to OUT (a seed already there is
 skipped). No seed is picked.

@@ -1,6 +1,6 @@
 """Wall time of the `robust` preset against round two's, side by side in one session.
 
-    python benchmarks/robust_wall_time.py study/timestep/wall-time.jsonl [--seeds 0-2]
+    python study/robust_wall_time.py study/timestep/wall-time.jsonl [--seeds 0-2]
 
 Round two's preset (searched at 1e-5 s; MAP-Elites 200 x 30, then 30 GA generations under four condition
 sets, the slope widening over 20) and this round's (searched at 1e-4 s and judged at 1e-5 s; 200 x 150, then

@@ -1,8 +1,8 @@
 """Body co-evolution against the CPG alone (docs/howto/morphology.md): the table and the figure.
 
-    python benchmarks/morphology.py [--out docs/img/morphology]
+    python study/morphology.py [--out docs/img/morphology]
 
-Reads the robust-walking study's rows (study/CANDIDATE.jsonl, from `benchmarks/robust_study.py
+Reads the robust-walking study's rows (study/CANDIDATE.jsonl, from `study/robust_study.py
 paper paper+body survival+posture survival+posture+body --seeds 0-9`): per pair of candidates, the
 study's measures of each seed's best genome; per body candidate, the evolved bodies' values (median
 and range over the seeds) beside the paper's; and the bodies side by side as a figure.

@@ -1,6 +1,6 @@
 """The robust-walking target part by part for stored study rows, side by side (docs/howto/robust.md).
 
-    python benchmarks/robust_parts.py A.jsonl B.jsonl ...
+    python study/robust_parts.py A.jsonl B.jsonl ...
 
 Per file (one candidate's rows, `robust_study.py`): seeds; stepping upright walkers on flat ground; all 11 slopes;
 median slopes walked; a stable cycle yes / no / undecided; the target's 0.05 N s backward / forward push at every
