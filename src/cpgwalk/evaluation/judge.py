@@ -4,7 +4,7 @@ numerical error wherever it can.
 
 `fine_config` is the configuration a gait is judged under; `fine_record` is what best.json records
 of a genome at the fine step; `same_outcome` is the time-step study's test of whether two
-evaluations of a genome at two steps agree (benchmarks/dt_study.py uses it too)."""
+evaluations of a genome at two steps agree (study/dt_study.py uses it too)."""
 
 from __future__ import annotations
 
