@@ -22,9 +22,9 @@ from jsonl import read_rows, seed_range
 
 from cpgwalk import load_config, simulate
 from cpgwalk import mujoco as cm
-from cpgwalk.analysis.stats import WALK_DISTANCE
 from cpgwalk.cpg import networks
 from cpgwalk.evolution.run import evolve
+from cpgwalk.spec.target import WALKED
 
 SLOPES = range(-5, 6)
 
@@ -51,7 +51,7 @@ def measure(subject, cfg) -> dict:
         slopes = 0
         for s in SLOPES:
             f, d = run(cfg.replace(terrain={"slope": float(s)}))
-            slopes += (not f) and d >= WALK_DISTANCE
+            slopes += (not f) and d >= WALKED
         row[engine] = {"fell": bool(fell), "distance": float(distance), "slopes_walked": int(slopes)}
         if engine == "mujoco":
             row[engine]["diverged_runs"] = diverged

@@ -23,13 +23,14 @@ from pathlib import Path
 import numpy as np
 
 from cpgwalk import evolve, load_config, simulate
-from cpgwalk.analysis.gait import UPRIGHT_HIP, UPRIGHT_THETA1, measure
+from cpgwalk.analysis.gait import measure
 from cpgwalk.cpg.genome import load_genome
 from cpgwalk.evaluation.evaluators import make_evaluator
 from cpgwalk.evaluation.judge import fine_config
 from cpgwalk.evaluation.simulate import record_interval
 from cpgwalk.evolution.rundir import read_checkpoint
 from cpgwalk.evolution.stages import first_stage_genomes
+from cpgwalk.spec.target import UPRIGHT_HIP, UPRIGHT_TILT
 
 SLOPES = tuple(range(-5, 6))
 WALKED = 0.5  # m
@@ -56,7 +57,7 @@ def upright_walk(genes: np.ndarray, cfg) -> tuple[bool, float]:
     r = simulate(genes, cfg, record_every=record_interval(cfg, 1e-3))
     m = measure(r.data, cfg, r.fell, r.t_end)
     return bool(not r.fell and m.distance >= WALKED and m.hip_height_min >= UPRIGHT_HIP
-                and max(abs(m.theta1_min), abs(m.theta1_max)) <= UPRIGHT_THETA1), float(m.distance)
+                and max(abs(m.theta1_min), abs(m.theta1_max)) <= UPRIGHT_TILT), float(m.distance)
 
 
 def study(seed: int, work: Path, threads: int) -> dict:
@@ -76,7 +77,7 @@ def study(seed: int, work: Path, threads: int) -> dict:
             r = ev.evaluate(genes)
         d = r.descriptors
         # a screen by the kernels' descriptors (mean hip height, largest tilt); the chosen are checked below
-        walks[:, j] = (~r.fell) & (r.fitness >= WALKED) & (d[:, 1] <= UPRIGHT_THETA1) & (d[:, 0] >= UPRIGHT_HIP)
+        walks[:, j] = (~r.fell) & (r.fitness >= WALKED) & (d[:, 1] <= UPRIGHT_TILT) & (d[:, 0] >= UPRIGHT_HIP)
     screen_s = time.perf_counter() - started
     best_slopes = [int(s) for s, ok in zip(SLOPES, (upright_walk(genes[0], judged.replace(
         terrain={"slope": float(s)}))[0] for s in SLOPES), strict=True) if ok]

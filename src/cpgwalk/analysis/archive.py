@@ -24,7 +24,8 @@ import numpy as np
 from ..config import Config
 from ..errors import ConfigError, RunDirError
 from ..spec.descriptors import DESCRIPTORS
-from .gait import RECORD_INTERVAL, UPRIGHT_HIP, UPRIGHT_THETA1, measure
+from ..spec.target import UPRIGHT_HIP, UPRIGHT_TILT
+from .gait import RECORD_INTERVAL, measure
 from .stats import slope_sweep
 
 # the real-walker test of the robust-walking target (docs/howto/qd.md): no fall in 10 s on flat ground,
@@ -80,10 +81,10 @@ def slopes_walked(genes: np.ndarray, config: Config) -> int:
 
 def is_real_walker(m: dict[str, Any]) -> bool:
     """No fall, >= REAL_WALKER_DISTANCE, median stance slip < REAL_WALKER_SLIP, hip never below
-    UPRIGHT_HIP and |theta1| never above UPRIGHT_THETA1."""
+    UPRIGHT_HIP and |theta1| never above UPRIGHT_TILT."""
     slip = m["slip"]
     return (not m["fell"] and m["distance"] >= REAL_WALKER_DISTANCE and slip == slip and slip < REAL_WALKER_SLIP
-            and m["hip_min"] >= UPRIGHT_HIP and m["tilt"] <= UPRIGHT_THETA1)
+            and m["hip_min"] >= UPRIGHT_HIP and m["tilt"] <= UPRIGHT_TILT)
 
 
 def measure_elites(rows: list[dict[str, Any]], genes: np.ndarray, config: Config, slopes: bool = False,

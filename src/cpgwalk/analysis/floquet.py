@@ -343,7 +343,7 @@ def rough_terrain(amplitude: float, terms: int = ROUGH_TERMS, wavelength: float 
 
 
 def walks(subject, config: Config, simulator=None) -> bool:
-    """`stats.walked`: no fall in the evaluation and at least WALK_DISTANCE m of hip progress."""
+    """`stats.walked`: no fall in the evaluation and at least spec.target.WALKED m of hip progress."""
     from ..evaluation.simulate import record_interval
     r = simulator_of(subject, simulator)(config, record_interval(config, 0.01))
     return walked(r.fell, r.distance)

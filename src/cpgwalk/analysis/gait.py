@@ -24,7 +24,6 @@ from .orbits import orbit_answer
 TRANSIENT = 2.0          # s: touchdowns before this are the start-up, not the gait
 PERIOD_TOLERANCE = 0.05  # the return map's mismatch (norm, m and rad) below which an orbit is periodic
 MAX_PERIOD = 4           # orbits of period 1..MAX_PERIOD are looked for
-UPRIGHT_THETA1 = UPRIGHT_TILT  # rad (spec.target's name before it was written once there)
 RECORD_INTERVAL = 1e-4   # s of body time between the recorded states the measurements read
 
 
@@ -119,7 +118,7 @@ class GaitAnalysis:
     theta1_min: float               # rad
     theta1_max: float               # rad
     knee_height_min: float          # m: the lowest knee above the ground
-    upright: bool                   # hip never below UPRIGHT_HIP and |theta1| never above UPRIGHT_THETA1
+    upright: bool                   # hip never below UPRIGHT_HIP and |theta1| never above UPRIGHT_TILT
     section_states: int             # right touchdowns after the transient (the Poincaré section)
     return_mismatch: list[float]    # median |s_{k+p} - s_k| for p = 1..MAX_PERIOD
     period: int | None              # orbit period in strides (None: not periodic)
@@ -312,7 +311,7 @@ def measure(data: Mapping[str, np.ndarray], config: Config, fell: bool, t_end: f
         clearance_median=stat(clear, np.median), clearance_min=stat(clear, np.min),
         hip_height_min=float(hip_h.min()), hip_height_mean=float(hip_h.mean()), standing_height=leg,
         theta1_min=float(theta1.min()), theta1_max=float(theta1.max()), knee_height_min=float(knees.min()),
-        upright=bool(hip_h.min() >= UPRIGHT_HIP and np.abs(theta1).max() <= UPRIGHT_THETA1),
+        upright=bool(hip_h.min() >= UPRIGHT_HIP and np.abs(theta1).max() <= UPRIGHT_TILT),
         section_states=len(section), return_mismatch=mismatch, period=orbit_period(mismatch),
         contraction=stat(ratios, np.median), section=states.tolist(), descriptors=descriptors,
     )
@@ -331,7 +330,7 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
     at a coarser evaluation.dt, the evaluation there is compared with the fine one and a gait whose
     fall or distance differs is flagged (`same_at_search_dt` false: it depends on the time step).
     `slopes` (degrees; None for none) are each simulated as well (a slope is walked with no fall and
-    at least `stats.WALK_DISTANCE` m of hip progress); `stability`: the Floquet multipliers of the return map
+    at least `spec.target.WALKED` m of hip progress); `stability`: the Floquet multipliers of the return map
     at right touchdown; `pushes`: the largest horizontal pushes at the hip survived; `roughness`: the
     largest rough-terrain amplitude walked (`cpgwalk.analysis.floquet`); `courses`: the courses whose slope
     changes along the way that it walks (`cpgwalk.analysis.courses`). record_every: steps between

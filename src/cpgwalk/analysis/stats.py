@@ -10,7 +10,6 @@ from ..spec.target import WALKED
 
 HUMAN_SCALE = 168.0 / 20.0  # the paper: average human height 168 cm over the walker's 20 cm
 PLATEAU_FRACTION = 0.05     # the best "plateaus" once it is within 5 % of its final value
-WALK_DISTANCE = WALKED      # m of hip progress that, with no fall, make a terrain "walked" (spec.target)
 
 
 def first_walker_generation(history: Sequence[dict[str, float]], min_distance: float | None = None) -> int | None:
@@ -57,8 +56,8 @@ def gait_statistics(rollout) -> dict[str, float]:
 
 
 def walked(fell: bool, distance: float) -> bool:
-    """A terrain is walked with no fall and at least WALK_DISTANCE m of hip progress in the evaluation."""
-    return (not fell) and distance >= WALK_DISTANCE
+    """A terrain is walked with no fall and at least WALKED m of hip progress in the evaluation."""
+    return (not fell) and distance >= WALKED
 
 
 def simulator_of(subject, simulator=None):
