@@ -12,7 +12,7 @@ from ..config import BALANCE_LAYOUTS, Config
 from ..core.body import com_offset, leg_points
 from ..core.cpgstep import first_gradient, sensed_gradient, servo_reflex
 from ..core.hostcpg import advance_sensed, warm_up
-from ..core.layout import M_CAPTURE_TIME
+from ..core.records import individual_body
 from ..core.rollout import reflex_gains, scheduled_parameters
 from ..cpg.genome import (
     P_A1,
@@ -57,6 +57,9 @@ class WarmCpg:
         self._model = model_arrays(cfg).model
         # the legs' lengths (m): the genome's own with genome.body
         self.legs = (self.p[P_BODY + 2], self.p[P_BODY + 4]) if cfg.genome.body else (cfg.body.l1, cfg.body.l2)
+        # the body's constants as the kernels derive them (the reflexes' centre-of-mass weights, eq. 1.4, and
+        # the capture point's 1 / omega0): a repertoire's elites share the body (it refuses genome.body)
+        self._constants = individual_body(self._model, self.p)
         # what advance_sensed hands the core: the sensed body and velocity (and the slope term's a5, g)
         self._body = np.zeros(8 if self.sensed else 6)
         self.reset()
@@ -148,15 +151,12 @@ class WarmCpg:
         the centre of mass relative to the hip from the joint angles and the tilt (eqs. 1.3, 1.4), the velocity
         handed over."""
         theta1, hip_r, hip_l, knee_r, knee_l = (float(x) for x in sensed[:5])
-        l1, l2 = self.legs
-        knee_rx, _, foot_rx, *_ = leg_points(l1, l2, theta1, hip_r, knee_r)
-        knee_lx, _, foot_lx, *_ = leg_points(l1, l2, theta1, hip_l, knee_l)
-        p, b = self.p, self.cfg.body
-        m, m1, m2 = (p[P_BODY], p[P_BODY + 1], p[P_BODY + 3]) if self.cfg.genome.body else (b.m, b.m1, b.m2)
-        mass = m + 2.0 * (m1 + m2)
-        com_x = com_offset(0.5 * m1 / mass, 0.5 * m2 / mass, knee_rx, knee_lx, foot_rx, foot_lx)
+        b = self._constants
+        knee_rx, _, foot_rx, *_ = leg_points(b.l1, b.l2, theta1, hip_r, knee_r)
+        knee_lx, _, foot_lx, *_ = leg_points(b.l1, b.l2, theta1, hip_l, knee_l)
+        com_x = com_offset(b.w_thigh, b.w_shank, knee_rx, knee_lx, foot_rx, foot_lx)
         return servo_reflex(0.0, 0.0, 0.0, 0.0, theta1, hip_r, hip_l, t_r, t_l, com_x, foot_rx, foot_lx, velocity,
-                            reflex_gains(p), self._model[M_CAPTURE_TIME])
+                            reflex_gains(self.p), b.reflex[1])
 
     def _tilt_rate(self, theta1: float, n_steps: int) -> tuple[float, float]:
         """The gyro layout's (a6 / the time since the last call's tilt, that tilt) for eq. 5.14's rate
