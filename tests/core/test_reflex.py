@@ -7,16 +7,16 @@ import math
 import naive
 import numpy as np
 import pytest
+from kernels import assert_lanes_equal_scalar
 
 from cpgwalk import load_config
 from cpgwalk.core.body import leg_points
 from cpgwalk.core.cpgstep import servo_reflex
-from cpgwalk.core.layout import M_CAPTURE_TIME, N_CHANNELS
-from cpgwalk.cpg.genome import decode, template_weights
+from cpgwalk.core.layout import M_CAPTURE_TIME
+from cpgwalk.cpg.genome import decode
 from cpgwalk.evaluation.hostcpg import WarmCpg
 from cpgwalk.evaluation.pack import model_arrays
-from cpgwalk.evaluation.simulate import _run, evaluate_params
-from cpgwalk.spec.descriptors import N_DESCRIPTORS
+from cpgwalk.evaluation.simulate import evaluate_params
 from cpgwalk.spec.params import P_REFLEX, REFLEX_PARAMS
 
 SWITCHES = ("swing_gain_on", "step_hip_on", "step_knee_on", "torso_gain_on")
@@ -71,22 +71,14 @@ def test_a_forward_capture_point_swings_the_hip_forward_and_extends_the_knee():
     np.testing.assert_allclose(out, (-50.0 * 0.02, 0.0, -40.0 * 0.02, 0.0), rtol=1e-12, atol=1e-15)
 
 
-def _scalar(cfg, params):
-    arrays = model_arrays(cfg)
-    conn_to, conn_from, conn_w = template_weights(params, cfg)
-    return np.array([_run(arrays, params[i], conn_to, conn_from, conn_w[i], np.empty((0, N_CHANNELS)), 0,
-                          np.empty(N_DESCRIPTORS), None)[0] for i in range(len(params))])
-
-
 @pytest.mark.parametrize("terrain", [{}, {"terrain.fourier_a": (0.003, 0.001), "terrain.fourier_b": (0.0, 0.002),
                                      "terrain.slope": 2.0}])
 def test_the_lanes_run_the_reflexes_as_the_scalar_path_does(terrain):
     cfg = _config(**terrain)
     rng = np.random.default_rng(7)
     genes = rng.random((40, cfg.n_genes))
-    params = decode(genes, cfg)
-    lanes = evaluate_params(params, cfg, threads=1).fitness
-    np.testing.assert_array_equal(lanes, _scalar(cfg, params))
+    assert_lanes_equal_scalar(genes, cfg)
+    lanes = evaluate_params(decode(genes, cfg), cfg, threads=1).fitness
     # the reflexes change the gaits: with every switch off, most of the fitnesses move
     names = [g.name for g in cfg.genes]
     off = genes.copy()
