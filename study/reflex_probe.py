@@ -34,6 +34,7 @@ from cpgwalk.analysis.gait import stances
 from cpgwalk.cpg.genome import decode
 from cpgwalk.evaluation.simulate import evaluate_params, record_interval
 from cpgwalk.spec.descriptors import DESCRIPTORS
+from cpgwalk.spec.params import REFLEX_PARAMS
 
 sys.path.insert(0, str(Path(__file__).parent))
 import robust_study  # noqa: E402  (the study's judge and its round-three rows)
@@ -62,8 +63,7 @@ def reflex_genes(tilt_genes: np.ndarray, tilt_cfg, reflex_cfg) -> tuple[np.ndarr
             genes[col] = tilt_genes[tilt_names.index(gene.name)]
         elif gene.kind == "value":
             genes[col] = 0.5
-            if gene.parameter in ("swing_gain", "swing_target", "swing_distance", "swing_velocity", "step_hip",
-                                  "step_knee", "step_nominal", "step_band", "torso_gain", "torso_target"):
+            if gene.parameter in REFLEX_PARAMS:
                 values.append(col)
     return genes, values
 

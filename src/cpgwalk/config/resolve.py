@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -124,7 +125,6 @@ def moved_to_select(values: Mapping[str, Any], base: Config, source: str) -> Map
     for before, after in (("validate_from", "candidates"), ("battery_gate", "gate"), ("battery_push", "push")):
         if before in old:
             select[after] = old[before]
-    import sys
     print(f"note: {source}: " + ", ".join(f"vary.{k}" for k in old) + " are [select]'s now (read as "
           + ", ".join(f"select.{k} = {v!r}" for k, v in select.items()) + ")", file=sys.stderr)
     return {**values, "vary": {k: v for k, v in vary.items() if k not in MOVED_TO_SELECT}, "select": select}
