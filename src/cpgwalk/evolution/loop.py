@@ -155,7 +155,7 @@ def _judged_best(out: Path, config: Config, optimizer: Optimizer, base, seed: in
     if config.vary.conditions and config.select.battery != "none":
         more = [] if pool is None else [np.asarray(pool, dtype=np.float64).reshape(-1, config.n_genes)]
         genes = np.unique(np.vstack([optimizer.best_genes[None, :], optimizer.candidates(last), *more]), axis=0)
-        index, record = validated_choice(genes, fine_config(config), base.inner_for, seed)
+        index, record = validated_choice(genes, fine_config(config), base.inner_for)
         chosen, fitness = genes[index].copy(), record["mean_fitness"]
         extra["validated"] = record
     elif quality_diversity(config.ga.optimizer) and len(optimizer.candidates(last)):

@@ -21,21 +21,17 @@ VALIDATED = ("slope", "hold", "hip_height", "hip_split", "theta1", "push_impulse
 START_QUANTITIES = ("hold", "hip_height", "hip_split", "theta1")
 
 
-def validation_conditions(config: Config, seed: int = 0) -> list[dict[str, Any]]:
+def battery_size(config: Config) -> int:
+    """How many condition sets `validation_conditions` holds."""
+    return len(validation_conditions(config))
+
+
+def validation_conditions(config: Config) -> list[dict[str, Any]]:
     """select.battery's conditions. bounds: the configured conditions ({}), then each
     varied quantity of VALIDATED at the low and at the high end of its whole range, the others as
     configured. target: the configured conditions, every whole degree of vary.slope's range but the
     configured slope, pushes of +-select.push at objective.push_time + BATTERY_PUSH_PHASES, and each varied
-    start quantity at either end. (`seed`: the run's; the battery draws nothing.)"""
-    return _fixed_battery(config)
-
-
-def battery_size(config: Config) -> int:
-    """How many condition sets `validation_conditions` holds (without drawing them)."""
-    return len(_fixed_battery(config))
-
-
-def _fixed_battery(config: Config) -> list[dict[str, Any]]:
+    start quantity at either end."""
     v, battery_kind = config.vary, config.select.battery
     battery: list[dict[str, Any]] = [{}]
     if battery_kind == "bounds":
@@ -57,7 +53,7 @@ def _fixed_battery(config: Config) -> list[dict[str, Any]]:
     return battery
 
 
-def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Config], Evaluator], seed: int = 0
+def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Config], Evaluator]
                      ) -> tuple[int, dict[str, Any]]:
     """The index of the genome that counts the most of `validation_conditions` (select.battery = bounds: those
     it survives, no fall; target: those it walks, no fall and a fitness >= WALKED), then has the highest
@@ -65,7 +61,7 @@ def validated_choice(genes: np.ndarray, config: Config, inner_for: Callable[[Con
     genomes that pass `gait_gate` (every genome when none does), and the rest of the battery is evaluated
     on those alone: the choice ranks them first whatever the others score. objective.pushes and the push
     train are off in the battery (its own pushes are the target's)."""
-    battery = validation_conditions(config, seed)
+    battery = validation_conditions(config)
     # the battery is the target's test, each condition measured as it is: not under objective.pushes too
     config = config.replace(objective=ONE_PUSH)
 
