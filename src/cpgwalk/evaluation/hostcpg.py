@@ -50,7 +50,6 @@ class WarmCpg:
         self.sensed = cfg.genome.layout in SENSED_LAYOUTS  # the slope layout: eqs. 5.10-5.12
         self.gyro = cfg.genome.layout in GYRO_LAYOUTS  # the gyro layout: eq. 5.14
         self.reflex = cfg.genome.layout in REFLEX_LAYOUTS  # the reflex layout: eqs. 5.15-5.17
-        self.reflex_offsets = np.zeros(4)  # what the servo reflexes add to the outputs at the last call
         # a switching controller's elites (cpg.repertoire, eq. 5.13): rows of (tan slope, parameters, weights)
         self.elites = repertoire_rows(cfg)
         self.active = -1  # the elite driving the CPG (-1: none, the parameters given)
@@ -96,7 +95,7 @@ class WarmCpg:
         self.v, self.act, self.fb = np.zeros(8), np.zeros(8), np.zeros(8)
         self.y = np.maximum(self.u, 0.0)
         self.prev_contacts = np.zeros(2)  # the phase reset's: the contacts at the previous call
-        self.reflex_offsets = np.zeros(4)
+        self.reflex_offsets = np.zeros(4)  # what the servo reflexes add to the outputs at the last call
         # the gyro layout's: the tilt sensed at the previous call (nan: none yet) and the CPG steps since
         self.tilt_prev, self.steps_since = math.nan, 0
         # the sensed ground gradient (eq. 5.10); a repertoire's starts unmeasured (eq. 5.13)
