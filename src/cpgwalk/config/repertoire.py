@@ -3,7 +3,8 @@
 
 The file is JSON (no code is read): ``{"format": "cpgwalk-repertoire/1", "slopes_deg": [...],
 "genes": [[...], ...], "fitness": [...], "record": {...}}``, one elite per slope, its genes in the
-configuration's gene layout. A relative ``cpg.repertoire`` in a TOML file is relative to that file's
+configuration's gene layout, and optionally ``"switches": [[0 or 1, ...], ...]``, the K x K switches
+i -> j that were checked and allowed (`cpgwalk.evolution.switches`; eq. 5.18). A relative ``cpg.repertoire`` in a TOML file is relative to that file's
 folder (`resolve_paths`), so a run directory's config.toml names its own ``repertoire.json``.
 """
 
@@ -41,6 +42,7 @@ class Repertoire:
     genes: np.ndarray
     fitness: np.ndarray
     record: dict[str, Any] = field(default_factory=dict)
+    allowed: np.ndarray | None = None  # (K, K) bool: switch i -> j checked and allowed; None: never checked
 
     @property
     def gradients(self) -> np.ndarray:
@@ -133,7 +135,37 @@ def read_repertoire(cfg: Config) -> Repertoire | None:
     if not np.all(np.isfinite(genes)) or genes.min() < 0.0 or genes.max() > 1.0:
         raise _bad(path, "every gene must be a number in [0, 1]")
     record = data.get("record", {})
-    return Repertoire(slopes, genes, fitness, record if isinstance(record, dict) else {})
+    allowed = None
+    if data.get("switches") is not None:
+        switches = data["switches"]
+        if not _numbers(switches) or np.array(switches).shape != (k, k) or \
+                not np.isin(np.array(switches, dtype=np.float64), (0.0, 1.0)).all():
+            raise _bad(path, f"switches must be a {k} x {k} list of 0 and 1 (switch i -> j allowed), one row an elite")
+        allowed = np.array(switches, dtype=np.float64) == 1.0
+    return Repertoire(slopes, genes, fitness, record if isinstance(record, dict) else {}, allowed)
+
+
+def first_hops(allowed: np.ndarray | None, k: int) -> np.ndarray:
+    """(K, K) elite indices: from elite i towards the wanted elite j, the first elite of the shortest chain of
+    allowed switches i -> ... -> j (eq. 5.18; of chains as short, the one through the lowest indices), i where
+    no chain leads to j, j itself where every switch is allowed (allowed None) or i -> j is."""
+    if allowed is None:
+        return np.tile(np.arange(k, dtype=np.float64), (k, 1))
+    hops = np.empty((k, k))
+    for i in range(k):
+        first = np.full(k, -1)  # breadth first from i: each elite's first hop on a shortest chain
+        first[i] = i
+        frontier = [i]
+        while frontier:
+            nxt = []
+            for a in frontier:
+                for b in np.flatnonzero(allowed[a]):
+                    if first[b] < 0:
+                        first[b] = b if a == i else first[a]
+                        nxt.append(int(b))
+            frontier = sorted(nxt)
+        hops[i] = np.where(first < 0, i, first)
+    return hops
 
 
 def check_repertoire(cfg: Config) -> None:
@@ -153,4 +185,6 @@ def write_repertoire(path: str | Path, repertoire: Repertoire) -> None:
             "genes": [[float(g) for g in row] for row in repertoire.genes],
             "fitness": [float(f) if math.isfinite(f) else None for f in repertoire.fitness],
             "record": repertoire.record}
+    if repertoire.allowed is not None:
+        data["switches"] = [[int(a) for a in row] for row in repertoire.allowed]
     atomic_write(Path(path), lambda p: p.write_text(json.dumps(data, indent=1) + "\n"))

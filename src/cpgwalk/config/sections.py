@@ -20,6 +20,7 @@ from .values import (
     floats,
     interval,
     intervals,
+    margin_degrees,
     nonnegative,
     nonnegative_interval,
     nonnegative_or_inf,
@@ -129,6 +130,17 @@ class Cpg:
     repertoire: str = _spec("", "a repertoire's JSON file (`cpgwalk repertoire`; relative to the config file "
                             "that names it): the elite whose slope is nearest the sensed one drives the CPG (eq. "
                             "5.13); empty: none", "", text)
+    repertoire_mode: str = _spec("switch", "cpg.repertoire: switch (one elite drives the CPG, eq. 5.13) or "
+                                 "interpolate (the parameters a linear function of the sensed gradient between the "
+                                 "two elites around it, eq. 5.19)", "", one_of("switch", "interpolate"))
+    switch_dwell: int = _spec(0, "cpg.repertoire: touchdowns a gait is held after a switch before the next switch "
+                              "(eq. 5.18; 0: a switch at any touchdown)", "touchdowns", whole(0, 1000))
+    switch_margin: float = _spec(0.0, "cpg.repertoire: a switch waits until the sensed gradient lies past the "
+                                 "driving elite's band by more than tan(this) (eq. 5.18; 0: no hysteresis)", "deg",
+                                 margin_degrees)
+    switch_graph: bool = _spec(True, "cpg.repertoire: follow the repertoire's checked switches (a switch it does "
+                               "not allow goes through the nearest chain of allowed ones, or is not taken); false: "
+                               "every switch allowed", "", boolean)
 
 
 @dataclass(frozen=True)

@@ -86,6 +86,13 @@ def slope_degrees(key: str, value: Any) -> float:
     return value
 
 
+def margin_degrees(key: str, value: Any) -> float:
+    value = number(key, value)
+    if not 0 <= value < 45:
+        fail(key, value, "must be in [0, 45) degrees")
+    return value
+
+
 def boolean(key: str, value: Any) -> bool:
     if not isinstance(value, bool):
         fail(key, value, "must be true or false")

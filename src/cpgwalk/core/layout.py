@@ -60,6 +60,9 @@ M_SLOPE_FILTER, M_SLOPE_MIN_SPAN, M_SLOPE_LIMIT = (  # cpg.slope_filter, _min_sp
 M_TOUCHDOWN = MODEL.add("touchdown")    # ground.touchdown: the anchor at the crossing (1.0) or the first step (0.0)
 M_REFLEX = MODEL.add("reflex")          # the reflex layout's servo reflexes on (1.0) or off (eqs. 5.15-5.17)
 M_CAPTURE_TIME = MODEL.add("capture_time")  # 1 / omega0 = sqrt(h_C / g) of the capture point (s; eq. 5.16)
+M_SWITCH_DWELL, M_SWITCH_MARGIN = (  # cpg.switch_dwell (touchdowns), tan(cpg.switch_margin) (eq. 5.18)
+    MODEL.add("switch_dwell"), MODEL.add("switch_margin"))
+M_INTERPOLATE = MODEL.add("interpolate")  # cpg.repertoire_mode: interpolate (1.0, eq. 5.19) or switch (0.0)
 M_SCHEDULE_LO = MODEL.add("schedule_lo", 9)  # the ranges of the scheduled parameters (spec.params.SCHEDULED),
 M_SCHEDULE_HI = MODEL.add("schedule_hi", 9)  # which hold them (eq. 5.11)
 N_MODEL = MODEL.size
@@ -99,4 +102,6 @@ S_PREV_R, S_PREV_L = STATE.add("prev_r"), STATE.add("prev_l")  # the contacts th
 S_SCORE_X = STATE.add("score_x")        # hip x the fitness counts from (at placing, or at evaluation.score_after)
 S_GRADIENT = STATE.add("gradient")      # the slope layout's sensed ground gradient (eq. 5.10; 0 at placing)
 S_TILT_PREV = STATE.add("tilt_prev")    # the tilt the last CPG step saw (the gyro layout's rate, eq. 5.14)
+S_ACTIVE = STATE.add("active")          # a repertoire's driving elite (eq. 5.13; -1: not chosen yet)
+S_SINCE_SWITCH = STATE.add("since_switch")  # touchdowns since its last switch (eq. 5.18)
 N_STATE = STATE.size

@@ -30,14 +30,18 @@ from .fused import fma
 from .layout import (
     M_GYRO,
     M_HIP_X0,
+    M_INTERPOLATE,
     M_SENSED,
     M_SLOPE_FILTER,
     M_SLOPE_LIMIT,
     M_SLOPE_MIN_SPAN,
     M_SLOPE_TAN,
+    M_SWITCH_DWELL,
+    M_SWITCH_MARGIN,
     M_U_INIT,
     M_WARM_STEPS,
     M_WAVELENGTH,
+    S_ACTIVE,
     S_AIR_L,
     S_AIR_R,
     S_BODY,
@@ -47,6 +51,7 @@ from .layout import (
     S_PREV_L,
     S_PREV_R,
     S_SCORE_X,
+    S_SINCE_SWITCH,
     S_STEP,
     S_TILT_PREV,
     S_U,
@@ -90,6 +95,7 @@ from .step import (
 from .terrain import ground_height
 
 _I0 = np.int64(0)  # a typed zero: literal ints would make `_advance` compile a second signature
+UNSWITCHED = 1_000_000  # touchdowns since the last switch before any (eq. 5.18): past every cpg.switch_dwell
 
 
 @njit(cache=True, error_model="numpy", nogil=True)
@@ -113,8 +119,8 @@ def run_switching(model, ground, params, conn_to, conn_from, conn_w, scratch, re
     CPG up; from placing, the elite whose slope is nearest the sensed gradient drives it (`_advance`;
     the gradient starts unmeasured, nan, and the first measurement is taken whole, `first_gradient`).
 
-    repertoire: (K, 1 + N_PARAMS + T) rows of (the elite's gradient tan(slope), its parameter row, its
-    T connection weights), K >= 1. params and conn_w are overwritten with the elite's (pass copies)."""
+    repertoire: (K, 1 + N_PARAMS + T + K) rows of (the elite's gradient tan(slope), its parameter row, its
+    T connection weights, its first hops towards each elite: `switch_target`), K >= 1. params and conn_w are overwritten with the elite's (pass copies)."""
     return _evaluation(model, ground, params, conn_to, conn_from, conn_w, scratch, rec, rec_every, desc, math.nan,
                        repertoire)
 
@@ -133,10 +139,10 @@ def _evaluation(model, ground, params, conn_to, conn_from, conn_w, scratch, rec,
     if rec_every > 0 and rec.shape[0] > 0:
         _record(rec, 0, 0.0, st, y, b.multibody)
         rows = 1
-    st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters, _, _, score_x, _, _ = _advance(
+    st, fell, t_end, hip_y_max, rows, finite, _, _, _, done, counters, _, _, score_x, _, _, _, _ = _advance(
         b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
         feedback, dt_tau, dt_tau_p, st, _I0, st.hip_y, rec, rec_every, rows, _I0 - 1, _I0, _I0, _I0, 0.0, 0.0,
-        hip_x_start, b.n_steps, _I0, act, gradient, st.theta1, repertoire)
+        hip_x_start, b.n_steps, _I0, act, gradient, st.theta1, repertoire, _I0 - 1, _I0 + UNSWITCHED)
     fitness, diverged = final_fitness(b, st, score_x, finite)
     write_descriptors(desc, counters, st, hip_x_start, done, b.dt, b.hold_steps, diverged)
     return fitness, fell or diverged, t_end, hip_y_max, rows
@@ -167,7 +173,8 @@ def start_state(model, ground, params, conn_to, conn_from, conn_w, scratch, stat
     u, v, y = scratch[0], scratch[1], scratch[2]
     st = _start(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, scratch[3], scratch[4], scratch[5],
                 scratch[6])
-    _store_state(state_out, st, u, v, y, 0, st.hip_x, st.hip_y, 0, 0, 0.0, 0.0, st.hip_x, 0.0, st.theta1)
+    _store_state(state_out, st, u, v, y, 0, st.hip_x, st.hip_y, 0, 0, 0.0, 0.0, st.hip_x, 0.0, st.theta1, -1,
+                 UNSWITCHED)
 
 
 # a function of its own, not inlined: run_one and run_from call the one compiled time loop, which
@@ -176,7 +183,7 @@ def start_state(model, ground, params, conn_to, conn_from, conn_w, scratch, stat
 def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
              feedback, dt_tau, dt_tau_p, st, first_step, hip_y_max, rec, rec_every, rows, stop_side, min_air_steps,
              air_r, air_l, prev_r, prev_l, score_x, stop_step, modulated, modulation, gradient, tilt_prev,
-             repertoire):
+             repertoire, active, since_switch):
     """The evaluation's time loop from body step `first_step` to its end, or to body step `stop_step`
     if that comes first (docs/model.md §7 step 3).
 
@@ -191,11 +198,16 @@ def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
     gradient: the slope layout's sensed ground gradient so far (eq. 5.10; model[M_SENSED] = 0 and no
     repertoire: unused).
     tilt_prev: the tilt the last CPG step saw (the gyro layout's rate, eq. 5.14; theta1 at placing).
-    repertoire: a switching controller's elites (`run_switching`; 0 rows: none): from the start and at every
-    touchdown that moves the sensed gradient, the elite nearest it drives the CPG (eq. 5.13), its
-    parameters and weights copied into params and conn_w, the CPG's state carried on.
+    repertoire: a switching controller's elites (`run_switching`; 0 rows: none): from the start and at a
+    touchdown, the elite nearest the sensed gradient drives the CPG (eq. 5.13) where eq. 5.18's dwell,
+    margin and allowed switches let it, its parameters and weights copied into params and conn_w, the CPG's
+    state carried on; with model[M_INTERPOLATE], the two elites around the gradient blended instead (eq. 5.19)
+    at every touchdown that moves it.
+    active: the elite driving at first_step (-1: the one nearest the gradient carried in); since_switch: the
+    touchdowns since its last switch.
     Returns (state, fell, t_end, hip_y_max, rows, outputs finite, stopped at the event, air_r, air_l,
-    steps done since placing, the gait counters from first_step on, prev_r, prev_l, score_x, gradient, tilt_prev).
+    steps done since placing, the gait counters from first_step on, prev_r, prev_l, score_x, gradient, tilt_prev,
+    active, since_switch).
     """
     counters = counters_start()
     slope_tan, wavelength = model[M_SLOPE_TAN], model[M_WAVELENGTH]
@@ -206,10 +218,17 @@ def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
     gyro, a6_per_dt = model[M_GYRO] != 0.0, params[P_A6] * b.inv_dt
     reflex, capture_time = b.reflex
     switching = repertoire.shape[0] > 0
-    active = -1
-    if switching:  # the elite at the gradient carried in (unmeasured: the flat one's)
-        active = nearest_elite(repertoire, 0.0 if math.isnan(gradient) else gradient)
+    interpolate = switching and model[M_INTERPOLATE] != 0.0
+    dwell, margin = model[M_SWITCH_DWELL], model[M_SWITCH_MARGIN]
+    first_hop = 1 + N_PARAMS + conn_w.shape[0]  # the column of the allowed switches' first hops (eq. 5.18)
+    if interpolate:  # eq. 5.19: the elites blended at the gradient carried in (unmeasured: at 0)
+        blend_elites(repertoire, 0.0 if math.isnan(gradient) else gradient, params, conn_w, dt_tau, dt_tau_p, b.dt,
+                     b.knee_tau_ratio)
+    elif switching:  # the elite driving, or the one at the gradient carried in (unmeasured: the flat one's)
+        if active < 0:
+            active = nearest_elite(repertoire, 0.0 if math.isnan(gradient) else gradient)
         load_elite(repertoire, active, params, conn_w, dt_tau, dt_tau_p, b.dt, b.knee_tau_ratio)
+    if switching:
         beta, u0, a1, a2, a3 = params[P_BETA], params[P_U0], params[P_A1], params[P_A2], params[P_A3]
         a4_per_mass, reset = params[P_A4] * b.inv_mass, params[P_RESET]
     tau_factor = tau_p_factor = 1.0
@@ -237,16 +256,22 @@ def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
                                              model[M_SLOPE_LIMIT])
             if sensed_now != gradient and not math.isnan(sensed_now):  # a touchdown measured it: it moves
                 gradient = sensed_now
-                if switching:  # eq. 5.13: the nearest elite takes over, the CPG's state carried
-                    k = nearest_elite(repertoire, gradient)
-                    if k != active:
-                        active = k
-                        load_elite(repertoire, k, params, conn_w, dt_tau, dt_tau_p, b.dt, b.knee_tau_ratio)
-                        beta, u0, a1, a2, a3 = params[P_BETA], params[P_U0], params[P_A1], params[P_A2], params[P_A3]
-                        a4_per_mass, reset = params[P_A4] * b.inv_mass, params[P_RESET]
+                if interpolate:  # eq. 5.19: the blend at the new gradient, the CPG's state carried
+                    blend_elites(repertoire, gradient, params, conn_w, dt_tau, dt_tau_p, b.dt, b.knee_tau_ratio)
+                    beta, u0, a1, a2, a3 = params[P_BETA], params[P_U0], params[P_A1], params[P_A2], params[P_A3]
+                    a4_per_mass, reset = params[P_A4] * b.inv_mass, params[P_RESET]
                 if sensed:
                     tau_factor, tau_p_factor, beta, u0, a1, a2, a3, a4_per_mass, reset = scheduled_parameters(
                         model, params, gradient, b.inv_mass)
+            if switching and not interpolate and t_r * (1.0 - prev_r) + t_l * (1.0 - prev_l) > 0.0:  # a touchdown
+                since_switch += 1
+                if since_switch > dwell and not math.isnan(gradient):  # eqs. 5.13, 5.18: the CPG's state carried
+                    k = switch_target(repertoire, active, gradient, margin, first_hop)
+                    if k != active:
+                        active, since_switch = k, 0
+                        load_elite(repertoire, k, params, conn_w, dt_tau, dt_tau_p, b.dt, b.knee_tau_ratio)
+                        beta, u0, a1, a2, a3 = params[P_BETA], params[P_U0], params[P_A1], params[P_A2], params[P_A3]
+                        a4_per_mass, reset = params[P_A4] * b.inv_mass, params[P_RESET]
         f_hip_r, f_hip_l, f_knee_r, f_knee_l = feedback_terms(a1, a2, a3, st.theta1, st.hip_r, st.hip_l, st.knee_r,
                                                               st.knee_l, t_r, t_l, b.knee_other)
         if sensed:  # eq. 5.12: the slope term into both hips
@@ -306,7 +331,7 @@ def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
             done = step + 1
             break
     return (st, fell, t_end, hip_y_max, rows, not outputs_diverged(out_hr, out_hl, out_kr, out_kl), event,
-            air_r, air_l, done, counters, prev_r, prev_l, score_x, gradient, tilt_prev)
+            air_r, air_l, done, counters, prev_r, prev_l, score_x, gradient, tilt_prev, active, since_switch)
 
 
 @njit(cache=True, inline="always")
@@ -326,6 +351,50 @@ def nearest_elite(repertoire, gradient):
         if distance < best_distance:
             best, best_distance = k, distance
     return best
+
+
+@njit(cache=True, inline="always")
+def switch_target(repertoire, active, gradient, margin, first_hop):
+    """The elite to hand over to at a touchdown (eq. 5.18): the one nearest the gradient where it lies past the
+    driving elite's band (between the midpoints to its neighbours' gradients) by more than `margin`, reached
+    through the first hop of the allowed switches (columns first_hop.. of the driving elite's row: for each
+    wanted elite, the next on the nearest chain of allowed switches, or the driving one where none leads
+    there); `active` where none is wanted."""
+    wanted = nearest_elite(repertoire, gradient)
+    if wanted == active:
+        return active
+    if margin > 0.0:  # hysteresis: inside the band widened by the margin, the driving elite stays
+        last = repertoire.shape[0] - 1
+        low = -math.inf if active == 0 else 0.5 * (repertoire[active - 1, 0] + repertoire[active, 0])
+        high = math.inf if active == last else 0.5 * (repertoire[active, 0] + repertoire[active + 1, 0])
+        if low - margin <= gradient <= high + margin:
+            return active
+    return int(repertoire[active, first_hop + wanted])
+
+
+@njit(cache=True, inline="always")
+def blend_elites(repertoire, gradient, params, conn_w, dt_tau, dt_tau_p, dt, knee_tau_ratio):
+    """The parameters and weights at the gradient (eq. 5.19): linear between the two elites whose gradients
+    hold it, p = p_k + w (p_k+1 - p_k), w = (g - g_k) / (g_k+1 - g_k); the end elite's beyond the ends.
+    Their time constants into dt_tau, dt_tau_p (the CPG's u, v, y are left as they are)."""
+    last = repertoire.shape[0] - 1
+    k = 0
+    while k < last - 1 and gradient >= repertoire[k + 1, 0]:
+        k += 1
+    if last == 0 or gradient <= repertoire[0, 0]:
+        k, w = 0, 0.0
+    elif gradient >= repertoire[last, 0]:
+        k, w = last, 0.0
+    else:
+        w = (gradient - repertoire[k, 0]) / (repertoire[k + 1, 0] - repertoire[k, 0])
+    nxt = min(k + 1, last)
+    for j in range(N_PARAMS):
+        params[j] = fma(w, repertoire[nxt, 1 + j] - repertoire[k, 1 + j], repertoire[k, 1 + j])
+    for j in range(conn_w.shape[0]):
+        c = 1 + N_PARAMS + j
+        conn_w[j] = fma(w, repertoire[nxt, c] - repertoire[k, c], repertoire[k, c])
+    for i in range(8):
+        dt_tau[i], dt_tau_p[i] = time_constants(params, i, dt, knee_tau_ratio)
 
 
 @njit(cache=True, inline="always")
@@ -431,20 +500,21 @@ def _continued(b, model, ground, params, conn_to, conn_from, conn_w, scratch,
     rows, event, steps done)."""
     u, v, y = scratch[0], scratch[1], scratch[2]
     (st, fell, t_end, hip_y_max, rows, finite, event, air_r, air_l, done, _, prev_r, prev_l, score_x,
-     gradient, tilt_prev) = _advance(
+     gradient, tilt_prev, active, since_switch) = _advance(
         b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, scratch[3],
         scratch[4], scratch[5], scratch[6], st, int(state[S_STEP]), state[S_HIP_Y_MAX], rec, rec_every, rows,
         stop_side, min_air_steps, int(state[S_AIR_R]), int(state[S_AIR_L]), state[S_PREV_R], state[S_PREV_L],
-        state[S_SCORE_X], stop_step, modulated, modulation, state[S_GRADIENT], state[S_TILT_PREV], repertoire)
+        state[S_SCORE_X], stop_step, modulated, modulation, state[S_GRADIENT], state[S_TILT_PREV], repertoire,
+        int(state[S_ACTIVE]), int(state[S_SINCE_SWITCH]))
     fitness, diverged = final_fitness(b, st, score_x, finite)
     _store_state(state_out, st, u, v, y, done, state[S_HIP_X_START], hip_y_max, air_r, air_l, prev_r, prev_l,
-                 score_x, gradient, tilt_prev)
+                 score_x, gradient, tilt_prev, active, since_switch)
     return fitness, fell or diverged, t_end, hip_y_max, rows, event, done
 
 
 @njit(cache=True, inline="always")
 def _store_state(out, st, u, v, y, step, hip_x_start, hip_y_max, air_r, air_l, prev_r, prev_l, score_x, gradient,
-                 tilt_prev):
+                 tilt_prev, active, since_switch):
     """A full state vector (`layout.N_STATE`) from the body record, the CPG and the counters."""
     store_body(out, S_BODY, 1, st)
     for i in range(8):
@@ -461,6 +531,8 @@ def _store_state(out, st, u, v, y, step, hip_x_start, hip_y_max, air_r, air_l, p
     out[S_SCORE_X] = score_x
     out[S_GRADIENT] = gradient
     out[S_TILT_PREV] = tilt_prev
+    out[S_ACTIVE] = active
+    out[S_SINCE_SWITCH] = since_switch
 
 
 @njit(cache=True, inline="always")

@@ -13,7 +13,7 @@ from ..core.body import com_offset, leg_points
 from ..core.cpgstep import first_gradient, sensed_gradient, servo_reflex
 from ..core.hostcpg import advance_sensed, warm_up
 from ..core.records import individual_body
-from ..core.rollout import reflex_gains, scheduled_parameters
+from ..core.rollout import UNSWITCHED, blend_elites, nearest_elite, reflex_gains, scheduled_parameters, switch_target
 from ..cpg.genome import (
     P_A1,
     P_A2,
@@ -53,6 +53,8 @@ class WarmCpg:
         # a switching controller's elites (cpg.repertoire, eq. 5.13): rows of (tan slope, parameters, weights)
         self.elites = repertoire_rows(cfg)
         self.active = -1  # the elite driving the CPG (-1: none, the parameters given)
+        self.interpolate = cfg.cpg.repertoire_mode == "interpolate"  # eq. 5.19 instead of switching
+        self.since_switch = UNSWITCHED  # touchdowns since the last switch (eq. 5.18)
         self._model = model_arrays(cfg).model
         # the legs' lengths (m): the genome's own with genome.body
         self.legs = (self.p[P_BODY + 2], self.p[P_BODY + 4]) if cfg.genome.body else (cfg.body.l1, cfg.body.l2)
@@ -76,13 +78,35 @@ class WarmCpg:
         self.dt_tau, self.dt_tau_p = self._dt_tau.copy(), self._dt_tau_p.copy()
         self.modulate(self.modulation.copy(), self._tau_scale)
 
-    def _switch(self) -> None:
-        """A repertoire: the elite nearest the sensed gradient drives the CPG (eq. 5.13; `rollout._advance`)."""
-        g = 0.0 if math.isnan(self.gradient) else self.gradient  # unmeasured: the flat elite's
-        k = int(np.argmin(np.abs(self.elites[:, 0] - g)))  # the first of a tie, as the kernel
-        if k != self.active:
-            self.active = k
-            self._use(self.elites[k, 1:1 + N_PARAMS])  # its weights: the row's, as the kernel's columns hold
+    def _start_elites(self) -> None:
+        """A repertoire at placing: the elite nearest the gradient 0 drives the CPG (eq. 5.13), or the elites
+        blended at 0 (eq. 5.19), as `rollout._advance` starts."""
+        self.since_switch = UNSWITCHED
+        if self.interpolate:
+            self._blend()
+        else:
+            self.active = nearest_elite(self.elites, 0.0)
+            self._use(self.elites[self.active, 1:1 + N_PARAMS])  # its weights: the row's, as the kernel's columns
+
+    def _blend(self) -> None:
+        """Eq. 5.19: the parameters of the elites blended at the sensed gradient (unmeasured: at 0)."""
+        g = 0.0 if math.isnan(self.gradient) else self.gradient
+        params, weights = np.empty(N_PARAMS), np.empty(len(self.connections[2]))
+        blend_elites(self.elites, g, params, weights, np.empty(8), np.empty(8), self.cfg.evaluation.dt,
+                     self.cfg.cpg.knee_tau_ratio)
+        self._use(params)  # the template's weights are the parameter row's own: the blended ones
+
+    def _touchdown(self) -> None:
+        """At a touchdown, the switch eq. 5.18 lets the nearest elite make (`rollout.switch_target`)."""
+        self.since_switch += 1
+        c = self.cfg.cpg
+        if self.since_switch > c.switch_dwell and not math.isnan(self.gradient):
+            first_hop = 1 + N_PARAMS + len(self.connections[2])
+            k = switch_target(self.elites, self.active, self.gradient, math.tan(math.radians(c.switch_margin)),
+                              first_hop)
+            if k != self.active:
+                self.active, self.since_switch = k, 0
+                self._use(self.elites[k, 1:1 + N_PARAMS])
 
     def reset(self) -> None:
         """The CPG at its start (docs/model.md §5), after the warm-up (unmodulated) with the parameters
@@ -103,7 +127,7 @@ class WarmCpg:
         warm_up(self.u, self.v, self.y, self.act, self.fb, self.dt_tau, self.dt_tau_p, self.p[P_BETA],
                 self.p[P_U0], *self.connections, steps(self.cfg.cpg.warmup, self.cfg.evaluation.dt))
         if self.elites is not None:
-            self._switch()
+            self._start_elites()
 
     def modulate(self, modulation: np.ndarray, tau_scale: np.ndarray) -> None:
         """Hold a CPG-RL action's modulation (`cpgwalk.cpg.modulation.modulation_of`: 8 offsets, 4
@@ -124,9 +148,12 @@ class WarmCpg:
         body[:5] = sensed[:5]
         body[5] = velocity
         if self.sensed or self.elites is not None:  # the gradient from the feet (eqs. 1.3, 5.10)
+            touchdown = t_r * (1.0 - self.prev_contacts[0]) + t_l * (1.0 - self.prev_contacts[1]) > 0.0
             changed = self._sense(sensed, t_r, t_l)
-            if changed and self.elites is not None:
-                self._switch()
+            if self.elites is not None and self.interpolate and changed:
+                self._blend()
+            elif self.elites is not None and not self.interpolate and touchdown:
+                self._touchdown()
         p = self.p
         values = p[P_BETA], p[P_U0], p[P_A1], p[P_A2], p[P_A3], p[P_A4], p[P_RESET]
         if self.sensed:

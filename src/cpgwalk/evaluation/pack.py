@@ -95,6 +95,9 @@ def model_arrays(cfg: Config) -> ModelArrays:
     # (no gravity: no fall to capture, 0)
     standing = (b.m * (b.l1 + b.l2) + 2.0 * b.m1 * (b.l2 + 0.5 * b.l1) + b.m2 * b.l2) / (b.m + 2.0 * (b.m1 + b.m2))
     vec[L.M_CAPTURE_TIME] = math.sqrt(standing / b.g) if b.g > 0.0 else 0.0
+    vec[L.M_SWITCH_DWELL] = cpg.switch_dwell
+    vec[L.M_SWITCH_MARGIN] = math.tan(math.radians(cpg.switch_margin))
+    vec[L.M_INTERPOLATE] = 1.0 if cpg.repertoire_mode == "interpolate" else 0.0
     for j, (lo, hi) in enumerate(scheduled_ranges(cfg.genome)):
         vec[L.M_SCHEDULE_LO + j], vec[L.M_SCHEDULE_HI + j] = lo, hi
     return ModelArrays(vec, _ground(te))

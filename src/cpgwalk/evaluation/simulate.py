@@ -13,6 +13,7 @@ import numba
 import numpy as np
 
 from ..config import ONE_PUSH, Config, read_repertoire
+from ..config.repertoire import first_hops
 from ..core.cpgcode import cpg_stage
 from ..core.lanes import LANES, WARM_SIZE, group_kernel, warm_group
 from ..core.layout import (
@@ -133,18 +134,24 @@ def _run(arrays, params: np.ndarray, conn_to: np.ndarray, conn_from: np.ndarray,
 
 
 def repertoire_rows(config: Config) -> np.ndarray | None:
-    """The configuration's repertoire (cpg.repertoire) in the kernels' form, (K, 1 + N_PARAMS + T): each
-    elite's gradient tan(slope), its parameter row and its T connection weights; None without one."""
+    """The configuration's repertoire (cpg.repertoire) in the kernels' form, (K, 1 + N_PARAMS + T + K): each
+    elite's gradient tan(slope), its parameter row, its T connection weights and its first hops towards each
+    elite (`first_hops`: the file's checked switches where cpg.switch_graph, else every switch); None
+    without one."""
     repertoire = read_repertoire(config)
     if repertoire is None:
         return None
-    return elite_rows(repertoire.gradients, decode(repertoire.genes, config), config)
+    allowed = repertoire.allowed if config.cpg.switch_graph else None
+    return elite_rows(repertoire.gradients, decode(repertoire.genes, config), config, allowed)
 
 
-def elite_rows(gradients: np.ndarray, params: np.ndarray, config: Config) -> np.ndarray:
-    """A repertoire in the kernels' form from its elites' gradients (K,) and parameter rows (K, N_PARAMS)."""
+def elite_rows(gradients: np.ndarray, params: np.ndarray, config: Config,
+               allowed: np.ndarray | None = None) -> np.ndarray:
+    """A repertoire in the kernels' form from its elites' gradients (K,), parameter rows (K, N_PARAMS) and
+    allowed switches ((K, K) bool; None: all)."""
     weights = template_weights(params, config)[2]
-    return np.ascontiguousarray(np.column_stack([gradients, params, weights]), dtype=np.float64)
+    hops = first_hops(allowed, len(gradients))
+    return np.ascontiguousarray(np.column_stack([gradients, params, weights, hops]), dtype=np.float64)
 
 
 @dataclass(frozen=True)

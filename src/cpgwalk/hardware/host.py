@@ -52,8 +52,10 @@ class HostCpg:
         self.unsensed = [note for note in notes if note is not None]
         if self.cpg.elites is not None:  # eq. 5.13 switches on the sensed slope, which stays 0 here
             slopes = np.degrees(np.arctan(self.cpg.elites[:, 0]))
+            runs = "the elites blended at 0 deg (cpg.repertoire_mode = interpolate) run" if self.cpg.interpolate \
+                else f"the {slopes[self.cpg.active]:+.0f} deg elite, the one nearest 0, runs"
             self.unsensed.append(f"the repertoire of {len(slopes)} elites (cpg.repertoire: no slope is sensed, so "
-                                 f"the {slopes[self.cpg.active]:+.0f} deg elite, the one nearest 0, runs throughout)")
+                                 f"{runs} throughout; no switch, dwell or margin applies)")
         self.advance(0.0)  # compile before any deadline: the first frame must not wait for the JIT
 
     def initial_pose(self) -> np.ndarray:
