@@ -63,6 +63,10 @@ def test_the_build_writes_a_controller_every_command_runs(run, tmp_path, capsys)
     for course in COURSES:
         r = simulate(best, flat.replace(terrain=course.terrain(flat.start.hip_x)))
         assert record["courses"][course.name] == (not r.fell and r.fitness >= COURSE_DISTANCE), course.name
+    # the switches between the kept elites were checked and written with them
+    k = len(rep.slopes_deg)
+    assert rep.allowed is not None and rep.allowed.shape == (k, k) and rep.allowed.diagonal().all()
+    assert "switch_check" in record and "of the ordered pairs allowed" in printed
     slope2 = {"terrain": {"slope": 2.0}}
     assert simulate(best, from_file.replace(**slope2)).fitness == simulate(best, stored.replace(**slope2)).fitness
     # the run directory's commands run the controller: simulate RUN
@@ -98,7 +102,8 @@ def test_bad_requests_are_refused_before_anything_is_written(run, tmp_path, caps
 
 # --- a repertoire that cannot brick a run (issue 48) ------------------------------------------------------------
 
-BUILD = ["--slopes", "-1:1", "--iterations", "1", "--batch", "4", "--judge-top", "1", "--no-courses", "--quiet"]
+BUILD = ["--slopes", "-1:1", "--iterations", "1", "--batch", "4", "--judge-top", "1", "--no-courses", "--quiet",
+         "--no-switch-check"]
 
 
 def test_a_run_whose_layout_schedules_its_own_gains_is_refused(tmp_path, capsys):
@@ -150,7 +155,8 @@ def test_the_build_holds_the_runs_lock_and_a_full_disk_leaves_the_run_as_it_was(
         real_write(path, write)
     monkeypatch.setattr(repertoire, "atomic_write", full_disk)
     with pytest.raises(OSError):
-        repertoire.build_repertoire(copy, (-1, 1), 1, 4, judge_top=1, courses=False, progress=progress)
+        repertoire.build_repertoire(copy, (-1, 1), 1, 4, judge_top=1, courses=False, check_switches=False,
+                                    progress=progress)
     assert refused and refused[0][0] == 2 and "in use" in refused[0][1], refused
     assert not holds_lock(copy)
     assert not (copy / "repertoire.json").exists() and (copy / "config.toml").read_text() == before
@@ -192,3 +198,32 @@ def test_a_repertoire_file_of_the_wrong_kind_is_one_line(run, tmp_path, capsys, 
     assert main(["simulate", str(built), "--duration", "0.3", "--set", f"cpg.repertoire={path}"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and words in err and "cpg.repertoire" in err
+
+
+def test_a_switch_into_an_elite_that_falls_is_not_allowed_and_not_taken(run, tmp_path, capsys):
+    """A repertoire of the run's walker at 0 deg and a genome that cannot walk at 3 deg (every gene 0: it
+    stands): the check refuses both switches (into it the walker stops; from it, the walker never reaches the
+    ramp); with the graph the controller on a 3 deg slope is the walker's own run bit for bit, without it
+    the controller stops walking."""
+    from cpgwalk.config import Repertoire
+    from cpgwalk.evolution.repertoire import write_built
+    copy = tmp_path / "copy"
+    shutil.copytree(run, copy)
+    cfg = load_run_config(copy)
+    best = np.array(json.loads((copy / "best.json").read_text())["genes"])
+    faller = np.zeros_like(best)
+    write_built(copy, cfg, Repertoire(np.array([0.0, 3.0]), np.stack([best, faller]), np.zeros(2)))
+    assert main(["repertoire", str(copy), "--check-switches", "--threads", "2"]) == 0
+    assert "0% of the ordered pairs allowed" in capsys.readouterr().out
+    stored = load_run_config(copy)
+    rep = read_repertoire(stored)
+    np.testing.assert_array_equal(rep.allowed, [[True, False], [False, True]])
+    held = rep.record["switch_check"]["held_min_s"]
+    assert held[0][1] == 0.0 and held[1][0] is None  # it reached the ramp, then stopped; from 1: never
+    slope3 = {"terrain": {"slope": 3.0}, "evaluation": {"duration": 2.0}}
+    alone = simulate(best, stored.replace(cpg={"repertoire": ""}, **slope3), record_every=100)
+    graph = simulate(best, stored.replace(**slope3), record_every=100)
+    free = simulate(best, stored.replace(cpg={"switch_graph": False}, **slope3), record_every=100)
+    assert not alone.fell and (graph.fitness, graph.fell, graph.t_end) == (alone.fitness, alone.fell, alone.t_end)
+    np.testing.assert_array_equal(graph.data["hip_x"], alone.data["hip_x"])
+    assert alone.fitness > 0.3 and free.fitness < 0.1 and not np.array_equal(free.data["hip_x"], alone.data["hip_x"])

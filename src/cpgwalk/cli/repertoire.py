@@ -40,6 +40,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     rep.add_argument("--no-courses", action="store_true",
                      help="choose the controller by the task slopes alone, not also by the sixteen courses whose "
                           "slope changes along the way")
+    rep.add_argument("--no-switch-check", action="store_true",
+                     help="do not check the switches between the kept elites (every switch is then allowed)")
+    rep.add_argument("--check-switches", action="store_true",
+                     help="only check the switches of RUN_DIR's repertoire again and write the allowed ones")
     rep.add_argument("--threads", type=int, default=None, help="threads (default: all cores)")
     rep.add_argument("--quiet", action="store_true", help="no progress line")
     rep.set_defaults(handler=cmd_repertoire)
@@ -50,13 +54,18 @@ def cmd_repertoire(args: argparse.Namespace) -> int:
     from ..evolution.repertoire import build_repertoire
 
     check_threads(args.threads)
+    if args.check_switches:
+        from ..evolution.repertoire import recheck_switches
+        _print_switches(args.run_dir, recheck_switches(args.run_dir, threads=args.threads))
+        return 0
 
     def progress(i: int, n: int, coverage: float) -> None:
         if not args.quiet:
             print(f"\riteration {i}/{n}  tasks filled {coverage:.0%}", end="", file=sys.stderr, flush=True)
     built = build_repertoire(args.run_dir, _slopes(args.slopes), args.iterations, args.batch, threads=args.threads,
                              min_span=args.min_span, judge_top=args.judge_top,
-                             courses=not args.no_courses, progress=progress)
+                             courses=not args.no_courses, check_switches=not args.no_switch_check,
+                             progress=progress)
     if not args.quiet:
         print(file=sys.stderr)
     rec = built.repertoire.record
@@ -70,4 +79,17 @@ def cmd_repertoire(args: argparse.Namespace) -> int:
         fit_s = "-" if fit is None else f"{fit:.3f}"
         dist_s = "-" if dist is None else f"{dist:.3f}" + ("" if walks else " (falls)")
         print(f"{slope:>+6.0f} {fit_s:>15} {dist_s:>12} {kept:>5}")
+    if built.switches is not None:
+        _print_switches(args.run_dir, built.switches)
     return 0
+
+
+def _print_switches(run_dir: str, switches) -> None:
+    """The switch graph's coverage and the disallowed switches (`cpgwalk.evolution.switches`)."""
+    print(f"{run_dir}/repertoire.json: switches checked on ramps at {switches.phases} phases ({switches.hold:g} s "
+          f"after each): {switches.coverage:.0%} of the ordered pairs allowed, {switches.neighbour_coverage:.0%} "
+          "of those between neighbours")
+    k = len(switches.allowed)
+    refused = [(i, j) for i in range(k) for j in range(k) if not switches.allowed[i, j]]
+    if refused:
+        print("not allowed (elite i -> j, by index): " + ", ".join(f"{i}->{j}" for i, j in refused))

@@ -4,8 +4,9 @@
 The file is JSON (no code is read): ``{"format": "cpgwalk-repertoire/1", "slopes_deg": [...],
 "genes": [[...], ...], "fitness": [...], "record": {...}}``, one elite per slope, its genes in the
 configuration's gene layout, and optionally ``"switches": [[0 or 1, ...], ...]``, the K x K switches
-i -> j that were checked and allowed (`cpgwalk.evolution.switches`; eq. 5.18). A relative ``cpg.repertoire`` in a TOML file is relative to that file's
-folder (`resolve_paths`), so a run directory's config.toml names its own ``repertoire.json``.
+i -> j that were checked and allowed (`cpgwalk.evolution.switches`; eq. 5.18). A relative
+``cpg.repertoire`` in a TOML file is relative to that file's folder (`resolve_paths`), so a run
+directory's config.toml names its own ``repertoire.json``.
 """
 
 from __future__ import annotations

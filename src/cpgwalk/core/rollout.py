@@ -120,7 +120,8 @@ def run_switching(model, ground, params, conn_to, conn_from, conn_w, scratch, re
     the gradient starts unmeasured, nan, and the first measurement is taken whole, `first_gradient`).
 
     repertoire: (K, 1 + N_PARAMS + T + K) rows of (the elite's gradient tan(slope), its parameter row, its
-    T connection weights, its first hops towards each elite: `switch_target`), K >= 1. params and conn_w are overwritten with the elite's (pass copies)."""
+    T connection weights, its first hops towards each elite: `switch_target`), K >= 1. params and conn_w
+    are overwritten with the elite's (pass copies)."""
     return _evaluation(model, ground, params, conn_to, conn_from, conn_w, scratch, rec, rec_every, desc, math.nan,
                        repertoire)
 

@@ -124,6 +124,22 @@ def simulate(network_or_genes: Network | Any, config: Config, record_every: int 
     return rollout_from_rows(config, fitness, fell, t_end, hip_y_max, rec, filled, every, desc)
 
 
+def simulate_switching(start_params: np.ndarray, repertoire: np.ndarray, config: Config,
+                       record_every: int | None = None) -> Rollout:
+    """`simulate` of a switching controller given in the kernels' form (`elite_rows`; config's own
+    cpg.repertoire ignored), warmed up by the parameter row `start_params`."""
+    params = np.ascontiguousarray(np.atleast_2d(start_params), dtype=np.float64)
+    arrays = model_arrays(config)
+    conn_to, conn_from, conn_w = template_weights(params, config)
+    every = checked_record_every(record_every)
+    rows = steps(config.evaluation.duration, config.evaluation.dt) // every + 1 if every else 0
+    rec = np.full((rows, N_CHANNELS), np.nan)
+    desc = np.empty(N_DESCRIPTORS)
+    fitness, fell, t_end, hip_y_max, filled = _run(arrays, params[0], conn_to, conn_from, conn_w[0], rec, every, desc,
+                                                   np.ascontiguousarray(repertoire, dtype=np.float64))
+    return rollout_from_rows(config, fitness, fell, t_end, hip_y_max, rec, filled, every, desc)
+
+
 def _run(arrays, params: np.ndarray, conn_to: np.ndarray, conn_from: np.ndarray, conn_w: np.ndarray,
          rec: np.ndarray, every: int, desc: np.ndarray, repertoire: np.ndarray | None):
     """One network's evaluation by the scalar kernel: `run_one`, or `run_switching` with a repertoire."""

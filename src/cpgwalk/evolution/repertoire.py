@@ -24,6 +24,10 @@ metres on them); then, of every band of slopes around 0, the band whose elites a
 walking it alone) where that walks more. A search-step elite may be a lucky one, and an elite that walks
 its own slope may make a neighbouring slope or a course fall after a switch: the choice sees both.
 
+Then the switches between the kept elites are checked before they are trusted (`cpgwalk.evolution.switches`:
+each ordered pair on a ramp from one slope to the other, met at four phases, at the fine step) and the
+allowed ones written with them (eq. 5.18 follows them; `check_switches=False` leaves every switch allowed).
+
 Written at the end, atomically: RUN/repertoire.json (`cpgwalk.config.repertoire`) and RUN/config.toml
 with cpg.repertoire = "repertoire.json", so that `simulate(best["genes"], load_config(path=RUN /
 "config.toml"))` and every command that takes the run directory run the switching controller. The
@@ -42,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import Config, Repertoire, config_to_toml, switching_refused, write_repertoire
+from ..config import Config, Repertoire, config_to_toml, read_repertoire, switching_refused, write_repertoire
 from ..cpg.genome import decode, load_genome
 from ..errors import ConfigError, RunDirError
 from ..evaluation.courses import COURSE_DISTANCE, COURSES
@@ -53,6 +57,8 @@ from ..files import atomic_write, lock_run_dir, unlock_run_dir
 from ..spec.target import UPRIGHT_HIP, UPRIGHT_TILT, WALKED
 from .qd import INVALID, load_archive, ribs_library
 from .rundir import load_run_config, read_checkpoint, read_history, run_seed
+from .switches import SwitchCheck
+from .switches import check_switches as check_switch_graph
 
 FILE = "repertoire.json"
 MAX_EVALUATIONS = 2_000_000
@@ -62,7 +68,7 @@ MAX_EVALUATIONS = 2_000_000
 class RepertoireBuild:
     """What `build_repertoire` made: the repertoire written, the tasks searched, per task the archive's
     elite's search fitness (nan: empty cell) and whether the elite kept walks its slope at the fine step,
-    the evaluations spent and the wall time (s)."""
+    the evaluations spent, the wall time (s) and the switches' check (None: not checked)."""
 
     repertoire: Repertoire
     tasks: np.ndarray
@@ -70,6 +76,7 @@ class RepertoireBuild:
     walks: np.ndarray
     evaluations: int
     seconds: float
+    switches: SwitchCheck | None = None
 
 
 def run_genomes(run: Path, cfg: Config) -> np.ndarray:
@@ -98,14 +105,16 @@ def judge_config(cfg: Config, slope: float) -> Config:
 
 
 def controllers(elite_sets: list[dict[float, np.ndarray]], slope: float, best: np.ndarray, cfg: Config,
-                threads: int | None) -> EvaluationResult:
+                threads: int | None, allowed: np.ndarray | None = None) -> EvaluationResult:
     """Switching controllers evaluated on `slope` under cfg: each a {slope (deg): genes} set of elites,
-    warmed up by `best` (eq. 5.13: the flat elite walks until a touchdown senses the slope)."""
+    warmed up by `best` (eq. 5.13: the flat elite walks until a touchdown senses the slope), with the
+    switches `allowed` ((K, K) bool; None: all)."""
     best_row = decode(best, cfg)[0]
     reps = []
     for elites in elite_sets:
         slopes = sorted(elites)
-        reps.append(elite_rows(np.tan(np.radians(slopes)), decode(np.stack([elites[x] for x in slopes]), cfg), cfg))
+        reps.append(elite_rows(np.tan(np.radians(slopes)), decode(np.stack([elites[x] for x in slopes]), cfg), cfg,
+                               allowed))
     return evaluate_switching(best_row, reps, cfg, threads)
 
 
@@ -157,7 +166,7 @@ def check_build(slopes: np.ndarray, iterations: int, batch: int, judge_top: int 
 
 def build_repertoire(run: str | Path, slopes: tuple[int, int] = (-5, 5), iterations: int = 100, batch: int = 64,
                      threads: int | None = None, min_span: float | None = None, judge_top: int = 8,
-                     courses: bool = True,
+                     courses: bool = True, check_switches: bool = True,
                      progress: Callable[[int, int, float], None] | None = None) -> RepertoireBuild:
     """Build RUN's repertoire (the module's docstring) and write it into the run directory.
 
@@ -165,7 +174,8 @@ def build_repertoire(run: str | Path, slopes: tuple[int, int] = (-5, 5), iterati
     MT-ME iterations after the start and the mutants a iteration; min_span: cpg.slope_min_span (m) for
     the controller's sensing, searched with and written into RUN/config.toml (None: the run's);
     judge_top: the fittest genomes of each task (at the search step) judged at the fine step; courses:
-    judge the controller on the sixteen courses too;
+    judge the controller on the sixteen courses too; check_switches: check the switches between the kept
+    elites and write the allowed ones (`cpgwalk.evolution.switches`);
     progress(iteration, iterations, coverage) after each."""
     started = time.perf_counter()
     run = Path(run)
@@ -186,13 +196,14 @@ def build_repertoire(run: str | Path, slopes: tuple[int, int] = (-5, 5), iterati
     ribs = ribs_library("cpgwalk repertoire")
     lock_run_dir(run)  # held for the whole build: no evolve --force, --resume or second build meanwhile
     try:
-        return _search(run, cfg, ribs, tasks, iterations, batch, threads, judge_top, courses, progress, started)
+        return _search(run, cfg, ribs, tasks, iterations, batch, threads, judge_top, courses, check_switches,
+                       progress, started)
     finally:
         unlock_run_dir(run)
 
 
 def _search(run: Path, cfg: Config, ribs: Any, tasks: np.ndarray, iterations: int, batch: int,
-            threads: int | None, judge_top: int, courses: bool,
+            threads: int | None, judge_top: int, courses: bool, check_switches: bool,
             progress: Callable[[int, int, float], None] | None, started: float) -> RepertoireBuild:
     """`build_repertoire`'s search and its end, the run's lock held."""
     genes = run_genomes(run, cfg)
@@ -234,12 +245,12 @@ def _search(run: Path, cfg: Config, ribs: Any, tasks: np.ndarray, iterations: in
         if progress is not None:
             progress(it + 1, iterations, len(archive) / n_tasks)
     return _finish(run, cfg, tasks, best, _current(archive, tasks, best), history, evaluations, iterations, batch,
-                   judge_top, courses, seed, started, threads)
+                   judge_top, courses, check_switches, seed, started, threads)
 
 
 def _finish(run: Path, cfg: Config, tasks: np.ndarray, best: np.ndarray, elites: dict[float, np.ndarray],
             told: list[tuple[np.ndarray, ...]], evaluations: int, iterations: int, batch: int, judge_top: int,
-            courses: bool, seed: int, started: float, threads: int | None) -> RepertoireBuild:
+            courses: bool, check_switches: bool, seed: int, started: float, threads: int | None) -> RepertoireBuild:
     """The controller chosen at the fine step, by the grounds it walks (the task slopes, and with `courses`
     the sixteen courses): starting from the archive's elites, each task in turn (nearest 0 deg first) keeps
     its elite, takes one of its judge_top fittest genomes at the search step, or is left out, whichever makes
@@ -258,8 +269,8 @@ def _finish(run: Path, cfg: Config, tasks: np.ndarray, best: np.ndarray, elites:
     needed = [need for _, need in judges]
     current = dict(elites)
 
-    def results(options: list[dict[float, np.ndarray]]) -> list[EvaluationResult]:
-        return [controllers(options, 0.0, best, judge, threads) for judge, _ in judges]
+    def results(options: list[dict[float, np.ndarray]], allowed: np.ndarray | None = None) -> list[EvaluationResult]:
+        return [controllers(options, 0.0, best, judge, threads, allowed) for judge, _ in judges]
 
     for k in sorted(range(len(tasks)), key=lambda i: (abs(tasks[i]), tasks[i])):
         slope = float(tasks[k])
@@ -281,11 +292,14 @@ def _finish(run: Path, cfg: Config, tasks: np.ndarray, best: np.ndarray, elites:
     scored = results([current, *options])
     scores = [_score(scored, needed, i) for i in range(len(options) + 1)]
     current = [current, *options][max(range(len(options) + 1), key=lambda i: (scores[i], -i))]  # ties: the earlier
-    final = results([current])
+    # the switches between the chosen elites checked, and the controller judged as it runs them
+    kept = sorted(current)
+    switches = check_switch_graph(np.array(kept), np.stack([current[x] for x in kept]), best, cfg, threads=threads) \
+        if check_switches else None
+    final = results([current], None if switches is None else switches.allowed)
     walks = np.array([not r.fell[0] and r.fitness[0] >= WALKED for r in final[:len(tasks)]])
     distance = np.array([r.fitness[0] for r in final[:len(tasks)]])
     courses_walked = [bool(not r.fell[0] and r.fitness[0] >= COURSE_DISTANCE) for r in final[len(tasks):]]
-    kept = sorted(current)
     cell_fitness = np.full(len(tasks), np.nan)
     for k, x in enumerate(tasks):
         rows = np.flatnonzero((task == k) & np.isfinite(fitness))
@@ -304,7 +318,17 @@ def _finish(run: Path, cfg: Config, tasks: np.ndarray, best: np.ndarray, elites:
               "chosen_by": "the slopes " + ("and courses " if courses else "") + "the whole controller walks at the "
                            "fine step",
               "courses": {c.name: w for c, w in zip(COURSES, courses_walked, strict=False)} if courses else None}
-    repertoire = Repertoire(tasks[keep], cell_genes[keep], cell_fitness[keep], record)
+    if switches is not None:
+        record["switch_check"] = switches.record()
+    repertoire = Repertoire(tasks[keep], cell_genes[keep], cell_fitness[keep], record,
+                            None if switches is None else switches.allowed)
+    write_built(run, cfg, repertoire)
+    return RepertoireBuild(repertoire, tasks, cell_fitness, walks, evaluations, time.perf_counter() - started, switches)
+
+
+def write_built(run: Path, cfg: Config, repertoire: Repertoire) -> None:
+    """RUN/repertoire.json and RUN/config.toml naming it (with the sensing it was built with), written
+    atomically together: a failure leaves both as they were."""
     sensing = {"repertoire": FILE, "slope_min_span": cfg.cpg.slope_min_span}  # relative: the run's own
     text = config_to_toml(load_run_config(run, check=False).replace(cpg=sensing))
     old = (run / FILE).read_bytes() if (run / FILE).is_file() else None
@@ -317,4 +341,23 @@ def _finish(run: Path, cfg: Config, tasks: np.ndarray, best: np.ndarray, elites:
         else:
             atomic_write(run / FILE, lambda p: p.write_bytes(old))
         raise
-    return RepertoireBuild(repertoire, tasks, cell_fitness, walks, evaluations, time.perf_counter() - started)
+
+
+def recheck_switches(run: str | Path, threads: int | None = None) -> SwitchCheck:
+    """Check the switches of RUN's repertoire again (`cpgwalk repertoire RUN --check-switches`) and write the
+    allowed ones into RUN/repertoire.json; the elites are left as they are."""
+    run = Path(run)
+    cfg = load_run_config(run, check=False)
+    repertoire = read_repertoire(cfg)
+    if repertoire is None:
+        raise RunDirError(f"{run} has no repertoire: build it first (cpgwalk repertoire {run})")
+    best = load_genome(run / "best.json", cfg)
+    lock_run_dir(run)
+    try:
+        switches = check_switch_graph(repertoire.slopes_deg, repertoire.genes, best, cfg, threads=threads)
+        record = {**repertoire.record, "switch_check": switches.record()}
+        write_repertoire(run / FILE, Repertoire(repertoire.slopes_deg, repertoire.genes, repertoire.fitness, record,
+                                                switches.allowed))
+    finally:
+        unlock_run_dir(run)
+    return switches
