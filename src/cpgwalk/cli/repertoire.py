@@ -40,6 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     rep.add_argument("--no-courses", action="store_true",
                      help="choose the controller by the task slopes alone, not also by the sixteen courses whose "
                           "slope changes along the way")
+    rep.add_argument("--course-tasks", action="store_true",
+                     help="search each task on a course that enters its slope from a neighbouring task's (at a kink "
+                          "0.3-0.6 m ahead, drawn each iteration) instead of on its slope alone")
     rep.add_argument("--no-switch-check", action="store_true",
                      help="do not check the switches between the kept elites (every switch is then allowed)")
     rep.add_argument("--check-switches", action="store_true",
@@ -65,6 +68,7 @@ def cmd_repertoire(args: argparse.Namespace) -> int:
     built = build_repertoire(args.run_dir, _slopes(args.slopes), args.iterations, args.batch, threads=args.threads,
                              min_span=args.min_span, judge_top=args.judge_top,
                              courses=not args.no_courses, check_switches=not args.no_switch_check,
+                             course_tasks=args.course_tasks,
                              progress=progress)
     if not args.quiet:
         print(file=sys.stderr)

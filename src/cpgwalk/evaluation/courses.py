@@ -11,6 +11,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 COURSE_SLOPES = (3.0, 5.0)        # deg: the steepest slope along a course; 5: the target's slope range
 COURSE_WAVELENGTHS = (2.0, 1.0)   # m: the slope changes sign every half wavelength
 COURSE_DISTANCE = 1.0             # m: a course is walked with no fall and this much hip progress, half the
@@ -50,3 +52,62 @@ COURSES: tuple[Course, ...] = tuple(Course(start, wavelength, steepest) for stee
 def course_walked(fell: bool, distance: float) -> bool:
     """A course is walked with no fall and at least COURSE_DISTANCE m of hip progress."""
     return (not fell) and distance >= COURSE_DISTANCE
+
+
+@dataclass(frozen=True)
+class SlopeSequence:
+    """A course of straight pieces: `slopes` (deg) one after the other, the first from placing, each next
+    one from `changes` (m ahead of the start, increasing); `smooth` spreads each change evenly over
+    SMOOTH_SPAN m of kinks (SMOOTH_KINKS of them) instead of one kink."""
+
+    name: str
+    slopes: tuple[float, ...]
+    changes: tuple[float, ...]
+    smooth: bool = False
+
+    def terrain(self, start_x: float = 0.0) -> dict[str, Any]:
+        """The `[terrain]` values of the course for a walker placed at x = start_x (m): terrain.slope and
+        the kinks terrain.ramp_x / ramp_slope (no Fourier term, no step)."""
+        xs, slopes = [], []
+        for before, after, at in zip(self.slopes[:-1], self.slopes[1:], self.changes, strict=True):
+            if self.smooth:
+                for k in range(1, SMOOTH_KINKS + 1):
+                    xs.append(start_x + at - 0.5 * SMOOTH_SPAN + (k - 0.5) * SMOOTH_SPAN / SMOOTH_KINKS)
+                    slopes.append(before + (after - before) * k / SMOOTH_KINKS)
+            else:
+                xs.append(start_x + at)
+                slopes.append(after)
+        return {"slope": self.slopes[0], "ramp_x": tuple(xs), "ramp_slope": tuple(slopes), "fourier_a": (),
+                "fourier_b": ()}
+
+    def slope_at(self, distance: float) -> float:
+        """The slope (deg) of the piece `distance` m ahead of the start (the kinks' middle for a smooth one)."""
+        k = int(np.searchsorted(np.asarray(self.changes), distance, side="right"))
+        return self.slopes[k]
+
+
+SMOOTH_SPAN = 0.4    # m: a smooth course's change of slope spread over this
+SMOOTH_KINKS = 4     # kinks of a smooth change
+RANDOM_SEED = 52     # the random-course battery's generator seed (issue 52's number; not picked by results)
+
+
+def random_courses(n: int = 24, max_slope: float = 5.0, pieces: tuple[float, float] = (0.5, 2.0),
+                   length: float = 5.0, seed: int = RANDOM_SEED) -> tuple[SlopeSequence, ...]:
+    """A battery of n courses, half stepped and half smooth: slopes drawn uniformly in +-max_slope (deg, to
+    0.1 deg), each piece pieces[0]..pieces[1] m long (uniform), the first change within the first piece's
+    length, until `length` m ahead of the start. The same battery for every controller (numpy's PCG64
+    seeded by `seed`)."""
+    rng = np.random.Generator(np.random.PCG64(seed))
+    out = []
+    for i in range(n):
+        smooth = i >= n // 2
+        slopes = [round(float(rng.uniform(-max_slope, max_slope)), 1)]
+        changes: list[float] = []
+        at = float(rng.uniform(*pieces))
+        while at < length:
+            changes.append(round(at, 3))
+            slopes.append(round(float(rng.uniform(-max_slope, max_slope)), 1))
+            at += float(rng.uniform(*pieces))
+        out.append(SlopeSequence(f"random {'smooth' if smooth else 'stepped'} {i}", tuple(slopes), tuple(changes),
+                                 smooth))
+    return tuple(out)

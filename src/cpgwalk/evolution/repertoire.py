@@ -24,6 +24,10 @@ metres on them); then, of every band of slopes around 0, the band whose elites a
 walking it alone) where that walks more. A search-step elite may be a lucky one, and an elite that walks
 its own slope may make a neighbouring slope or a course fall after a switch: the choice sees both.
 
+With `course_tasks` a task is a course instead of its slope alone: the task's slope entered from a
+neighbouring task's at a kink 0.3-0.6 m ahead (drawn each iteration: the phase the gait meets it at), so
+that an elite is chosen for being switched into as well as for its own slope.
+
 Then the switches between the kept elites are checked before they are trusted (`cpgwalk.evolution.switches`:
 each ordered pair on a ramp from one slope to the other, met at four phases, at the fine step) and the
 allowed ones written with them (eq. 5.18 follows them; `check_switches=False` leaves every switch allowed).
@@ -98,6 +102,13 @@ def task_config(cfg: Config, slope: float) -> Config:
     return cfg.without_vary().replace(terrain={"slope": float(slope)}, cpg={"repertoire": ""})
 
 
+def course_task_config(cfg: Config, slope: float, from_slope: float, ahead: float) -> Config:
+    """The search's configuration on a course task: `from_slope` deg from placing, then `slope` deg beyond the
+    hip's x at placing + `ahead` m (a kink: `terrain.ramp_x`), so that the task's elite is switched into."""
+    on = task_config(cfg, from_slope)
+    return on.replace(terrain={"ramp_x": (on.start.hip_x + float(ahead),), "ramp_slope": (float(slope),)})
+
+
 def judge_config(cfg: Config, slope: float) -> Config:
     """The fine-step check of an elite on its slope: the objective off, the target's posture as limits."""
     return fine_config(task_config(cfg, slope).without_objective().replace(
@@ -119,16 +130,34 @@ def controllers(elite_sets: list[dict[float, np.ndarray]], slope: float, best: n
 
 
 def _evaluate_on_tasks(genes: np.ndarray, task: np.ndarray, tasks: np.ndarray, elites: dict[float, np.ndarray],
-                       best: np.ndarray, cfg: Config, threads: int | None) -> np.ndarray:
+                       best: np.ndarray, cfg: Config, threads: int | None,
+                       ground: Callable[[int], Config] | None = None) -> np.ndarray:
     """Each genome's fitness on its own task (an index into tasks) as the controller of the elites so far
-    with it as that task's elite runs it there (the search step, the run's objective); a task's together."""
+    with it as that task's elite runs it there (the search step, the run's objective); a task's together.
+    ground(k): task k's configuration (None: its slope, `task_config`)."""
     fitness = np.empty(len(genes))
     for k in np.unique(task):
         rows = np.flatnonzero(task == k)
         slope = float(tasks[k])
-        fitness[rows] = controllers([{**elites, slope: genes[i]} for i in rows], slope, best,
-                                    task_config(cfg, slope), threads).fitness
+        on = task_config(cfg, slope) if ground is None else ground(int(k))
+        fitness[rows] = controllers([{**elites, slope: genes[i]} for i in rows], slope, best, on, threads).fitness
     return fitness
+
+
+COURSE_AHEAD = (0.3, 0.6)  # m: a course task's kink this far ahead of placing, drawn each iteration (the phase)
+
+
+def _course_grounds(cfg: Config, tasks: np.ndarray, rng: np.random.Generator) -> Callable[[int], Config]:
+    """One iteration's course tasks: each task's slope entered from a neighbouring task's (drawn, the one
+    below or above), at a kink COURSE_AHEAD m ahead (drawn uniformly: the phase the gait meets it at)."""
+    n = len(tasks)
+    below = rng.random(n) < 0.5
+    ahead = rng.uniform(*COURSE_AHEAD, size=n)
+
+    def ground(k: int) -> Config:
+        j = (k - 1 if k > 0 else 1) if below[k] else (k + 1 if k < n - 1 else n - 2)
+        return course_task_config(cfg, float(tasks[k]), float(tasks[j]), float(ahead[k]))
+    return ground
 
 
 def _current(archive, tasks: np.ndarray, best: np.ndarray) -> dict[float, np.ndarray]:
@@ -166,7 +195,7 @@ def check_build(slopes: np.ndarray, iterations: int, batch: int, judge_top: int 
 
 def build_repertoire(run: str | Path, slopes: tuple[int, int] = (-5, 5), iterations: int = 100, batch: int = 64,
                      threads: int | None = None, min_span: float | None = None, judge_top: int = 8,
-                     courses: bool = True, check_switches: bool = True,
+                     courses: bool = True, check_switches: bool = True, course_tasks: bool = False,
                      progress: Callable[[int, int, float], None] | None = None) -> RepertoireBuild:
     """Build RUN's repertoire (the module's docstring) and write it into the run directory.
 
@@ -175,7 +204,8 @@ def build_repertoire(run: str | Path, slopes: tuple[int, int] = (-5, 5), iterati
     the controller's sensing, searched with and written into RUN/config.toml (None: the run's);
     judge_top: the fittest genomes of each task (at the search step) judged at the fine step; courses:
     judge the controller on the sixteen courses too; check_switches: check the switches between the kept
-    elites and write the allowed ones (`cpgwalk.evolution.switches`);
+    elites and write the allowed ones (`cpgwalk.evolution.switches`); course_tasks: each task a course that
+    enters its slope from a neighbouring task's (`_course_grounds`) instead of its slope alone;
     progress(iteration, iterations, coverage) after each."""
     started = time.perf_counter()
     run = Path(run)
@@ -197,20 +227,24 @@ def build_repertoire(run: str | Path, slopes: tuple[int, int] = (-5, 5), iterati
     lock_run_dir(run)  # held for the whole build: no evolve --force, --resume or second build meanwhile
     try:
         return _search(run, cfg, ribs, tasks, iterations, batch, threads, judge_top, courses, check_switches,
-                       progress, started)
+                       course_tasks, progress, started)
     finally:
         unlock_run_dir(run)
 
 
 def _search(run: Path, cfg: Config, ribs: Any, tasks: np.ndarray, iterations: int, batch: int,
-            threads: int | None, judge_top: int, courses: bool, check_switches: bool,
+            threads: int | None, judge_top: int, courses: bool, check_switches: bool, course_tasks: bool,
             progress: Callable[[int, int, float], None] | None, started: float) -> RepertoireBuild:
     """`build_repertoire`'s search and its end, the run's lock held."""
     genes = run_genomes(run, cfg)
     best = genes[0]
     seed = run_seed(run)
-    streams = np.random.SeedSequence([int(seed), 5, 13]).spawn(3)  # eq. 5.13's repertoire: its own streams
+    streams = np.random.SeedSequence([int(seed), 5, 13]).spawn(4)  # eq. 5.13's repertoire: its own streams
     rng = np.random.Generator(np.random.PCG64(streams[0]))
+    course_rng = np.random.Generator(np.random.PCG64(streams[3]))  # course tasks' draws (the others unchanged)
+
+    def ground() -> Callable[[int], Config] | None:
+        return _course_grounds(cfg, tasks, course_rng) if course_tasks else None
     n_tasks = len(tasks)
     lo, hi = tasks[0] - 0.5, tasks[-1] + 0.5
     archive = ribs.archives.GridArchive(solution_dim=cfg.n_genes, dims=[n_tasks], ranges=[(lo, hi)],
@@ -223,7 +257,7 @@ def _search(run: Path, cfg: Config, ribs: Any, tasks: np.ndarray, iterations: in
     # the start: every genome of the run on every task, the run's best the flat elite
     start_genes = np.repeat(genes, n_tasks, axis=0)
     start_task = np.tile(np.arange(n_tasks), len(genes))
-    fitness = _evaluate_on_tasks(start_genes, start_task, tasks, {0.0: best}, best, cfg, threads)
+    fitness = _evaluate_on_tasks(start_genes, start_task, tasks, {0.0: best}, best, cfg, threads, ground())
     objective, measures = told(start_task, fitness)
     archive.add(start_genes, objective, measures)
     evaluations = len(start_genes)
@@ -237,7 +271,7 @@ def _search(run: Path, cfg: Config, ribs: Any, tasks: np.ndarray, iterations: in
         elite_genes, elite_cells = np.asarray(data["solution"]), np.asarray(data["index"])
         nearest = np.argmin(((x[:, None, :] - elite_genes[None, :, :]) ** 2).sum(axis=2), axis=1)
         task = np.clip(elite_cells[nearest] + rng.integers(-1, 2, size=len(x)), 0, n_tasks - 1)
-        fitness = _evaluate_on_tasks(x, task, tasks, _current(archive, tasks, best), best, cfg, threads)
+        fitness = _evaluate_on_tasks(x, task, tasks, _current(archive, tasks, best), best, cfg, threads, ground())
         objective, measures = told(task, fitness)
         emitter.tell(x, objective, measures, archive.add(x, objective, measures))
         history.append((x, task, fitness))
@@ -245,12 +279,13 @@ def _search(run: Path, cfg: Config, ribs: Any, tasks: np.ndarray, iterations: in
         if progress is not None:
             progress(it + 1, iterations, len(archive) / n_tasks)
     return _finish(run, cfg, tasks, best, _current(archive, tasks, best), history, evaluations, iterations, batch,
-                   judge_top, courses, check_switches, seed, started, threads)
+                   judge_top, courses, check_switches, seed, started, threads, course_tasks)
 
 
 def _finish(run: Path, cfg: Config, tasks: np.ndarray, best: np.ndarray, elites: dict[float, np.ndarray],
             told: list[tuple[np.ndarray, ...]], evaluations: int, iterations: int, batch: int, judge_top: int,
-            courses: bool, check_switches: bool, seed: int, started: float, threads: int | None) -> RepertoireBuild:
+            courses: bool, check_switches: bool, seed: int, started: float, threads: int | None,
+            course_tasks: bool = False) -> RepertoireBuild:
     """The controller chosen at the fine step, by the grounds it walks (the task slopes, and with `courses`
     the sixteen courses): starting from the archive's elites, each task in turn (nearest 0 deg first) keeps
     its elite, takes one of its judge_top fittest genomes at the search step, or is left out, whichever makes
@@ -311,6 +346,7 @@ def _finish(run: Path, cfg: Config, tasks: np.ndarray, best: np.ndarray, elites:
     record = {"run_seed": int(seed), "tasks_deg": tasks.tolist(), "iterations": int(iterations), "batch": int(batch),
               "sigma": cfg.qd.sigma, "evaluations": int(evaluations), "search_dt": cfg.evaluation.dt,
               "judge_dt": cfg.evaluation.fine_dt, "judge_top": int(judge_top),
+              "tasks": "courses entering each slope from a neighbouring one" if course_tasks else "slopes",
               "slope_min_span": cfg.cpg.slope_min_span,
               "task_fitness": [None if not np.isfinite(f) else float(f) for f in cell_fitness],
               "fine_distance": [None if not np.isfinite(d) else float(d) for d in distance],

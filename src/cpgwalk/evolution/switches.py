@@ -2,8 +2,9 @@
 repertoire's elites (i -> j), the controller of those two elites on a ramp from slope i to slope j, met at
 several phases of the gait, at the fine step with the objective off and the target's posture as limits;
 the switch is allowed where the walker goes on at least `hold` s after its hip passes the ramp's foot at
-every phase, its hip PROGRESS m farther on by then (walking on, not standing). Written into the repertoire's file as its ``switches`` (`cpg.switch_graph` follows them; a
-switch they do not allow goes through the nearest chain of allowed ones, or is not taken).
+every phase, its hip PROGRESS m farther on by then (walking on, not standing). Written into the
+repertoire's file as its ``switches`` (`cpg.switch_graph` follows them; a switch they do not allow goes
+through the nearest chain of allowed ones, or is not taken).
 
 The ramp: slope i from placing, slope j beyond ramp_x = the hip's x at placing + RAMP_AHEAD + p
 RAMP_SPREAD / phases for p = 0 .. phases - 1 (a kink, no jump: `terrain.ramp_x`), so that the ramp is met
