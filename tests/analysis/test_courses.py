@@ -68,3 +68,30 @@ def test_analyze_reports_the_courses_and_the_command_can_skip_them(capsys):
     assert out["courses"] == [] and out["courses_walked"] == 0
     assert main(args[:-1]) == 0
     assert "courses walked" in capsys.readouterr().out
+
+
+def test_the_random_battery_is_slope_sequences_of_the_stated_draws():
+    """`random_courses`: the packed ground's slope (finite differences of p(x)) is each piece's slope away from
+    its changes, a smooth change passes through the slopes between; the pieces and slopes are in range."""
+    from cpgwalk.evaluation.courses import SMOOTH_SPAN, random_courses
+    battery = random_courses()
+    assert len(battery) == 24 and sum(c.smooth for c in battery) == 12
+    again = random_courses()
+    assert battery == again and random_courses(seed=1) != battery  # the draws are the seed's
+    cfg = load_config(preset="paper", overrides={"terrain.slope": 0.0})
+    x0 = cfg.start.hip_x
+    for course in battery:
+        assert all(abs(s) <= 5.0 for s in course.slopes) and len(course.slopes) == len(course.changes) + 1
+        pieces = np.diff([0.0, *course.changes])
+        assert pieces.min() >= 0.5 - 1e-3 and pieces[1:].max() <= 2.0 + 1e-3 and course.changes[-1] < 5.0
+        ground = cfg.replace(terrain=course.terrain(x0))
+        d = np.linspace(0.01, 5.0, 2000)
+        slope = np.degrees(np.arctan(np.gradient(ground_profile(ground, x0 + d), d)))
+        away = np.min(np.abs(d[:, None] - np.array(course.changes)[None, :]), axis=1) > 0.5 * SMOOTH_SPAN + 0.01
+        expected = np.array([course.slope_at(v) for v in d])
+        np.testing.assert_allclose(slope[away], expected[away], atol=1e-6)
+        if course.smooth:  # within a change, between the slopes either side of it
+            for k, at in enumerate(course.changes):
+                near = np.abs(d - at) < 0.5 * SMOOTH_SPAN - 0.01
+                lo, hi = sorted(course.slopes[k:k + 2])
+                assert np.all((slope[near] >= lo - 1e-6) & (slope[near] <= hi + 1e-6))

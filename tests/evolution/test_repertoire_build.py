@@ -227,3 +227,22 @@ def test_a_switch_into_an_elite_that_falls_is_not_allowed_and_not_taken(run, tmp
     assert not alone.fell and (graph.fitness, graph.fell, graph.t_end) == (alone.fitness, alone.fell, alone.t_end)
     np.testing.assert_array_equal(graph.data["hip_x"], alone.data["hip_x"])
     assert alone.fitness > 0.3 and free.fitness < 0.1 and not np.array_equal(free.data["hip_x"], alone.data["hip_x"])
+
+
+def test_course_tasks_enter_each_slope_from_a_neighbours(run, tmp_path):
+    """`--course-tasks`: a task's ground is its neighbour's slope from placing and its own beyond a kink ahead
+    (the packed profile's slope, by finite differences); the build records that its tasks were courses."""
+    from cpgwalk.evaluation.pack import ground_profile
+    from cpgwalk.evolution.repertoire import COURSE_AHEAD, course_task_config
+    cfg = load_run_config(run)
+    on = course_task_config(cfg, 2.0, 1.0, 0.4)
+    x0 = on.start.hip_x
+    d = np.array([0.1, 0.3, 0.5, 0.9])
+    h = 1e-4
+    slope = np.degrees(np.arctan((ground_profile(on, x0 + d + h) - ground_profile(on, x0 + d - h)) / (2 * h)))
+    np.testing.assert_allclose(slope, [1.0, 1.0, 2.0, 2.0], atol=1e-6)
+    assert COURSE_AHEAD[0] > 0.0 and on.cpg.repertoire == "" and not on.vary.slope
+    built = tmp_path / "courses"
+    shutil.copytree(run, built)
+    assert main(["repertoire", str(built), *BUILD, "--course-tasks"]) == 0
+    assert read_repertoire(load_run_config(built)).record["tasks"].startswith("courses")
