@@ -1,16 +1,17 @@
 """Switches checked before they are trusted (docs/model.md eq. 5.18): for every ordered pair of a
-repertoire's elites (i -> j), the controller of those two elites on a ramp from slope i to slope j, met at
-several phases of the gait, at the fine step with the objective off and the target's posture as limits;
-the switch is allowed where the walker goes on at least `hold` s after its hip passes the ramp's foot at
-every phase, its hip PROGRESS m farther on by then (walking on, not standing). Written into the
-repertoire's file as its ``switches`` (`cpg.switch_graph` follows them; a switch they do not allow goes
-through the nearest chain of allowed ones, or is not taken).
+repertoire's elites (i -> j), the controller on a ramp from slope i to slope j, met at several phases of
+the gait, with no switch allowed but the start's into i and i -> j, at the fine step with the objective
+off and the target's posture as limits; the switch is allowed where the walker goes on at least `hold` s
+after its hip passes the ramp's foot at every phase, its hip PROGRESS m farther on by then (walking on,
+not standing). Written into the repertoire's file as its ``switches`` (`cpg.switch_graph` follows them;
+a switch they do not allow goes through the nearest chain of allowed ones, or is not taken).
 
 The ramp: slope i from placing, slope j beyond ramp_x = the hip's x at placing + RAMP_AHEAD + p
 RAMP_SPREAD / phases for p = 0 .. phases - 1 (a kink, no jump: `terrain.ramp_x`), so that the ramp is met
-at points spread over about one stride (two steps) of these walkers. The controller starts as every
-controller does (the run's best warms the CPG up, then the elite of the two nearest 0 until the first
-touchdown measures slope i), and switches to j when the sensed gradient passes the midpoint between them.
+at points spread over about one stride (two steps) of these walkers. The controller starts as it always
+does (the run's best warms the CPG up, the elite nearest 0 deg walks from placing until the first
+touchdown measures slope i, then i takes over), and switches to j when the sensed gradient comes nearest
+j's: every other switch refused, so that i -> j is the one tried.
 """
 
 from __future__ import annotations
@@ -91,13 +92,16 @@ def check_switches(slopes: np.ndarray, genes: np.ndarray, best: np.ndarray, cfg:
     params = decode(np.asarray(genes), cfg)
     start = decode(best, cfg)[0]
     cases = [(i, j, p) for i in range(k) for j in range(k) if i != j for p in range(phases)]
+    gradients = np.tan(np.radians(slopes))
+    flat = int(np.argmin(np.abs(gradients)))  # the elite that walks from placing (eq. 5.13 at g = 0)
 
     def one(case: tuple[int, int, int]) -> float:
         i, j, p = case
         ahead = RAMP_AHEAD + p * RAMP_SPREAD / phases
         ramp = ramp_config(cfg, slopes[i], slopes[j], ahead).replace(evaluation={"duration": duration})
-        pair = [i, j] if i < j else [j, i]
-        rows = elite_rows(np.tan(np.radians(slopes[pair])), params[pair], ramp)
+        only = np.eye(k, dtype=bool)
+        only[flat, i] = only[i, j] = True  # the start's switch into i, then i -> j
+        rows = elite_rows(gradients, params, ramp, only)
         r = simulate_switching(start, rows, ramp, record_every=record_interval(ramp, RECORD_DT))
         hip_x = r.data["hip_x"]
         passed = np.flatnonzero(hip_x >= ramp.terrain.ramp_x[0])
