@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 import robust_study as rs  # noqa: E402
 
 from cpgwalk import evolve, load_config  # noqa: E402
-from cpgwalk.analysis.gait import analyze  # noqa: E402
+from cpgwalk.analysis.analyze import analyze  # noqa: E402
 from cpgwalk.cpg.genome import load_genome  # noqa: E402
 from cpgwalk.evolution.repertoire import build_repertoire  # noqa: E402
 

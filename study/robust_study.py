@@ -272,7 +272,7 @@ TARGET = {"distance": target.DISTANCE, "slip": target.SLIP, "hip": target.UPRIGH
           "push": target.PUSH}
 
 
-# the push test's bisection (`floquet.largest_push`) resolves 1/256 N s: a largest push within that below the
+# the push test's bisection (`pushes.largest_push`) resolves 1/256 N s: a largest push within that below the
 # target's leaves the target's own push undecided, which `check_target_pushes` then tries itself
 PUSH_RESOLUTION = 1.0 / 256
 
@@ -285,15 +285,15 @@ def push_meets_target(row: dict[str, Any], key: str) -> bool:
 
 def check_target_pushes(row: dict[str, Any], cfg) -> None:
     """For each direction whose largest push lies within the bisection's resolution below the target's: the
-    target's push itself at every phase of the test (`floquet.largest_push` with it as the largest impulse
+    target's push itself at every phase of the test (`pushes.largest_push` with it as the largest impulse
     tried and no bisection), into `<key>_at_target`."""
-    from cpgwalk.analysis import floquet as fl
+    from cpgwalk.analysis import pushes as pu
     from cpgwalk.evaluation.judge import fine_config
-    assert fl.PUSH_MAX / 2 ** fl.PUSH_ITERATIONS == PUSH_RESOLUTION
+    assert pu.PUSH_MAX / 2 ** pu.PUSH_ITERATIONS == PUSH_RESOLUTION
     for key, direction in (("push_forward", 1.0), ("push_backward", -1.0)):
         value = row.get(key)
         if value is not None and TARGET["push"] - PUSH_RESOLUTION <= value < TARGET["push"]:
-            largest = fl.largest_push(np.array(row["genes"]), fine_config(cfg), direction, push_max=TARGET["push"],
+            largest = pu.largest_push(np.array(row["genes"]), fine_config(cfg), direction, push_max=TARGET["push"],
                                       iterations=0)
             row[f"{key}_at_target"] = largest == TARGET["push"]
 
@@ -509,6 +509,7 @@ def remeasure_target_pushes(out: Path) -> None:
 def remeasure_pushes(out: Path) -> None:
     """push_forward / push_backward (and the target) of every stored row again, with the current code."""
     from cpgwalk.analysis import floquet as fl
+    from cpgwalk.analysis import pushes as pu
     for path in sorted(out.glob("*.jsonl")):
         name = path.stem
         if name not in CANDIDATES:
@@ -518,8 +519,8 @@ def remeasure_pushes(out: Path) -> None:
         for row in rows:
             genes = np.array(row["genes"])
             section = fl.section_state(genes, cfg) if not row["fell"] else None
-            row["push_forward"] = fl.largest_push(genes, cfg, +1.0, section=section) if section else None
-            row["push_backward"] = fl.largest_push(genes, cfg, -1.0, section=section) if section else None
+            row["push_forward"] = pu.largest_push(genes, cfg, +1.0, section=section) if section else None
+            row["push_backward"] = pu.largest_push(genes, cfg, -1.0, section=section) if section else None
             row["target"] = meets_target(row)
         path.write_text("".join(json.dumps(r) + "\n" for r in rows))
         print(f"{name}: pushes measured again", flush=True)

@@ -12,7 +12,8 @@ from .core.simd import use_wide_vectors as _use_wide_vectors
 _use_wide_vectors()
 
 from ._version import __version__  # noqa: E402
-from .analysis.gait import GaitAnalysis, analyze  # noqa: E402
+from .analysis.analyze import analyze  # noqa: E402
+from .analysis.gait import GaitAnalysis  # noqa: E402
 from .config import Config, load_config  # noqa: E402
 from .cpg import networks  # noqa: E402
 from .cpg.genome import Network  # noqa: E402

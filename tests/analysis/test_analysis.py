@@ -166,7 +166,8 @@ def test_floquet_multiplier_of_a_damped_oscillator_return_map():
 
 
 def test_a_push_is_survived_or_not_as_its_restart_shows():
-    from cpgwalk.analysis.floquet import section_state, survives
+    from cpgwalk.analysis.floquet import section_state
+    from cpgwalk.analysis.pushes import survives
     from cpgwalk.evaluation.simulate import continue_from
     cfg = load_config(preset="original")
     net = networks.original_best()
@@ -180,7 +181,7 @@ def test_a_push_is_survived_or_not_as_its_restart_shows():
 
 
 def test_rough_terrain_of_zero_amplitude_is_the_flat_ground_and_the_search_is_monotone():
-    from cpgwalk.analysis.floquet import largest_roughness, rough_terrain, walks
+    from cpgwalk.analysis.pushes import largest_roughness, rough_terrain, walks
     flat = rough_terrain(0.0)
     assert all(a == 0.0 for a in flat["fourier_a"]) and all(b == 0.0 for b in flat["fourier_b"])
     cfg = load_config(preset="original", overrides={"evaluation.duration": 4.0})

@@ -12,8 +12,8 @@ import pytest
 
 import cpgwalk.envs as envs
 from cpgwalk import load_config, simulate
-from cpgwalk.analysis import floquet as fl
-from cpgwalk.analysis.gait import analyze
+from cpgwalk.analysis import pushes as pu
+from cpgwalk.analysis.analyze import analyze
 from cpgwalk.cli import main
 from cpgwalk.cpg import networks
 from cpgwalk.envs.policy import MlpPolicy, policy_episode, policy_rollout, policy_simulator
@@ -114,12 +114,12 @@ def test_the_analysis_through_a_zero_policy_is_the_genome_s_and_the_cli_takes_a_
 
 
 def test_pushes_through_the_objective_are_the_state_pushes_within_the_bisection():
-    # the same section, phases and bisection as floquet.largest_push, the impulse landing through
+    # the same section, phases and bisection as pushes.largest_push, the impulse landing through
     # objective.push_impulse instead of on the state: equal within the bisection's resolution
     cfg = load_config(preset="original")
     net = networks.original_best()
     for direction in (1.0, -1.0):
-        on_state = fl.largest_push(net, cfg, direction, phases=(0.0, 0.5), iterations=6)
-        through = fl.largest_push_through(lambda c, every: simulate(net, c, record_every=every), cfg, direction,
+        on_state = pu.largest_push(net, cfg, direction, phases=(0.0, 0.5), iterations=6)
+        through = pu.largest_push_through(lambda c, every: simulate(net, c, record_every=every), cfg, direction,
                                           phases=(0.0, 0.5), iterations=6)
-        assert abs(on_state - through) <= fl.PUSH_MAX / 2 ** 6 + 1e-12
+        assert abs(on_state - through) <= pu.PUSH_MAX / 2 ** 6 + 1e-12

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from cpgwalk import evaluate, load_config, networks, simulate
-from cpgwalk.analysis.gait import analyze
+from cpgwalk.analysis.analyze import analyze
 from cpgwalk.cli import main
 from cpgwalk.core.lanes import LANES
 from cpgwalk.errors import ConfigError

@@ -1,4 +1,4 @@
-"""Floquet multipliers of a walker's return map, and the pushes a gait survives.
+"""Floquet multipliers of a walker's return map, from finite differences and from a long walk's fit.
 
 The Poincaré section is the state right after a right-foot touchdown (`continue_from(...,
 until="right")`). The return map P takes the section state to the next one (p of them for an
@@ -18,21 +18,13 @@ import numpy as np
 
 from ..config import Config
 from ..core.layout import BODY_FIELDS, S_BODY, S_U, S_V, S_Y
-from ..evaluation.simulate import EvaluationState, continue_from, parallel_map, start_state
-from ..spec.descriptors import MIN_SWING
-from .stats import simulator_of, walked
+from ..evaluation.simulate import EvaluationState, continue_from, parallel_map, record_interval, start_state
+from .gait import RECORD_INTERVAL, measure
+from .stats import simulator_of
 
 FD_STEP = 1e-4           # central-difference step in every coordinate (rad, m, kg m/s, kg m^2/s, CPG units)
 FD_CHECK = 1e-3          # a second step: the multipliers count as converged when both agree within 10 %
 SECTION_AFTER = 4.0      # s: the section state is the first right touchdown after this time
-PUSH_PHASES = (0.0, 0.25, 0.5, 0.75)  # fractions of a stride after the right touchdown
-PUSH_MAX = 1.0           # N s: the largest impulse tried
-PUSH_ITERATIONS = 8      # bisection steps (resolution PUSH_MAX / 2**8 ~ 0.004 N s)
-PUSH_HORIZON = 5.0       # s the walker must go on without a fall after the push
-ROUGH_WAVELENGTH = 0.5   # m: the rough test terrain's base wavelength...
-ROUGH_TERMS = 6          # ... its Fourier terms, amplitude ~ 1/k, phases fixed (seed 0)
-ROUGH_MAX = 0.02         # m: the largest amplitude tried
-ROUGH_ITERATIONS = 7     # bisection steps (resolution ~0.16 mm)
 FIT_DURATION = 40.0      # s walked for the least-squares fit of the return map (its section states)
 FIT_MIN_PAIRS = 12       # successive section-state pairs the fit needs (twice the 6 coordinates)
 FIT_BOOTSTRAP = 400      # resamples of the pairs for the largest modulus' interval
@@ -241,8 +233,6 @@ def recorded_fit(subject, config: Config, period: int | None = None,
     `duration` s walk, every `period`-th one for an orbit of that period. A walk that falls within it is on
     no attracting orbit: its fit (of the states before the fall) says stable False, with the fall's time.
     None with too few section states. simulator: what evaluates in place of `simulate` (`gait.Simulator`)."""
-    from ..evaluation.simulate import record_interval
-    from .gait import RECORD_INTERVAL, measure
     cfg = config.replace(evaluation={"duration": duration})
     r = simulator_of(subject, simulator)(cfg, record_interval(cfg, RECORD_INTERVAL))
     states = np.array(measure(r.data, cfg, r.fell, r.t_end).section)
@@ -250,116 +240,3 @@ def recorded_fit(subject, config: Config, period: int | None = None,
     if fit is not None and r.fell:
         fit.stable, fit.fell_at = False, r.t_end
     return fit
-
-
-def survives(subject, config: Config, state: EvaluationState, impulse: float, horizon: float = PUSH_HORIZON) -> bool:
-    """True when the walker pushed by `impulse` (N s) in `state` goes on `horizon` s without a fall."""
-    cfg = config.replace(evaluation={"duration": state.t + horizon})
-    r, _, _ = continue_from(subject, cfg, state.pushed(impulse, config))
-    return not r.fell
-
-
-def largest_push(subject, config: Config, direction: float, phases: Sequence[float] = PUSH_PHASES,
-                 push_max: float = PUSH_MAX, iterations: int = PUSH_ITERATIONS,
-                 section: EvaluationState | None = None) -> float | None:
-    """The largest impulse (N s, forward for direction +1, backward for -1) that the gait survives at
-    every phase of `phases` (fractions of a stride after the section's right touchdown), by bisection;
-    0 when even no push is survived for PUSH_HORIZON s, None when there is no section state.
-    `section`: the section state, if already known."""
-    x_state = section if section is not None else section_state(subject, config)
-    if x_state is None:
-        return None
-    long = config.replace(evaluation={"duration": x_state.t + 10.0})
-    _, next_state, event = continue_from(subject, long, x_state, until="right")
-    if not event:
-        return 0.0
-    stride = next_state.t - x_state.t
-
-    def largest_at(phase: float) -> float:
-        at = long.replace(evaluation={"duration": x_state.t + phase * stride})
-        _, state, _ = continue_from(subject, at, x_state)
-        if not survives(subject, config, state, 0.0):
-            return 0.0
-        if survives(subject, config, state, direction * push_max):
-            return push_max
-        low, high = 0.0, push_max
-        for _ in range(iterations):
-            mid = 0.5 * (low + high)
-            low, high = (mid, high) if survives(subject, config, state, direction * mid) else (low, mid)
-        return low
-
-    return min(parallel_map(largest_at, phases))
-
-
-def largest_push_through(simulator, config: Config, direction: float, phases: Sequence[float] = PUSH_PHASES,
-                         push_max: float = PUSH_MAX, iterations: int = PUSH_ITERATIONS) -> float | None:
-    """`largest_push` for a walker known only through `simulator` (`gait.Simulator`): the same section
-    (the first right touchdown at or after SECTION_AFTER s, the stride to the next), the same phases,
-    bisection and horizon, the impulse landing through the objective's push (objective.push_impulse at
-    objective.push_time, `core.step.pushed_body`) in the step after each phase's time."""
-    from ..evaluation.simulate import record_interval
-    long = config.replace(evaluation={"duration": max(config.evaluation.duration, SECTION_AFTER + 4.0)})
-    r = simulator(long, record_interval(long, 1e-4))
-    if r.fell and r.t_end < SECTION_AFTER:
-        return None
-    from .gait import stances
-    t = np.asarray(r.data["t"])
-    # touchdowns after at least MIN_SWING s in the air, as section_state's continue_from(until="right") stops at
-    downs = [float(t[first]) for first, _ in stances(t, r.data["contact_right"], MIN_SWING)[1:]
-             if t[first] >= SECTION_AFTER]
-    if not downs:
-        return None
-    if len(downs) < 2:
-        return 0.0
-    t_x, stride = downs[0], downs[1] - downs[0]
-
-    def survives_at(time: float, impulse: float) -> bool:
-        cfg = config.replace(evaluation={"duration": time + PUSH_HORIZON},
-                             objective={"push_impulse": impulse, "push_time": time, "push_count": 1})
-        return not simulator(cfg, record_interval(cfg, 0.01)).fell
-
-    def largest_at(phase: float) -> float:
-        time = t_x + phase * stride
-        if not survives_at(time, 0.0):
-            return 0.0
-        if survives_at(time, direction * push_max):
-            return push_max
-        low, high = 0.0, push_max
-        for _ in range(iterations):
-            mid = 0.5 * (low + high)
-            low, high = (mid, high) if survives_at(time, direction * mid) else (low, mid)
-        return low
-
-    return min(parallel_map(largest_at, phases))
-
-
-def rough_terrain(amplitude: float, terms: int = ROUGH_TERMS, wavelength: float = ROUGH_WAVELENGTH) -> dict:
-    """The rough test terrain of a given amplitude (m): Fourier terms k = 1..terms with amplitudes
-    amplitude / k and phases drawn once from seed 0, so every gait meets the same ground."""
-    phases = np.random.default_rng(0).uniform(0, 2 * np.pi, terms)
-    k = np.arange(1, terms + 1)
-    return {"fourier_a": tuple(float(a) for a in amplitude / k * np.cos(phases)),
-            "fourier_b": tuple(float(b) for b in amplitude / k * np.sin(phases)), "wavelength": wavelength}
-
-
-def walks(subject, config: Config, simulator=None) -> bool:
-    """`stats.walked`: no fall in the evaluation and at least spec.target.WALKED m of hip progress."""
-    from ..evaluation.simulate import record_interval
-    r = simulator_of(subject, simulator)(config, record_interval(config, 0.01))
-    return walked(r.fell, r.distance)
-
-
-def largest_roughness(subject, config: Config, amplitude_max: float = ROUGH_MAX,
-                      iterations: int = ROUGH_ITERATIONS, simulator=None) -> float:
-    """The largest amplitude (m) of `rough_terrain` (in place of any Fourier terms of the configured
-    ground; its slope and steps stay) that the gait walks (no fall, >= 0.5 m), by bisection; 0 when
-    it walks none of the amplitudes tried."""
-    def ok(amplitude: float) -> bool:
-        return walks(subject, config.replace(terrain=rough_terrain(amplitude)), simulator)
-    if ok(amplitude_max):
-        return amplitude_max
-    low, high = 0.0, amplitude_max
-    for _ in range(iterations):
-        mid = 0.5 * (low + high)
-        low, high = (mid, high) if ok(mid) else (low, mid)
-    return low

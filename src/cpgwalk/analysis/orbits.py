@@ -98,7 +98,7 @@ def twin_kind(states: np.ndarray, twin: np.ndarray, resolution: float = 0.0) -> 
 def orbit_answer(walk: Callable[[Config], tuple[bool, float, np.ndarray, float]], config: Config,
                  multipliers: bool | None = None, duration: float = ORBIT_DURATION) -> OrbitAnswer | None:
     """The rule of this module for the walker that `walk` runs: a configuration in, (fell, t_end, its section
-    states, their resolution) out (`gait.analyze` hands it `floquet.section_walk`, or a simulator's record).
+    states, their resolution) out (`analyze.analyze` hands it `floquet.section_walk`, or a simulator's record).
     What the walk shows (a fall, a settled or settling orbit) comes first; where it shows neither,
     `multipliers` (the finite differences' or the fit's answer, None: neither decides) answers ("unsettled,
     by the multipliers"), and only without them the twin. None when the walk has fewer than eight section

@@ -62,7 +62,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_analyze(args: argparse.Namespace) -> int:
-    from ..analysis.gait import analyze
+    from ..analysis.analyze import analyze
     subject, cfg, label = resolve_subject(args)
     simulator = None
     if args.policy:
@@ -101,7 +101,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     fine = fine_config(cfg)  # the gait at the fine step, as analyze measures it
     rollout = simulate(genes, fine, record_every=record_interval(fine, 1e-4))
     net = Network.from_params(decode(genes, cfg)[0])
-    from ..analysis.gait import analyze
+    from ..analysis.analyze import analyze
     analysis = analyze(genes, cfg, rollout=rollout)
     html_path, md_path = build_report(run_dir, cfg, read_history(run_dir), genes, rollout, net, analysis)
     print(html_path)

@@ -216,7 +216,7 @@ def _evolve_live(cfg: Config | None, run_cfg: Config, estimate, args: argparse.N
 def _analyse_best(genes: np.ndarray, cfg: Config, out: Path) -> list[str]:
     """`analyze` of the best genome on the run's body and terrain without the objective, written to
     out/analysis.json; returns its summary lines."""
-    from ..analysis.gait import analyze
+    from ..analysis.analyze import analyze
     plain = cfg.without_objective()
     result = analyze(genes, plain, roughness=False)
     write_text(out / "analysis.json", json.dumps(result.to_dict(), indent=2, allow_nan=False) + "\n")
