@@ -1,7 +1,7 @@
 """Round four's probe of the servo reflexes (docs/model.md eqs. 5.15-5.17): can they give round three's walkers
 the pushes the target asks for?
 
-    python study/reflex_probe.py [--seeds 0-9] [--generations 60] [--slopes] [--out study/reflex]
+    python study/reflex_probe.py [--seeds 0-9] [--generations 60] [--slopes] [--slip] [--out study/reflex]
 
 For each seed, round three's best genome of the `robust` pipeline with the crossing touchdown
 (study/robust/crossing+qd5x+vary8x2+gated-target-validate-run@1e-4.jsonl, the tilt layout) is put into the
@@ -13,9 +13,11 @@ and 0.07 N s at eight phases of the base gait's stride after its first right tou
 each survived when the walker goes on 5 s without a fall (the posture limits counting as one). A stepping walk
 on flat ground is required (>= 1 m in 10 s, >= 10 alternating touchdowns). With --slopes each of the eleven
 slopes -5..+5 deg walked (>= 1 m in 10 s, no fall) counts as a push does (rows in probe-slopes.jsonl, else
-probe.jsonl). The best is then judged as every study row is (`robust_study.judge`: at 1e-5 s, the pushes at the
-four phases of the analysis, the slopes, stability, MuJoCo) beside the base genome's row. One JSON line per
-seed.
+probe.jsonl). With --slip the flat walk must also stay planted, its slide per metre of progress (the kernels'
+`slip_per_m` descriptor) at most SLIP_GATE, or the candidate scores as one that falls (rows in
+probe-slopes-slip.jsonl with --slopes). The best is then judged as every study row is (`robust_study.judge`:
+at 1e-5 s, the pushes at the four phases of the analysis, the slopes, stability, MuJoCo) beside the base
+genome's row. One JSON line per seed.
 """
 
 from __future__ import annotations
@@ -50,6 +52,7 @@ MIN_STEPS = 10  # alternating touchdowns of the flat walk: a stepping gait, not 
 FINE_EACH = 2  # the best this many of every FINE_EVERY-th generation re-scored at the fine step, which chooses
 FINE_EVERY = 5  # the probe's best
 HORIZON = 5.0  # s after the push
+SLIP_GATE = 0.1  # m slid a metre of progress (--slip): the probe's sliders slid 0.3-0.8 cm a 9 cm step and more
 SWITCHES = ("swing_gain_on", "step_hip_on", "step_knee_on", "torso_gain_on")
 
 
@@ -92,9 +95,9 @@ def conditions(cfg, t0: float, stride: float, slopes: bool = False) -> list:
     return out
 
 
-def scores(genes: np.ndarray, cfgs: list, threads: int) -> np.ndarray:
+def scores(genes: np.ndarray, cfgs: list, threads: int, slip: bool = False) -> np.ndarray:
     """Pushes survived (and slopes walked), plus the flat walk's distance up to 1 m; -1 where the flat walk
-    falls or is short."""
+    falls or is short (or, with `slip`, slides more than SLIP_GATE a metre)."""
     params = decode(genes, cfgs[0])
     flat = evaluate_params(params, cfgs[0], threads=threads)
     survived = np.zeros(len(genes))
@@ -104,10 +107,12 @@ def scores(genes: np.ndarray, cfgs: list, threads: int) -> np.ndarray:
         survived += ~r.fell & (True if pushed else r.fitness >= 1.0)
     steps = flat.descriptors[:, DESCRIPTORS.index("touchdowns")]
     walks = ~flat.fell & (flat.fitness >= 1.0) & (steps >= MIN_STEPS)  # (fitness: the hip's progress, m)
+    if slip:
+        walks &= flat.descriptors[:, DESCRIPTORS.index("slip_per_m")] <= SLIP_GATE
     return np.where(walks, survived + np.minimum(flat.fitness, 1.0) * 0.5, -1.0)
 
 
-def probe(seed: int, row: dict, generations: int, threads: int, slopes: bool = False) -> dict:
+def probe(seed: int, row: dict, generations: int, threads: int, slopes: bool = False, slip: bool = False) -> dict:
     tilt_cfg = load_config(overrides={**SEARCH, "genome.layout": "tilt"})
     cfg = load_config(overrides={**SEARCH, **REFLEX})
     base, values = reflex_genes(np.array(row["genes"]), tilt_cfg, cfg)
@@ -127,19 +132,19 @@ def probe(seed: int, row: dict, generations: int, threads: int, slopes: bool = F
     x0[[values.index(names.index(n)) for n in ("swing_gain", "step_hip", "step_knee", "torso_gain")]] = 0.02
     es = cma.CMAEvolutionStrategy(x0, 0.15, {"bounds": [0.0, 1.0], "popsize": 16, "seed": seed + 1,
                                              "verbose": -9})
-    base_score = float(scores(base[None], cfgs, threads)[0])
-    base_fine = float(scores(base[None], fine, threads)[0])
+    base_score = float(scores(base[None], cfgs, threads, slip)[0])
+    base_fine = float(scores(base[None], fine, threads, slip)[0])
     best, best_fine, best_score = base.copy(), base_fine, base_score
     for generation in range(generations):
         xs = np.clip(np.array(es.ask()), 0.0, 1.0)
         genes = np.repeat(start[None], len(xs), axis=0)
         genes[:, values] = xs
-        s = scores(genes, cfgs, threads)
+        s = scores(genes, cfgs, threads, slip)
         es.tell(list(xs), list(-s))
         if generation % FINE_EVERY != FINE_EVERY - 1:
             continue
         top = np.argsort(-s)[:FINE_EACH]  # the search's step is coarse: the fine step chooses
-        s_fine = scores(genes[top], fine, threads)
+        s_fine = scores(genes[top], fine, threads, slip)
         k = int(np.argmax(s_fine))
         if s_fine[k] > best_fine:
             best, best_fine, best_score = genes[top[k]].copy(), float(s_fine[k]), float(s[top[k]])
@@ -159,17 +164,18 @@ def main() -> None:
     ap.add_argument("--generations", type=int, default=60)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--slopes", action="store_true", help="the slopes -5..+5 deg in the search's score too")
+    ap.add_argument("--slip", action="store_true", help=f"the flat walk planted: slide <= {SLIP_GATE} m a metre")
     ap.add_argument("--out", default=str(Path(__file__).parent / "reflex"))
     args = ap.parse_args()
     lo, hi = (int(x) for x in args.seeds.split("-"))
     rows = {r["seed"]: r for r in map(json.loads, ROUND_THREE.read_text().splitlines())}
-    out = Path(args.out) / ("probe-slopes.jsonl" if args.slopes else "probe.jsonl")
+    out = Path(args.out) / ("probe" + ("-slopes" if args.slopes else "") + ("-slip" if args.slip else "") + ".jsonl")
     out.parent.mkdir(parents=True, exist_ok=True)
     done = {json.loads(x)["seed"] for x in out.read_text().splitlines()} if out.exists() else set()
     for seed in range(lo, hi + 1):
         if seed in done or seed not in rows:
             continue
-        result = probe(seed, rows[seed], args.generations, args.threads, args.slopes)
+        result = probe(seed, rows[seed], args.generations, args.threads, args.slopes, args.slip)
         with open(out, "a") as fh:
             fh.write(json.dumps(result) + "\n")
         print(f"seed {seed}: fine score {result.get('fine_score_base')} -> {result.get('fine_score')} "
