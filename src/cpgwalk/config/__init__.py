@@ -20,11 +20,10 @@ from .checks import (
     MAX_CELLS,
     MAX_STEPS_PER_EVALUATION,
     check_battery,
-    check_conditions,
-    check_scorable,
     check_stages,
     max_touchdowns,
 )
+from .conditions import check_conditions, check_scorable
 from .io import STORED_SECTIONS, config_from_dict, config_to_dict, config_to_toml, load_config, parse_override
 from .presets import PRESETS
 from .repertoire import (

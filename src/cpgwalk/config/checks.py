@@ -1,14 +1,12 @@
-"""The checks that involve more than one value (`check_whole`, run on every configuration made), the
-ones of a configuration a search can score (`check_scorable`) and of a configuration as given
-(`check_whole_steps`)."""
+"""The checks that involve more than one value of one configuration (`check_whole`, run on every
+configuration made) and of a configuration as given (`check_whole_steps`). None of them builds a
+configuration: the checks that do (the corners of [vary]'s box, a search's scorable configuration) are
+beside `Config.under_conditions` (`resolve.check_vary_corners`, `conditions`)."""
 
 from __future__ import annotations
 
-import functools
-import itertools
 import math
-from collections.abc import Callable, Iterator, Mapping
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from ..errors import ConfigError
 from ..spec.optimizers import quality_diversity
@@ -218,79 +216,6 @@ def check_vary(cfg: Config) -> None:
         lo, hi = cfg.body.hip_range
         raise ConfigError(f"vary.hip_split = {list(v.hip_split)!r} is invalid: both hips (start.hip_angle +- "
                           f"split/2) must lie in body.hip_range [{lo}, {hi}]")
-    check_vary_corners(cfg)
-
-
-def _vary_corners(cfg: Config) -> Iterator[tuple[dict[str, float], Callable[[], Config]]]:
-    """Every corner of the box of [vary]'s ranges (each varied quantity at either end; drawn values never
-    leave the box: `cpgwalk.evaluation.vary.draw_conditions`): (the drawn values, a function that gives
-    that condition set's configuration or raises its ConfigError)."""
-    v = cfg.vary
-    varied = [name for name in VARIED if getattr(v, name)]
-    for ends in itertools.product((0, 1), repeat=len(varied)):
-        drawn = {name: getattr(v, name)[e] for name, e in zip(varied, ends, strict=True)}
-        full = dict(drawn)
-        if "rough" in drawn:  # its harmonics' coefficients: only their count matters to the checks
-            full.update(fourier_a=(0.0,) * v.rough_harmonics, fourier_b=(0.0,) * v.rough_harmonics)
-        yield drawn, functools.partial(cfg.under_conditions, full)
-
-
-def _corner_error(cfg: Config, drawn: dict[str, float], exc: ConfigError) -> ConfigError:
-    """The one-line error of a condition set at a corner of [vary]'s box: naming the range when one varies."""
-    if len(drawn) == 1:
-        (name, value), = drawn.items()
-        return ConfigError(f"vary.{name} = {plain(getattr(cfg.vary, name))!r} is invalid: at its end {value:g} the "
-                           f"conditions are not a valid configuration: {exc}")
-    where = ", ".join(f"vary.{name} at {value:g}" for name, value in drawn.items())
-    return ConfigError(f"vary's ranges are invalid together: with {where} the conditions are not a valid "
-                       f"configuration: {exc}")
-
-
-@functools.lru_cache(maxsize=64)
-def check_vary_corners(cfg: Config) -> None:
-    """Every condition set [vary] can draw is a valid configuration, checked at every corner of the box of
-    ranges: enough for the checks of `_check_whole`, each of which holds on a box when it holds at its
-    corners (bounds on a value, a sum or a difference)."""
-    for drawn, config_at in _vary_corners(cfg):
-        try:
-            config_at()
-        except ConfigError as exc:
-            raise _corner_error(cfg, drawn, exc) from None
-
-
-def check_scorable(cfg: Config) -> None:
-    """A configuration a search can score (`cpgwalk evolve` checks it before a run directory is made):
-    its hold, and every hold [vary] can draw, leaves time to score. A configuration held all along is
-    still a valid one to simulate."""
-    def check(c: Config) -> None:
-        if not c.start.hold < c.evaluation.duration:
-            raise ConfigError(f"start.hold = {c.start.hold!r} is invalid: it leaves nothing to score; must be < "
-                              f"evaluation.duration ({c.evaluation.duration} s)")
-    check(cfg)
-    if cfg.vary.conditions:
-        for drawn, config_at in _vary_corners(cfg):
-            try:
-                check(config_at())
-            except ConfigError as exc:
-                raise _corner_error(cfg, drawn, exc) from None
-
-
-def check_conditions(cfg: Config, conditions: Any) -> Config:
-    """One set of conditions given by hand ({quantity: value}: an environment's reset options), checked as
-    [vary] checks the ranges it draws from (each value as the range [value, value]) and as a search checks
-    what it scores (`check_scorable`); returns the configuration under them. A rough ground is given by its
-    coefficients, fourier_a and fourier_b (`rough` is a range to draw them from)."""
-    if not isinstance(conditions, Mapping):
-        raise ConfigError(f"conditions = {conditions!r} is invalid: must be a dict {{quantity: value}}")
-    allowed = (*(n for n in VARIED if n not in ("dt", "rough")), "fourier_a", "fourier_b")
-    for name, value in conditions.items():
-        if name not in allowed:
-            raise ConfigError(f"condition {name!r} is invalid: allowed: {', '.join(allowed)}")
-        if name not in ("fourier_a", "fourier_b"):
-            cfg.replace(vary={name: (value, value), "conditions": 1})  # [vary]'s one-line error for a bad value
-    under = cfg.under_conditions(conditions) if conditions else cfg
-    check_scorable(under)
-    return under
 
 
 def max_touchdowns(seconds: float) -> int:

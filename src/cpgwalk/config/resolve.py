@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
+import itertools
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -34,6 +36,7 @@ from .sections import (
     Terrain,
     Vary,
 )
+from .values import plain
 
 
 @dataclass(frozen=True)
@@ -159,4 +162,43 @@ def apply_values(base: Config, values: Mapping[str, Any], source: str) -> Config
         sections[name] = dataclasses.replace(current, **changes)
     cfg = dataclasses.replace(base, **sections)
     check_whole(cfg)
+    if cfg.vary.conditions:
+        check_vary_corners(cfg)
     return cfg
+
+
+def vary_corners(cfg: Config) -> Iterator[tuple[dict[str, float], Callable[[], Config]]]:
+    """Every corner of the box of [vary]'s ranges (each varied quantity at either end; drawn values never
+    leave the box: `cpgwalk.evaluation.vary.draw_conditions`): (the drawn values, a function that gives
+    that condition set's configuration or raises its ConfigError)."""
+    v = cfg.vary
+    varied = [name for name in VARIED if getattr(v, name)]
+    for ends in itertools.product((0, 1), repeat=len(varied)):
+        drawn = {name: getattr(v, name)[e] for name, e in zip(varied, ends, strict=True)}
+        full = dict(drawn)
+        if "rough" in drawn:  # its harmonics' coefficients: only their count matters to the checks
+            full.update(fourier_a=(0.0,) * v.rough_harmonics, fourier_b=(0.0,) * v.rough_harmonics)
+        yield drawn, functools.partial(cfg.under_conditions, full)
+
+
+def corner_error(cfg: Config, drawn: dict[str, float], exc: ConfigError) -> ConfigError:
+    """The one-line error of a condition set at a corner of [vary]'s box: naming the range when one varies."""
+    if len(drawn) == 1:
+        (name, value), = drawn.items()
+        return ConfigError(f"vary.{name} = {plain(getattr(cfg.vary, name))!r} is invalid: at its end {value:g} the "
+                           f"conditions are not a valid configuration: {exc}")
+    where = ", ".join(f"vary.{name} at {value:g}" for name, value in drawn.items())
+    return ConfigError(f"vary's ranges are invalid together: with {where} the conditions are not a valid "
+                       f"configuration: {exc}")
+
+
+@functools.lru_cache(maxsize=64)
+def check_vary_corners(cfg: Config) -> None:
+    """Every condition set [vary] can draw is a valid configuration, checked at every corner of the box of
+    ranges: enough for the checks of `_check_whole`, each of which holds on a box when it holds at its
+    corners (bounds on a value, a sum or a difference)."""
+    for drawn, config_at in vary_corners(cfg):
+        try:
+            config_at()
+        except ConfigError as exc:
+            raise corner_error(cfg, drawn, exc) from None
