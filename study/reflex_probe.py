@@ -13,9 +13,10 @@ and 0.07 N s at eight phases of the base gait's stride after its first right tou
 each survived when the walker goes on 5 s without a fall (the posture limits counting as one). A stepping walk
 on flat ground is required (>= 1 m in 10 s, >= 10 alternating touchdowns). With --slopes each of the eleven
 slopes -5..+5 deg walked (>= 1 m in 10 s, no fall) counts as a push does (rows in probe-slopes.jsonl, else
-probe.jsonl). With --slip the flat walk must also stay planted, its slide per metre of progress (the kernels'
-`slip_per_m` descriptor) at most SLIP_GATE, or the candidate scores as one that falls (rows in
-probe-slopes-slip.jsonl with --slopes). The best is then judged as every study row is (`robust_study.judge`:
+probe.jsonl). With --slip the flat walk must also stay as planted as the base gait, its slide per metre of
+progress (the kernels' `slip_per_m` descriptor, which counts the start's drop too: 0.03-0.19 for the bases)
+at most SLIP_MORE above the base's, or the candidate scores as one that falls (rows in probe-slopes-slip.jsonl
+with --slopes). The best is then judged as every study row is (`robust_study.judge`:
 at 1e-5 s, the pushes at the four phases of the analysis, the slopes, stability, MuJoCo) beside the base
 genome's row. One JSON line per seed.
 """
@@ -52,7 +53,7 @@ MIN_STEPS = 10  # alternating touchdowns of the flat walk: a stepping gait, not 
 FINE_EACH = 2  # the best this many of every FINE_EVERY-th generation re-scored at the fine step, which chooses
 FINE_EVERY = 5  # the probe's best
 HORIZON = 5.0  # s after the push
-SLIP_GATE = 0.1  # m slid a metre of progress (--slip): the probe's sliders slid 0.3-0.8 cm a 9 cm step and more
+SLIP_MORE = 0.05  # m slid a metre of progress (--slip) above the base gait's: about 0.5 cm more a 9 cm step
 SWITCHES = ("swing_gain_on", "step_hip_on", "step_knee_on", "torso_gain_on")
 
 
@@ -95,9 +96,9 @@ def conditions(cfg, t0: float, stride: float, slopes: bool = False) -> list:
     return out
 
 
-def scores(genes: np.ndarray, cfgs: list, threads: int, slip: bool = False) -> np.ndarray:
+def scores(genes: np.ndarray, cfgs: list, threads: int, slip: float = np.inf) -> np.ndarray:
     """Pushes survived (and slopes walked), plus the flat walk's distance up to 1 m; -1 where the flat walk
-    falls or is short (or, with `slip`, slides more than SLIP_GATE a metre)."""
+    falls or is short, or slides more than `slip` m a metre of progress."""
     params = decode(genes, cfgs[0])
     flat = evaluate_params(params, cfgs[0], threads=threads)
     survived = np.zeros(len(genes))
@@ -107,8 +108,7 @@ def scores(genes: np.ndarray, cfgs: list, threads: int, slip: bool = False) -> n
         survived += ~r.fell & (True if pushed else r.fitness >= 1.0)
     steps = flat.descriptors[:, DESCRIPTORS.index("touchdowns")]
     walks = ~flat.fell & (flat.fitness >= 1.0) & (steps >= MIN_STEPS)  # (fitness: the hip's progress, m)
-    if slip:
-        walks &= flat.descriptors[:, DESCRIPTORS.index("slip_per_m")] <= SLIP_GATE
+    walks &= flat.descriptors[:, DESCRIPTORS.index("slip_per_m")] <= slip
     return np.where(walks, survived + np.minimum(flat.fitness, 1.0) * 0.5, -1.0)
 
 
@@ -132,25 +132,32 @@ def probe(seed: int, row: dict, generations: int, threads: int, slopes: bool = F
     x0[[values.index(names.index(n)) for n in ("swing_gain", "step_hip", "step_knee", "torso_gain")]] = 0.02
     es = cma.CMAEvolutionStrategy(x0, 0.15, {"bounds": [0.0, 1.0], "popsize": 16, "seed": seed + 1,
                                              "verbose": -9})
-    base_score = float(scores(base[None], cfgs, threads, slip)[0])
-    base_fine = float(scores(base[None], fine, threads, slip)[0])
+    gate = np.inf
+    if slip:  # as planted as the base gait, at each step
+        gate = float(evaluate_params(decode(base[None], cfg), cfgs[0]).descriptors[0, DESCRIPTORS.index("slip_per_m")])
+        gate_fine = float(evaluate_params(decode(base[None], cfg), fine[0]).descriptors[0,
+                                                                                       DESCRIPTORS.index("slip_per_m")])
+    gates = (gate + SLIP_MORE, gate_fine + SLIP_MORE) if slip else (np.inf, np.inf)
+    base_score = float(scores(base[None], cfgs, threads, gates[0])[0])
+    base_fine = float(scores(base[None], fine, threads, gates[1])[0])
     best, best_fine, best_score = base.copy(), base_fine, base_score
     for generation in range(generations):
         xs = np.clip(np.array(es.ask()), 0.0, 1.0)
         genes = np.repeat(start[None], len(xs), axis=0)
         genes[:, values] = xs
-        s = scores(genes, cfgs, threads, slip)
+        s = scores(genes, cfgs, threads, gates[0])
         es.tell(list(xs), list(-s))
         if generation % FINE_EVERY != FINE_EVERY - 1:
             continue
         top = np.argsort(-s)[:FINE_EACH]  # the search's step is coarse: the fine step chooses
-        s_fine = scores(genes[top], fine, threads, slip)
+        s_fine = scores(genes[top], fine, threads, gates[1])
         k = int(np.argmax(s_fine))
         if s_fine[k] > best_fine:
             best, best_fine, best_score = genes[top[k]].copy(), float(s_fine[k]), float(s[top[k]])
     search_s = time.perf_counter() - started
     judged = robust_study.judge(best, load_config(overrides={**SPLIT, **REFLEX}))
-    return {"seed": seed, "section": list(when), "search_score_base": base_score, "search_score": best_score,
+    return {"seed": seed, "section": list(when), "slip_gate": list(gates) if slip else None,
+            "search_score_base": base_score, "search_score": best_score,
             "fine_score_base": base_fine, "fine_score": best_fine,
             "of": len(cfgs) - 1, "search_s": round(search_s, 1), "genes": [float(g) for g in best],
             **{k: v for k, v in judged.items() if k != "genes"},
@@ -164,7 +171,8 @@ def main() -> None:
     ap.add_argument("--generations", type=int, default=60)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--slopes", action="store_true", help="the slopes -5..+5 deg in the search's score too")
-    ap.add_argument("--slip", action="store_true", help=f"the flat walk planted: slide <= {SLIP_GATE} m a metre")
+    ap.add_argument("--slip", action="store_true",
+                    help=f"the flat walk as planted as the base's: slide <= {SLIP_MORE} m a metre more")
     ap.add_argument("--out", default=str(Path(__file__).parent / "reflex"))
     args = ap.parse_args()
     lo, hi = (int(x) for x in args.seeds.split("-"))
