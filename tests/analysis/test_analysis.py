@@ -231,3 +231,46 @@ def test_the_analysis_answers_stable_from_the_fit_when_the_finite_differences_do
         assert a.stable is a.fit_stable
     assert any(line.startswith("return map fit") for line in a.lines())
     assert any(line.startswith("stable") for line in a.lines())
+
+
+def test_the_gait_sensitivity_norm_is_the_h2_norm_of_a_linear_stride_map():
+    """For a linear stride map x_k+1 = A x_k, x_0 = B e, g_k = C x_k, the norm over enough strides is the
+    system's H2 norm sqrt(trace(C P C^T)), P solving the discrete Lyapunov equation P = A P A^T + B B^T (solved
+    here as a linear system, not summed)."""
+    from cpgwalk.analysis.pushes import sensitivity_norm
+    rng = np.random.default_rng(4)
+    a = rng.normal(size=(3, 3))
+    a *= 0.8 / np.max(np.abs(np.linalg.eigvals(a)))  # stable: spectral radius 0.8
+    b, c = rng.normal(size=(3, 1)), rng.normal(size=(2, 3))
+    x, rows = b[:, 0], []
+    for _ in range(400):
+        rows.append(c @ x)
+        x = a @ x
+    p = np.linalg.solve(np.eye(9) - np.kron(a, a), (b @ b.T).ravel()).reshape(3, 3)
+    scale = np.array([2.0, 0.5])
+    by_lyapunov = math.sqrt(np.trace(np.diag(1 / scale) @ c @ p @ c.T @ np.diag(1 / scale)))
+    assert sensitivity_norm(np.array(rows), scale) == pytest.approx(by_lyapunov, rel=1e-9)
+
+
+def test_the_gait_sensitivity_of_a_walker_reads_its_strides_and_is_in_its_linear_range():
+    """The stride times are the recorded right touchdowns' (found by `gait.stances` on a record, not by the
+    touchdown event the norm uses); the norm from a push of 1e-3 N s is the one from 5e-4 within 10 % at the
+    fine step (at a coarse one a stride's time moves by whole steps and the differences do not converge)."""
+    from pathlib import Path
+
+    from cpgwalk.analysis.floquet import section_state
+    from cpgwalk.analysis.gait import stances
+    from cpgwalk.analysis.pushes import gait_sensitivity, stride_indicators
+    from cpgwalk.cpg.genome import load_genome
+    cfg = load_config(overrides={"genome.layout": "tilt", "start.hip_split": 0.4, "evaluation.dt": 1e-5,
+                                 "evaluation.duration": 20.0})
+    net = load_genome(Path(__file__).parent.parent / "data" / "robust-study-seed0-best.json", cfg)
+    section = section_state(net, cfg)
+    strides = stride_indicators(net, cfg, section, 6)
+    r = simulate(net, cfg.replace(evaluation={"duration": section.t + 6.0}), record_every=10)
+    t = np.asarray(r.data["t"])
+    downs = [t[first] for first, _ in stances(t, r.data["contact_right"], 0.15)[1:] if t[first] >= section.t - 1e-9]
+    np.testing.assert_allclose(strides[:, 0], np.diff(downs[:7]), atol=11 * cfg.evaluation.dt)  # the record's rows
+    norm = gait_sensitivity(net, cfg, section=section)
+    half = gait_sensitivity(net, cfg, section=section, impulse=5e-4)
+    assert norm is not None and norm > 0 and half == pytest.approx(norm, rel=0.1)

@@ -27,7 +27,8 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
     fall or distance differs is flagged (`same_at_search_dt` false: it depends on the time step).
     `slopes` (degrees; None for none) are each simulated as well (a slope is walked with no fall and
     at least `spec.target.WALKED` m of hip progress); `stability`: the Floquet multipliers of the return map
-    at right touchdown; `pushes`: the largest horizontal pushes at the hip survived; `roughness`: the
+    at right touchdown; `pushes`: the largest horizontal pushes at the hip survived and the gait sensitivity
+    norm of a push; `roughness`: the
     largest rough-terrain amplitude walked (`cpgwalk.analysis.pushes`); `courses`: the courses whose slope
     changes along the way that it walks (`cpgwalk.analysis.courses`). record_every: steps between
     recorded states (None: RECORD_INTERVAL of body time). `rollout`: the recorded evaluation of
@@ -94,6 +95,7 @@ def analyze(subject: Any, config: Config, slopes: Sequence[float] | None = tuple
     elif pushes and section is not None:
         result.push_forward = pu.largest_push(subject, config, +1.0, section=section)
         result.push_backward = pu.largest_push(subject, config, -1.0, section=section)
+        result.gait_sensitivity = pu.gait_sensitivity(subject, config, section=section)
     if roughness:
         result.roughness = pu.largest_roughness(subject, config, simulator=simulator)
     if courses:

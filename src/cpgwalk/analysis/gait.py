@@ -145,6 +145,7 @@ class GaitAnalysis:
     push_forward: float | None = None          # N s: the largest forward push at the hip survived at every phase
     push_backward: float | None = None         # N s: likewise backward
     roughness: float | None = None             # m: the largest rough-terrain amplitude walked
+    gait_sensitivity: float | None = None      # 1/(N s): the gait sensitivity norm of a push (`pushes`)
     # the courses whose slope changes along the way (`courses.COURSES`): name, fell, distance (m), walked
     courses: list[dict[str, Any]] = field(default_factory=list)
     dt: float | None = None                    # s: the step the gait was measured at (evaluation.fine_dt)
@@ -219,6 +220,8 @@ class GaitAnalysis:
         if self.push_forward is not None:
             out.append(f"pushes survived forward {f(self.push_forward, ' N s')}   "
                        f"backward {f(self.push_backward, ' N s')}")
+        if self.gait_sensitivity is not None:
+            out.append(f"gait sensitivity norm of a push {f(self.gait_sensitivity, ' /(N s)', 1)}")
         if self.roughness is not None:
             out.append(f"rough terrain   largest amplitude walked {f(self.roughness * 1000, ' mm', 1)}")
         if self.slopes:

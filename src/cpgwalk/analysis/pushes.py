@@ -135,3 +135,46 @@ def largest_roughness(subject, config: Config, amplitude_max: float = ROUGH_MAX,
         mid = 0.5 * (low + high)
         low, high = (mid, high) if ok(mid) else (low, mid)
     return low
+
+
+SENSITIVITY_IMPULSE = 1e-3  # N s: the small push the gait sensitivity norm is taken from (central differences)
+SENSITIVITY_STRIDES = 20    # strides after it over which the indicators' responses are summed
+
+
+def sensitivity_norm(responses: np.ndarray, scale: np.ndarray) -> float:
+    """The gait sensitivity norm (Hobbelen & Wisse, IEEE T-RO 2007) of the gait indicators' responses to a
+    unit disturbance: sqrt(sum over strides k and indicators i of (dg_ik / scale_i)^2), responses (K, I)
+    dg/de per stride, each indicator made dimensionless by its nominal value `scale` (I,)."""
+    return float(np.sqrt(np.sum((np.asarray(responses) / np.asarray(scale)[None, :]) ** 2)))
+
+
+def stride_indicators(subject, config: Config, state: EvaluationState, strides: int) -> np.ndarray | None:
+    """(strides, 2): each stride's time (s) and the hip's progress over it (m), right touchdown to right
+    touchdown from `state` (a section state); None when it falls or stops touching down first."""
+    cfg = config.replace(evaluation={"duration": state.t + 2.0 * strides + 5.0})
+    out = np.empty((strides, 2))
+    for k in range(strides):
+        r, nxt, event = continue_from(subject, cfg, state, until="right")
+        if r.fell or not event:
+            return None
+        out[k] = nxt.t - state.t, nxt.hip_x - state.hip_x
+        state = nxt
+    return out
+
+
+def gait_sensitivity(subject, config: Config, section: EvaluationState | None = None,
+                     impulse: float = SENSITIVITY_IMPULSE, strides: int = SENSITIVITY_STRIDES) -> float | None:
+    """The gait sensitivity norm of a push at the hip at the return map's section (`floquet.section_state`):
+    the stride time and the stride's hip progress over the `strides` strides after a forward push of
+    +-impulse N s, their central differences per N s, each over its nominal value (`sensitivity_norm`;
+    1 / (N s)). A cheap predictor of the largest push survived: a small norm means the disturbance dies out
+    fast and moves little. None without a section state, or when a perturbed walk falls within the strides."""
+    x_state = section if section is not None else section_state(subject, config)
+    if x_state is None:
+        return None
+    nominal = stride_indicators(subject, config, x_state, strides)
+    ahead = stride_indicators(subject, config, x_state.pushed(+impulse, config), strides)
+    behind = stride_indicators(subject, config, x_state.pushed(-impulse, config), strides)
+    if nominal is None or ahead is None or behind is None:
+        return None
+    return sensitivity_norm((ahead - behind) / (2.0 * impulse), nominal.mean(axis=0))
