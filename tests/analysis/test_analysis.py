@@ -255,7 +255,8 @@ def test_the_gait_sensitivity_norm_is_the_h2_norm_of_a_linear_stride_map():
 def test_the_gait_sensitivity_of_a_walker_reads_its_strides_and_is_in_its_linear_range():
     """The stride times are the recorded right touchdowns' (found by `gait.stances` on a record, not by the
     touchdown event the norm uses); the norm from a push of 1e-3 N s is the one from 5e-4 within 10 % at the
-    fine step (at a coarse one a stride's time moves by whole steps and the differences do not converge)."""
+    fine step; at a coarse one a stride's time moves by whole steps, the differences do not agree and the
+    norm is None."""
     from pathlib import Path
 
     from cpgwalk.analysis.floquet import section_state
@@ -274,3 +275,5 @@ def test_the_gait_sensitivity_of_a_walker_reads_its_strides_and_is_in_its_linear
     norm = gait_sensitivity(net, cfg, section=section)
     half = gait_sensitivity(net, cfg, section=section, impulse=5e-4)
     assert norm is not None and norm > 0 and half == pytest.approx(norm, rel=0.1)
+    coarse = cfg.replace(evaluation={"dt": 1e-3, "fine_dt": 1e-3}, ground={"touchdown": "first-step"})
+    assert gait_sensitivity(net, coarse) is None

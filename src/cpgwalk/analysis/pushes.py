@@ -139,6 +139,7 @@ def largest_roughness(subject, config: Config, amplitude_max: float = ROUGH_MAX,
 
 SENSITIVITY_IMPULSE = 1e-3  # N s: the small push the gait sensitivity norm is taken from (central differences)
 SENSITIVITY_STRIDES = 20    # strides after it over which the indicators' responses are summed
+SENSITIVITY_AGREE = 0.25    # the norms at the impulse and at half of it agree within this fraction, or none
 
 
 def sensitivity_norm(responses: np.ndarray, scale: np.ndarray) -> float:
@@ -168,13 +169,21 @@ def gait_sensitivity(subject, config: Config, section: EvaluationState | None = 
     the stride time and the stride's hip progress over the `strides` strides after a forward push of
     +-impulse N s, their central differences per N s, each over its nominal value (`sensitivity_norm`;
     1 / (N s)). A cheap predictor of the largest push survived: a small norm means the disturbance dies out
-    fast and moves little. None without a section state, or when a perturbed walk falls within the strides."""
+    fast and moves little. The differences are taken again at half the impulse, and the norm is given only
+    where the two agree within SENSITIVITY_AGREE (as the multipliers' check: a push that moves a touchdown by
+    a whole stride, or a contact pattern, leaves the linear range). None without a section state, when a
+    perturbed walk falls within the strides, or when the two do not agree."""
     x_state = section if section is not None else section_state(subject, config)
     if x_state is None:
         return None
     nominal = stride_indicators(subject, config, x_state, strides)
-    ahead = stride_indicators(subject, config, x_state.pushed(+impulse, config), strides)
-    behind = stride_indicators(subject, config, x_state.pushed(-impulse, config), strides)
-    if nominal is None or ahead is None or behind is None:
+    if nominal is None:
         return None
-    return sensitivity_norm((ahead - behind) / (2.0 * impulse), nominal.mean(axis=0))
+    norms = []
+    for size in (impulse, 0.5 * impulse):
+        ahead = stride_indicators(subject, config, x_state.pushed(+size, config), strides)
+        behind = stride_indicators(subject, config, x_state.pushed(-size, config), strides)
+        if ahead is None or behind is None:
+            return None
+        norms.append(sensitivity_norm((ahead - behind) / (2.0 * size), nominal.mean(axis=0)))
+    return norms[0] if abs(norms[0] - norms[1]) <= SENSITIVITY_AGREE * max(norms) else None
