@@ -277,3 +277,21 @@ def test_the_gait_sensitivity_of_a_walker_reads_its_strides_and_is_in_its_linear
     assert norm is not None and norm > 0 and half == pytest.approx(norm, rel=0.1)
     coarse = cfg.replace(evaluation={"dt": 1e-3, "fine_dt": 1e-3}, ground={"touchdown": "first-step"})
     assert gait_sensitivity(net, coarse) is None
+
+
+def test_newton_shooting_finds_a_smooth_maps_fixed_point():
+    """A contraction x -> A tanh(x) + b: Newton's fixed point is the one plain iteration converges to (500
+    iterations, not Newton), in a few steps, and the Jacobian there is A diag(1 - tanh^2 x*) worked by hand."""
+    from cpgwalk.analysis.floquet import newton_fixed_point
+    a = np.array([[0.5, -0.3, 0.1], [0.2, 0.4, -0.2], [0.0, 0.3, 0.6]])
+    b = np.array([0.3, -0.2, 0.5])
+
+    def step(x):
+        return a @ np.tanh(x) + b
+    x = np.zeros(3)
+    for _ in range(500):
+        x = step(x)
+    found, residuals, jac = newton_fixed_point(step, np.array([2.0, -1.0, 1.5]), tolerance=1e-10, h=1e-6)
+    np.testing.assert_allclose(found, x, atol=1e-9)
+    assert residuals[-1] < 1e-10 and len(residuals) <= 6 and residuals[0] > 1.0
+    np.testing.assert_allclose(jac, a @ np.diag(1.0 - np.tanh(x) ** 2), atol=1e-7)

@@ -159,17 +159,7 @@ def floquet(subject, config: Config, strides: int = 1, h: float = FD_STEP, h_che
     x_state = section if section is not None else section_state(subject, config)
     if x_state is None:
         return None
-    cfg = config.replace(evaluation={"duration": x_state.t + 5.0 * strides + 5.0})
-    idx = _coordinate_indices(config, x_state)
-
-    def step(x: np.ndarray) -> np.ndarray | None:
-        state = _from_coordinates(x_state, idx, x)
-        for _ in range(strides):
-            r, state, event = continue_from(subject, cfg, state, until="right")
-            if r.fell or not event or bool(state.contact_l) != bool(x_state.contact_l):
-                return None  # fell, or the contact pattern changed: no smooth map here
-        return _to_coordinates(state, idx)
-
+    step, idx = return_map(subject, config, x_state, strides)
     x0 = _to_coordinates(x_state, idx)
     jac = jacobian(step, x0, h)
     if jac is None or not np.all(np.isfinite(jac)):
@@ -181,6 +171,92 @@ def floquet(subject, config: Config, strides: int = 1, h: float = FD_STEP, h_che
     converged = bool(abs(top - top_check) <= 0.1 * max(top, top_check))
     return Stability(x_state.t, strides, [complex(v) for v in values], top, top_check, converged,
                      converged and top < 1.0)
+
+
+def return_map(subject, config: Config, x_state: EvaluationState, strides: int = 1) \
+        -> tuple[Callable[[np.ndarray], np.ndarray | None], list[int]]:
+    """The `strides`-fold return map at the section state `x_state` in its continuous coordinates (x positions
+    relative to the right anchor), and those coordinates' indices: P(x) is None where the walk falls, stops
+    touching down or changes its contact pattern (no smooth map there)."""
+    cfg = config.replace(evaluation={"duration": x_state.t + 5.0 * strides + 5.0})
+    idx = _coordinate_indices(config, x_state)
+
+    def step(x: np.ndarray) -> np.ndarray | None:
+        state = _from_coordinates(x_state, idx, x)
+        for _ in range(strides):
+            r, state, event = continue_from(subject, cfg, state, until="right")
+            if r.fell or not event or bool(state.contact_l) != bool(x_state.contact_l):
+                return None
+        return _to_coordinates(state, idx)
+    return step, idx
+
+
+NEWTON_ITERATIONS = 8    # Newton steps at most
+NEWTON_TOLERANCE = 1e-6  # |P(x) - x| (the coordinates' 2-norm) below which x is a fixed point
+
+
+@dataclass
+class FixedPoint:
+    """A fixed point of the `strides`-fold return map found by Newton shooting (`fixed_point`)."""
+
+    strides: int
+    residuals: list[float]        # |P(x) - x| at each Newton iterate, the last the fixed point's
+    multipliers: list[complex]    # the map's Jacobian's eigenvalues there, largest modulus first
+    max_modulus: float
+    converged: bool               # the last residual below NEWTON_TOLERANCE
+    stable: bool | None           # converged and max_modulus < 1 (None where not converged)
+
+
+def newton_fixed_point(step: Callable[[np.ndarray], np.ndarray | None], x0: np.ndarray,
+                       iterations: int = NEWTON_ITERATIONS, tolerance: float = NEWTON_TOLERANCE,
+                       h: float = FD_STEP) -> tuple[np.ndarray, list[float], np.ndarray] | None:
+    """Newton shooting for x* = step(x*) from x0: x <- x - (J - I)^-1 (step(x) - x), J by central differences
+    (`jacobian`), each Newton step halved while it does not lower the residual |step(x) - x| (at most four
+    times; then the iteration stops where it is). Returns (the last iterate, the residual at each iterate, J
+    there), or None where the map is undefined along the way."""
+    x = np.asarray(x0, dtype=np.float64)
+    px = step(x)
+    if px is None:
+        return None
+    residuals = [float(np.linalg.norm(px - x))]
+    while True:
+        jac = jacobian(step, x, h)
+        if jac is None or not np.all(np.isfinite(jac)):
+            return None
+        if residuals[-1] < tolerance or len(residuals) > iterations:
+            return x, residuals, jac
+        dx = np.linalg.lstsq(jac - np.eye(len(x)), -(px - x), rcond=None)[0]
+        for _ in range(5):
+            trial = step(x + dx)
+            if trial is not None and np.linalg.norm(trial - x - dx) < residuals[-1]:
+                x, px = x + dx, trial
+                break
+            dx = 0.5 * dx
+        else:
+            return x, residuals, jac  # no step lowers the residual: the map's resolution is reached
+        residuals.append(float(np.linalg.norm(px - x)))
+
+
+def fixed_point(subject, config: Config, strides: int = 1, section: EvaluationState | None = None,
+                iterations: int = NEWTON_ITERATIONS, tolerance: float = NEWTON_TOLERANCE,
+                h: float = FD_STEP) -> FixedPoint | None:
+    """`newton_fixed_point` of the `strides`-fold return map (`return_map`) from the section state, and the
+    multipliers of its Jacobian at the last iterate. None where the map is undefined along the way (a fall, a
+    changed contact pattern). The simulated map is smooth only where a perturbation moves no touchdown by a
+    whole body step: docs/study/round-4.md measures how far that is from enough for Newton's steps."""
+    x_state = section if section is not None else section_state(subject, config)
+    if x_state is None:
+        return None
+    step, idx = return_map(subject, config, x_state, strides)
+    found = newton_fixed_point(step, _to_coordinates(x_state, idx), iterations, tolerance, h)
+    if found is None:
+        return None
+    _, residuals, jac = found
+    values = multipliers(jac)
+    top = float(np.abs(values[0]))
+    converged = residuals[-1] < tolerance
+    return FixedPoint(strides, residuals, [complex(v) for v in values], top, converged,
+                      (top < 1.0) if converged else None)
 
 
 @dataclass
