@@ -276,3 +276,17 @@ def test_a_bad_graph_in_the_file_is_refused_in_one_line(tmp_path, walker):
     (tmp_path / "rep.json").write_text(text)
     with pytest.raises(ConfigError, match="switches must be a 2 x 2 list of 0 and 1"):
         simulate(g0, rep)
+
+
+def test_mujoco_replays_a_refused_switch_as_the_walker_alone(tmp_path, walker):
+    """MuJoCo's loop (`WarmCpg`) keeps the graph: a repertoire whose one switch is refused walks in MuJoCo
+    exactly as the walker without a repertoire; with the graph ignored it switches and walks otherwise."""
+    from cpgwalk import mujoco as cm
+    cfg, g0 = walker
+    cfg = cfg.replace(evaluation={"duration": 2.0})
+    refused = _with(tmp_path, cfg, [0.0, 3.0], [g0, _other(g0)], allowed=[[1, 0], [1, 1]], name="no.json")
+    alone = cm.run(g0, cfg, record_every=10)
+    kept = cm.run(g0, refused, record_every=10)
+    free = cm.run(g0, refused.replace(cpg={"switch_graph": False}), record_every=10)
+    np.testing.assert_array_equal(kept.hip_x, alone.hip_x)
+    assert not np.array_equal(free.hip_x, alone.hip_x)
