@@ -24,12 +24,12 @@ from ..config import Config
 from ..cpg.genome import decode
 from ..evaluation.judge import fine_config
 from ..evaluation.simulate import elite_rows, parallel_map, record_interval, simulate_switching
-from ..spec.target import UPRIGHT_HIP, UPRIGHT_TILT
+from ..spec.target import UPRIGHT_HIP, UPRIGHT_TILT, WALKED
 
 RAMP_AHEAD = 0.5    # m: the ramp's foot ahead of the hip at placing, past the first measurement
 RAMP_SPREAD = 0.2   # m: the feet of the phases' ramps spread over this (about one stride)
 HOLD = 3.0          # s: a switch is allowed where the walker goes on this long after the ramp's foot
-PROGRESS = 0.15     # m: and its hip this much farther on by then (the target's 0.05 m/s, spec.target.WALKED in 10 s)
+PROGRESS = WALKED / 10.0 * HOLD  # m: and its hip this much farther on by then (0.15: the target's WALKED in 10 s)
 RECORD_DT = 1e-2    # s: the hip's x recorded this often to find when it passes the ramp's foot
 
 
