@@ -62,7 +62,7 @@ class SwitchCheck:
     def record(self) -> dict:
         """The check's settings and figures, for the repertoire file's record."""
         return {"phases": self.phases, "hold_s": self.hold, "duration_s": self.duration,
-                "ramp_ahead_m": RAMP_AHEAD, "ramp_spread_m": RAMP_SPREAD, "progress_m": PROGRESS,
+                "ramp_ahead_m": RAMP_AHEAD, "ramp_spread_m": RAMP_SPREAD, "progress_m": round(PROGRESS, 6),
                 "coverage": round(self.coverage, 4),
                 "neighbour_coverage": round(self.neighbour_coverage, 4),
                 "held_min_s": [[None if i == j else _seconds(self.held[i, j].min()) for j in range(len(self.held))]
