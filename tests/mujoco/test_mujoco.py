@@ -44,6 +44,32 @@ def test_export_loads_with_the_configs_mass_ranges_friction_and_slope(tmp_path):
     assert model.body("shank_r").inertia[0] == pytest.approx(b.m2 * b.l2 ** 2 / 12)
 
 
+def test_a_ground_of_ramps_is_the_kernels_profile_in_mujoco():
+    """Ramps export as a box under each straight piece: rays cast down in MuJoCo hit the kernels' own p(x)
+    (`evaluation.pack.ground_profile`) along the course, kinks included; a walker placed on it starts at its
+    height over the ground and runs."""
+    from cpgwalk.evaluation.courses import random_courses
+    from cpgwalk.evaluation.pack import ground_profile
+    course = random_courses()[0]
+    cfg = load_config(overrides={"evaluation.duration": 0.5})
+    cfg = cfg.replace(terrain=course.terrain(cfg.start.hip_x))
+    model = mujoco.MjModel.from_xml_string(cm.to_mjcf(cfg))
+    data = mujoco.MjData(model)
+    data.qpos[0] = 150.0  # the walker out of the rays' way
+    mujoco.mj_forward(model, data)
+    xs = cfg.start.hip_x + np.concatenate([np.linspace(-1.0, 6.0, 141), np.array(course.changes)])
+    geomid = np.zeros(1, dtype=np.int32)
+    hits = []
+    for x in xs:
+        depth = mujoco.mj_ray(model, data, np.array([x, 0.0, 5.0]), np.array([0.0, 0.0, -1.0]), None, 1, -1, geomid)
+        hits.append(5.0 - depth)
+    np.testing.assert_allclose(hits, ground_profile(cfg, xs), atol=1e-9)
+    r = cm.run(networks.original_best(), cfg, record_every=10)
+    assert r.data["hip_y"][0] == pytest.approx(float(ground_profile(cfg, np.array([cfg.start.hip_x]))[0])
+                                               + cfg.start.hip_height, abs=1e-9)
+    assert np.all(np.isfinite(r.hip_x))
+
+
 def test_export_cli_writes_the_file_and_refuses_terrain_it_cannot_export(tmp_path, capsys):
     out = tmp_path / "walker.xml"
     assert main(["export", "mjcf", "--out", str(out), "--set", "ground.mu=0.9"]) == 0

@@ -59,19 +59,62 @@ def link1_inertia(config: Config) -> float:
     return max(b.link1_inertia, 0.4 * b.m * LINK1_RADIUS ** 2, TINY_INERTIA)
 
 
+GROUND_FROM, GROUND_TO = -20.0, 200.0  # m: the x a ground of ramps spans (a plane has no ends)
+GROUND_THICKNESS = 0.05                # m: each straight piece of a ground of ramps is a box this thick
+
+
 def check_exportable(config: Config) -> None:
-    """The MJCF export covers a plane at terrain.slope (Fourier terms, steps and ramps are not exported).
-    Either dynamics exports the same body: MuJoCo simulates the body itself (the `simplified`
-    dynamics and its damping are the original's approximation of it)."""
+    """The MJCF export covers a plane at terrain.slope and the kinks of terrain.ramp_x / ramp_slope (straight
+    pieces); Fourier terms and steps are not exported. Either dynamics exports the same body: MuJoCo
+    simulates the body itself (the `simplified` dynamics and its damping are the original's approximation
+    of it)."""
     te = config.terrain
-    if any(te.fourier_a) or any(te.fourier_b) or te.step_x or te.ramp_x:
-        raise ConfigError("terrain with Fourier terms, steps or ramps cannot be exported to MuJoCo yet: only "
-                          "terrain.slope (a plane)")
+    if any(te.fourier_a) or any(te.fourier_b) or te.step_x:
+        raise ConfigError("terrain with Fourier terms or steps cannot be exported to MuJoCo yet: only "
+                          "terrain.slope and its ramps (terrain.ramp_x, ramp_slope)")
+
+
+def ground_pieces(config: Config) -> list[tuple[float, float, float, float]]:
+    """The ground's straight pieces (x_a, y_a, x_b, y_b) from GROUND_FROM to GROUND_TO m: a plane's one, or
+    one a ramp, p(x) = x tan(slope) + sum_k (tan slope_k - tan slope_k-1) max(0, x - ramp_x_k) (docs/model.md
+    §4, as `core.terrain` sums it)."""
+    te = config.terrain
+    xs = [GROUND_FROM, *te.ramp_x, GROUND_TO]
+    return [(a, ground_height(config, a), b, ground_height(config, b)) for a, b in zip(xs, xs[1:], strict=False)]
+
+
+def ground_height(config: Config, x: float) -> float:
+    """p(x) (m) of a plane at terrain.slope with its ramps (`ground_pieces`)."""
+    te = config.terrain
+    gradients = [math.tan(math.radians(a)) for a in (te.slope, *te.ramp_slope)]
+    y = x * gradients[0]
+    for at, before, after in zip(te.ramp_x, gradients, gradients[1:], strict=False):
+        y += (after - before) * max(0.0, x - at)
+    return y
+
+
+def _ground_geoms(config: Config, contact: str) -> str:
+    """The ground's MJCF: a plane at terrain.slope, or with ramps a box under each straight piece, its top face
+    the piece (the boxes' faces meet at each kink)."""
+    te = config.terrain
+    rgba = 'rgba="0.8 0.8 0.75 1" contype="0" conaffinity="1"'
+    if not te.ramp_x:
+        return f'<geom name="ground" type="plane" size="0 0 0.05" euler="0 {_f(-math.radians(te.slope))} 0" ' \
+               f'{rgba}\n          {contact}/>'
+    out = []
+    for k, (xa, ya, xb, yb) in enumerate(ground_pieces(config)):
+        angle = math.atan2(yb - ya, xb - xa)
+        half = 0.5 * math.hypot(xb - xa, yb - ya)
+        cx = 0.5 * (xa + xb) + GROUND_THICKNESS * math.sin(angle)  # the centre: under the face's middle
+        cz = 0.5 * (ya + yb) - GROUND_THICKNESS * math.cos(angle)
+        out.append(f'<geom name="ground{k}" type="box" size="{_f(half)} 0.5 {_f(GROUND_THICKNESS)}" '
+                   f'pos="{_f(cx)} 0 {_f(cz)}" euler="0 {_f(-angle)} 0" {rgba}\n          {contact}/>')
+    return "\n    ".join(out)
 
 
 def to_mjcf(config: Config, timestep: float = 1e-4, servo: Servo = DEFAULT_SERVO) -> str:
-    """The MJCF text of the configured walker, its servos, the ground (a plane at terrain.slope) and
-    its friction. `timestep`: MuJoCo's step (s)."""
+    """The MJCF text of the configured walker, its servos, the ground (a plane at terrain.slope, or its
+    straight pieces between ramps) and its friction. `timestep`: MuJoCo's step (s)."""
     check_exportable(config)
     b, g, te = config.body, config.ground, config.terrain
     mu = g.mu if math.isfinite(g.mu) else LARGE_FRICTION
@@ -81,7 +124,6 @@ def to_mjcf(config: Config, timestep: float = 1e-4, servo: Servo = DEFAULT_SERVO
     shank = b.m2 * b.l2 ** 2 / 12
     hip_lo, hip_hi = (a - math.pi for a in b.hip_range)
     knee_lo, knee_hi = b.knee_range
-    slope = math.radians(te.slope)
     contact = f'condim="3" friction="{_f(mu)} 0 0" solref="{_f(k)} {_f(d)}" solimp="0.99 0.99 0.001 0.5 2"'
 
     def leg(side: str, rgba: str) -> str:
@@ -110,9 +152,10 @@ def to_mjcf(config: Config, timestep: float = 1e-4, servo: Servo = DEFAULT_SERVO
         actuators.append(f'    <position name="{joint}_angle" joint="{joint}" kp="{_f(servo.kp)}" '
                          f'ctrlrange="{_f(lo)} {_f(hi)}"/>')
     name = quoteattr(f"cpgwalk five-link walker ({config.preset} preset)")
+    ramps = f" with ramps at {list(te.ramp_x)} m to {list(te.ramp_slope)} deg" if te.ramp_x else ""
     return f"""<mujoco model={name}>
   <!-- written by cpgwalk export mjcf: the configured body, its servos, a plane at terrain.slope
-       = {te.slope} deg, friction mu = {g.mu}; contact stiffness k_y = {g.k_y} N/m and damping
+       = {te.slope} deg{ramps}, friction mu = {g.mu}; contact stiffness k_y = {g.k_y} N/m and damping
        b_y = {g.b_y} N s/m as MuJoCo's direct solref per kg of the body (docs/howto/mujoco.md) -->
   <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>
   <option timestep="{_f(timestep)}" gravity="0 0 {_f(-b.g)}" integrator="implicitfast" cone="elliptic"/>
@@ -122,8 +165,7 @@ def to_mjcf(config: Config, timestep: float = 1e-4, servo: Servo = DEFAULT_SERVO
   </default>
   <worldbody>
     <light pos="0 -1 1" dir="0 1 -1"/>
-    <geom name="ground" type="plane" size="0 0 0.05" euler="0 {_f(-slope)} 0" rgba="0.8 0.8 0.75 1"
-          contype="0" conaffinity="1" {contact}/>
+    {_ground_geoms(config, contact)}
     <body name="link1" pos="0 0 0">
       <camera name="side" mode="trackcom" pos="0 -0.55 -0.08" xyaxes="1 0 0 0 0 1"/>
       <joint name="x" type="slide" axis="1 0 0" limited="false"/>
@@ -143,7 +185,7 @@ def to_mjcf(config: Config, timestep: float = 1e-4, servo: Servo = DEFAULT_SERVO
 
 def start_qpos(config: Config) -> list[float]:
     """qpos at placing (docs/model.md §7): hip x, hip height above the slope, θ₁, hips, knees."""
-    st, te = config.start, config.terrain
-    hip_y = st.hip_x * math.tan(math.radians(te.slope)) + st.hip_height
+    st = config.start
+    hip_y = ground_height(config, st.hip_x) + st.hip_height
     hip = st.hip_angle - math.pi
     return [st.hip_x, hip_y, st.theta1, hip + st.hip_split / 2, st.knee_angle, hip - st.hip_split / 2, st.knee_angle]
