@@ -50,7 +50,7 @@ def main() -> None:
         for name in args.variants.split(","):
             cfg = cs.variant_config(base, stored.cpg.repertoire, cs.VARIANTS[name])
 
-            def one(course, cfg=cfg) -> bool:
+            def one(course, cfg=cfg, genes=genes) -> bool:
                 try:
                     r = cm.run(genes, cfg.replace(terrain=course.terrain(cfg.start.hip_x)), record_every=100)
                 except cm.MujocoDiverged:
