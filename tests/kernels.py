@@ -20,6 +20,21 @@ def assert_lanes_equal_scalar(genes: np.ndarray, cfg) -> None:
         assert (lanes.fitness[i], lanes.fell[i], lanes.t_end[i]) == (r.fitness, r.fell, r.t_end), i
 
 
+def state_after_steps(genes: np.ndarray, cfg, k: int):
+    """The full state of `genes`' own evaluation after k body steps, by the CPG-RL kernel unmodulated (not the
+    switching code): where a switch at step k hands over."""
+    from cpgwalk.core.layout import N_CHANNELS, S_STEP
+    from cpgwalk.core.rollout import run_modulated
+    from cpgwalk.evaluation.simulate import prepared, start_state
+    params, arrays, (conn_to, conn_from, conn_w) = prepared(genes, cfg)
+    state = start_state(genes, cfg)
+    at_k = np.empty_like(state.values)
+    run_modulated(*arrays.args(), params[0], conn_to, conn_from, conn_w[0], np.empty((7, 8)), state.values.copy(),
+                  k, np.zeros(8), np.ones(4), np.empty((0, N_CHANNELS)), 0, 0, at_k)
+    assert at_k[S_STEP] == k
+    return type(state)(at_k, cfg.evaluation.dt)
+
+
 def feet_line(body, theta1: float, hips, knees) -> float:
     """The gradient of the line through both feet placed by hand from the angles (eq. 1.3: each foot
     relative to the hip, Link 1 tilted by theta1), (y_R - y_L) / (x_R - x_L): what eq. 5.10 measures."""

@@ -16,15 +16,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from kernels import feet_line
+from kernels import feet_line, state_after_steps
 
 from cpgwalk import load_config, simulate
 from cpgwalk.config import Repertoire, read_repertoire, write_repertoire
-from cpgwalk.core.layout import N_CHANNELS, S_GRADIENT, S_STEP
-from cpgwalk.core.rollout import run_modulated
+from cpgwalk.core.layout import S_GRADIENT
 from cpgwalk.cpg.genome import decode, load_genome
 from cpgwalk.errors import ConfigError
-from cpgwalk.evaluation.simulate import continue_from, evaluate_params, prepared, start_state
+from cpgwalk.evaluation.simulate import continue_from, evaluate_params, start_state
 
 DATA = Path(__file__).parent.parent / "data" / "robust-study-seed0-best.json"  # tests/data/README.md
 BASE = {"genome.layout": "tilt", "start.hip_split": 0.4, "evaluation.dt": 1e-4, "evaluation.duration": 3.0,
@@ -72,13 +71,7 @@ def test_a_switch_is_the_first_elites_run_continued_by_the_second(tmp_path):
     k = int(differ[0]) - 1  # the switch is loaded at the top of body step k: row k + 1 is the first to differ
     assert k > 0
     # the reference: g0's own run for k steps (the CPG-RL kernel, unmodulated), then g1's from that state
-    params, arrays, (conn_to, conn_from, conn_w) = prepared(g0, cfg)
-    state = start_state(g0, cfg)
-    at_k = np.empty_like(state.values)
-    run_modulated(*arrays.args(), params[0], conn_to, conn_from, conn_w[0], np.empty((7, 8)), state.values.copy(),
-                  k, np.zeros(8), np.ones(4), np.empty((0, N_CHANNELS)), 0, 0, at_k)
-    assert at_k[S_STEP] == k
-    reference, _, _ = continue_from(g1, cfg, type(state)(at_k, cfg.evaluation.dt), record_every=1)
+    reference, _, _ = continue_from(g1, cfg, state_after_steps(g0, cfg, k), record_every=1)
     assert (controller.fitness, controller.fell, controller.t_end) == (reference.fitness, reference.fell,
                                                                        reference.t_end)
     np.testing.assert_array_equal(controller.data["hip_x"][k:], reference.data["hip_x"])

@@ -16,15 +16,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from kernels import state_after_steps
 
 from cpgwalk import load_config, simulate
 from cpgwalk.config import Repertoire, write_repertoire
 from cpgwalk.config.repertoire import first_hops
-from cpgwalk.core.layout import N_CHANNELS, S_STEP
-from cpgwalk.core.rollout import blend_elites, run_modulated, switch_target
+from cpgwalk.core.rollout import blend_elites, switch_target
 from cpgwalk.cpg.genome import Network, decode, load_genome
 from cpgwalk.errors import ConfigError
-from cpgwalk.evaluation.simulate import continue_from, prepared, start_state
+from cpgwalk.evaluation.simulate import continue_from
 from cpgwalk.spec.params import N_PARAMS
 
 DATA = Path(__file__).parent.parent / "data" / "robust-study-seed0-best.json"  # tests/data/README.md
@@ -222,13 +222,7 @@ def test_a_blend_that_holds_still_is_the_blended_row_continued(tmp_path, walker)
     p0, p1 = decode(g0, cfg)[0], decode(g1, cfg)[0]
     w = g / math.tan(math.radians(5.0))
     blended = p0 + w * (p1 - p0)
-    params, arrays, (conn_to, conn_from, conn_w) = prepared(g0, cfg)
-    state = start_state(g0, cfg)
-    at_k = np.empty_like(state.values)
-    run_modulated(*arrays.args(), params[0], conn_to, conn_from, conn_w[0], np.empty((7, 8)), state.values.copy(),
-                  k, np.zeros(8), np.ones(4), np.empty((0, N_CHANNELS)), 0, 0, at_k)
-    assert at_k[S_STEP] == k
-    reference, _, _ = continue_from(Network.from_params(blended), cfg, type(state)(at_k, cfg.evaluation.dt),
+    reference, _, _ = continue_from(Network.from_params(blended), cfg, state_after_steps(g0, cfg, k),
                                     record_every=1)
     np.testing.assert_allclose(controller.data["hip_x"][k:], reference.data["hip_x"], rtol=0, atol=1e-9)
     assert controller.fell == reference.fell
