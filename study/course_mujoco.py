@@ -19,6 +19,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 import course_study as cs  # noqa: E402
 
 from cpgwalk import mujoco as cm  # noqa: E402
+from cpgwalk.config import read_repertoire  # noqa: E402
 from cpgwalk.cpg.genome import load_genome  # noqa: E402
 from cpgwalk.evaluation.simulate import parallel_map  # noqa: E402
 from cpgwalk.evolution.repertoire import judge_config  # noqa: E402
@@ -41,8 +42,10 @@ def main() -> None:
         run = Path(args.runs) / f"seed{seed}{args.suffix}"
         if seed in done or not (run / "repertoire.json").exists():
             continue
-        started = time.perf_counter()
         stored = load_run_config(run)
+        if read_repertoire(stored).allowed is None:  # its switches not checked yet (course_study does it)
+            continue
+        started = time.perf_counter()
         base = judge_config(stored.replace(cpg={"repertoire": ""}), 0.0).replace(
             evaluation={"dt": stored.evaluation.dt})
         genes = load_genome(run / "best.json", base)
