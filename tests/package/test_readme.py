@@ -77,3 +77,17 @@ def test_the_reflex_probes_numbers_are_its_rows():
     cell = _row(README, "| `robust`'s walkers with reflexes on the servo targets")[1]
     assert cell == (f"{probe[0]} / {probe[1]} of 10 (without: {before[0]} / {before[1]}); {probe[2]} of 10 "
                     f"({before[2]})")
+
+
+def test_the_course_studys_numbers_are_its_rows():
+    """The README's courses row against the course study's rows (study/courses/rows.jsonl): the +-5 deg courses
+    of the sixteen and the random battery walked, summed over the seeds, by the best alone and by the
+    repertoire switching through its checked switches."""
+    rows = [json.loads(line) for line in (ROOT / "study" / "courses" / "rows.jsonl").read_text().splitlines()]
+
+    def total(variant: str, *keys: str) -> int:
+        return sum(r["variants"][variant][k] for r in rows for k in keys)
+    cell = _row(README, "| `robust` with its repertoire of gaits")[1]
+    assert cell == (f"{total('alone', 'courses5')} / {total('graph', 'courses5')} of {8 * len(rows)}; "
+                    f"{total('alone', 'random_stepped', 'random_smooth')} / "
+                    f"{total('graph', 'random_stepped', 'random_smooth')} of {24 * len(rows)}")
