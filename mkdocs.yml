@@ -60,6 +60,6 @@ nav:
       - Round one — the objective: study/round-1.md
       - Round two — varied conditions, quality diversity: study/round-2.md
       - Round three — budget, selection, the sensed slope, repertoires: study/round-3.md
-      - Round four — the crossing, servo reflexes: study/round-4.md
+      - Round four — the crossing, servo reflexes, courses: study/round-4.md
   - Performance: performance.md
   - Architecture: architecture.md
