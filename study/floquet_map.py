@@ -29,15 +29,15 @@ def cosines(genes: np.ndarray, preset: str, touchdown: str, h: float, n: int = 6
     cfg = cfg.without_objective().without_vary()
     x_state = F.section_state(genes, cfg)
     run = cfg.replace(evaluation={"duration": x_state.t + 10.0})
-    idx = F._coordinate_indices(cfg, x_state)
+    idx = F.coordinate_indices(cfg, x_state)
 
     def step(x: np.ndarray) -> np.ndarray | None:
-        state = F._from_coordinates(x_state, idx, x)
+        state = F.from_coordinates(x_state, idx, x)
         r, state, event = continue_from(genes, run, state, until="right")
         if r.fell or not event or bool(state.contact_l) != bool(x_state.contact_l):
             return None
-        return F._to_coordinates(state, idx)
-    x0 = F._to_coordinates(x_state, idx)
+        return F.to_coordinates(state, idx)
+    x0 = F.to_coordinates(x_state, idx)
     p0 = step(x0)
     jac = F.jacobian(step, x0, h)
     rng = np.random.default_rng(0)

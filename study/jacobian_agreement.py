@@ -22,11 +22,11 @@ import robust_study  # noqa: E402
 
 from cpgwalk import load_config  # noqa: E402
 from cpgwalk.analysis.floquet import (  # noqa: E402
-    _to_coordinates,
     fixed_point,
     jacobian,
     return_map,
     section_state,
+    to_coordinates,
 )
 from cpgwalk.evaluation.judge import fine_config  # noqa: E402
 
@@ -46,7 +46,7 @@ def main() -> None:
             out.append({"seed": r["seed"], "section": None})
             continue
         step, idx = return_map(genes, cfg, section)
-        x = _to_coordinates(section, idx)
+        x = to_coordinates(section, idx)
         px = step(x)
         row = {"seed": r["seed"], "coordinates": len(x), "residual": float(np.linalg.norm(px - x)), "steps": []}
         for h in STEPS:

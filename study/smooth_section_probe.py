@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from cpgwalk import load_config
-from cpgwalk.analysis.floquet import _coordinate_indices, _from_coordinates, _to_coordinates, jacobian, section_state
+from cpgwalk.analysis.floquet import coordinate_indices, from_coordinates, jacobian, section_state, to_coordinates
 from cpgwalk.core.layout import BODY_FIELDS, S_BODY, S_U, S_Y
 from cpgwalk.cpg.genome import load_genome
 from cpgwalk.evaluation.pack import ground_profile
@@ -51,14 +51,14 @@ def crossing(state: EvaluationState) -> EvaluationState | None:
 
 def main() -> None:
     sec = crossing(section_state(net, cfg))
-    idx = _coordinate_indices(cfg, sec)
+    idx = coordinate_indices(cfg, sec)
 
     def step(x: np.ndarray) -> np.ndarray | None:
-        st = crossing(_from_coordinates(sec, idx, x))
+        st = crossing(from_coordinates(sec, idx, x))
         if st is None or bool(st.contact_l) != bool(sec.contact_l):
             return None
-        return _to_coordinates(st, idx)
-    x = _to_coordinates(sec, idx)
+        return to_coordinates(st, idx)
+    x = to_coordinates(sec, idx)
     px = step(x)
     print("residual |P(x) - x|", np.linalg.norm(px - x))
     rng = np.random.default_rng(1)

@@ -53,7 +53,7 @@ def multipliers(matrix: np.ndarray) -> np.ndarray:
     return values[np.argsort(-np.abs(values), kind="stable")]
 
 
-def _coordinate_indices(config: Config, state: EvaluationState) -> list[int]:
+def coordinate_indices(config: Config, state: EvaluationState) -> list[int]:
     """The state vector's continuous coordinates for this dynamics and contact state."""
     names = ["theta1", "hip_r", "hip_l", "knee_r", "knee_l"]
     if config.body.dynamics == "multibody":
@@ -67,7 +67,7 @@ def _coordinate_indices(config: Config, state: EvaluationState) -> list[int]:
     return idx + list(range(S_U, S_U + 8)) + list(range(S_V, S_V + 8))
 
 
-def _to_coordinates(state: EvaluationState, idx: Sequence[int]) -> np.ndarray:
+def to_coordinates(state: EvaluationState, idx: Sequence[int]) -> np.ndarray:
     v = state.values.copy()
     ref = v[S_BODY + BODY_FIELDS.index("anchor_rx")]
     for name in ("hip_x", "com_x", "anchor_lx"):
@@ -75,7 +75,7 @@ def _to_coordinates(state: EvaluationState, idx: Sequence[int]) -> np.ndarray:
     return v[list(idx)]
 
 
-def _from_coordinates(template: EvaluationState, idx: Sequence[int], x: np.ndarray) -> EvaluationState:
+def from_coordinates(template: EvaluationState, idx: Sequence[int], x: np.ndarray) -> EvaluationState:
     v = template.values.copy()
     ref = v[S_BODY + BODY_FIELDS.index("anchor_rx")]
     v[list(idx)] = x
@@ -160,7 +160,7 @@ def floquet(subject, config: Config, strides: int = 1, h: float = FD_STEP, h_che
     if x_state is None:
         return None
     step, idx = return_map(subject, config, x_state, strides)
-    x0 = _to_coordinates(x_state, idx)
+    x0 = to_coordinates(x_state, idx)
     jac = jacobian(step, x0, h)
     if jac is None or not np.all(np.isfinite(jac)):
         return None
@@ -179,15 +179,15 @@ def return_map(subject, config: Config, x_state: EvaluationState, strides: int =
     relative to the right anchor), and those coordinates' indices: P(x) is None where the walk falls, stops
     touching down or changes its contact pattern (no smooth map there)."""
     cfg = config.replace(evaluation={"duration": x_state.t + 5.0 * strides + 5.0})
-    idx = _coordinate_indices(config, x_state)
+    idx = coordinate_indices(config, x_state)
 
     def step(x: np.ndarray) -> np.ndarray | None:
-        state = _from_coordinates(x_state, idx, x)
+        state = from_coordinates(x_state, idx, x)
         for _ in range(strides):
             r, state, event = continue_from(subject, cfg, state, until="right")
             if r.fell or not event or bool(state.contact_l) != bool(x_state.contact_l):
                 return None
-        return _to_coordinates(state, idx)
+        return to_coordinates(state, idx)
     return step, idx
 
 
@@ -248,7 +248,7 @@ def fixed_point(subject, config: Config, strides: int = 1, section: EvaluationSt
     if x_state is None:
         return None
     step, idx = return_map(subject, config, x_state, strides)
-    found = newton_fixed_point(step, _to_coordinates(x_state, idx), iterations, tolerance, h)
+    found = newton_fixed_point(step, to_coordinates(x_state, idx), iterations, tolerance, h)
     if found is None:
         return None
     _, residuals, jac = found
