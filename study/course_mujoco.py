@@ -21,8 +21,8 @@ import course_study as cs  # noqa: E402
 from cpgwalk import mujoco as cm  # noqa: E402
 from cpgwalk.config import read_repertoire  # noqa: E402
 from cpgwalk.cpg.genome import load_genome  # noqa: E402
+from cpgwalk.evaluation.judge import judge_config  # noqa: E402
 from cpgwalk.evaluation.simulate import parallel_map  # noqa: E402
-from cpgwalk.evolution.repertoire import judge_config  # noqa: E402
 from cpgwalk.evolution.rundir import load_run_config  # noqa: E402
 
 

@@ -39,8 +39,9 @@ from cpgwalk.config import read_repertoire
 from cpgwalk.core.layout import S_ACTIVE, S_SINCE_SWITCH
 from cpgwalk.cpg.genome import load_genome
 from cpgwalk.evaluation.courses import COURSE_DISTANCE, COURSES, random_courses
+from cpgwalk.evaluation.judge import judge_config
 from cpgwalk.evaluation.simulate import continue_from, parallel_map, start_state
-from cpgwalk.evolution.repertoire import build_repertoire, judge_config, recheck_switches
+from cpgwalk.evolution.repertoire import build_repertoire, recheck_switches
 from cpgwalk.evolution.rundir import load_run_config
 
 SLOPES = tuple(float(s) for s in range(-5, 6))
@@ -71,12 +72,11 @@ def grounds(flat) -> list[tuple[str, dict, float, object]]:
 
 
 def judge(genes, cfg, threads: int) -> list[dict]:
-    flat = cfg
-    cases = grounds(flat)
+    cases = grounds(cfg)
 
     def one(case):
         name, terrain, need, course = case
-        c = flat.replace(terrain=terrain)
+        c = cfg.replace(terrain=terrain)
         rollout, end, _ = continue_from(genes, c, start_state(genes, c))
         walked = bool(not rollout.fell and rollout.fitness >= need)
         row = {"ground": name, "walked": walked, "distance": round(float(rollout.fitness), 3)}

@@ -17,7 +17,8 @@ from cpgwalk import load_config, simulate
 from cpgwalk.cli import main
 from cpgwalk.config import read_repertoire
 from cpgwalk.evaluation.courses import COURSE_DISTANCE, COURSES
-from cpgwalk.evolution.repertoire import WALKED, judge_config, run_genomes
+from cpgwalk.evaluation.judge import judge_config
+from cpgwalk.evolution.repertoire import WALKED, run_genomes
 from cpgwalk.evolution.rundir import load_run_config
 
 DATA = Path(__file__).parent.parent / "data" / "robust-study-seed0-best.json"  # tests/data/README.md

@@ -49,6 +49,12 @@ COURSES: tuple[Course, ...] = tuple(Course(start, wavelength, steepest) for stee
                                     for wavelength in COURSE_WAVELENGTHS for start in COURSE_STARTS)
 
 
+def ramp_terrain(start_x: float, slope: float, ahead: float) -> dict[str, Any]:
+    """The `[terrain]` values that turn the ground to `slope` deg beyond start_x + ahead (m): one kink
+    (terrain.ramp_x / ramp_slope; the configured slope before it and any Fourier term or step stay)."""
+    return {"ramp_x": (float(start_x) + float(ahead),), "ramp_slope": (float(slope),)}
+
+
 def course_walked(fell: bool, distance: float) -> bool:
     """A course is walked with no fall and at least COURSE_DISTANCE m of hip progress."""
     return (not fell) and distance >= COURSE_DISTANCE

@@ -12,6 +12,7 @@ from ..config import BALANCE_LAYOUTS, Config
 from ..core.body import com_offset, leg_points
 from ..core.cpgstep import first_gradient, sensed_gradient, servo_reflex
 from ..core.hostcpg import advance_sensed, warm_up
+from ..core.layout import M_SWITCH_DWELL, M_SWITCH_MARGIN
 from ..core.records import individual_body
 from ..core.rollout import UNSWITCHED, blend_elites, nearest_elite, reflex_gains, scheduled_parameters, switch_target
 from ..cpg.genome import (
@@ -97,13 +98,12 @@ class WarmCpg:
         self._use(params)  # the template's weights are the parameter row's own: the blended ones
 
     def _touchdown(self) -> None:
-        """At a touchdown, the switch eq. 5.18 lets the nearest elite make (`rollout.switch_target`)."""
+        """At a touchdown, the switch eq. 5.18 lets the nearest elite make (`rollout.switch_target`), with the
+        dwell and margin the kernels read from the model vector."""
         self.since_switch += 1
-        c = self.cfg.cpg
-        if self.since_switch > c.switch_dwell and not math.isnan(self.gradient):
-            first_hop = 1 + N_PARAMS + len(self.connections[2])
-            k = switch_target(self.elites, self.active, self.gradient, math.tan(math.radians(c.switch_margin)),
-                              first_hop)
+        if self.since_switch > self._model[M_SWITCH_DWELL] and not math.isnan(self.gradient):
+            first_hop = 1 + N_PARAMS + len(self.connections[2])  # the rows' columns, as `_advance` counts them
+            k = switch_target(self.elites, self.active, self.gradient, self._model[M_SWITCH_MARGIN], first_hop)
             if k != self.active:
                 self.active, self.since_switch = k, 0
                 self._use(self.elites[k, 1:1 + N_PARAMS])

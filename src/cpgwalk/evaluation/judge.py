@@ -2,7 +2,8 @@
 `evaluation.dt` is judged at `evaluation.fine_dt`, because a search exploits the coarse step's
 numerical error wherever it can.
 
-`fine_config` is the configuration a gait is judged under; `fine_record` is what best.json records
+`fine_config` is the configuration a gait is judged under; `task_config` and `judge_config` a repertoire's
+task on one slope, searched and judged; `fine_record` is what best.json records
 of a genome at the fine step; `same_outcome` is the time-step study's test of whether two
 evaluations of a genome at two steps agree (study/dt_study.py uses it too)."""
 
@@ -13,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from ..config import Config
+from ..spec.target import UPRIGHT_HIP, UPRIGHT_TILT
 from .simulate import simulate
 
 # two evaluations agree when they fall or not alike and their distances are within the larger of
@@ -27,6 +29,17 @@ def fine_config(config: Config) -> Config:
     if ev.dt == ev.fine_dt:
         return config
     return config.replace(evaluation={"dt": ev.fine_dt})
+
+
+def task_config(cfg: Config, slope: float) -> Config:
+    """The search's configuration on one task: the run's without [vary] and without a repertoire, on `slope` deg."""
+    return cfg.without_vary().replace(terrain={"slope": float(slope)}, cpg={"repertoire": ""})
+
+
+def judge_config(cfg: Config, slope: float) -> Config:
+    """The fine-step check of an elite on its slope: the objective off, the target's posture as limits."""
+    return fine_config(task_config(cfg, slope).without_objective().replace(
+        objective={"min_hip_height": UPRIGHT_HIP, "max_tilt": UPRIGHT_TILT}))
 
 
 def coarser(config: Config) -> bool:

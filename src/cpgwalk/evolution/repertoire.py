@@ -53,12 +53,12 @@ import numpy as np
 from ..config import Config, Repertoire, config_to_toml, read_repertoire, switching_refused, write_repertoire
 from ..cpg.genome import decode, load_genome
 from ..errors import ConfigError, RunDirError
-from ..evaluation.courses import COURSE_DISTANCE, COURSES
-from ..evaluation.judge import fine_config
+from ..evaluation.courses import COURSE_DISTANCE, COURSES, ramp_terrain
+from ..evaluation.judge import judge_config, task_config
 from ..evaluation.protocol import EvaluationResult
 from ..evaluation.simulate import elite_rows, evaluate_switching
 from ..files import atomic_write, lock_run_dir, unlock_run_dir
-from ..spec.target import UPRIGHT_HIP, UPRIGHT_TILT, WALKED
+from ..spec.target import WALKED
 from .qd import INVALID, load_archive, ribs_library
 from .rundir import load_run_config, read_checkpoint, read_history, run_seed
 from .switches import SwitchCheck
@@ -97,22 +97,11 @@ def run_genomes(run: Path, cfg: Config) -> np.ndarray:
     return genes[np.sort(first)]
 
 
-def task_config(cfg: Config, slope: float) -> Config:
-    """The search's configuration on one task: the run's without [vary] and without a repertoire, on `slope` deg."""
-    return cfg.without_vary().replace(terrain={"slope": float(slope)}, cpg={"repertoire": ""})
-
-
 def course_task_config(cfg: Config, slope: float, from_slope: float, ahead: float) -> Config:
     """The search's configuration on a course task: `from_slope` deg from placing, then `slope` deg beyond the
     hip's x at placing + `ahead` m (a kink: `terrain.ramp_x`), so that the task's elite is switched into."""
     on = task_config(cfg, from_slope)
-    return on.replace(terrain={"ramp_x": (on.start.hip_x + float(ahead),), "ramp_slope": (float(slope),)})
-
-
-def judge_config(cfg: Config, slope: float) -> Config:
-    """The fine-step check of an elite on its slope: the objective off, the target's posture as limits."""
-    return fine_config(task_config(cfg, slope).without_objective().replace(
-        objective={"min_hip_height": UPRIGHT_HIP, "max_tilt": UPRIGHT_TILT}))
+    return on.replace(terrain=ramp_terrain(on.start.hip_x, slope, ahead))
 
 
 def controllers(elite_sets: list[dict[float, np.ndarray]], slope: float, best: np.ndarray, cfg: Config,

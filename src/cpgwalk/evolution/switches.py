@@ -22,9 +22,10 @@ import numpy as np
 
 from ..config import Config
 from ..cpg.genome import decode
-from ..evaluation.judge import fine_config
+from ..evaluation.courses import ramp_terrain
+from ..evaluation.judge import judge_config
 from ..evaluation.simulate import elite_rows, parallel_map, record_interval, simulate_switching
-from ..spec.target import UPRIGHT_HIP, UPRIGHT_TILT, WALKED
+from ..spec.target import WALKED
 
 RAMP_AHEAD = 0.5    # m: the ramp's foot ahead of the hip at placing, past the first measurement
 RAMP_SPREAD = 0.2   # m: the feet of the phases' ramps spread over this (about one stride)
@@ -75,11 +76,10 @@ def _seconds(x: float) -> float | None:
 
 def ramp_config(cfg: Config, slope_from: float, slope_to: float, ahead: float) -> Config:
     """The check's ground: `slope_from` deg from placing, `slope_to` beyond the hip's x at placing + ahead (m);
-    at the fine step, the objective off and the target's posture as limits, no repertoire of its own."""
-    judged = fine_config(cfg.without_vary().without_objective().replace(
-        objective={"min_hip_height": UPRIGHT_HIP, "max_tilt": UPRIGHT_TILT}, cpg={"repertoire": ""}))
-    return judged.replace(terrain={"slope": float(slope_from), "ramp_x": (judged.start.hip_x + ahead,),
-                                   "ramp_slope": (float(slope_to),)})
+    judged as an elite on its slope is (`judge.judge_config`: the fine step, the objective off, the target's
+    posture as limits, no repertoire of its own)."""
+    judged = judge_config(cfg, slope_from)
+    return judged.replace(terrain=ramp_terrain(judged.start.hip_x, slope_to, ahead))
 
 
 def check_switches(slopes: np.ndarray, genes: np.ndarray, best: np.ndarray, cfg: Config, phases: int = 4,
