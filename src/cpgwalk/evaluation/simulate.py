@@ -114,14 +114,7 @@ def simulate(network_or_genes: Network | Any, config: Config, record_every: int 
     None records nothing but the summary.
     """
     params, arrays, (conn_to, conn_from, conn_w) = prepared(network_or_genes, config)
-    n_steps = steps(config.evaluation.duration, config.evaluation.dt)
-    every = checked_record_every(record_every)
-    rows = n_steps // every + 1 if every else 0
-    rec = np.full((rows, N_CHANNELS), np.nan)
-    desc = np.empty(N_DESCRIPTORS)
-    fitness, fell, t_end, hip_y_max, filled = _run(arrays, params[0], conn_to, conn_from, conn_w[0], rec, every, desc,
-                                                   repertoire_rows(config))
-    return rollout_from_rows(config, fitness, fell, t_end, hip_y_max, rec, filled, every, desc)
+    return _recorded(arrays, params[0], conn_to, conn_from, conn_w[0], config, record_every, repertoire_rows(config))
 
 
 def simulate_switching(start_params: np.ndarray, repertoire: np.ndarray, config: Config,
@@ -129,14 +122,20 @@ def simulate_switching(start_params: np.ndarray, repertoire: np.ndarray, config:
     """`simulate` of a switching controller given in the kernels' form (`elite_rows`; config's own
     cpg.repertoire ignored), warmed up by the parameter row `start_params`."""
     params = np.ascontiguousarray(np.atleast_2d(start_params), dtype=np.float64)
-    arrays = model_arrays(config)
     conn_to, conn_from, conn_w = template_weights(params, config)
+    return _recorded(model_arrays(config), params[0], conn_to, conn_from, conn_w[0], config, record_every,
+                     np.ascontiguousarray(repertoire, dtype=np.float64))
+
+
+def _recorded(arrays, params: np.ndarray, conn_to: np.ndarray, conn_from: np.ndarray, conn_w: np.ndarray,
+              config: Config, record_every: int | None, repertoire: np.ndarray | None) -> Rollout:
+    """One evaluation by `_run`, recorded every `record_every` steps (None: the summary alone), as a Rollout."""
     every = checked_record_every(record_every)
     rows = steps(config.evaluation.duration, config.evaluation.dt) // every + 1 if every else 0
     rec = np.full((rows, N_CHANNELS), np.nan)
     desc = np.empty(N_DESCRIPTORS)
-    fitness, fell, t_end, hip_y_max, filled = _run(arrays, params[0], conn_to, conn_from, conn_w[0], rec, every, desc,
-                                                   np.ascontiguousarray(repertoire, dtype=np.float64))
+    fitness, fell, t_end, hip_y_max, filled = _run(arrays, params, conn_to, conn_from, conn_w, rec, every, desc,
+                                                   repertoire)
     return rollout_from_rows(config, fitness, fell, t_end, hip_y_max, rec, filled, every, desc)
 
 
