@@ -42,6 +42,7 @@ the same file.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -381,8 +382,7 @@ def recheck_switches(run: str | Path, threads: int | None = None) -> SwitchCheck
     try:
         switches = check_switch_graph(repertoire.slopes_deg, repertoire.genes, best, cfg, threads=threads)
         record = {**repertoire.record, "switch_check": switches.record()}
-        write_repertoire(run / FILE, Repertoire(repertoire.slopes_deg, repertoire.genes, repertoire.fitness, record,
-                                                switches.allowed))
+        write_repertoire(run / FILE, dataclasses.replace(repertoire, record=record, allowed=switches.allowed))
     finally:
         unlock_run_dir(run)
     return switches

@@ -10,6 +10,7 @@ centre is the model's foot point) touch the ground.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from xml.sax.saxutils import quoteattr
 
@@ -78,19 +79,29 @@ def ground_pieces(config: Config) -> list[tuple[float, float, float, float]]:
     """The ground's straight pieces (x_a, y_a, x_b, y_b) from GROUND_FROM to GROUND_TO m: a plane's one, or
     one a ramp, p(x) = x tan(slope) + sum_k (tan slope_k - tan slope_k-1) max(0, x - ramp_x_k) (docs/model.md
     §4, as `core.terrain` sums it)."""
-    te = config.terrain
-    xs = [GROUND_FROM, *te.ramp_x, GROUND_TO]
-    return [(a, ground_height(config, a), b, ground_height(config, b)) for a, b in zip(xs, xs[1:], strict=False)]
+    height = ground_function(config)
+    xs = [GROUND_FROM, *config.terrain.ramp_x, GROUND_TO]
+    return [(a, height(a), b, height(b)) for a, b in zip(xs, xs[1:], strict=False)]
 
 
 def ground_height(config: Config, x: float) -> float:
     """p(x) (m) of a plane at terrain.slope with its ramps (`ground_pieces`)."""
+    return ground_function(config)(x)
+
+
+def ground_function(config: Config) -> Callable[[float], float]:
+    """p(x) as a function of x alone, the slopes' gradients worked out once (the replay asks it every step)."""
     te = config.terrain
     gradients = [math.tan(math.radians(a)) for a in (te.slope, *te.ramp_slope)]
-    y = x * gradients[0]
-    for at, before, after in zip(te.ramp_x, gradients, gradients[1:], strict=False):
-        y += (after - before) * max(0.0, x - at)
-    return y
+    kinks = [(at, after - before) for at, before, after in zip(te.ramp_x, gradients, gradients[1:], strict=False)]
+    first = gradients[0]
+
+    def height(x: float) -> float:
+        y = x * first
+        for at, change in kinks:
+            y += change * max(0.0, x - at)
+        return y
+    return height
 
 
 def _ground_geoms(config: Config, contact: str) -> str:

@@ -25,7 +25,7 @@ from ..evaluation.hostcpg import WarmCpg
 from ..evaluation.pack import control_substeps, steps
 from ..evaluation.simulate import Rollout, prepared, rollout_from_rows
 from ..extras import require
-from .mjcf import DEFAULT_SERVO, Servo, ground_height, start_qpos, to_mjcf
+from .mjcf import DEFAULT_SERVO, Servo, ground_function, start_qpos, to_mjcf
 
 JOINTS = ("hip_r", "hip_l", "knee_r", "knee_l")  # the CPG units' order
 QPOS = {"x": 0, "y": 1, "theta1": 2, "hip_r": 3, "knee_r": 4, "hip_l": 5, "knee_l": 6}  # = dof indices
@@ -161,6 +161,7 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
     commanded = np.array([st.hip_angle + 0.5 * st.hip_split, st.hip_angle - 0.5 * st.hip_split, st.knee_angle,
                           st.knee_angle])
     sensed = np.zeros(5)
+    ground_at = ground_function(config)  # p(x), the fall check's ground
     hold_steps = steps(st.hold, timestep) if (hold and st.hold > 0) else -1
     n_steps = steps(duration, timestep)
     pinned = d.qpos[0:3].copy()
@@ -216,7 +217,7 @@ def run(subject: Any, config: Config, duration: float | None = None, timestep: f
                 filled = _record(rec, filled, (k + 1) * timestep, engine, cpg.y)
                 if frames is not None:
                     frames(engine, (k + 1) * timestep)
-            ground_hip = ground_height(config, hip_x)
+            ground_hip = ground_at(hip_x)
             knee_r, knee_l = d.site_xpos[engine.sites["knee_r"]][2], d.site_xpos[engine.sites["knee_l"]][2]
             if not (hip_y > ground_hip and knee_r > ground_hip and knee_l > ground_hip
                     and np.all(np.isfinite(d.qpos)) and abs(hip_x) < 1e6 and abs(d.qpos[2]) < 1e6):
