@@ -88,12 +88,18 @@ def first_gradient(t_r, t_l, prev_r, prev_l, foot_rx, foot_ry, foot_lx, foot_ly,
 
 
 @njit(cache=True, inline="always")
+def came_down(t_r, t_l, prev_r, prev_l):
+    """> 0 where a foot is in contact at this CPG step and was not at the previous one (a touchdown, as eq. 5.9
+    sees it), else 0: contacts as 0.0 / 1.0, without a branch the lanes' loop cannot select."""
+    return t_r * (1.0 - prev_r) + t_l * (1.0 - prev_l)
+
+
+@njit(cache=True, inline="always")
 def measures_line(t_r, t_l, prev_r, prev_l, dx, min_span):
     """Whether this CPG step's contacts measure the line through both feet (eq. 5.10): a foot touched
     down (in contact now, not at the previous CPG step), the other is on the ground, and the feet are
     dx >= min_span apart along x. Without a branch, for the lanes."""
-    touchdown = t_r * (1.0 - prev_r) + t_l * (1.0 - prev_l)  # > 0: a foot came down this step
-    return (touchdown > 0.0) & (t_r * t_l > 0.0) & (abs(dx) >= min_span)
+    return (came_down(t_r, t_l, prev_r, prev_l) > 0.0) & (t_r * t_l > 0.0) & (abs(dx) >= min_span)
 
 
 @njit(cache=True, inline="always")

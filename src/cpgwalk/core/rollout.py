@@ -26,6 +26,7 @@ from ..spec.params import (
     P_TAU_PRIME,
     P_U0,
 )
+from .cpgstep import came_down
 from .fused import fma
 from .layout import (
     M_GYRO,
@@ -264,7 +265,7 @@ def _advance(b, model, ground, params, conn_to, conn_from, conn_w, u, v, y, act,
                 if sensed:
                     tau_factor, tau_p_factor, beta, u0, a1, a2, a3, a4_per_mass, reset = scheduled_parameters(
                         model, params, gradient, b.inv_mass)
-            if switching and not interpolate and t_r * (1.0 - prev_r) + t_l * (1.0 - prev_l) > 0.0:  # a touchdown
+            if switching and not interpolate and came_down(t_r, t_l, prev_r, prev_l) > 0.0:
                 since_switch += 1
                 if since_switch > dwell and not math.isnan(gradient):  # eqs. 5.13, 5.18: the CPG's state carried
                     k = switch_target(repertoire, active, gradient, margin, first_hop)

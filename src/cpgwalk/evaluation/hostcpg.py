@@ -10,7 +10,7 @@ import numpy as np
 
 from ..config import BALANCE_LAYOUTS, Config
 from ..core.body import com_offset, leg_points
-from ..core.cpgstep import first_gradient, sensed_gradient, servo_reflex
+from ..core.cpgstep import came_down, first_gradient, sensed_gradient, servo_reflex
 from ..core.hostcpg import advance_sensed, warm_up
 from ..core.layout import M_SWITCH_DWELL, M_SWITCH_MARGIN
 from ..core.records import individual_body
@@ -148,7 +148,7 @@ class WarmCpg:
         body[:5] = sensed[:5]
         body[5] = velocity
         if self.sensed or self.elites is not None:  # the gradient from the feet (eqs. 1.3, 5.10)
-            touchdown = t_r * (1.0 - self.prev_contacts[0]) + t_l * (1.0 - self.prev_contacts[1]) > 0.0
+            touchdown = came_down(t_r, t_l, self.prev_contacts[0], self.prev_contacts[1]) > 0.0
             changed = self._sense(sensed, t_r, t_l)
             if self.elites is not None and self.interpolate and changed:
                 self._blend()
